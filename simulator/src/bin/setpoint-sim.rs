@@ -1,0 +1,2 @@
+//! `setpoint-sim`: the building simulator process.
+fn main() {}

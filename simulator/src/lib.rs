@@ -1,0 +1,1 @@
+//! Building thermal simulator and the SQL bridge it speaks.

@@ -1,0 +1,8 @@
+//! setpoint: energy-efficient thermal-comfort control for buildings with deep reinforcement
+//! learning.
+//!
+//! The crate is the controller side of the system: the comfort models, the control agents, the
+//! service and the command-line interface. The building physics and the SQL bridge live in the
+//! `setpoint_sim` crate, which this crate depends on and which never depends on this one.
+
+pub use setpoint_sim as sim;
