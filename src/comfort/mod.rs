@@ -1,0 +1,29 @@
+//! Thermal comfort: the models that map indoor conditions to a thermal sensation on the ASHRAE
+//! seven-point scale (−3 cold … +3 hot), which the controller's reward penalizes beyond a threshold.
+
+/// The six inputs every comfort model takes, in the units of the ASHRAE Global Thermal Comfort
+/// Database II.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ComfortInputs {
+    /// Air temperature, °C.
+    pub ta_c: f64,
+    /// Mean radiant temperature, °C.
+    pub tr_c: f64,
+    /// Relative humidity, %.
+    pub rh_pct: f64,
+    /// Relative air speed, m/s.
+    pub vel_m_s: f64,
+    /// Metabolic rate, met.
+    pub met: f64,
+    /// Clothing insulation, clo.
+    pub clo: f64,
+}
+
+/// Anything that predicts a thermal sensation from the six comfort inputs.
+pub trait ComfortModel: Send + Sync {
+    /// A short, stable name for reports and API answers (`"bayesian_net"`, `"pmv"`, ...).
+    fn name(&self) -> &str;
+
+    /// Predicted thermal sensation on the ASHRAE seven-point scale.
+    fn sensation(&self, inputs: &ComfortInputs) -> f64;
+}
