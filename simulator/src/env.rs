@@ -7,8 +7,9 @@
 
 use std::sync::Arc;
 
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use rand_distr::{Binomial, Distribution};
 use serde::{Deserialize, Serialize};
 
 use crate::building::{BuildingConfig, BuildingError};
@@ -233,6 +234,19 @@ impl Environment {
         Ok(env)
     }
 
+    /// Another zone of the same building and weather with its own occupancy seed, sharing this
+    /// one's precomputed drivers; it starts at slot 0.
+    pub fn with_seed(&self, seed: u64) -> Self {
+        let mut env = Self {
+            model: Arc::clone(&self.model),
+            state: self.state,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            seed,
+        };
+        env.reset(0);
+        env
+    }
+
     /// The building being simulated.
     pub fn building(&self) -> &BuildingConfig {
         &self.model.building
@@ -295,6 +309,11 @@ impl Environment {
 
     /// The current sensor readings.
     pub fn observe(&self) -> Observation {
+        self.observe_with(psychro::saturation_pressure_pa(self.state.theta_air_c))
+    }
+
+    /// The sensor readings, given the saturation pressure at the air temperature.
+    fn observe_with(&self, air_saturation_pressure_pa: f64) -> Observation {
         let d = self.drivers(self.state.slot_idx);
         let s = &self.state;
         let (_, phi_st, _) = self.heat_inputs(d, s.occupants);
@@ -306,7 +325,8 @@ impl Environment {
             slot_idx: s.slot_idx,
             t_in_c: s.theta_air_c,
             rh_in_pct: 100.0
-                * psychro::relative_humidity(s.theta_air_c, s.humidity_ratio, self.model.pressure_pa),
+                * psychro::vapour_pressure_from_humidity_ratio(s.humidity_ratio, self.model.pressure_pa)
+                / air_saturation_pressure_pa,
             t_out_c: d.t_out_c,
             rh_out_pct: d.rh_out_pct,
             // ISO 13790 §C.3: θ_op = 0.3θ_a + 0.7θ_s, and θ_op = (θ_a + θ_mrt)/2.
@@ -338,9 +358,14 @@ impl Environment {
         if !occ.stochastic {
             return (fraction * occ.occupants as f64).round() as u32;
         }
-        (0..occ.occupants)
-            .filter(|_| self.rng.random::<f64>() < fraction)
-            .count() as u32
+        if fraction <= 0.0 {
+            return 0;
+        }
+        if fraction >= 1.0 {
+            return occ.occupants;
+        }
+        // Each occupant is present independently with the scheduled probability.
+        Binomial::new(u64::from(occ.occupants), fraction).map_or(0, |b| b.sample(&mut self.rng) as u32)
     }
 
     /// Heat inputs to the air, surface and mass nodes without the HVAC (ISO 13790 eqs. C.1–C.3), W.
@@ -387,12 +412,14 @@ impl Environment {
         let (mut sensible_cool_j, mut latent_j, mut heat_j, mut fan_j) = (0.0, 0.0, 0.0, 0.0);
         let mut limited = false;
         let mut balance = EnergyBalance::default();
+        let (mut target_t, mut target_w_at_t, mut target_psat) = (f64::NAN, f64::NAN, f64::NAN);
 
         for _ in 0..hvac_cfg.substeps_per_slot {
             // Sensible: the constant HVAC power that brings the air to the set-point at the end of
             // the sub-step, within the coil and heater capacities.
             let u_free = [d.t_out_c, phi_ia, phi_st, phi_m];
             let (mut q_hvac, mut g_dry) = (0.0, 0.0);
+            let (mut below_saturation_t, mut below_saturation_w) = (f64::NAN, f64::NEG_INFINITY);
             if let Some(sp) = setpoint {
                 let (free_end, gain) = disc.air_response(x, u_free);
                 let wanted = (sp.t_set_c - free_end) / gain;
@@ -402,8 +429,19 @@ impl Environment {
                 // Latent: the moisture removal that brings the humidity ratio to the set-point's at
                 // the end of the sub-step (exact solution of the linear moisture balance), no drier
                 // than the coil's apparatus dew point allows, within what capacity is left.
-                let target_w =
-                    psychro::humidity_ratio(t_end, sp.rh_set_pct / 100.0, m.pressure_pa).max(m.coil_min_w);
+                // The air usually ends every sub-step at the set-point: compute its moisture target
+                // once for that temperature.
+                if t_end != target_t {
+                    target_t = t_end;
+                    target_psat = psychro::saturation_pressure_pa(t_end);
+                    target_w_at_t = psychro::humidity_ratio_from_vapour_pressure(
+                        sp.rh_set_pct / 100.0 * target_psat,
+                        m.pressure_pa,
+                    );
+                }
+                below_saturation_t = t_end;
+                below_saturation_w = target_w_at_t;
+                let target_w = target_w_at_t.max(m.coil_min_w);
                 let free_w = self.moisture_after(w, d.w_out, moisture_in, 0.0);
                 let wanted_dry = (free_w - target_w) * m.infiltration_kg_s / (1.0 - m.moisture_decay);
                 let wanted_dry = if hvac_cfg.humidifier {
@@ -419,9 +457,16 @@ impl Environment {
             let u = [d.t_out_c, phi_ia + q_hvac, phi_st, phi_m];
             let x_next = disc.step(x, u);
             let mut w_next = self.moisture_after(w, d.w_out, moisture_in, g_dry);
-            // Air cannot hold more than saturation: the excess condenses on the coil.
-            let w_sat = psychro::saturation_humidity_ratio(x_next[0], m.pressure_pa);
+            // Air cannot hold more than saturation: the excess condenses on the coil. A zone held
+            // at its humidity set-point (at most 95 %) is below saturation, which spares the check.
             let mut condensed_kg = 0.0;
+            let surely_unsaturated =
+                w_next <= below_saturation_w && (x_next[0] - below_saturation_t).abs() < 1e-9;
+            let w_sat = if surely_unsaturated {
+                f64::INFINITY
+            } else {
+                psychro::saturation_humidity_ratio(x_next[0], m.pressure_pa)
+            };
             if w_next > w_sat {
                 condensed_kg = (w_next - w_sat) * m.moisture_mass_kg();
                 w_next = w_sat;
@@ -453,6 +498,11 @@ impl Environment {
         let reheat_kwh = heat_j / hvac_cfg.heating_efficiency * to_kwh;
         let fan_kwh = fan_j * to_kwh;
 
+        let air_psat = if x[0] == target_t {
+            target_psat
+        } else {
+            psychro::saturation_pressure_pa(x[0])
+        };
         let next_slot = self.state.slot_idx + 1;
         self.state.theta_air_c = x[0];
         self.state.theta_mass_c = x[1];
@@ -464,7 +514,7 @@ impl Environment {
         self.state.occupants = self.draw_occupants(next_slot);
 
         SlotReport {
-            next: self.observe(),
+            next: self.observe_with(air_psat),
             applied: setpoint,
             hvac_kwh: chiller_kwh + reheat_kwh + fan_kwh,
             chiller_kwh,

@@ -1,10 +1,17 @@
 //! `setpoint-sim`: the building simulator process.
+//!
+//! `run` steps zones in lockstep with a controller over the SQL bridge, `simulate` runs a fixed
+//! set-point rule in-process, `bench` measures both.
 
 use std::path::PathBuf;
+use std::time::Duration;
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
-use setpoint_sim::{simulate, BuildingConfig, Environment, SetPoint, Weather};
+use setpoint_sim::bridge::{self, redact};
+use setpoint_sim::env::SLOTS_PER_YEAR;
+use setpoint_sim::run::{self, RunConfig};
+use setpoint_sim::{bench, simulate, BuildingConfig, Environment, SetPoint, Weather};
 
 /// The building thermal simulator.
 #[derive(Debug, Parser)]
@@ -16,8 +23,12 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Step zones in lockstep with a controller through the bridge database.
+    Run(RunArgs),
     /// Run the building in-process with a fixed set-point rule and print its totals.
     Simulate(SimulateArgs),
+    /// Measure simulation speed and bridge throughput; prints one JSON object.
+    Bench(BenchArgs),
 }
 
 /// Where the building and the weather come from.
@@ -35,7 +46,7 @@ struct SourceArgs {
 }
 
 impl SourceArgs {
-    fn load(&self) -> anyhow::Result<(BuildingConfig, Weather)> {
+    fn environment(&self) -> anyhow::Result<Environment> {
         let building = match &self.building {
             Some(path) => BuildingConfig::from_file(path)?,
             None => BuildingConfig::paper_lab(),
@@ -44,8 +55,38 @@ impl SourceArgs {
             Some(path) => Weather::from_epw_file(path)?,
             None => Weather::synthetic(self.seed),
         };
-        Ok((building, weather))
+        Environment::new(&building, weather, self.seed).context("while building the zone model")
     }
+}
+
+#[derive(Debug, clap::Args)]
+struct RunArgs {
+    /// Bridge database: mysql://user:pass@host/db or sqlite://file.db.
+    #[arg(long, env = "SETPOINT_DATABASE_URL", default_value = "sqlite://setpoint.db")]
+    database_url: String,
+    #[command(flatten)]
+    source: SourceArgs,
+    /// Zones stepped in lockstep.
+    #[arg(long, default_value_t = 1)]
+    zones: usize,
+    /// Prefix of the zone ids (ids are the prefix and a number from 001).
+    #[arg(long, default_value = "zone-")]
+    zone_prefix: String,
+    /// Simulated hours.
+    #[arg(long, default_value_t = 168)]
+    hours: u64,
+    /// First simulated hour of the weather year.
+    #[arg(long, default_value_t = 0)]
+    start_hour: u64,
+    /// Pace at this many times real time (as fast as possible when absent).
+    #[arg(long)]
+    speed: Option<f64>,
+    /// Seconds to wait for a slot's set-points before holding the previous ones.
+    #[arg(long, default_value_t = 10.0)]
+    setpoint_timeout_s: f64,
+    /// Print the outcome as one JSON object.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Debug, clap::Args)]
@@ -67,29 +108,193 @@ struct SimulateArgs {
     /// Let the building float with the HVAC off.
     #[arg(long)]
     hvac_off: bool,
-    /// Print one JSON object instead of a table.
+    /// Print one JSON object instead of an indented one.
     #[arg(long)]
     json: bool,
 }
 
-fn main() -> anyhow::Result<()> {
+#[derive(Debug, clap::Args)]
+struct BenchArgs {
+    /// Databases to measure (repeatable); a fresh database is created on each server and dropped
+    /// afterwards. Default: the local MariaDB `test` server and a temporary SQLite file.
+    #[arg(long = "database-url")]
+    database_urls: Vec<String>,
+    /// Slots of in-process simulation.
+    #[arg(long, default_value_t = 2_000_000)]
+    sim_slots: u64,
+    /// Lockstep slots with one zone.
+    #[arg(long, default_value_t = 1000)]
+    slots_1_zone: u64,
+    /// Lockstep slots with 100 zones.
+    #[arg(long, default_value_t = 200)]
+    slots_100_zones: u64,
+    /// Print one JSON object (the only output format; accepted for symmetry with other commands).
+    #[arg(long)]
+    json: bool,
+}
+
+fn main() -> std::process::ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,sqlx=warn")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    match real_main() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("error: {error:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn real_main() -> anyhow::Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Command::Simulate(args) => {
-            let (building, weather) = args.source.load()?;
-            let mut env =
-                Environment::new(&building, weather, args.source.seed).context("while building the zone")?;
+            let mut env = args.source.environment()?;
             let setpoint = (!args.hvac_off).then_some(SetPoint {
                 t_set_c: args.t_set,
                 rh_set_pct: args.rh_set,
             });
+            anyhow::ensure!(args.hours > 0, "--hours must be at least 1");
             let summary = simulate::run_fixed(&mut env, args.start_hour * 2, args.hours * 2, setpoint);
             if args.json {
                 println!("{}", serde_json::to_string(&summary)?);
             } else {
                 println!("{}", serde_json::to_string_pretty(&summary)?);
             }
+            Ok(())
+        }
+        Command::Run(args) => runtime()?.block_on(run_command(args)),
+        Command::Bench(args) => runtime()?.block_on(bench_command(args)),
+    }
+}
+
+fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
+    tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .context("while starting the async runtime")
+}
+
+async fn run_command(args: RunArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(args.zones >= 1, "--zones must be at least 1");
+    anyhow::ensure!(args.hours >= 1, "--hours must be at least 1");
+    if let Some(speed) = args.speed {
+        anyhow::ensure!(
+            speed.is_finite() && speed > 0.0,
+            "--speed must be a positive number, got {speed}"
+        );
+    }
+    anyhow::ensure!(
+        args.setpoint_timeout_s.is_finite() && args.setpoint_timeout_s > 0.0,
+        "--setpoint-timeout-s must be a positive number of seconds"
+    );
+    let template = args.source.environment()?;
+    tracing::info!(url = %redact(&args.database_url), "connecting to the bridge database");
+    let db = run::connect_with_retry(&args.database_url)
+        .await
+        .with_context(|| format!("while connecting to {}", redact(&args.database_url)))?;
+    let config = RunConfig {
+        zones: args.zones,
+        zone_prefix: args.zone_prefix,
+        start_slot: args.start_hour * 2,
+        slots: args.hours * 2,
+        speed: args.speed,
+        setpoint_timeout: Duration::from_secs_f64(args.setpoint_timeout_s),
+        seed: args.source.seed,
+        ..RunConfig::default()
+    };
+    tracing::info!(zones = config.zones, slots = config.slots, "simulating");
+    let outcome = tokio::select! {
+        outcome = run::run(&db, &template, &config) => outcome.context("while running the lockstep loop")?,
+        _ = shutdown_signal() => {
+            tracing::info!("stopping: every committed slot is kept and a restart resumes after it");
+            db.close().await;
+            return Ok(());
+        }
+    };
+    db.close().await;
+    if args.json {
+        println!("{}", serde_json::to_string(&outcome)?);
+    } else {
+        println!("{}", serde_json::to_string_pretty(&outcome)?);
+    }
+    Ok(())
+}
+
+/// Resolves on ctrl-c or SIGTERM.
+async fn shutdown_signal() {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let terminate = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let terminate = std::future::pending::<()>();
+    tokio::select! {
+        _ = ctrl_c => {}
+        _ = terminate => {}
+    }
+}
+
+async fn bench_command(args: BenchArgs) -> anyhow::Result<()> {
+    let template = Environment::new(&BuildingConfig::paper_lab(), Weather::synthetic(0), 0)?;
+    let sim_slots = args.sim_slots.max(SLOTS_PER_YEAR / 10);
+    let sim_zone_slots_per_s = bench::sim_speed(&template, sim_slots);
+    let tmp = tempfile::tempdir().context("while creating a temporary directory")?;
+    let urls = if args.database_urls.is_empty() {
+        vec![
+            "mysql://root@127.0.0.1:3306/test".to_owned(),
+            "sqlite://".to_owned(),
+        ]
+    } else {
+        args.database_urls
+    };
+    let mut db_reports = Vec::new();
+    for url in urls {
+        for (zones, slots) in [(1, args.slots_1_zone), (100, args.slots_100_zones)] {
+            let fresh = match bridge::Backend::from_url(&url)? {
+                bridge::Backend::MySql => bridge::with_database_name(
+                    &url,
+                    &format!("setpoint_bench_{}_{zones}", std::process::id()),
+                ),
+                bridge::Backend::Sqlite => {
+                    format!(
+                        "sqlite://{}",
+                        tmp.path().join(format!("bench-{zones}.db")).display()
+                    )
+                }
+            };
+            bridge::create_database(&fresh)
+                .await
+                .with_context(|| format!("while creating {}", redact(&fresh)))?;
+            let db = bridge::Database::connect(&fresh)
+                .await
+                .with_context(|| format!("while connecting to {}", redact(&fresh)))?;
+            let report = bench::db_throughput(&db, &template, zones, slots).await;
+            db.close().await;
+            bridge::drop_database(&fresh).await?;
+            let report = report.with_context(|| format!("while measuring {}", redact(&fresh)))?;
+            tracing::info!(backend = %report.backend, zones, slots_per_s = report.slots_per_s, "measured");
+            db_reports.push(report);
         }
     }
+    let report = bench::BenchReport {
+        sim_zone_slots_per_s,
+        sim_ns_per_zone_slot: 1e9 / sim_zone_slots_per_s,
+        db: db_reports,
+    };
+    println!("{}", serde_json::to_string(&report)?);
     Ok(())
 }

@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# The project's tests: formatting, lints, and every unit and integration test against SQLite and
+# the MariaDB/MySQL server of SETPOINT_TEST_MYSQL_URL (default mysql://root@127.0.0.1:3306/test).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+# shellcheck source=scripts/env.sh
+source scripts/env.sh
+export SETPOINT_REQUIRE_MYSQL="${SETPOINT_REQUIRE_MYSQL:-1}"
+cargo fmt --all --check
+cargo clippy --workspace --all-targets --locked -- -D warnings
+cargo test --workspace --locked

@@ -1,0 +1,136 @@
+//! `setpoint-sim bench`: in-process simulation speed and the lockstep throughput of the bridge
+//! with a trivial echo controller, measured in one run.
+
+use std::time::{Duration, Instant};
+
+use serde::{Deserialize, Serialize};
+use tokio::sync::watch;
+
+use crate::bridge::{self, now_ms, BridgeError, Database, SetpointRow};
+use crate::env::{Environment, SetPoint};
+use crate::run::{self, PollInterval, RunConfig};
+
+/// The benchmark's report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BenchReport {
+    /// In-process simulation speed on one core, zone-slots per second.
+    pub sim_zone_slots_per_s: f64,
+    /// Nanoseconds per zone-slot in-process.
+    pub sim_ns_per_zone_slot: f64,
+    /// Lockstep throughput over the database, per backend and zone count.
+    pub db: Vec<DbBench>,
+}
+
+/// Lockstep throughput of one backend with one zone count.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DbBench {
+    /// `mysql` or `sqlite`.
+    pub backend: String,
+    /// Zones stepped in lockstep.
+    pub zones: usize,
+    /// Slots completed per second (every zone advanced by one slot).
+    pub slots_per_s: f64,
+    /// Zone-slots per second.
+    pub zone_slots_per_s: f64,
+    /// Slots run.
+    pub slots: u64,
+}
+
+/// Steps one zone for `slots` slots and returns zone-slots per second.
+pub fn sim_speed(template: &Environment, slots: u64) -> f64 {
+    let mut env = template.clone();
+    env.reset(0);
+    let sp = SetPoint {
+        t_set_c: 24.0,
+        rh_set_pct: 60.0,
+    };
+    // Warm the caches and the branch predictors first.
+    for _ in 0..1000 {
+        std::hint::black_box(env.step(sp));
+    }
+    let started = Instant::now();
+    let mut kwh = 0.0;
+    for _ in 0..slots {
+        kwh += env.step(std::hint::black_box(sp)).hvac_kwh;
+    }
+    std::hint::black_box(kwh);
+    slots as f64 / started.elapsed().as_secs_f64()
+}
+
+/// A controller that answers every pending state row with the same set-points, until `stop`.
+pub async fn echo_controller(
+    db: Database,
+    setpoint: SetPoint,
+    mut stop: watch::Receiver<bool>,
+) -> Result<u64, BridgeError> {
+    let mut cursor = 0;
+    let mut written = 0u64;
+    let mut poll = PollInterval::new();
+    while !*stop.borrow() {
+        let pending = run::retry("read pending states", || {
+            bridge::pending_states(&db, cursor, 10_000)
+        })
+        .await?;
+        if pending.is_empty() {
+            tokio::select! {
+                _ = tokio::time::sleep(poll.next_wait()) => {}
+                _ = stop.changed() => {}
+            }
+            continue;
+        }
+        poll.reset();
+        cursor = pending.iter().map(|s| s.slot_idx).min().unwrap_or(cursor);
+        let rows: Vec<SetpointRow> = pending
+            .iter()
+            .map(|s| SetpointRow {
+                zone_id: s.zone_id.clone(),
+                slot_idx: s.slot_idx,
+                t_set_c: setpoint.t_set_c,
+                rh_set_pct: setpoint.rh_set_pct,
+                decided_by: "echo".into(),
+                is_fallback: false,
+                created_at_ms: now_ms(),
+            })
+            .collect();
+        run::retry("write set-points", || bridge::write_setpoints(&db, &rows)).await?;
+        written += rows.len() as u64;
+    }
+    Ok(written)
+}
+
+/// Runs the lockstep loop against a fresh database with an echo controller.
+pub async fn db_throughput(
+    db: &Database,
+    template: &Environment,
+    zones: usize,
+    slots: u64,
+) -> Result<DbBench, BridgeError> {
+    let (stop_tx, stop_rx) = watch::channel(false);
+    let controller = tokio::spawn(echo_controller(
+        db.clone(),
+        SetPoint {
+            t_set_c: 24.0,
+            rh_set_pct: 60.0,
+        },
+        stop_rx,
+    ));
+    let config = RunConfig {
+        zones,
+        zone_prefix: format!("bench-{zones}-"),
+        slots,
+        setpoint_timeout: Duration::from_secs(30),
+        ..RunConfig::default()
+    };
+    let outcome = run::run(db, template, &config).await;
+    let _ = stop_tx.send(true);
+    controller.await.expect("the echo controller does not panic")?;
+    let outcome = outcome?;
+    let slots_per_s = outcome.slots as f64 / outcome.wall_s;
+    Ok(DbBench {
+        backend: db.backend().name().into(),
+        zones,
+        slots_per_s,
+        zone_slots_per_s: slots_per_s * zones as f64,
+        slots: outcome.slots,
+    })
+}

@@ -1,0 +1,295 @@
+//! The statements of the bridge, as free functions over a [`Database`]. Every write is keyed by
+//! `(zone_id, slot_idx)` and ignores a row that already exists, so retrying it is safe.
+
+use sqlx::any::AnyRow;
+use sqlx::{Any, QueryBuilder, Row};
+
+use super::{now_ms, Backend, BridgeError, CheckpointRow, Database, SetpointRow, ZoneRow, ZoneStateRow};
+
+/// Rows per multi-row INSERT: well under SQLite's 32,766 bound parameters with 13 columns.
+const INSERT_CHUNK: usize = 500;
+
+/// The end of an INSERT that skips rows whose key exists, in the backend's dialect. Unlike
+/// MySQL's `INSERT IGNORE` it skips only duplicates: a row that breaks another constraint (an
+/// unknown zone) still fails the statement.
+fn on_duplicate_do_nothing(backend: Backend) -> &'static str {
+    match backend {
+        Backend::MySql => " ON DUPLICATE KEY UPDATE zone_id = zone_id",
+        Backend::Sqlite => " ON CONFLICT DO NOTHING",
+    }
+}
+
+/// Registers zones; existing zones are left as they are.
+#[tracing::instrument(skip(db, zones), fields(n = zones.len()))]
+pub async fn register_zones(db: &Database, zones: &[ZoneRow]) -> Result<(), BridgeError> {
+    let mut tx = db.pool().begin().await?;
+    for chunk in zones.chunks(INSERT_CHUNK) {
+        let mut q = QueryBuilder::<Any>::new("INSERT INTO ");
+        q.push("zone (zone_id, name, floor_area_m2, source, created_at_ms) ");
+        let now = now_ms();
+        q.push_values(chunk, |mut b, z| {
+            b.push_bind(z.zone_id.clone())
+                .push_bind(z.name.clone())
+                .push_bind(z.floor_area_m2)
+                .push_bind(z.source.clone())
+                .push_bind(now);
+        });
+        q.push(on_duplicate_do_nothing(db.backend()));
+        q.build().execute(&mut *tx).await?;
+    }
+    tx.commit().await?;
+    Ok(())
+}
+
+/// Every zone, by id.
+#[tracing::instrument(skip(db))]
+pub async fn list_zones(db: &Database) -> Result<Vec<ZoneRow>, BridgeError> {
+    let rows = sqlx::query("SELECT zone_id, name, floor_area_m2, source FROM zone ORDER BY zone_id")
+        .fetch_all(db.pool())
+        .await?;
+    rows.iter()
+        .map(|r| {
+            Ok(ZoneRow {
+                zone_id: r.try_get("zone_id")?,
+                name: r.try_get("name")?,
+                floor_area_m2: r.try_get("floor_area_m2")?,
+                source: r.try_get("source")?,
+            })
+        })
+        .collect()
+}
+
+/// Writes state rows and, in the same transaction, the simulator's checkpoints (the restart point
+/// of the slot whose state is written). Rows already present are kept unchanged.
+#[tracing::instrument(skip_all, fields(n = states.len()))]
+pub async fn write_states(
+    db: &Database,
+    states: &[ZoneStateRow],
+    checkpoints: &[CheckpointRow],
+) -> Result<(), BridgeError> {
+    let mut tx = db.pool().begin().await?;
+    for chunk in states.chunks(INSERT_CHUNK) {
+        let mut q = QueryBuilder::<Any>::new("INSERT INTO ");
+        q.push(
+            "zone_state (zone_id, slot_idx, slot_start_unix_s, t_in_c, rh_in_pct, t_out_c, rh_out_pct, \
+             t_mrt_c, occupants, hvac_kwh, cooling_load_kwh, heating_kwh, created_at_ms) ",
+        );
+        q.push_values(chunk, |mut b, s| {
+            b.push_bind(s.zone_id.clone())
+                .push_bind(s.slot_idx)
+                .push_bind(s.slot_start_unix_s)
+                .push_bind(s.t_in_c)
+                .push_bind(s.rh_in_pct)
+                .push_bind(s.t_out_c)
+                .push_bind(s.rh_out_pct)
+                .push_bind(s.t_mrt_c)
+                .push_bind(s.occupants)
+                .push_bind(s.hvac_kwh)
+                .push_bind(s.cooling_load_kwh)
+                .push_bind(s.heating_kwh)
+                .push_bind(s.created_at_ms);
+        });
+        q.push(on_duplicate_do_nothing(db.backend()));
+        q.build().execute(&mut *tx).await?;
+    }
+    for chunk in checkpoints.chunks(INSERT_CHUNK) {
+        // One restart point per zone: the newest replaces the previous (REPLACE is the same
+        // statement in both dialects).
+        let mut q = QueryBuilder::<Any>::new(
+            "REPLACE INTO sim_checkpoint (zone_id, slot_idx, state_json, created_at_ms) ",
+        );
+        let now = now_ms();
+        q.push_values(chunk, |mut b, c| {
+            b.push_bind(c.zone_id.clone())
+                .push_bind(c.slot_idx)
+                .push_bind(c.state_json.clone())
+                .push_bind(now);
+        });
+        q.build().execute(&mut *tx).await?;
+    }
+    tx.commit().await?;
+    Ok(())
+}
+
+/// Writes set-point rows; a row for a (zone, slot) that already has one is ignored, so the first
+/// writer wins and every slot keeps exactly one set-point.
+#[tracing::instrument(skip_all, fields(n = setpoints.len()))]
+pub async fn write_setpoints(db: &Database, setpoints: &[SetpointRow]) -> Result<(), BridgeError> {
+    let mut tx = db.pool().begin().await?;
+    for chunk in setpoints.chunks(INSERT_CHUNK) {
+        let mut q = QueryBuilder::<Any>::new("INSERT INTO ");
+        q.push("setpoint (zone_id, slot_idx, t_set_c, rh_set_pct, decided_by, is_fallback, created_at_ms) ");
+        q.push_values(chunk, |mut b, s| {
+            b.push_bind(s.zone_id.clone())
+                .push_bind(s.slot_idx)
+                .push_bind(s.t_set_c)
+                .push_bind(s.rh_set_pct)
+                .push_bind(s.decided_by.clone())
+                .push_bind(i64::from(s.is_fallback))
+                .push_bind(s.created_at_ms);
+        });
+        q.push(on_duplicate_do_nothing(db.backend()));
+        q.build().execute(&mut *tx).await?;
+    }
+    tx.commit().await?;
+    Ok(())
+}
+
+/// The set-points of `slot_idx` for the given zones (those that exist so far).
+#[tracing::instrument(skip(db, zone_ids), fields(n = zone_ids.len()))]
+pub async fn setpoints_for_slot(
+    db: &Database,
+    slot_idx: i64,
+    zone_ids: &[String],
+) -> Result<Vec<SetpointRow>, BridgeError> {
+    let mut out = Vec::with_capacity(zone_ids.len());
+    for chunk in zone_ids.chunks(INSERT_CHUNK) {
+        let mut q = QueryBuilder::<Any>::new(
+            "SELECT zone_id, slot_idx, t_set_c, rh_set_pct, decided_by, is_fallback, created_at_ms \
+             FROM setpoint WHERE slot_idx = ",
+        );
+        q.push_bind(slot_idx).push(" AND zone_id IN (");
+        let mut sep = q.separated(", ");
+        for id in chunk {
+            sep.push_bind(id.clone());
+        }
+        q.push(")");
+        for row in q.build().fetch_all(db.pool()).await? {
+            out.push(setpoint_from_row(&row)?);
+        }
+    }
+    Ok(out)
+}
+
+/// State rows from `from_slot` on that have no set-point yet, oldest first: the controller's
+/// work queue.
+#[tracing::instrument(skip(db))]
+pub async fn pending_states(
+    db: &Database,
+    from_slot: i64,
+    limit: i64,
+) -> Result<Vec<ZoneStateRow>, BridgeError> {
+    let rows = sqlx::query(
+        "SELECT s.zone_id, s.slot_idx, s.slot_start_unix_s, s.t_in_c, s.rh_in_pct, s.t_out_c, s.rh_out_pct, \
+         s.t_mrt_c, s.occupants, s.hvac_kwh, s.cooling_load_kwh, s.heating_kwh, s.created_at_ms \
+         FROM zone_state s LEFT JOIN setpoint p ON p.zone_id = s.zone_id AND p.slot_idx = s.slot_idx \
+         WHERE s.slot_idx >= ? AND p.zone_id IS NULL ORDER BY s.slot_idx, s.zone_id LIMIT ?",
+    )
+    .bind(from_slot)
+    .bind(limit)
+    .fetch_all(db.pool())
+    .await?;
+    rows.iter().map(state_from_row).collect()
+}
+
+/// The newest `limit` state rows and set-point rows of a zone, newest first.
+#[tracing::instrument(skip(db))]
+pub async fn zone_history(
+    db: &Database,
+    zone_id: &str,
+    limit: i64,
+) -> Result<(Vec<ZoneStateRow>, Vec<SetpointRow>), BridgeError> {
+    let states = sqlx::query(
+        "SELECT zone_id, slot_idx, slot_start_unix_s, t_in_c, rh_in_pct, t_out_c, rh_out_pct, t_mrt_c, \
+         occupants, hvac_kwh, cooling_load_kwh, heating_kwh, created_at_ms \
+         FROM zone_state WHERE zone_id = ? ORDER BY slot_idx DESC LIMIT ?",
+    )
+    .bind(zone_id)
+    .bind(limit)
+    .fetch_all(db.pool())
+    .await?
+    .iter()
+    .map(state_from_row)
+    .collect::<Result<Vec<_>, _>>()?;
+    let setpoints = sqlx::query(
+        "SELECT zone_id, slot_idx, t_set_c, rh_set_pct, decided_by, is_fallback, created_at_ms \
+         FROM setpoint WHERE zone_id = ? ORDER BY slot_idx DESC LIMIT ?",
+    )
+    .bind(zone_id)
+    .bind(limit)
+    .fetch_all(db.pool())
+    .await?
+    .iter()
+    .map(setpoint_from_row)
+    .collect::<Result<Vec<_>, _>>()?;
+    Ok((states, setpoints))
+}
+
+/// The simulator's restart points of the given zones.
+#[tracing::instrument(skip(db, zone_ids), fields(n = zone_ids.len()))]
+pub async fn checkpoints(db: &Database, zone_ids: &[String]) -> Result<Vec<CheckpointRow>, BridgeError> {
+    let mut out = Vec::with_capacity(zone_ids.len());
+    for chunk in zone_ids.chunks(INSERT_CHUNK) {
+        let mut q = QueryBuilder::<Any>::new(
+            "SELECT zone_id, slot_idx, state_json FROM sim_checkpoint WHERE zone_id IN (",
+        );
+        let mut sep = q.separated(", ");
+        for id in chunk {
+            sep.push_bind(id.clone());
+        }
+        q.push(")");
+        for row in q.build().fetch_all(db.pool()).await? {
+            out.push(CheckpointRow {
+                zone_id: row.try_get("zone_id")?,
+                slot_idx: row.try_get("slot_idx")?,
+                state_json: row.try_get("state_json")?,
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// Counts of the rows of each table for a set of zones: (zones, state rows, set-point rows).
+#[tracing::instrument(skip(db))]
+pub async fn row_counts(db: &Database) -> Result<(i64, i64, i64), BridgeError> {
+    let count = |table: &'static str| async move {
+        let row = sqlx::query(&format!("SELECT COUNT(*) AS n FROM {table}"))
+            .fetch_one(db.pool())
+            .await?;
+        Ok::<i64, BridgeError>(row.try_get("n")?)
+    };
+    Ok((
+        count("zone").await?,
+        count("zone_state").await?,
+        count("setpoint").await?,
+    ))
+}
+
+fn state_from_row(r: &AnyRow) -> Result<ZoneStateRow, BridgeError> {
+    Ok(ZoneStateRow {
+        zone_id: r.try_get("zone_id")?,
+        slot_idx: r.try_get("slot_idx")?,
+        slot_start_unix_s: r.try_get("slot_start_unix_s")?,
+        t_in_c: r.try_get("t_in_c")?,
+        rh_in_pct: r.try_get("rh_in_pct")?,
+        t_out_c: r.try_get("t_out_c")?,
+        rh_out_pct: r.try_get("rh_out_pct")?,
+        t_mrt_c: r.try_get("t_mrt_c")?,
+        occupants: r.try_get("occupants")?,
+        hvac_kwh: r.try_get("hvac_kwh")?,
+        cooling_load_kwh: r.try_get("cooling_load_kwh")?,
+        heating_kwh: r.try_get("heating_kwh")?,
+        created_at_ms: r.try_get("created_at_ms")?,
+    })
+}
+
+fn setpoint_from_row(r: &AnyRow) -> Result<SetpointRow, BridgeError> {
+    let row = SetpointRow {
+        zone_id: r.try_get("zone_id")?,
+        slot_idx: r.try_get("slot_idx")?,
+        t_set_c: r.try_get("t_set_c")?,
+        rh_set_pct: r.try_get("rh_set_pct")?,
+        decided_by: r.try_get("decided_by")?,
+        is_fallback: r.try_get::<i64, _>("is_fallback")? != 0,
+        created_at_ms: r.try_get("created_at_ms")?,
+    };
+    if !row.t_set_c.is_finite() || !row.rh_set_pct.is_finite() {
+        return Err(BridgeError::BadRow {
+            table: "setpoint",
+            zone_id: row.zone_id,
+            slot_idx: row.slot_idx,
+            reason: "set-points must be finite numbers".into(),
+        });
+    }
+    Ok(row)
+}

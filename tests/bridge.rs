@@ -1,0 +1,277 @@
+//! The SQL bridge against real databases: SQLite always, MariaDB when it runs (CI requires it).
+
+mod common;
+
+use std::time::Duration;
+
+use common::TestDb;
+use setpoint::sim::bench::echo_controller;
+use setpoint::sim::bridge::{self, SetpointRow, ZoneRow, ZoneStateRow, SIMULATOR_HOLD};
+use setpoint::sim::run::{self, RunConfig};
+use setpoint::sim::{BuildingConfig, Environment, SetPoint, Weather};
+use tokio::sync::watch;
+
+fn template() -> Environment {
+    Environment::new(&BuildingConfig::paper_lab(), Weather::synthetic(4), 4).unwrap()
+}
+
+fn state(zone: &str, slot: i64, t_in: f64) -> ZoneStateRow {
+    ZoneStateRow {
+        zone_id: zone.into(),
+        slot_idx: slot,
+        slot_start_unix_s: 1_767_196_800 + slot * 1800,
+        t_in_c: t_in,
+        rh_in_pct: 60.0,
+        t_out_c: 30.0,
+        rh_out_pct: 80.0,
+        t_mrt_c: 25.0,
+        occupants: 12,
+        hvac_kwh: 1.5,
+        cooling_load_kwh: 5.0,
+        heating_kwh: 0.0,
+        created_at_ms: 1,
+    }
+}
+
+fn setpoint(zone: &str, slot: i64, t: f64, by: &str) -> SetpointRow {
+    SetpointRow {
+        zone_id: zone.into(),
+        slot_idx: slot,
+        t_set_c: t,
+        rh_set_pct: 60.0,
+        decided_by: by.into(),
+        is_fallback: false,
+        created_at_ms: 1,
+    }
+}
+
+async fn zone(db: &TestDb, id: &str) {
+    let row = ZoneRow {
+        zone_id: id.into(),
+        name: id.into(),
+        floor_area_m2: 307.0,
+        source: "test".into(),
+    };
+    bridge::register_zones(&db.db, &[row]).await.unwrap();
+}
+
+/// Runs the lockstep loop with an echo controller beside it.
+async fn run_with_echo(db: &TestDb, config: &RunConfig) -> run::RunOutcome {
+    let (stop, stop_rx) = watch::channel(false);
+    let controller = tokio::spawn(echo_controller(
+        db.db.clone(),
+        SetPoint {
+            t_set_c: 24.0,
+            rh_set_pct: 60.0,
+        },
+        stop_rx,
+    ));
+    let outcome = run::run(&db.db, &template(), config).await.unwrap();
+    stop.send(true).unwrap();
+    controller.await.unwrap().unwrap();
+    outcome
+}
+
+#[tokio::test]
+async fn migrations_run_twice_and_writes_are_idempotent() {
+    for db in TestDb::all("idempotent").await {
+        // A second connection re-runs the migrations: nothing to do, no error.
+        bridge::Database::connect(&db.url).await.unwrap().close().await;
+        zone(&db, "a").await;
+        zone(&db, "a").await;
+        let rows = [state("a", 0, 25.0), state("a", 1, 24.5)];
+        bridge::write_states(&db.db, &rows, &[]).await.unwrap();
+        // A retried write, even with other values, neither duplicates nor changes a row.
+        bridge::write_states(&db.db, &[state("a", 1, 99.0)], &[])
+            .await
+            .unwrap();
+        bridge::write_setpoints(&db.db, &[setpoint("a", 0, 23.0, "first")])
+            .await
+            .unwrap();
+        bridge::write_setpoints(&db.db, &[setpoint("a", 0, 27.0, "second")])
+            .await
+            .unwrap();
+        let (zones, states, setpoints) = bridge::row_counts(&db.db).await.unwrap();
+        assert_eq!((zones, states, setpoints), (1, 2, 1), "{}", db.url);
+        let (history, sps) = bridge::zone_history(&db.db, "a", 10).await.unwrap();
+        assert_eq!(history[0].slot_idx, 1);
+        assert_eq!(history[0].t_in_c, 24.5, "the first write wins");
+        assert_eq!(history[1], state("a", 0, 25.0));
+        assert_eq!(sps[0].decided_by, "first");
+        // Slot 1 has no set-point yet: it is the controller's pending work.
+        let pending = bridge::pending_states(&db.db, 0, 100).await.unwrap();
+        assert_eq!(pending.iter().map(|s| s.slot_idx).collect::<Vec<_>>(), vec![1]);
+        db.drop_db().await;
+    }
+}
+
+#[tokio::test]
+async fn a_state_row_for_an_unknown_zone_is_rejected_and_nothing_else_is_lost() {
+    for db in TestDb::all("unknown_zone").await {
+        zone(&db, "a").await;
+        bridge::write_states(&db.db, &[state("a", 0, 25.0)], &[])
+            .await
+            .unwrap();
+        let err = bridge::write_states(&db.db, &[state("a", 1, 25.0), state("ghost", 1, 25.0)], &[]).await;
+        assert!(
+            err.is_err(),
+            "{}: a row for an unregistered zone must fail",
+            db.url
+        );
+        // The failed batch rolled back as a whole; the earlier row is intact.
+        let (_, states, _) = bridge::row_counts(&db.db).await.unwrap();
+        assert_eq!(states, 1, "{}", db.url);
+        db.drop_db().await;
+    }
+}
+
+#[tokio::test]
+async fn lockstep_run_gives_every_slot_of_every_zone_exactly_one_setpoint() {
+    for db in TestDb::all("lockstep").await {
+        let config = RunConfig {
+            zones: 3,
+            slots: 48,
+            ..RunConfig::default()
+        };
+        let outcome = run_with_echo(&db, &config).await;
+        assert_eq!((outcome.slots, outcome.held, outcome.resumed), (48, 0, false));
+        let (zones, states, setpoints) = bridge::row_counts(&db.db).await.unwrap();
+        // States for slots 0..=48 (the last one closes the run), set-points for 0..48 at least.
+        assert_eq!((zones, states), (3, 3 * 49), "{}", db.url);
+        assert!((3 * 48..=3 * 49).contains(&setpoints), "{}: {setpoints}", db.url);
+        for id in config.zone_ids() {
+            let (states, sps) = bridge::zone_history(&db.db, &id, 1000).await.unwrap();
+            let mut slots: Vec<i64> = sps.iter().map(|s| s.slot_idx).collect();
+            slots.sort_unstable();
+            slots.truncate(48);
+            assert_eq!(
+                slots,
+                (0..48).collect::<Vec<_>>(),
+                "{}: set-points of {id}",
+                db.url
+            );
+            assert!(sps.iter().all(|s| s.decided_by == "echo" && !s.is_fallback));
+            // The controller's 24 °C is what the zone reached.
+            let last = &states[0];
+            assert_eq!(last.slot_idx, 48);
+            assert!((last.t_in_c - 24.0).abs() < 0.01, "{last:?}");
+            assert!(states.iter().filter(|s| s.slot_idx > 0).all(|s| s.hvac_kwh > 0.0));
+        }
+        assert!(outcome.totals.hvac_kwh > 0.0);
+        db.drop_db().await;
+    }
+}
+
+#[tokio::test]
+async fn without_a_controller_the_simulator_holds_and_records_it() {
+    for db in TestDb::all("hold").await {
+        let config = RunConfig {
+            zones: 2,
+            slots: 3,
+            setpoint_timeout: Duration::from_millis(50),
+            ..RunConfig::default()
+        };
+        let outcome = run::run(&db.db, &template(), &config).await.unwrap();
+        assert_eq!(outcome.held, 6, "{}", db.url);
+        let (_, sps) = bridge::zone_history(&db.db, "zone-001", 10).await.unwrap();
+        assert_eq!(sps.len(), 3);
+        for sp in sps {
+            assert_eq!(sp.decided_by, SIMULATOR_HOLD);
+            assert!(sp.is_fallback);
+            assert_eq!(
+                (sp.t_set_c, sp.rh_set_pct),
+                (24.0, 60.0),
+                "the initial set-points are held"
+            );
+        }
+        db.drop_db().await;
+    }
+}
+
+#[tokio::test]
+async fn an_interrupted_run_resumes_where_it_stopped_and_matches_an_uninterrupted_one() {
+    for (reference, interrupted) in TestDb::all("resume_ref")
+        .await
+        .into_iter()
+        .zip(TestDb::all("resume").await)
+    {
+        let config = RunConfig {
+            zones: 2,
+            slots: 30,
+            ..RunConfig::default()
+        };
+        run_with_echo(&reference, &config).await;
+
+        // Kill the run part-way, as a crash would: the future is dropped mid-transaction.
+        let (stop, stop_rx) = watch::channel(false);
+        let controller = tokio::spawn(echo_controller(
+            interrupted.db.clone(),
+            SetPoint {
+                t_set_c: 24.0,
+                rh_set_pct: 60.0,
+            },
+            stop_rx,
+        ));
+        // Paced at 10 ms a slot, the 30 slots take 0.3 s: the cut at 0.1 s lands inside the run.
+        let paced = RunConfig {
+            speed: Some(180_000.0),
+            ..config.clone()
+        };
+        let env = template();
+        let cut = tokio::time::timeout(
+            Duration::from_millis(100),
+            run::run(&interrupted.db, &env, &paced),
+        )
+        .await;
+        stop.send(true).unwrap();
+        controller.await.unwrap().unwrap();
+        assert!(cut.is_err(), "the run was cut");
+        let outcome = run_with_echo(&interrupted, &config).await;
+        assert!(outcome.resumed, "{}", interrupted.url);
+        assert!(
+            outcome.first_slot > 0 && outcome.first_slot < 30,
+            "{}: resumed at {}",
+            interrupted.url,
+            outcome.first_slot
+        );
+
+        for id in config.zone_ids() {
+            let (a, _) = bridge::zone_history(&reference.db, &id, 1000).await.unwrap();
+            let (b, _) = bridge::zone_history(&interrupted.db, &id, 1000).await.unwrap();
+            assert_eq!(
+                a.len(),
+                b.len(),
+                "{}: no slot skipped or duplicated",
+                interrupted.url
+            );
+            for (x, y) in a.iter().zip(&b) {
+                assert_eq!(x.slot_idx, y.slot_idx);
+                assert_eq!(
+                    (x.t_in_c, x.rh_in_pct, x.hvac_kwh),
+                    (y.t_in_c, y.rh_in_pct, y.hvac_kwh),
+                    "slot {}",
+                    x.slot_idx
+                );
+            }
+        }
+        reference.drop_db().await;
+        interrupted.drop_db().await;
+    }
+}
+
+#[tokio::test]
+async fn an_unreachable_database_is_retried_not_fatal() {
+    // Nothing listens on port 1: connecting keeps retrying with backoff instead of failing.
+    let attempt = tokio::time::timeout(
+        Duration::from_millis(700),
+        run::connect_with_retry("mysql://root@127.0.0.1:1/test"),
+    )
+    .await;
+    assert!(attempt.is_err(), "still retrying after 0.7 s");
+    // A URL that can never work fails at once with a clear message.
+    let err = run::connect_with_retry("postgres://x@h/db")
+        .await
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("unsupported database URL"), "{err}");
+}
