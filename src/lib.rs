@@ -9,3 +9,6 @@ pub mod cli;
 pub mod comfort;
 
 pub use setpoint_sim as sim;
+pub mod api;
+pub mod config;
+pub mod service;

@@ -1,0 +1,104 @@
+//! The REST API (described in `openapi.yaml`). Each resource module returns its own router;
+//! [`app`] merges them with the shared layers: body limit, timeout, metrics, and bearer-token
+//! authentication on the routes that change anything. This is the only module that knows HTTP.
+
+pub mod error;
+pub mod health;
+pub mod policies;
+pub mod setpoint;
+pub mod zones;
+
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use axum::extract::{MatchedPath, Request, State};
+use axum::http::{Method, StatusCode};
+use axum::middleware::{self, Next};
+use axum::response::{IntoResponse, Response};
+use axum::Router;
+use tower_http::limit::RequestBodyLimitLayer;
+use tower_http::timeout::TimeoutLayer;
+
+use crate::service::metrics::{RequestLabels, RouteLabels};
+use crate::service::AppState;
+pub use error::ApiError;
+
+/// The whole API over `state`.
+pub fn app(state: Arc<AppState>) -> Router {
+    let protected = Router::new()
+        .merge(policies::protected_router())
+        .route_layer(middleware::from_fn_with_state(Arc::clone(&state), require_token));
+    Router::new()
+        .merge(setpoint::router())
+        .merge(policies::router())
+        .merge(zones::router())
+        .merge(health::router())
+        .merge(protected)
+        .fallback(not_found)
+        .layer(middleware::from_fn_with_state(Arc::clone(&state), record_metrics))
+        .layer(TimeoutLayer::with_status_code(
+            StatusCode::REQUEST_TIMEOUT,
+            Duration::from_millis(state.config.http.request_timeout_ms),
+        ))
+        .layer(RequestBodyLimitLayer::new(state.config.http.body_limit_bytes))
+        .with_state(state)
+}
+
+async fn not_found() -> ApiError {
+    ApiError::NotFound("no such route".into())
+}
+
+/// Rejects a request without the configured bearer token with 401.
+async fn require_token(State(state): State<Arc<AppState>>, request: Request, next: Next) -> Response {
+    let Some(token) = &state.config.api_token else {
+        return ApiError::Unauthorized(
+            "this endpoint needs an API token, and none is configured (set SETPOINT_API_TOKEN)",
+        )
+        .into_response();
+    };
+    let presented = request
+        .headers()
+        .get(axum::http::header::AUTHORIZATION)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.strip_prefix("Bearer "));
+    match presented {
+        Some(candidate) if token.matches(candidate) => next.run(request).await,
+        Some(_) => ApiError::Unauthorized("wrong bearer token").into_response(),
+        None => ApiError::Unauthorized("missing bearer token (Authorization: Bearer …)").into_response(),
+    }
+}
+
+/// Counts every request by route template, method and status, and records its latency.
+async fn record_metrics(State(state): State<Arc<AppState>>, request: Request, next: Next) -> Response {
+    let started = Instant::now();
+    let route = request
+        .extensions()
+        .get::<MatchedPath>()
+        .map_or_else(|| "unmatched".to_owned(), |p| p.as_str().to_owned());
+    let method = request.method().clone();
+    let response = next.run(request).await;
+    let method = if method == Method::GET
+        || method == Method::POST
+        || method == Method::PUT
+        || method == Method::DELETE
+    {
+        method.as_str().to_owned()
+    } else {
+        "other".to_owned()
+    };
+    state
+        .metrics
+        .latency
+        .get_or_create(&RouteLabels { route: route.clone() })
+        .observe(started.elapsed().as_secs_f64());
+    state
+        .metrics
+        .requests
+        .get_or_create(&RequestLabels {
+            route,
+            method,
+            status: response.status().as_u16(),
+        })
+        .inc();
+    response
+}

@@ -1,0 +1,96 @@
+//! `GET /policies` and `PUT /policies/active`: the policies the service can run, and swapping the
+//! active one without dropping a request.
+
+use std::sync::Arc;
+
+use axum::extract::State;
+use axum::routing::{get, put};
+use axum::{Json, Router};
+use serde::{Deserialize, Serialize};
+
+use super::error::{ApiError, ValidJson};
+use crate::service::policy::{self, FixedPolicy, PolicyInfo};
+use crate::service::AppState;
+
+/// The policies.
+#[derive(Debug, Serialize)]
+pub struct PolicyList {
+    /// The active policy.
+    pub active: PolicyInfo,
+    /// Every policy that can be activated by name.
+    pub available: Vec<AvailablePolicy>,
+}
+
+/// A policy that can be activated.
+#[derive(Debug, Serialize)]
+pub struct AvailablePolicy {
+    /// The name to pass to `PUT /policies/active`.
+    pub name: String,
+    /// Kind of agent.
+    pub kind: String,
+    /// Where it is stored (absent for the built-in rule).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub path: Option<String>,
+}
+
+/// Which policy to activate.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActivateRequest {
+    /// A name from `GET /policies` (`fixed` for the built-in rule).
+    pub name: String,
+}
+
+/// The open routes of this resource.
+pub fn router() -> Router<Arc<AppState>> {
+    Router::new().route("/policies", get(list))
+}
+
+/// The routes that need the bearer token.
+pub fn protected_router() -> Router<Arc<AppState>> {
+    Router::new().route("/policies/active", put(activate))
+}
+
+async fn list(State(state): State<Arc<AppState>>) -> Json<PolicyList> {
+    let mut available = vec![AvailablePolicy {
+        name: "fixed".into(),
+        kind: "fixed".into(),
+        path: None,
+    }];
+    for found in policy::discover(&state.config.policy_dirs) {
+        available.push(AvailablePolicy {
+            name: found.name,
+            kind: found.kind,
+            path: Some(found.dir.display().to_string()),
+        });
+    }
+    Json(PolicyList {
+        active: state.policy.get().info().clone(),
+        available,
+    })
+}
+
+async fn activate(
+    State(state): State<Arc<AppState>>,
+    ValidJson(request): ValidJson<ActivateRequest>,
+) -> Result<Json<PolicyInfo>, ApiError> {
+    let new: Box<dyn policy::Policy> = if request.name == "fixed" {
+        Box::new(FixedPolicy::new(state.config.control.fixed_rule))
+    } else {
+        let found = policy::discover(&state.config.policy_dirs)
+            .into_iter()
+            .find(|p| p.name == request.name)
+            .ok_or_else(|| {
+                ApiError::NotFound(format!("no policy named {:?}; see GET /policies", request.name))
+            })?;
+        let dir = found.dir.clone();
+        tokio::task::spawn_blocking(move || policy::load_trained(&dir))
+            .await
+            .map_err(|e| ApiError::Internal(e.into()))?
+            .map_err(|e| ApiError::Conflict(format!("policy {:?} cannot be loaded: {e:#}", request.name)))?
+    };
+    let info = new.info().clone();
+    let old = state.policy.swap(new);
+    tracing::info!(from = %old.info().label(), to = %info.label(), "active policy swapped");
+    Ok(Json(info))
+}

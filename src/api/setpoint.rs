@@ -1,0 +1,185 @@
+//! `POST /setpoint` and `POST /setpoint/batch`: the active policy's set-points for a zone's state.
+
+use std::sync::Arc;
+
+use axum::extract::State;
+use axum::routing::post;
+use axum::{Json, Router};
+use serde::{Deserialize, Serialize};
+
+use super::error::{check_range, ApiError, ValidJson};
+use crate::service::policy::{constrain, PolicyInput};
+use crate::service::AppState;
+
+/// The state of one zone.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SetpointRequest {
+    /// Indoor air temperature, °C.
+    pub t_in: f64,
+    /// Indoor relative humidity, %.
+    pub rh_in: f64,
+    /// Outdoor temperature, °C.
+    pub t_out: f64,
+    /// Outdoor relative humidity, %.
+    pub rh_out: f64,
+    /// Local hour of day (for policies that use it).
+    pub hour_of_day: Option<f64>,
+    /// People present (for policies that use it).
+    pub occupants: Option<f64>,
+    /// The zone, to apply the per-slot change limit against its previous answer.
+    pub zone: Option<String>,
+}
+
+/// Many zones in one request.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BatchRequest {
+    /// One state per zone.
+    pub requests: Vec<SetpointRequest>,
+}
+
+/// The policy that answered.
+#[derive(Debug, Clone, Serialize)]
+pub struct PolicyRef {
+    /// Its name.
+    pub name: String,
+    /// Its version.
+    pub version: String,
+}
+
+/// Set-points for one zone.
+#[derive(Debug, Clone, Serialize)]
+pub struct SetpointResponse {
+    /// Temperature set-point, °C.
+    pub t_set: f64,
+    /// Relative-humidity set-point, %.
+    pub rh_set: f64,
+    /// Predicted thermal sensation at the zone's current conditions (−3..+3).
+    pub comfort: f64,
+    /// The comfort model that predicted it.
+    pub comfort_model: String,
+    /// The policy that decided.
+    pub policy: PolicyRef,
+    /// The zone, when the request named one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub zone: Option<String>,
+}
+
+/// Answers for many zones, in request order.
+#[derive(Debug, Clone, Serialize)]
+pub struct BatchResponse {
+    /// One answer per request.
+    pub results: Vec<SetpointResponse>,
+}
+
+/// The routes of this resource.
+pub fn router() -> Router<Arc<AppState>> {
+    Router::new()
+        .route("/setpoint", post(single))
+        .route("/setpoint/batch", post(batch))
+}
+
+async fn single(
+    State(state): State<Arc<AppState>>,
+    ValidJson(request): ValidJson<SetpointRequest>,
+) -> Result<Json<SetpointResponse>, ApiError> {
+    let input = parse(&request, "")?;
+    let mut answers = answer(&state, &[input], std::slice::from_ref(&request))?;
+    Ok(Json(answers.pop().expect("one answer per request")))
+}
+
+async fn batch(
+    State(state): State<Arc<AppState>>,
+    ValidJson(batch): ValidJson<BatchRequest>,
+) -> Result<Json<BatchResponse>, ApiError> {
+    let max = state.config.http.max_batch;
+    if batch.requests.is_empty() || batch.requests.len() > max {
+        return Err(ApiError::invalid(
+            "requests",
+            format!("needs 1 to {max} zones, got {}", batch.requests.len()),
+        ));
+    }
+    let inputs = batch
+        .requests
+        .iter()
+        .enumerate()
+        .map(|(i, r)| parse(r, &format!("requests[{i}].")))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(Json(BatchResponse {
+        results: answer(&state, &inputs, &batch.requests)?,
+    }))
+}
+
+/// Checks every field and builds the policy's input.
+fn parse(r: &SetpointRequest, prefix: &str) -> Result<PolicyInput, ApiError> {
+    let f = |name: &str| format!("{prefix}{name}");
+    if let Some(zone) = &r.zone {
+        if zone.is_empty() || zone.len() > 64 {
+            return Err(ApiError::invalid(f("zone"), "must be 1 to 64 characters"));
+        }
+    }
+    Ok(PolicyInput {
+        t_in_c: check_range(&f("t_in"), r.t_in, -10.0, 60.0, "°C")?,
+        rh_in_pct: check_range(&f("rh_in"), r.rh_in, 0.0, 100.0, "%")?,
+        t_out_c: check_range(&f("t_out"), r.t_out, -60.0, 60.0, "°C")?,
+        rh_out_pct: check_range(&f("rh_out"), r.rh_out, 0.0, 100.0, "%")?,
+        hour_of_day: r
+            .hour_of_day
+            .map(|h| check_range(&f("hour_of_day"), h, 0.0, 24.0, "h"))
+            .transpose()?,
+        occupants: r
+            .occupants
+            .map(|n| check_range(&f("occupants"), n, 0.0, 100_000.0, "people"))
+            .transpose()?,
+    })
+}
+
+fn answer(
+    state: &AppState,
+    inputs: &[PolicyInput],
+    requests: &[SetpointRequest],
+) -> Result<Vec<SetpointResponse>, ApiError> {
+    let policy = state.policy.get();
+    let info = policy.info();
+    let control = &state.config.control;
+    let (decided, fallback) = match policy.decide(inputs) {
+        Ok(sps) if sps.len() == inputs.len() => (sps, false),
+        Ok(_) | Err(_) => (vec![control.fallback; inputs.len()], true),
+    };
+    state
+        .metrics
+        .decided("api", fallback.then_some("inference"), inputs.len() as u64);
+    let mut last = state
+        .last_api_setpoints
+        .lock()
+        .expect("the lock is never poisoned");
+    Ok(inputs
+        .iter()
+        .zip(decided)
+        .zip(requests)
+        .map(|((input, sp), request)| {
+            let previous = request.zone.as_ref().and_then(|z| last.get(z).copied());
+            let sp = constrain(sp, previous, control);
+            if let Some(zone) = &request.zone {
+                last.insert(zone.clone(), sp);
+            }
+            let comfort = state.comfort.sensation(input.t_in_c, input.rh_in_pct, None);
+            SetpointResponse {
+                t_set: sp.t_set_c,
+                rh_set: sp.rh_set_pct,
+                comfort,
+                comfort_model: state.comfort.name().to_owned(),
+                policy: PolicyRef {
+                    name: if fallback {
+                        "fallback".into()
+                    } else {
+                        info.name.clone()
+                    },
+                    version: info.version.clone(),
+                },
+                zone: request.zone.clone(),
+            }
+        })
+        .collect())
+}

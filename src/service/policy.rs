@@ -1,0 +1,279 @@
+//! Control policies as the service uses them: a batched, thread-safe decision from the bridge's
+//! state features to set-points, swappable while requests are in flight.
+
+use std::sync::Arc;
+
+use arc_swap::ArcSwap;
+use serde::{Deserialize, Serialize};
+
+use crate::sim::SetPoint;
+
+/// What a policy sees of one zone at the start of a slot.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PolicyInput {
+    /// Indoor air temperature, °C.
+    pub t_in_c: f64,
+    /// Indoor relative humidity, %.
+    pub rh_in_pct: f64,
+    /// Outdoor temperature, °C.
+    pub t_out_c: f64,
+    /// Outdoor relative humidity, %.
+    pub rh_out_pct: f64,
+    /// Local hour of day, 0..24, for policies that use it.
+    pub hour_of_day: Option<f64>,
+    /// People present, for policies that use it.
+    pub occupants: Option<f64>,
+}
+
+/// How a policy is named in answers, rows and `GET /policies`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct PolicyInfo {
+    /// Name (`fixed`, or the trained policy's directory name).
+    pub name: String,
+    /// Version (the trained policy's checksum or training time; the rule's set-points).
+    pub version: String,
+    /// Kind of agent (`fixed`, `ddpg`, `dqn`, `qlearning`, `sarsa`).
+    pub kind: String,
+    /// Optional features the policy needs beyond the four of the paper.
+    pub features: Vec<String>,
+}
+
+impl PolicyInfo {
+    /// `name@version`, as written to `setpoint.decided_by`.
+    pub fn label(&self) -> String {
+        format!("{}@{}", self.name, self.version)
+    }
+}
+
+/// Why a policy could not decide.
+#[derive(Debug, thiserror::Error)]
+pub enum PolicyError {
+    /// The input lacks a feature the policy needs.
+    #[error("policy {policy} needs the feature {feature}")]
+    MissingFeature {
+        /// The policy.
+        policy: String,
+        /// The feature.
+        feature: &'static str,
+    },
+    /// The model failed or produced a non-finite value.
+    #[error("policy {policy} failed: {reason}")]
+    Inference {
+        /// The policy.
+        policy: String,
+        /// What happened.
+        reason: String,
+    },
+}
+
+/// A control policy the service can run.
+pub trait Policy: Send + Sync {
+    /// Its name and version.
+    fn info(&self) -> &PolicyInfo;
+
+    /// Set-points for each input, in order.
+    fn decide(&self, inputs: &[PolicyInput]) -> Result<Vec<SetPoint>, PolicyError>;
+}
+
+/// The fixed rule: the same set-points whatever the state (24 °C / 60 % by default).
+#[derive(Debug, Clone)]
+pub struct FixedPolicy {
+    setpoint: SetPoint,
+    info: PolicyInfo,
+}
+
+impl FixedPolicy {
+    /// The rule with these set-points.
+    pub fn new(setpoint: SetPoint) -> Self {
+        let info = PolicyInfo {
+            name: "fixed".into(),
+            version: format!("{}C-{}pct", setpoint.t_set_c, setpoint.rh_set_pct),
+            kind: "fixed".into(),
+            features: Vec::new(),
+        };
+        Self { setpoint, info }
+    }
+}
+
+impl Policy for FixedPolicy {
+    fn info(&self) -> &PolicyInfo {
+        &self.info
+    }
+
+    fn decide(&self, inputs: &[PolicyInput]) -> Result<Vec<SetPoint>, PolicyError> {
+        Ok(vec![self.setpoint; inputs.len()])
+    }
+}
+
+/// The active policy, replaced atomically: a request that started with the old one finishes with
+/// it, the next one gets the new one.
+pub struct ActivePolicy {
+    current: ArcSwap<Box<dyn Policy>>,
+}
+
+impl ActivePolicy {
+    /// Starts with `policy`.
+    pub fn new(policy: Box<dyn Policy>) -> Self {
+        Self {
+            current: ArcSwap::from_pointee(policy),
+        }
+    }
+
+    /// The policy now active.
+    pub fn get(&self) -> Arc<Box<dyn Policy>> {
+        self.current.load_full()
+    }
+
+    /// Activates `policy`, returning the one it replaced.
+    pub fn swap(&self, policy: Box<dyn Policy>) -> Arc<Box<dyn Policy>> {
+        self.current.swap(Arc::new(policy))
+    }
+}
+
+/// Clamps set-points to the configured bounds and, when `previous` is known, to the largest
+/// change per slot.
+pub fn constrain(
+    sp: SetPoint,
+    previous: Option<SetPoint>,
+    control: &crate::config::ControlConfig,
+) -> SetPoint {
+    let (t_lo, t_hi) = control.t_set_range_c;
+    let (h_lo, h_hi) = control.rh_set_range_pct;
+    let mut t = if sp.t_set_c.is_finite() {
+        sp.t_set_c.clamp(t_lo, t_hi)
+    } else {
+        control.fallback.t_set_c
+    };
+    let mut h = if sp.rh_set_pct.is_finite() {
+        sp.rh_set_pct.clamp(h_lo, h_hi)
+    } else {
+        control.fallback.rh_set_pct
+    };
+    if let Some(prev) = previous {
+        if let Some(dt) = control.max_t_change_per_slot_k {
+            t = t.clamp(prev.t_set_c - dt, prev.t_set_c + dt);
+        }
+        if let Some(dh) = control.max_rh_change_per_slot_pct {
+            h = h.clamp(prev.rh_set_pct - dh, prev.rh_set_pct + dh);
+        }
+    }
+    SetPoint {
+        t_set_c: t,
+        rh_set_pct: h,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::ControlConfig;
+
+    #[test]
+    fn constrain_clamps_to_bounds_and_rate() {
+        let mut control = ControlConfig::default();
+        let sp = constrain(
+            SetPoint {
+                t_set_c: 40.0,
+                rh_set_pct: 10.0,
+            },
+            None,
+            &control,
+        );
+        assert_eq!((sp.t_set_c, sp.rh_set_pct), (30.0, 40.0));
+        control.max_t_change_per_slot_k = Some(1.0);
+        control.max_rh_change_per_slot_pct = Some(5.0);
+        let prev = SetPoint {
+            t_set_c: 24.0,
+            rh_set_pct: 60.0,
+        };
+        let sp = constrain(
+            SetPoint {
+                t_set_c: 28.0,
+                rh_set_pct: 45.0,
+            },
+            Some(prev),
+            &control,
+        );
+        assert_eq!((sp.t_set_c, sp.rh_set_pct), (25.0, 55.0));
+        let nan = constrain(
+            SetPoint {
+                t_set_c: f64::NAN,
+                rh_set_pct: 60.0,
+            },
+            None,
+            &control,
+        );
+        assert_eq!(nan.t_set_c, control.fallback.t_set_c);
+    }
+
+    #[test]
+    fn swapping_keeps_the_old_policy_alive_for_its_holders() {
+        let active = ActivePolicy::new(Box::new(FixedPolicy::new(SetPoint {
+            t_set_c: 24.0,
+            rh_set_pct: 60.0,
+        })));
+        let held = active.get();
+        active.swap(Box::new(FixedPolicy::new(SetPoint {
+            t_set_c: 26.0,
+            rh_set_pct: 65.0,
+        })));
+        let input = PolicyInput {
+            t_in_c: 25.0,
+            rh_in_pct: 60.0,
+            t_out_c: 30.0,
+            rh_out_pct: 80.0,
+            hour_of_day: None,
+            occupants: None,
+        };
+        assert_eq!(held.decide(&[input]).unwrap()[0].t_set_c, 24.0);
+        assert_eq!(active.get().decide(&[input]).unwrap()[0].t_set_c, 26.0);
+    }
+}
+
+/// A trained policy found on disk.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FoundPolicy {
+    /// Its directory name.
+    pub name: String,
+    /// Kind of agent.
+    pub kind: String,
+    /// Its directory.
+    pub dir: std::path::PathBuf,
+}
+
+/// Trained policies in `dirs`: each directory (or sub-directory) that holds a policy checkpoint.
+pub fn discover(dirs: &[std::path::PathBuf]) -> Vec<FoundPolicy> {
+    let mut found = Vec::new();
+    for dir in dirs {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            continue;
+        };
+        let mut candidates: Vec<std::path::PathBuf> = std::iter::once(dir.clone())
+            .chain(entries.flatten().map(|e| e.path()))
+            .collect();
+        candidates.sort();
+        for candidate in candidates {
+            if let Some(kind) = trained_kind(&candidate) {
+                let name = candidate
+                    .file_name()
+                    .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+                found.push(FoundPolicy {
+                    name,
+                    kind,
+                    dir: candidate,
+                });
+            }
+        }
+    }
+    found
+}
+
+/// The kind of trained policy a directory holds, if any.
+fn trained_kind(_dir: &std::path::Path) -> Option<String> {
+    None
+}
+
+/// Loads the trained policy stored in `dir`.
+pub fn load_trained(dir: &std::path::Path) -> anyhow::Result<Box<dyn Policy>> {
+    anyhow::bail!("{} holds no trained policy this build can load", dir.display())
+}
