@@ -355,7 +355,9 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("setpoint.toml");
         std::fs::write(&path, "listn = \"0.0.0.0:1\"\n").unwrap();
-        let err = ServiceConfig::load(Some(&path), ()).unwrap_err().to_string();
+        let err = ServiceConfig::load(Some(&path), std::collections::BTreeMap::<String, String>::new())
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("listn"), "{err}");
     }
 
