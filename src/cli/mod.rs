@@ -2,6 +2,9 @@
 
 use clap::{Parser, Subcommand};
 
+pub mod comfort;
+pub mod data;
+
 /// Energy-efficient thermal-comfort control for buildings with deep reinforcement learning.
 #[derive(Debug, Parser)]
 #[command(name = "setpoint", version, about)]
@@ -16,6 +19,23 @@ pub struct Cli {
 pub enum Command {
     /// Print the version and the build's capabilities.
     Version,
+    /// Thermal comfort: PMV, and the comfort network's training, evaluation and prediction.
+    Comfort(comfort::ComfortArgs),
+    /// Data sets: download the public comfort database.
+    Data(data::DataArgs),
+}
+
+/// Whether an error, anywhere in its chain of causes, is input that failed validation; the
+/// binary exits with status 2 for those, as clap does for bad usage.
+pub fn is_invalid_input(error: &anyhow::Error) -> bool {
+    error.chain().any(|cause| {
+        cause
+            .downcast_ref::<crate::comfort::pmv::PmvError>()
+            .is_some_and(crate::comfort::pmv::PmvError::is_invalid_input)
+            || cause
+                .downcast_ref::<crate::comfort::InvalidInput>()
+                .is_some()
+    })
 }
 
 impl Cli {
@@ -26,6 +46,8 @@ impl Cli {
                 println!("setpoint {}", env!("CARGO_PKG_VERSION"));
                 Ok(())
             }
+            Command::Comfort(args) => args.run(),
+            Command::Data(args) => args.run(),
         }
     }
 }

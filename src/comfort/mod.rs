@@ -1,5 +1,34 @@
 //! Thermal comfort: the models that map indoor conditions to a thermal sensation on the ASHRAE
 //! seven-point scale (−3 cold … +3 hot), which the controller's reward penalizes beyond a threshold.
+//!
+//! [`pmv`] is Fanger's model as ISO 7730:2005 states it; [`dataset`] loads the ASHRAE Global
+//! Thermal Comfort Database II the data-driven models learn from; [`bayes_net`] is the
+//! Bayesian-regularized network the controller uses; [`control`] evaluates a model at a zone's
+//! state for the controller's reward.
+
+pub mod baselines;
+pub mod bayes_net;
+pub mod control;
+pub mod dataset;
+pub mod evaluate;
+pub mod plots;
+pub mod pmv;
+
+pub use bayes_net::BayesNet;
+pub use control::{ControlComfort, ControlComfortConfig};
+pub use dataset::data_dir;
+pub use pmv::Pmv;
+
+/// A value given to a comfort computation that it cannot accept; the command line exits with
+/// status 2 on it.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("invalid {input}: {reason}")]
+pub struct InvalidInput {
+    /// The input's name.
+    pub input: String,
+    /// What is wrong with it.
+    pub reason: String,
+}
 
 /// The six inputs every comfort model takes, in the units of the ASHRAE Global Thermal Comfort
 /// Database II.

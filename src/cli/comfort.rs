@@ -1,0 +1,409 @@
+//! `setpoint comfort`: PMV, and the comfort network's training, evaluation and prediction.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::{Args, Subcommand, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::comfort::baselines::BaselineConfig;
+use crate::comfort::bayes_net::{
+    features, Activation, BayesNetConfig, CurvePoint, Provenance, TrainingData,
+};
+use crate::comfort::dataset::{self, Dataset, SplitKind};
+use crate::comfort::evaluate::{evaluate_model, evaluate_split, Evaluation};
+use crate::comfort::pmv::{pmv_ppd, RangePolicy};
+use crate::comfort::{BayesNet, ComfortInputs, ComfortModel, ControlComfortConfig, InvalidInput};
+
+/// Arguments of `setpoint comfort`.
+#[derive(Debug, Args)]
+pub struct ComfortArgs {
+    /// What to compute.
+    #[command(subcommand)]
+    pub command: ComfortCommand,
+}
+
+/// Subcommands of `setpoint comfort`.
+#[derive(Debug, Subcommand)]
+pub enum ComfortCommand {
+    /// Compute ISO 7730:2005 PMV and PPD.
+    Pmv(PmvArgs),
+    /// Train the comfort network on every row of a data file and save it.
+    Train(TrainArgs),
+    /// Compare the network with the baselines and PMV on a split, or score a saved network.
+    Evaluate(EvaluateArgs),
+    /// Predict the thermal sensation with a saved network.
+    Predict(PredictArgs),
+}
+
+/// The network's settings on the command line.
+#[derive(Debug, Args)]
+pub struct NetworkArgs {
+    /// Hidden layer sizes, comma separated.
+    #[arg(long, value_delimiter = ',', default_value = "10,10")]
+    pub hidden: Vec<usize>,
+    /// Transfer function of the hidden layers.
+    #[arg(long, value_enum, default_value_t = ActivationArg::Tansig)]
+    pub activation: ActivationArg,
+    /// Add ISO 7730 PMV, computed from the six inputs, as a seventh input.
+    #[arg(long)]
+    pub pmv_input: bool,
+    /// Upper bound on Levenberg-Marquardt iterations.
+    #[arg(long, default_value_t = BayesNetConfig::default().max_iterations)]
+    pub max_iterations: usize,
+}
+
+/// The hidden layers' transfer function.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum ActivationArg {
+    /// Hyperbolic tangent.
+    Tansig,
+    /// Logistic function.
+    Logistic,
+}
+
+impl NetworkArgs {
+    fn config(&self, seed: u64) -> BayesNetConfig {
+        BayesNetConfig {
+            hidden_sizes: self.hidden.clone(),
+            activation: match self.activation {
+                ActivationArg::Tansig => Activation::Tansig,
+                ActivationArg::Logistic => Activation::Logistic,
+            },
+            pmv_input: self.pmv_input,
+            max_iterations: self.max_iterations,
+            seed,
+            ..BayesNetConfig::default()
+        }
+    }
+}
+
+/// Arguments of `setpoint comfort train`.
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// Measurement table (CSV, plain or gzipped).
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Seed of the weight initialisation.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Where to write the model file.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Network settings.
+    #[command(flatten)]
+    pub network: NetworkArgs,
+}
+
+/// How `evaluate` splits the rows.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum SplitArg {
+    /// 80/20 random split of the rows.
+    Random,
+    /// 20 % of the buildings held out.
+    Building,
+}
+
+/// Arguments of `setpoint comfort evaluate`.
+#[derive(Debug, Args)]
+pub struct EvaluateArgs {
+    /// Measurement table (CSV, plain or gzipped).
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Score this saved network (and PMV) on every row instead of training on a split.
+    #[arg(long, conflicts_with = "split")]
+    pub model: Option<PathBuf>,
+    /// How to split the rows into training and test sets.
+    #[arg(long, value_enum)]
+    pub split: Option<SplitArg>,
+    /// Seed of the split, the network and the baselines.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Print the report as JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the figures (PNG) into this directory.
+    #[arg(long)]
+    pub plots: Option<PathBuf>,
+    /// Training rows SVR is fitted on (a seeded subset).
+    #[arg(long, default_value_t = BaselineConfig::default().svr_max_train_rows)]
+    pub svr_rows: usize,
+    /// Training rows the Gaussian process is fitted on (a seeded subset).
+    #[arg(long, default_value_t = BaselineConfig::default().gpr_max_train_rows)]
+    pub gpr_rows: usize,
+    /// Trees in the random forest.
+    #[arg(long, default_value_t = BaselineConfig::default().forest_n_trees)]
+    pub forest_trees: usize,
+    /// Network settings.
+    #[command(flatten)]
+    pub network: NetworkArgs,
+}
+
+/// Arguments of `setpoint comfort predict`. Inputs left out take the controller's defaults.
+#[derive(Debug, Args)]
+pub struct PredictArgs {
+    /// The model file.
+    #[arg(long)]
+    pub model: PathBuf,
+    /// Air temperature, °C.
+    #[arg(long, allow_negative_numbers = true)]
+    pub ta: f64,
+    /// Relative humidity, %.
+    #[arg(long)]
+    pub rh: f64,
+    /// Mean radiant temperature, °C; the air temperature when left out.
+    #[arg(long, allow_negative_numbers = true)]
+    pub tr: Option<f64>,
+    /// Relative air speed, m/s.
+    #[arg(long, default_value_t = ControlComfortConfig::default().vel_m_s)]
+    pub vel: f64,
+    /// Metabolic rate, met.
+    #[arg(long, default_value_t = ControlComfortConfig::default().met)]
+    pub met: f64,
+    /// Clothing insulation, clo.
+    #[arg(long, default_value_t = ControlComfortConfig::default().clo)]
+    pub clo: f64,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Arguments of `setpoint comfort pmv`.
+#[derive(Debug, Args)]
+pub struct PmvArgs {
+    /// Air temperature, °C.
+    #[arg(long, allow_negative_numbers = true)]
+    pub ta: f64,
+    /// Mean radiant temperature, °C.
+    #[arg(long, allow_negative_numbers = true)]
+    pub tr: f64,
+    /// Relative humidity, %.
+    #[arg(long)]
+    pub rh: f64,
+    /// Relative air speed, m/s.
+    #[arg(long)]
+    pub vel: f64,
+    /// Metabolic rate, met.
+    #[arg(long)]
+    pub met: f64,
+    /// Clothing insulation, clo.
+    #[arg(long)]
+    pub clo: f64,
+    /// Compute even when an input lies outside the ISO 7730:2005 ranges.
+    #[arg(long)]
+    pub allow_out_of_range: bool,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl ComfortArgs {
+    /// Runs the subcommand.
+    pub fn run(self) -> anyhow::Result<()> {
+        match self.command {
+            ComfortCommand::Pmv(args) => run_pmv(&args),
+            ComfortCommand::Train(args) => run_train(&args),
+            ComfortCommand::Evaluate(args) => run_evaluate(&args),
+            ComfortCommand::Predict(args) => run_predict(&args),
+        }
+    }
+}
+
+fn run_pmv(args: &PmvArgs) -> anyhow::Result<()> {
+    let inputs = ComfortInputs {
+        ta_c: args.ta,
+        tr_c: args.tr,
+        rh_pct: args.rh,
+        vel_m_s: args.vel,
+        met: args.met,
+        clo: args.clo,
+    };
+    let policy = if args.allow_out_of_range {
+        RangePolicy::AllowOutOfRange
+    } else {
+        RangePolicy::Enforce
+    };
+    let result = pmv_ppd(&inputs, policy).context("while computing PMV")?;
+    if args.json {
+        println!("{}", serde_json::to_string(&result)?);
+    } else {
+        println!("PMV {:.2}  PPD {:.1} %", result.pmv, result.ppd);
+    }
+    Ok(())
+}
+
+fn load_data(path: &std::path::Path) -> anyhow::Result<Dataset> {
+    let data = dataset::load(path).with_context(|| format!("while loading {}", path.display()))?;
+    eprintln!(
+        "{}: {} rows kept of {} ({} skipped for a missing value)",
+        path.display(),
+        data.records.len(),
+        data.n_rows_read,
+        data.n_rows_skipped_missing
+    );
+    Ok(data)
+}
+
+/// A progress bar over the Levenberg-Marquardt iterations; hidden when stderr is not a terminal.
+fn progress(max_iterations: usize) -> ProgressBar {
+    let bar = ProgressBar::new(max_iterations as u64);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:30}] {pos}/{len} LM iterations {msg}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    bar
+}
+
+fn update(bar: &ProgressBar, point: &CurvePoint) {
+    bar.set_position(point.iteration as u64);
+    bar.set_message(format!("mse {:.4} γ {:.1}", point.train_mse, point.gamma));
+}
+
+fn run_train(args: &TrainArgs) -> anyhow::Result<()> {
+    let data = load_data(&args.data)?;
+    let config = args.network.config(args.seed);
+    let (rows, targets): (Vec<Vec<f64>>, Vec<f64>) = data
+        .records
+        .iter()
+        .map(|record| (features(&record.inputs, config.pmv_input), record.sensation))
+        .unzip();
+    let provenance = Provenance {
+        data_file: args
+            .data
+            .file_name()
+            .map(|name| name.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        data_sha256: data.file_sha256.clone(),
+        command: std::env::args().skip(1).collect::<Vec<_>>().join(" "),
+    };
+    let bar = progress(config.max_iterations);
+    let net = BayesNet::train(
+        &config,
+        &TrainingData {
+            rows: &rows,
+            targets: &targets,
+            monitor: None,
+        },
+        provenance,
+        &mut |point| update(&bar, point),
+    )
+    .context("while training the comfort network")?;
+    bar.finish_and_clear();
+    net.save(&args.out)
+        .with_context(|| format!("while saving {}", args.out.display()))?;
+    let t = &net.training;
+    eprintln!(
+        "trained on {} rows in {:.1} s ({} iterations, stopped: {:?}): train MSE {:.4}, γ {:.2} of {} weights, α {:.4e}, β {:.4}",
+        t.n_train, t.duration_s, t.iterations, t.stop_reason, t.train_mse, t.gamma, t.n_weights, t.alpha, t.beta
+    );
+    println!("{}", args.out.display());
+    Ok(())
+}
+
+fn run_evaluate(args: &EvaluateArgs) -> anyhow::Result<()> {
+    let data = load_data(&args.data)?;
+    let evaluation: Evaluation = match &args.model {
+        Some(path) => {
+            let net = BayesNet::load(path)
+                .with_context(|| format!("while loading {}", path.display()))?;
+            evaluate_model(net, &data)
+        }
+        None => {
+            let kind = match args.split.unwrap_or(SplitArg::Random) {
+                SplitArg::Random => SplitKind::Random,
+                SplitArg::Building => SplitKind::Building,
+            };
+            let config = args.network.config(args.seed);
+            let baselines = BaselineConfig {
+                svr_max_train_rows: args.svr_rows,
+                gpr_max_train_rows: args.gpr_rows,
+                forest_n_trees: args.forest_trees,
+                seed: args.seed,
+                ..BaselineConfig::default()
+            };
+            let bar = progress(config.max_iterations);
+            let evaluation =
+                evaluate_split(&data, kind, args.seed, &config, &baselines, &mut |point| {
+                    update(&bar, point)
+                })
+                .context("while evaluating")?;
+            bar.finish_and_clear();
+            evaluation
+        }
+    };
+    if let Some(dir) = &args.plots {
+        let written = crate::comfort::plots::write_plots(&evaluation, dir)
+            .with_context(|| format!("while drawing the figures into {}", dir.display()))?;
+        for path in written {
+            eprintln!("wrote {}", path.display());
+        }
+    }
+    let report = &evaluation.report;
+    if args.json {
+        println!("{}", serde_json::to_string(report)?);
+    } else {
+        println!(
+            "split {}: {} training rows, {} test rows",
+            report.split, report.n_train, report.n_test
+        );
+        println!(
+            "{:<14}{:>8}{:>8}{:>8}{:>10}{:>10}",
+            "method", "mse", "mae", "r2", "accuracy", "seconds"
+        );
+        for m in &report.methods {
+            println!(
+                "{:<14}{:>8.4}{:>8.4}{:>8.4}{:>10.4}{:>10.1}",
+                m.method, m.mse, m.mae, m.r2, m.accuracy, m.seconds
+            );
+        }
+        let n = &report.network;
+        println!(
+            "network {:?}: γ {:.2} of {} weights, α {:.4e}, β {:.4}, {} iterations, {:.1} s",
+            n.layer_sizes, n.gamma, n.n_weights, n.alpha, n.beta, n.iterations, n.train_seconds
+        );
+    }
+    Ok(())
+}
+
+fn run_predict(args: &PredictArgs) -> anyhow::Result<()> {
+    let inputs = ComfortInputs {
+        ta_c: args.ta,
+        tr_c: args.tr.unwrap_or(args.ta),
+        rh_pct: args.rh,
+        vel_m_s: args.vel,
+        met: args.met,
+        clo: args.clo,
+    };
+    let named = [
+        ("ta", inputs.ta_c),
+        ("tr", inputs.tr_c),
+        ("rh", inputs.rh_pct),
+        ("vel", inputs.vel_m_s),
+        ("met", inputs.met),
+        ("clo", inputs.clo),
+    ];
+    for (input, value) in named {
+        if !value.is_finite() {
+            return Err(InvalidInput {
+                input: input.to_owned(),
+                reason: format!("{value} is not a finite number"),
+            }
+            .into());
+        }
+    }
+    let net = BayesNet::load(&args.model)
+        .with_context(|| format!("while loading {}", args.model.display()))?;
+    let sensation = net.sensation(&inputs);
+    if args.json {
+        println!(
+            "{}",
+            serde_json::json!({ "model": net.name(), "sensation": sensation, "inputs": inputs })
+        );
+    } else {
+        println!("predicted thermal sensation {sensation:.2}");
+    }
+    Ok(())
+}

@@ -1,0 +1,389 @@
+//! Loading the ASHRAE Global Thermal Comfort Database II measurement table (plain or gzipped CSV)
+//! into labelled comfort records, and the random and building-grouped train/test splits.
+
+use std::collections::{BTreeSet, HashMap};
+use std::io::Read;
+use std::path::{Path, PathBuf};
+
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use sha2::{Digest, Sha256};
+
+use super::ComfortInputs;
+
+/// The input columns a record needs, in the order of [`ComfortInputs`]' fields as models see them.
+pub const INPUT_COLUMNS: [&str; 6] = ["ta", "tr", "rh", "vel", "met", "clo"];
+/// The label column: the vote on the ASHRAE seven-point scale.
+pub const LABEL_COLUMN: &str = "thermal_sensation";
+/// The grouping column for building-level splits.
+pub const BUILDING_COLUMN: &str = "building_id";
+/// The environment variable that names the data directory.
+pub const DATA_DIR_ENV: &str = "SETPOINT_DATA_DIR";
+
+/// Why a data file could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum DatasetError {
+    /// The file could not be read.
+    #[error("cannot read {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// The CSV could not be parsed.
+    #[error("{path}: malformed CSV: {source}")]
+    Csv {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: csv::Error,
+    },
+    /// A column the loader needs is absent from the header.
+    #[error("{path}: the header has no column `{column}`")]
+    MissingColumn {
+        /// The file.
+        path: PathBuf,
+        /// The column.
+        column: &'static str,
+    },
+    /// A cell is present but is not a finite number.
+    #[error("{path}:{line}: column `{column}` holds `{value}`, which is not a finite number")]
+    MalformedValue {
+        /// The file.
+        path: PathBuf,
+        /// One-based line number in the (decompressed) file, the header being line 1.
+        line: u64,
+        /// The column.
+        column: &'static str,
+        /// The cell's text.
+        value: String,
+    },
+    /// No usable row was found.
+    #[error("{path}: no row has all six inputs, a thermal sensation and a building id")]
+    Empty {
+        /// The file.
+        path: PathBuf,
+    },
+}
+
+/// One labelled observation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ComfortRecord {
+    /// The six model inputs.
+    pub inputs: ComfortInputs,
+    /// The voted thermal sensation, −3…+3.
+    pub sensation: f64,
+    /// The building the vote was taken in, for grouped splits.
+    pub building_id: String,
+}
+
+/// A loaded data file.
+#[derive(Debug, Clone)]
+pub struct Dataset {
+    /// The records kept, in file order.
+    pub records: Vec<ComfortRecord>,
+    /// Data rows read (header excluded).
+    pub n_rows_read: usize,
+    /// Rows skipped because an input, the label or the building id was empty.
+    pub n_rows_skipped_missing: usize,
+    /// SHA-256 of the file's bytes as stored (compressed when gzipped), hex.
+    pub file_sha256: String,
+}
+
+/// Finds the data directory: `$SETPOINT_DATA_DIR`, then `./data`, then `../shared/data`, each
+/// relative to the current directory. Returns `None` when none exists.
+pub fn data_dir() -> Option<PathBuf> {
+    if let Some(dir) = std::env::var_os(DATA_DIR_ENV) {
+        let dir = PathBuf::from(dir);
+        if dir.is_dir() {
+            return Some(dir);
+        }
+    }
+    ["data", "../shared/data"]
+        .into_iter()
+        .map(PathBuf::from)
+        .find(|dir| dir.is_dir())
+}
+
+/// The path of the RP-884 measurement file inside the data directory, if present.
+pub fn rp884_measurements_path() -> Option<PathBuf> {
+    data_dir()
+        .map(|dir| dir.join("ashrae-db2").join("rp884_measurements.csv.gz"))
+        .filter(|path| path.is_file())
+}
+
+/// SHA-256 of a byte slice as lowercase hex.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    hex::encode(Sha256::digest(bytes))
+}
+
+/// Loads a measurement table. Gzip is recognised by its magic bytes, not the file name.
+pub fn load(path: &Path) -> Result<Dataset, DatasetError> {
+    let io_error = |source| DatasetError::Io {
+        path: path.to_owned(),
+        source,
+    };
+    let raw = std::fs::read(path).map_err(io_error)?;
+    let file_sha256 = sha256_hex(&raw);
+    let text = if raw.starts_with(&[0x1f, 0x8b]) {
+        let mut decoded = Vec::with_capacity(raw.len() * 8);
+        flate2::read::MultiGzDecoder::new(raw.as_slice())
+            .read_to_end(&mut decoded)
+            .map_err(io_error)?;
+        decoded
+    } else {
+        raw
+    };
+    let mut dataset = parse_csv(path, text.as_slice())?;
+    dataset.file_sha256 = file_sha256;
+    Ok(dataset)
+}
+
+fn parse_csv(path: &Path, reader: impl Read) -> Result<Dataset, DatasetError> {
+    let csv_error = |source| DatasetError::Csv {
+        path: path.to_owned(),
+        source,
+    };
+    let mut reader = csv::ReaderBuilder::new()
+        .flexible(false)
+        .from_reader(reader);
+    let headers = reader.headers().map_err(csv_error)?.clone();
+    let column_index = |column: &'static str| {
+        headers
+            .iter()
+            .position(|name| name.trim() == column)
+            .ok_or(DatasetError::MissingColumn {
+                path: path.to_owned(),
+                column,
+            })
+    };
+    let mut numeric_columns = Vec::with_capacity(7);
+    for column in INPUT_COLUMNS.iter().copied().chain([LABEL_COLUMN]) {
+        numeric_columns.push((column, column_index(column)?));
+    }
+    let building_index = column_index(BUILDING_COLUMN)?;
+
+    let mut records = Vec::new();
+    let mut n_rows_read = 0;
+    let mut n_rows_skipped_missing = 0;
+    let mut row = csv::StringRecord::new();
+    let mut values = [0.0; 7];
+    while reader.read_record(&mut row).map_err(csv_error)? {
+        n_rows_read += 1;
+        let line = row.position().map_or(0, |position| position.line());
+        let building_id = row.get(building_index).unwrap_or("").trim();
+        let mut missing = building_id.is_empty();
+        for (slot, (column, index)) in values.iter_mut().zip(&numeric_columns) {
+            let cell = row.get(*index).unwrap_or("").trim();
+            if cell.is_empty() {
+                missing = true;
+                continue;
+            }
+            *slot = match cell.parse::<f64>() {
+                Ok(value) if value.is_finite() => value,
+                _ => {
+                    return Err(DatasetError::MalformedValue {
+                        path: path.to_owned(),
+                        line,
+                        column,
+                        value: cell.to_owned(),
+                    })
+                }
+            };
+        }
+        if missing {
+            n_rows_skipped_missing += 1;
+            continue;
+        }
+        let [ta_c, tr_c, rh_pct, vel_m_s, met, clo, sensation] = values;
+        records.push(ComfortRecord {
+            inputs: ComfortInputs {
+                ta_c,
+                tr_c,
+                rh_pct,
+                vel_m_s,
+                met,
+                clo,
+            },
+            sensation,
+            building_id: building_id.to_owned(),
+        });
+    }
+    if records.is_empty() {
+        return Err(DatasetError::Empty {
+            path: path.to_owned(),
+        });
+    }
+    Ok(Dataset {
+        records,
+        n_rows_read,
+        n_rows_skipped_missing,
+        file_sha256: String::new(),
+    })
+}
+
+/// How the records are divided into training and test sets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SplitKind {
+    /// 80 % of the records, drawn at random, for training; the rest for testing.
+    Random,
+    /// 20 % of the buildings, drawn at random, held out with all their records.
+    Building,
+}
+
+impl SplitKind {
+    /// The name used on the command line and in reports.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SplitKind::Random => "random",
+            SplitKind::Building => "building",
+        }
+    }
+}
+
+/// Share of records (random split) or buildings (building split) held out for testing.
+pub const TEST_FRACTION: f64 = 0.2;
+
+/// Indices of the training and test records.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Split {
+    /// Indices into the record list, ascending.
+    pub train: Vec<usize>,
+    /// Indices into the record list, ascending.
+    pub test: Vec<usize>,
+}
+
+/// Splits the records with a seeded generator, so the same seed gives the same split.
+pub fn split(records: &[ComfortRecord], kind: SplitKind, seed: u64) -> Split {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut is_test = vec![false; records.len()];
+    match kind {
+        SplitKind::Random => {
+            let mut order: Vec<usize> = (0..records.len()).collect();
+            order.shuffle(&mut rng);
+            let n_test = (records.len() as f64 * TEST_FRACTION).round() as usize;
+            for &index in &order[..n_test] {
+                is_test[index] = true;
+            }
+        }
+        SplitKind::Building => {
+            // Sorting first makes the draw independent of the file's row order.
+            let buildings: BTreeSet<&str> = records
+                .iter()
+                .map(|record| record.building_id.as_str())
+                .collect();
+            let mut buildings: Vec<&str> = buildings.into_iter().collect();
+            buildings.shuffle(&mut rng);
+            let n_test = ((buildings.len() as f64 * TEST_FRACTION).round() as usize).max(1);
+            let held_out: HashMap<&str, ()> = buildings[..n_test.min(buildings.len())]
+                .iter()
+                .map(|b| (*b, ()))
+                .collect();
+            for (flag, record) in is_test.iter_mut().zip(records) {
+                *flag = held_out.contains_key(record.building_id.as_str());
+            }
+        }
+    }
+    let (test, train): (Vec<usize>, Vec<usize>) = (0..records.len()).partition(|&i| is_test[i]);
+    Split { train, test }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const HEADER: &str = "index,building_id,ta,tr,rh,vel,met,clo,thermal_sensation,pmv\n";
+
+    fn parse(text: &str) -> Result<Dataset, DatasetError> {
+        parse_csv(Path::new("test.csv"), text.as_bytes())
+    }
+
+    #[test]
+    fn skips_and_counts_rows_with_missing_fields() {
+        let text = format!(
+            "{HEADER}0,1,22,22,50,0.1,1.1,0.5,0,0.1\n1,1,22,,50,0.1,1.1,0.5,1,\n2,,22,22,50,0.1,1.1,0.5,1,\n3,2,23,23.5,40,0.2,1.2,0.6,-1,\n"
+        );
+        let dataset = parse(&text).unwrap();
+        assert_eq!(dataset.n_rows_read, 4);
+        assert_eq!(dataset.n_rows_skipped_missing, 2);
+        assert_eq!(dataset.records.len(), 2);
+        assert_eq!(dataset.records[1].inputs.tr_c, 23.5);
+        assert_eq!(dataset.records[1].sensation, -1.0);
+        assert_eq!(dataset.records[1].building_id, "2");
+    }
+
+    #[test]
+    fn malformed_value_names_its_line_and_column() {
+        let text = format!("{HEADER}0,1,22,22,50,0.1,1.1,0.5,0,\n1,1,22,22,wet,0.1,1.1,0.5,0,\n");
+        let error = parse(&text).unwrap_err();
+        match &error {
+            DatasetError::MalformedValue {
+                line,
+                column,
+                value,
+                ..
+            } => {
+                assert_eq!((*line, *column, value.as_str()), (3, "rh", "wet"));
+            }
+            other => panic!("unexpected {other:?}"),
+        }
+        assert!(error.to_string().contains("test.csv:3"));
+    }
+
+    #[test]
+    fn missing_column_is_an_error() {
+        let error = parse("building_id,ta\n1,2\n").unwrap_err();
+        assert!(matches!(
+            error,
+            DatasetError::MissingColumn { column: "tr", .. }
+        ));
+    }
+
+    fn synthetic(n_buildings: usize, per_building: usize) -> Vec<ComfortRecord> {
+        let inputs = ComfortInputs {
+            ta_c: 22.0,
+            tr_c: 22.0,
+            rh_pct: 50.0,
+            vel_m_s: 0.1,
+            met: 1.1,
+            clo: 0.5,
+        };
+        (0..n_buildings * per_building)
+            .map(|i| ComfortRecord {
+                inputs,
+                sensation: 0.0,
+                building_id: (i / per_building).to_string(),
+            })
+            .collect()
+    }
+
+    #[test]
+    fn random_split_is_eighty_twenty_and_seeded() {
+        let records = synthetic(10, 100);
+        let first = split(&records, SplitKind::Random, 0);
+        assert_eq!(first.test.len(), 200);
+        assert_eq!(first.train.len(), 800);
+        assert_eq!(first, split(&records, SplitKind::Random, 0));
+        assert_ne!(first, split(&records, SplitKind::Random, 1));
+    }
+
+    #[test]
+    fn building_split_keeps_buildings_on_one_side() {
+        let records = synthetic(10, 7);
+        let result = split(&records, SplitKind::Building, 3);
+        let test_buildings: BTreeSet<&str> = result
+            .test
+            .iter()
+            .map(|&i| records[i].building_id.as_str())
+            .collect();
+        assert_eq!(test_buildings.len(), 2);
+        assert!(result
+            .train
+            .iter()
+            .all(|&i| !test_buildings.contains(records[i].building_id.as_str())));
+        assert_eq!(result.train.len() + result.test.len(), records.len());
+    }
+}

@@ -1,0 +1,325 @@
+//! Scoring comfort models against voted thermal sensations: the comparison of the comfort network
+//! with the baselines and PMV on one split, and the scoring of a saved network on other data.
+
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use super::baselines::{fit_predict, Baseline, BaselineConfig, BaselineError};
+use super::bayes_net::{
+    features, BayesNet, BayesNetConfig, BayesNetError, CurvePoint, Provenance, TrainingData,
+};
+use super::dataset::{split, ComfortRecord, Dataset, SplitKind};
+use super::pmv::{pmv_ppd, RangePolicy};
+
+/// The four scores of one method.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MethodScore {
+    /// The method's name.
+    pub method: String,
+    /// Mean squared error.
+    pub mse: f64,
+    /// Mean absolute error.
+    pub mae: f64,
+    /// Coefficient of determination.
+    pub r2: f64,
+    /// Share of predictions that, rounded to the nearest scale point, equal the vote rounded
+    /// the same way (some votes were cast on continuous scales).
+    pub accuracy: f64,
+    /// Seconds spent fitting and predicting (informative: it depends on the machine).
+    pub seconds: f64,
+}
+
+/// What the network's training found, for the report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NetworkSummary {
+    /// Layer sizes, inputs to output.
+    pub layer_sizes: Vec<usize>,
+    /// Input names.
+    pub input_names: Vec<String>,
+    /// Effective number of parameters γ.
+    pub gamma: f64,
+    /// Weight-prior hyper-parameter α.
+    pub alpha: f64,
+    /// Noise hyper-parameter β.
+    pub beta: f64,
+    /// Number of weights.
+    pub n_weights: usize,
+    /// Levenberg-Marquardt iterations.
+    pub iterations: usize,
+    /// Training time, s.
+    pub train_seconds: f64,
+}
+
+/// The report `setpoint comfort evaluate` prints.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EvaluationReport {
+    /// `random`, `building`, or `model` when a saved network is scored on a whole file.
+    pub split: String,
+    /// Training rows.
+    pub n_train: usize,
+    /// Rows scored.
+    pub n_test: usize,
+    /// One entry per method.
+    pub methods: Vec<MethodScore>,
+    /// The split's seed (absent for a saved model).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub seed: Option<u64>,
+    /// Rows where PMV's iteration failed and which PMV's scores leave out.
+    #[serde(default)]
+    pub n_pmv_failed: usize,
+    /// The network's training summary.
+    pub network: NetworkSummary,
+}
+
+/// Everything an evaluation produced, for reports and plots.
+#[derive(Debug, Clone)]
+pub struct Evaluation {
+    /// The printed report.
+    pub report: EvaluationReport,
+    /// Network residuals (prediction − vote) on the training rows, empty for a saved model.
+    pub train_residuals: Vec<f64>,
+    /// Network residuals on the scored rows.
+    pub test_residuals: Vec<f64>,
+    /// The network's training curve.
+    pub curve: Vec<CurvePoint>,
+    /// The trained network (for a split evaluation) or the scored one.
+    pub network: BayesNet,
+}
+
+/// Why an evaluation failed.
+#[derive(Debug, thiserror::Error)]
+pub enum EvaluateError {
+    /// The network failed.
+    #[error(transparent)]
+    Network(#[from] BayesNetError),
+    /// A baseline failed.
+    #[error(transparent)]
+    Baseline(#[from] BaselineError),
+    /// The split left one side empty.
+    #[error("the {0} split leaves no training or no test rows")]
+    EmptySplit(&'static str),
+}
+
+/// Mean squared error, mean absolute error, R² and rounded accuracy of predictions.
+pub fn score(method: &str, predicted: &[f64], actual: &[f64], seconds: f64) -> MethodScore {
+    let n = actual.len().max(1) as f64;
+    let mean = actual.iter().sum::<f64>() / n;
+    let sse: f64 = predicted
+        .iter()
+        .zip(actual)
+        .map(|(p, a)| (p - a).powi(2))
+        .sum();
+    let sst: f64 = actual.iter().map(|a| (a - mean).powi(2)).sum();
+    let sae: f64 = predicted
+        .iter()
+        .zip(actual)
+        .map(|(p, a)| (p - a).abs())
+        .sum();
+    let hits = predicted
+        .iter()
+        .zip(actual)
+        .filter(|(p, a)| p.round() == a.round())
+        .count();
+    MethodScore {
+        method: method.to_owned(),
+        mse: sse / n,
+        mae: sae / n,
+        r2: if sst > 0.0 { 1.0 - sse / sst } else { f64::NAN },
+        accuracy: hits as f64 / n,
+        seconds,
+    }
+}
+
+/// Scores PMV, computed outside the standard's ranges too, on the records; rows where the
+/// formula fails are left out and counted.
+fn score_pmv(records: &[&ComfortRecord]) -> (MethodScore, usize) {
+    let started = Instant::now();
+    let mut predicted = Vec::with_capacity(records.len());
+    let mut actual = Vec::with_capacity(records.len());
+    for record in records {
+        if let Ok(result) = pmv_ppd(&record.inputs, RangePolicy::AllowOutOfRange) {
+            predicted.push(result.pmv);
+            actual.push(record.sensation);
+        }
+    }
+    let failed = records.len() - predicted.len();
+    (
+        score("pmv", &predicted, &actual, started.elapsed().as_secs_f64()),
+        failed,
+    )
+}
+
+fn summary(net: &BayesNet) -> NetworkSummary {
+    NetworkSummary {
+        layer_sizes: net.layer_sizes.clone(),
+        input_names: net.input_names.clone(),
+        gamma: net.training.gamma,
+        alpha: net.training.alpha,
+        beta: net.training.beta,
+        n_weights: net.training.n_weights,
+        iterations: net.training.iterations,
+        train_seconds: net.training.duration_s,
+    }
+}
+
+fn residuals(net: &BayesNet, rows: &[Vec<f64>], targets: &[f64]) -> Vec<f64> {
+    rows.iter()
+        .zip(targets)
+        .map(|(row, y)| net.predict_row(row) - y)
+        .collect()
+}
+
+/// Trains the network and fits the baselines on one split, then scores all methods and PMV on
+/// the split's test rows. The baselines see the same inputs as the network.
+pub fn evaluate_split(
+    dataset: &Dataset,
+    kind: SplitKind,
+    seed: u64,
+    net_config: &BayesNetConfig,
+    baseline_config: &BaselineConfig,
+    on_iteration: &mut dyn FnMut(&CurvePoint),
+) -> Result<Evaluation, EvaluateError> {
+    let indices = split(&dataset.records, kind, seed);
+    if indices.train.is_empty() || indices.test.is_empty() {
+        return Err(EvaluateError::EmptySplit(kind.as_str()));
+    }
+    let pick = |idx: &[usize]| -> (Vec<Vec<f64>>, Vec<f64>) {
+        idx.iter()
+            .map(|&i| {
+                let record = &dataset.records[i];
+                (
+                    features(&record.inputs, net_config.pmv_input),
+                    record.sensation,
+                )
+            })
+            .unzip()
+    };
+    let (train_rows, train_y) = pick(&indices.train);
+    let (test_rows, test_y) = pick(&indices.test);
+
+    let provenance = Provenance {
+        data_file: String::new(),
+        data_sha256: dataset.file_sha256.clone(),
+        command: format!("evaluate --split {} --seed {seed}", kind.as_str()),
+    };
+    let data = TrainingData {
+        rows: &train_rows,
+        targets: &train_y,
+        monitor: Some((&test_rows, &test_y)),
+    };
+    let net = BayesNet::train(net_config, &data, provenance, on_iteration)?;
+    let started = Instant::now();
+    let test_residuals = residuals(&net, &test_rows, &test_y);
+    let predicted: Vec<f64> = test_residuals
+        .iter()
+        .zip(&test_y)
+        .map(|(r, y)| r + y)
+        .collect();
+    let mut methods = vec![score(
+        "bayesian_net",
+        &predicted,
+        &test_y,
+        net.training.duration_s + started.elapsed().as_secs_f64(),
+    )];
+
+    let baseline_config = BaselineConfig {
+        seed,
+        ..baseline_config.clone()
+    };
+    for method in Baseline::ALL {
+        let started = Instant::now();
+        let predicted = fit_predict(method, &baseline_config, &train_rows, &train_y, &test_rows)?;
+        methods.push(score(
+            method.name(),
+            &predicted,
+            &test_y,
+            started.elapsed().as_secs_f64(),
+        ));
+    }
+    let test_records: Vec<&ComfortRecord> =
+        indices.test.iter().map(|&i| &dataset.records[i]).collect();
+    let (pmv_score, n_pmv_failed) = score_pmv(&test_records);
+    methods.push(pmv_score);
+
+    Ok(Evaluation {
+        report: EvaluationReport {
+            split: kind.as_str().to_owned(),
+            n_train: train_rows.len(),
+            n_test: test_rows.len(),
+            methods,
+            seed: Some(seed),
+            n_pmv_failed,
+            network: summary(&net),
+        },
+        train_residuals: residuals(&net, &train_rows, &train_y),
+        test_residuals,
+        curve: net.training.curve.clone(),
+        network: net,
+    })
+}
+
+/// Scores a saved network, and PMV, on every record of a data set.
+pub fn evaluate_model(net: BayesNet, dataset: &Dataset) -> Evaluation {
+    let started = Instant::now();
+    let pmv_input = net.uses_pmv_input();
+    let (rows, targets): (Vec<Vec<f64>>, Vec<f64>) = dataset
+        .records
+        .iter()
+        .map(|record| (features(&record.inputs, pmv_input), record.sensation))
+        .unzip();
+    let test_residuals = residuals(&net, &rows, &targets);
+    let predicted: Vec<f64> = test_residuals
+        .iter()
+        .zip(&targets)
+        .map(|(r, y)| r + y)
+        .collect();
+    let net_score = score(
+        "bayesian_net",
+        &predicted,
+        &targets,
+        started.elapsed().as_secs_f64(),
+    );
+    let records: Vec<&ComfortRecord> = dataset.records.iter().collect();
+    let (pmv_score, n_pmv_failed) = score_pmv(&records);
+    Evaluation {
+        report: EvaluationReport {
+            split: "model".to_owned(),
+            n_train: net.training.n_train,
+            n_test: rows.len(),
+            methods: vec![net_score, pmv_score],
+            seed: None,
+            n_pmv_failed,
+            network: summary(&net),
+        },
+        train_residuals: Vec::new(),
+        test_residuals,
+        curve: net.training.curve.clone(),
+        network: net,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scores_match_hand_computation() {
+        let s = score("m", &[0.4, -1.2, 2.0], &[0.0, -1.0, 3.0], 0.0);
+        assert!((s.mse - (0.16 + 0.04 + 1.0) / 3.0).abs() < 1e-12);
+        assert!((s.mae - (0.4 + 0.2 + 1.0) / 3.0).abs() < 1e-12);
+        assert!((s.accuracy - 2.0 / 3.0).abs() < 1e-12);
+        let mean: f64 = 2.0 / 3.0;
+        let sst = [0.0f64, -1.0, 3.0]
+            .iter()
+            .map(|a| (a - mean).powi(2))
+            .sum::<f64>();
+        assert!((s.r2 - (1.0 - 1.2 / sst)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn perfect_predictions_score_perfectly() {
+        let s = score("m", &[1.0, 2.0], &[1.0, 2.0], 0.0);
+        assert_eq!((s.mse, s.mae, s.r2, s.accuracy), (0.0, 0.0, 1.0, 1.0));
+    }
+}
