@@ -134,3 +134,193 @@ fn cli_pmv_out_of_range_exits_with_status_2() {
         .unwrap();
     assert!(output.status.success());
 }
+
+/// Every `step`-th complete RP-884 row written as a small plain CSV, so the command-line tests
+/// train quickly in the debug profile.
+fn rp884_subset(dir: &std::path::Path, step: usize) -> Option<PathBuf> {
+    let path = data_file("ashrae-db2/rp884_measurements.csv.gz")?;
+    let data = dataset::load(&path).unwrap();
+    let mut text = String::from("building_id,ta,tr,rh,vel,met,clo,thermal_sensation\n");
+    for record in data.records.iter().step_by(step) {
+        let i = &record.inputs;
+        text.push_str(&format!(
+            "{},{},{},{},{},{},{},{}\n",
+            record.building_id, i.ta_c, i.tr_c, i.rh_pct, i.vel_m_s, i.met, i.clo, record.sensation
+        ));
+    }
+    let subset = dir.join("subset.csv");
+    std::fs::write(&subset, text).unwrap();
+    Some(subset)
+}
+
+const QUICK_NETWORK: [&str; 4] = ["--hidden", "5,5", "--max-iterations", "15"];
+const QUICK_BASELINES: [&str; 6] = [
+    "--svr-rows",
+    "300",
+    "--gpr-rows",
+    "200",
+    "--forest-trees",
+    "10",
+];
+
+#[test]
+fn cli_evaluate_reports_every_method_and_draws_the_figures() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(subset) = rp884_subset(dir.path(), 12) else {
+        return;
+    };
+    let plots = dir.path().join("plots");
+    let output = setpoint()
+        .args(["comfort", "evaluate", "--data"])
+        .arg(&subset)
+        .args(["--split", "building", "--seed", "0", "--json", "--plots"])
+        .arg(&plots)
+        .args(QUICK_NETWORK)
+        .args(QUICK_BASELINES)
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!(report["split"], "building");
+    let n_train = report["n_train"].as_u64().unwrap();
+    let n_test = report["n_test"].as_u64().unwrap();
+    assert_eq!(n_train + n_test, 18_445_u64.div_ceil(12));
+    let methods: Vec<&str> = report["methods"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["method"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        methods,
+        ["bayesian_net", "linear", "svr", "gpr", "ensemble", "pmv"]
+    );
+    for method in report["methods"].as_array().unwrap() {
+        for key in ["mse", "mae", "r2", "accuracy"] {
+            assert!(method[key].as_f64().unwrap().is_finite(), "{method}: {key}");
+        }
+        // Every method must beat a constant guess of 0 by a wide margin or be PMV/linear-like.
+        assert!(method["mse"].as_f64().unwrap() < 3.0, "{method}");
+    }
+    for name in [
+        "error_distribution.png",
+        "mse_by_method.png",
+        "training_curve.png",
+    ] {
+        let bytes = std::fs::read(plots.join(name)).unwrap();
+        assert!(
+            bytes.len() > 5_000 && bytes.starts_with(b"\x89PNG"),
+            "{name}"
+        );
+    }
+}
+
+#[test]
+fn cli_train_predict_and_score_a_saved_model() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(subset) = rp884_subset(dir.path(), 10) else {
+        return;
+    };
+    let model = dir.path().join("model.json");
+    let output = setpoint()
+        .args(["comfort", "train", "--data"])
+        .arg(&subset)
+        .args(["--seed", "3", "--out"])
+        .arg(&model)
+        .args(QUICK_NETWORK)
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let saved: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&model).unwrap()).unwrap();
+    assert_eq!(saved["format_version"], 1);
+    assert_eq!(saved["config"]["seed"], 3);
+    assert_eq!(
+        saved["provenance"]["data_sha256"].as_str().unwrap().len(),
+        64
+    );
+
+    let predict = |ta: &str| -> f64 {
+        let output = setpoint()
+            .args(["comfort", "predict", "--model"])
+            .arg(&model)
+            .args(["--ta", ta, "--rh", "50", "--json"])
+            .output()
+            .unwrap();
+        assert!(
+            output.status.success(),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        let value: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+        assert_eq!(value["inputs"]["clo"], 0.5);
+        value["sensation"].as_f64().unwrap()
+    };
+    assert!(predict("28") > predict("20") + 0.5);
+
+    let output = setpoint()
+        .args(["comfort", "evaluate", "--model"])
+        .arg(&model)
+        .arg("--data")
+        .arg(&subset)
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    let methods: Vec<&str> = report["methods"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["method"].as_str().unwrap())
+        .collect();
+    assert_eq!(methods, ["bayesian_net", "pmv"]);
+    assert_eq!(report["n_test"].as_u64().unwrap(), 18_445_u64.div_ceil(10));
+}
+
+#[test]
+fn cli_refuses_a_corrupt_model_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("broken.json");
+    std::fs::write(&model, r#"{"format_version": 1}"#).unwrap();
+    let output = setpoint()
+        .args(["comfort", "predict", "--model"])
+        .arg(&model)
+        .args(["--ta", "22", "--rh", "50"])
+        .output()
+        .unwrap();
+    assert_eq!(output.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&output.stderr).contains("is not a comfort network"));
+}
+
+fn committed_model() -> setpoint::comfort::BayesNet {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/comfort_bayes_net.json");
+    setpoint::comfort::BayesNet::load(&path).unwrap()
+}
+
+#[test]
+fn committed_model_loads_and_drives_the_control_comfort() {
+    use setpoint::comfort::{ComfortModel, ControlComfort, ControlComfortConfig};
+    let net = committed_model();
+    assert_eq!(net.training.n_train, 18_445);
+    assert_eq!(net.name(), "bayesian_net");
+    let comfort = ControlComfort::new(std::sync::Arc::new(net), ControlComfortConfig::default());
+    let cool = comfort.sensation(20.0, 50.0, None);
+    let neutral = comfort.sensation(24.0, 50.0, None);
+    let warm = comfort.sensation(29.0, 60.0, None);
+    assert!(cool < neutral && neutral < warm, "{cool} {neutral} {warm}");
+    assert!((-3.5..3.5).contains(&cool) && (-3.5..3.5).contains(&warm));
+}

@@ -9,6 +9,7 @@
 use rand::seq::index::sample;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use smartcore::ensemble::random_forest_regressor::{
     RandomForestRegressor, RandomForestRegressorParameters,
@@ -17,6 +18,9 @@ use smartcore::linalg::basic::matrix::DenseMatrix;
 use smartcore::linear::linear_regression::{LinearRegression, LinearRegressionParameters};
 use smartcore::svm::svr::{SVRParameters, SVR};
 use smartcore::svm::Kernels;
+
+/// Trees per independently grown part of the random forest.
+const TREES_PER_PART: usize = 25;
 
 /// A baseline method.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -85,7 +89,7 @@ impl Default for BaselineConfig {
             svr_c: 1.0,
             svr_epsilon: 0.1,
             svr_gamma: None,
-            gpr_max_train_rows: 1000,
+            gpr_max_train_rows: 600,
             forest_n_trees: 100,
             forest_min_samples_leaf: 1,
             forest_max_features: None,
@@ -250,17 +254,40 @@ pub fn fit_predict(
         }
         Baseline::Ensemble => {
             let x = matrix(name, train_rows)?;
+            let test = matrix(name, test_rows)?;
             let y = train_targets.to_vec();
             let d = train_rows[0].len();
-            let parameters = RandomForestRegressorParameters::default()
-                .with_n_trees(config.forest_n_trees)
-                .with_min_samples_leaf(config.forest_min_samples_leaf.max(1))
-                .with_m(config.forest_max_features.unwrap_or(d).clamp(1, d))
-                .with_seed(config.seed);
-            let model = RandomForestRegressor::fit(&x, &y, parameters).map_err(failed(name))?;
-            model
-                .predict(&matrix(name, test_rows)?)
-                .map_err(failed(name))
+            // The forest is grown as several smaller forests with their own seeds, in parallel;
+            // averaging them tree-weighted is averaging all their trees, i.e. one larger forest.
+            let n_trees = config.forest_n_trees.max(1);
+            let n_parts = n_trees.div_ceil(TREES_PER_PART);
+            let parts: Vec<(usize, Vec<f64>)> = (0..n_parts)
+                .into_par_iter()
+                .map(|part| {
+                    let part_trees = TREES_PER_PART.min(n_trees - part * TREES_PER_PART);
+                    let parameters = RandomForestRegressorParameters::default()
+                        .with_n_trees(part_trees)
+                        .with_min_samples_leaf(config.forest_min_samples_leaf.max(1))
+                        .with_m(config.forest_max_features.unwrap_or(d).clamp(1, d))
+                        .with_seed(
+                            config
+                                .seed
+                                .wrapping_mul(1_000_003)
+                                .wrapping_add(part as u64),
+                        );
+                    let model =
+                        RandomForestRegressor::fit(&x, &y, parameters).map_err(failed(name))?;
+                    Ok((part_trees, model.predict(&test).map_err(failed(name))?))
+                })
+                .collect::<Result<_, BaselineError>>()?;
+            let mut predicted = vec![0.0; test_rows.len()];
+            for (part_trees, part_predicted) in parts {
+                let weight = part_trees as f64 / n_trees as f64;
+                for (p, q) in predicted.iter_mut().zip(part_predicted) {
+                    *p += weight * q;
+                }
+            }
+            Ok(predicted)
         }
     }
 }

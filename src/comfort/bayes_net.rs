@@ -72,7 +72,8 @@ pub struct BayesNetConfig {
     pub pmv_input: bool,
     /// Upper bound on Levenberg-Marquardt iterations.
     pub max_iterations: usize,
-    /// Stop when F changes by less than this fraction over `patience` iterations.
+    /// Stop when the training error changes by less than this fraction, and γ by less than half
+    /// a parameter, over `patience` iterations.
     pub relative_tolerance: f64,
     /// Iterations over which `relative_tolerance` is judged.
     pub patience: usize,
@@ -94,8 +95,8 @@ impl Default for BayesNetConfig {
             hidden_sizes: vec![10, 10],
             activation: Activation::Tansig,
             pmv_input: false,
-            max_iterations: 150,
-            relative_tolerance: 1e-5,
+            max_iterations: 200,
+            relative_tolerance: 1e-4,
             patience: 10,
             mu_initial: 0.005,
             mu_decrease: 0.1,
@@ -162,7 +163,8 @@ pub struct CurvePoint {
     pub monitor_mse: Option<f64>,
     /// Sum of squared weights E_W.
     pub sum_squared_weights: f64,
-    /// The objective β·E_D + α·E_W with the hyper-parameters the step was taken under.
+    /// The objective β·E_D + α·E_W after the step, under the hyper-parameters the step was
+    /// taken with (before their re-estimation).
     pub objective: f64,
     /// Effective number of parameters γ.
     pub gamma: f64,
@@ -575,6 +577,7 @@ impl BayesNet {
                     break 'iterations;
                 }
             };
+            let step_objective = beta * new_sse + alpha * new_e_w;
             weights = new_weights;
             e_w = new_e_w;
             normal = normal_equations(&net, &weights, &x, y);
@@ -599,7 +602,7 @@ impl BayesNet {
                     sum_squared_errors(&net, &weights, mx, my) / my.len().max(1) as f64
                 }),
                 sum_squared_weights: e_w,
-                objective,
+                objective: step_objective,
                 gamma,
                 alpha,
                 beta,
@@ -607,10 +610,15 @@ impl BayesNet {
             };
             on_iteration(&point);
             curve.push(point);
+            // At re-estimated hyper-parameters F is always N/2, so convergence is judged on what
+            // moves: the training error and the effective number of parameters.
             if curve.len() > config.patience {
-                let then = curve[curve.len() - 1 - config.patience].objective;
-                let now = objective;
-                if ((then - now) / then.abs().max(1e-12)).abs() < config.relative_tolerance {
+                let then = &curve[curve.len() - 1 - config.patience];
+                let relative_mse =
+                    (then.train_mse - point.train_mse).abs() / then.train_mse.max(1e-12);
+                if relative_mse < config.relative_tolerance
+                    && (then.gamma - point.gamma).abs() < 0.5
+                {
                     stop_reason = StopReason::Converged;
                     break;
                 }
@@ -761,9 +769,22 @@ impl BayesNet {
         let mut temp = tempfile::NamedTempFile::new_in(dir).map_err(io)?;
         std::io::Write::write_all(&mut temp, text.as_bytes()).map_err(io)?;
         std::io::Write::write_all(&mut temp, b"\n").map_err(io)?;
+        make_readable(temp.as_file()).map_err(io)?;
         temp.persist(path).map_err(|error| io(error.error))?;
         Ok(())
     }
+}
+
+/// Temporary files are created private; a model file is meant to be shared.
+fn make_readable(file: &std::fs::File) -> std::io::Result<()> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        file.set_permissions(std::fs::Permissions::from_mode(0o644))?;
+    }
+    #[cfg(not(unix))]
+    let _ = file;
+    Ok(())
 }
 
 fn sum_of_squares(values: &[f64]) -> f64 {
