@@ -287,6 +287,7 @@ fn training_curve(evaluation: &Evaluation, path: &Path) -> Result<(), String> {
     chart
         .configure_mesh()
         .x_desc("iteration")
+        .x_label_formatter(&|x| format!("{x:.0}"))
         .y_desc("mean squared error")
         .label_style((FAMILY, 15))
         .draw()
