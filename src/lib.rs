@@ -5,7 +5,9 @@
 //! service and the command-line interface. The building physics and the SQL bridge live in the
 //! `setpoint_sim` crate, which this crate depends on and which never depends on this one.
 
+pub mod agent;
 pub mod cli;
 pub mod comfort;
+pub mod env;
 
 pub use setpoint_sim as sim;

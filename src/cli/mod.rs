@@ -1,5 +1,8 @@
 //! The `setpoint` command line: one file per subcommand, dispatched from [`Command`].
 
+pub mod bench;
+pub mod train;
+
 use clap::{Parser, Subcommand};
 
 /// Energy-efficient thermal-comfort control for buildings with deep reinforcement learning.
@@ -16,6 +19,8 @@ pub struct Cli {
 pub enum Command {
     /// Print the version and the build's capabilities.
     Version,
+    /// Time the learners (DDPG on Pendulum-v1 and the building) against Stable-Baselines3.
+    Bench(bench::BenchArgs),
 }
 
 impl Cli {
@@ -26,6 +31,9 @@ impl Cli {
                 println!("setpoint {}", env!("CARGO_PKG_VERSION"));
                 Ok(())
             }
+            Command::Bench(args) => match args.target {
+                bench::BenchTarget::Ddpg(args) => args.run(),
+            },
         }
     }
 }

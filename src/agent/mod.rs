@@ -1,0 +1,327 @@
+//! Control agents: the seam trait [`Agent`] (`act`/`observe`/`train`/`save`/`load`), the learners
+//! that implement it (DDPG, DQN, tabular Q-learning and SARSA), the fixed rule, and the pieces
+//! they share: the replay buffer, exploration noise, device selection, checkpoint errors, and a
+//! generic episode runner that also times where a training step goes.
+
+pub mod ddpg;
+pub mod dqn;
+pub mod fixed;
+pub mod grid;
+pub mod noise;
+pub mod replay;
+pub mod tabular;
+
+use crate::env::{Environment, Step};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// Errors of the agents: bad configuration, devices, checkpoints.
+#[derive(Debug, thiserror::Error)]
+pub enum AgentError {
+    /// A configuration value is out of range; the message names the field and what to do.
+    #[error("invalid agent configuration: {0}")]
+    InvalidConfig(String),
+    /// CUDA was asked for but is not available.
+    #[error("device {requested} was requested but CUDA is not available in this build or machine; use device \"cpu\"")]
+    DeviceUnavailable {
+        /// The device named in the configuration.
+        requested: String,
+    },
+    /// A file could not be read or written.
+    #[error("cannot access {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A checkpoint file exists but cannot be used.
+    #[error("corrupt or incompatible checkpoint {path}: {reason}")]
+    CorruptCheckpoint {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// A checkpoint directory holds a policy of another agent kind.
+    #[error("checkpoint in {path} holds a {found} policy, not {expected}")]
+    WrongAgent {
+        /// The directory.
+        path: PathBuf,
+        /// The kind asked for.
+        expected: String,
+        /// The kind found.
+        found: String,
+    },
+    /// An error inside libtorch.
+    #[error("torch: {0}")]
+    Torch(#[from] tch::TchError),
+}
+
+/// Where the networks live.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DeviceConfig {
+    /// The CPU (default).
+    #[default]
+    Cpu,
+    /// The first CUDA device; an error where none is available.
+    Cuda,
+}
+
+impl DeviceConfig {
+    /// The tch device, or [`AgentError::DeviceUnavailable`] when CUDA is asked for and absent.
+    pub fn resolve(self) -> Result<tch::Device, AgentError> {
+        match self {
+            Self::Cpu => Ok(tch::Device::Cpu),
+            Self::Cuda if tch::Cuda::is_available() => Ok(tch::Device::Cuda(0)),
+            Self::Cuda => Err(AgentError::DeviceUnavailable { requested: "cuda".into() }),
+        }
+    }
+}
+
+/// One transition handed to [`Agent::observe`], in the environment's physical units.
+#[derive(Debug, Clone, Copy)]
+pub struct Transition<'a> {
+    /// Observation before the action.
+    pub observation: &'a [f32],
+    /// Action taken.
+    pub action: &'a [f32],
+    /// Reward received.
+    pub reward: f32,
+    /// Observation after the action.
+    pub next_observation: &'a [f32],
+    /// The next state is terminal (no bootstrapping).
+    pub terminal: bool,
+    /// The episode ended here (terminal or truncated).
+    pub episode_end: bool,
+}
+
+/// Time spent inside one learner's updates, summed over a run.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct UpdateTimings {
+    /// Gradient updates performed.
+    pub updates: u64,
+    /// Sampling mini-batches and building their tensors.
+    pub replay_sample: Duration,
+    /// Critic (or Q-network) update: targets, loss, backward, optimizer step.
+    pub critic_update: Duration,
+    /// Actor update: loss, backward, optimizer step.
+    pub actor_update: Duration,
+    /// Soft or hard target-network updates.
+    pub target_update: Duration,
+}
+
+/// A control policy that can learn from transitions.
+pub trait Agent {
+    /// A short, stable name (`"ddpg"`, `"dqn"`, `"qlearning"`, `"sarsa"`, `"fixed"`).
+    fn name(&self) -> &'static str;
+
+    /// Chooses an action (physical units) for an observation; `explore` adds the agent's
+    /// exploration (noise, ε-greedy), off for evaluation.
+    fn act(&mut self, observation: &[f32], explore: bool) -> Vec<f32>;
+
+    /// Records a transition (replay, or an immediate tabular update).
+    fn observe(&mut self, transition: Transition<'_>);
+
+    /// Performs the learner's gradient updates for one environment step, if it has any.
+    fn train(&mut self);
+
+    /// Tells the agent that an episode ended (noise reset, schedules, counters).
+    fn end_episode(&mut self);
+
+    /// Episodes completed so far (restored from checkpoints).
+    fn episodes_done(&self) -> usize;
+
+    /// Current exploration scale (OU σ or ε), for progress reports.
+    fn exploration(&self) -> f64;
+
+    /// Writes the policy, its configuration and its training state into a directory.
+    fn save(&self, dir: &Path) -> Result<(), AgentError>;
+
+    /// Restores what [`Agent::save`] wrote, replacing this agent's state.
+    fn load(&mut self, dir: &Path) -> Result<(), AgentError>;
+
+    /// Time spent in updates so far.
+    fn timings(&self) -> UpdateTimings {
+        UpdateTimings::default()
+    }
+}
+
+/// Where one environment step's time goes, outside the learner's updates.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct LoopTimings {
+    /// Environment steps taken.
+    pub steps: u64,
+    /// Choosing actions (policy forward pass, noise).
+    pub act: Duration,
+    /// Stepping the environment.
+    pub env_step: Duration,
+    /// Storing transitions.
+    pub observe: Duration,
+    /// Learner updates (broken down by [`Agent::timings`]).
+    pub train: Duration,
+}
+
+/// The outcome of one episode.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EpisodeOutcome {
+    /// Sum of rewards.
+    pub episode_return: f64,
+    /// Steps taken.
+    pub steps: usize,
+}
+
+/// Runs one episode; with `learn` the agent observes and trains after every step.
+/// `max_steps` cuts the episode short (a training budget that ends mid-episode).
+pub fn run_episode(
+    env: &mut dyn Environment,
+    agent: &mut dyn Agent,
+    learn: bool,
+    max_steps: usize,
+    timings: &mut LoopTimings,
+) -> EpisodeOutcome {
+    let mut observation = env.reset();
+    let mut outcome = EpisodeOutcome { episode_return: 0.0, steps: 0 };
+    while outcome.steps < max_steps {
+        let t0 = Instant::now();
+        let action = agent.act(&observation, learn);
+        let t1 = Instant::now();
+        let Step { observation: next, reward, terminal, truncated } = env.step(&action);
+        let t2 = Instant::now();
+        let episode_end = terminal || truncated || outcome.steps + 1 >= max_steps;
+        if learn {
+            agent.observe(Transition {
+                observation: &observation,
+                action: &action,
+                reward,
+                next_observation: &next,
+                terminal,
+                episode_end,
+            });
+        }
+        let t3 = Instant::now();
+        if learn {
+            agent.train();
+        }
+        let t4 = Instant::now();
+        timings.steps += 1;
+        timings.act += t1 - t0;
+        timings.env_step += t2 - t1;
+        timings.observe += t3 - t2;
+        timings.train += t4 - t3;
+        outcome.episode_return += f64::from(reward);
+        outcome.steps += 1;
+        observation = next;
+        if terminal || truncated {
+            break;
+        }
+    }
+    if learn {
+        agent.end_episode();
+    }
+    outcome
+}
+
+/// Trains for `total_steps` environment steps (counting from zero), calling `on_episode` after
+/// each episode with its index and outcome.
+pub fn train_steps(
+    env: &mut dyn Environment,
+    agent: &mut dyn Agent,
+    total_steps: usize,
+    timings: &mut LoopTimings,
+    mut on_episode: impl FnMut(usize, &EpisodeOutcome, &dyn Agent),
+) {
+    let mut done = 0;
+    while done < total_steps {
+        let outcome = run_episode(env, agent, true, total_steps - done, timings);
+        done += outcome.steps;
+        on_episode(agent.episodes_done(), &outcome, agent);
+    }
+}
+
+/// Mean and population standard deviation of the returns of `episodes` greedy episodes.
+pub fn evaluate_returns(env: &mut dyn Environment, agent: &mut dyn Agent, episodes: usize) -> (f64, f64) {
+    let mut timings = LoopTimings::default();
+    let returns: Vec<f64> = (0..episodes)
+        .map(|_| run_episode(env, agent, false, usize::MAX, &mut timings).episode_return)
+        .collect();
+    mean_std(&returns)
+}
+
+/// Mean and population standard deviation of a sample (0, 0 when empty).
+pub fn mean_std(values: &[f64]) -> (f64, f64) {
+    if values.is_empty() {
+        return (0.0, 0.0);
+    }
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
+    (mean, var.sqrt())
+}
+
+/// The JSON header every checkpoint directory holds, naming the agent kind first so a loader can
+/// dispatch on it.
+pub const CHECKPOINT_FILE: &str = "agent.json";
+
+/// Reads `agent.json` from a checkpoint directory into a typed value, with errors that name the
+/// file.
+pub(crate) fn read_checkpoint_json<T: serde::de::DeserializeOwned>(dir: &Path) -> Result<T, AgentError> {
+    let path = dir.join(CHECKPOINT_FILE);
+    let text = std::fs::read_to_string(&path).map_err(|source| AgentError::Io { path: path.clone(), source })?;
+    serde_json::from_str(&text).map_err(|e| AgentError::CorruptCheckpoint { path, reason: e.to_string() })
+}
+
+/// Writes a value as pretty JSON to `agent.json` in a directory, creating it.
+pub(crate) fn write_checkpoint_json<T: serde::Serialize>(dir: &Path, value: &T) -> Result<(), AgentError> {
+    std::fs::create_dir_all(dir).map_err(|source| AgentError::Io { path: dir.to_path_buf(), source })?;
+    let path = dir.join(CHECKPOINT_FILE);
+    let text = serde_json::to_string_pretty(value).expect("checkpoint headers serialize");
+    std::fs::write(&path, text).map_err(|source| AgentError::Io { path, source })
+}
+
+/// The agent kind recorded in a checkpoint directory.
+pub fn checkpoint_kind(dir: &Path) -> Result<String, AgentError> {
+    #[derive(serde::Deserialize)]
+    struct Header {
+        agent: String,
+    }
+    Ok(read_checkpoint_json::<Header>(dir)?.agent)
+}
+
+/// Checks a checkpoint's recorded kind against the loader's.
+pub(crate) fn expect_kind(dir: &Path, found: &str, expected: &str) -> Result<(), AgentError> {
+    if found == expected {
+        Ok(())
+    } else {
+        Err(AgentError::WrongAgent { path: dir.to_path_buf(), expected: expected.into(), found: found.into() })
+    }
+}
+
+/// Seedable random state that can be written to a checkpoint and restored exactly.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RngState {
+    /// The 32-byte ChaCha seed.
+    pub seed: [u8; 32],
+    /// The ChaCha stream.
+    pub stream: u64,
+    /// The word position, as a decimal string (u128).
+    pub word_pos: String,
+}
+
+impl RngState {
+    /// Captures a generator's position.
+    pub fn capture(rng: &rand_chacha::ChaCha8Rng) -> Self {
+        Self { seed: rng.get_seed(), stream: rng.get_stream(), word_pos: rng.get_word_pos().to_string() }
+    }
+
+    /// Rebuilds the generator at the captured position.
+    pub fn restore(&self) -> Option<rand_chacha::ChaCha8Rng> {
+        use rand::SeedableRng;
+        let mut rng = rand_chacha::ChaCha8Rng::from_seed(self.seed);
+        rng.set_stream(self.stream);
+        rng.set_word_pos(self.word_pos.parse().ok()?);
+        Some(rng)
+    }
+}
