@@ -11,7 +11,10 @@ use setpoint::env::Environment;
 
 fn pendulum_agent(seed: u64) -> (Pendulum, Ddpg) {
     let env = Pendulum::new(seed);
-    let config = DdpgConfig { seed, ..DdpgConfig::pendulum() };
+    let config = DdpgConfig {
+        seed,
+        ..DdpgConfig::pendulum()
+    };
     let agent = Ddpg::new(config, env.observation_bounds(), env.action_bounds()).unwrap();
     (env, agent)
 }
@@ -26,7 +29,10 @@ fn ddpg_solves_pendulum_in_20k_steps() {
     let mut eval_env = Pendulum::new(10_000);
     let (mean, std) = evaluate_returns(&mut eval_env, &mut agent, 10);
     eprintln!("ddpg pendulum: eval return {mean:.1} ± {std:.1} after 20k steps, trained in {train_s:.1} s");
-    assert!(mean >= -200.0, "mean return {mean:.1} over 10 episodes is below −200");
+    assert!(
+        mean >= -200.0,
+        "mean return {mean:.1} over 10 episodes is below −200"
+    );
 }
 
 #[test]
@@ -70,7 +76,10 @@ fn corrupt_checkpoint_is_a_clear_error() {
 #[test]
 fn bad_config_is_rejected_with_the_field_named() {
     let env = Pendulum::new(0);
-    let config = DdpgConfig { tau: 0.0, ..DdpgConfig::pendulum() };
+    let config = DdpgConfig {
+        tau: 0.0,
+        ..DdpgConfig::pendulum()
+    };
     let error = Ddpg::new(config, env.observation_bounds(), env.action_bounds()).unwrap_err();
     assert!(error.to_string().contains("tau"), "{error}");
 }
@@ -79,7 +88,10 @@ fn bad_config_is_rejected_with_the_field_named() {
 fn dqn_runs_and_round_trips_on_a_torque_grid() {
     let mut env = Pendulum::new(3);
     let grid = ActionGrid::stepped(&[(-2.0, 2.0, 1.0)]);
-    let config = DqnConfig { learning_starts: 200, ..DqnConfig::default() };
+    let config = DqnConfig {
+        learning_starts: 200,
+        ..DqnConfig::default()
+    };
     let mut agent = Dqn::new(config, env.observation_bounds(), grid).unwrap();
     let mut timings = LoopTimings::default();
     train_steps(&mut env, &mut agent, 600, &mut timings, |_, _, _| {});

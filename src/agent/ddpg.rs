@@ -36,7 +36,7 @@ pub enum Activation {
 
 /// Every DDPG hyper-parameter; saved beside the weights of each checkpoint.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct DdpgConfig {
     /// Hidden-layer widths of both networks.
     pub hidden: Vec<usize>,
@@ -115,7 +115,12 @@ impl DdpgConfig {
             learning_starts: 1000,
             replay_capacity: 200_000,
             final_layer_init: None,
-            noise: NoiseConfig { theta: 0.15, sigma_start: 0.1, sigma_end: 0.1, decay_episodes: 0 },
+            noise: NoiseConfig {
+                theta: 0.15,
+                sigma_start: 0.1,
+                sigma_end: 0.1,
+                decay_episodes: 0,
+            },
             ..Self::default()
         }
     }
@@ -164,9 +169,18 @@ impl Mlp {
         let mut norms = Vec::new();
         let mut width = input as i64;
         for (k, &h) in config.hidden.iter().enumerate() {
-            layers.push(nn::linear(path / format!("fc{k}"), width, h as i64, Default::default()));
+            layers.push(nn::linear(
+                path / format!("fc{k}"),
+                width,
+                h as i64,
+                Default::default(),
+            ));
             if config.batch_norm {
-                norms.push(nn::batch_norm1d(path / format!("bn{k}"), h as i64, Default::default()));
+                norms.push(nn::batch_norm1d(
+                    path / format!("bn{k}"),
+                    h as i64,
+                    Default::default(),
+                ));
             }
             width = h as i64;
         }
@@ -179,7 +193,13 @@ impl Mlp {
             None => Default::default(),
         };
         let out = nn::linear(path / "out", width, output as i64, out_config);
-        Self { layers, norms, out, activation: config.activation, squash }
+        Self {
+            layers,
+            norms,
+            out,
+            activation: config.activation,
+            squash,
+        }
     }
 
     fn forward_t(&self, x: &Tensor, train: bool) -> Tensor {
@@ -213,14 +233,26 @@ struct Networks {
 }
 
 impl Networks {
-    fn new(device: Device, input: usize, output: usize, config: &DdpgConfig, squash: bool) -> Result<Self, AgentError> {
+    fn new(
+        device: Device,
+        input: usize,
+        output: usize,
+        config: &DdpgConfig,
+        squash: bool,
+    ) -> Result<Self, AgentError> {
         let vs = nn::VarStore::new(device);
         let mut target_vs = nn::VarStore::new(device);
         let net = Mlp::new(&vs.root(), input, output, config, squash);
         let target = Mlp::new(&target_vs.root(), input, output, config, squash);
         target_vs.copy(&vs)?;
         let pairs = tensor_pairs(&target_vs, &vs);
-        Ok(Self { vs, target_vs, net, target, pairs })
+        Ok(Self {
+            vs,
+            target_vs,
+            net,
+            target,
+            pairs,
+        })
     }
 
     /// θ′ ← τθ + (1 − τ)θ′ for every variable, batch-norm statistics included.
@@ -269,7 +301,12 @@ struct Header {
     has_replay: bool,
 }
 
-const FILES: [&str; 4] = ["actor.safetensors", "critic.safetensors", "actor_target.safetensors", "critic_target.safetensors"];
+const FILES: [&str; 4] = [
+    "actor.safetensors",
+    "critic.safetensors",
+    "actor_target.safetensors",
+    "critic_target.safetensors",
+];
 
 /// The DDPG agent.
 pub struct Ddpg {
@@ -296,16 +333,25 @@ pub struct Ddpg {
 
 impl std::fmt::Debug for Ddpg {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Ddpg").field("config", &self.config).field("progress", &self.progress).finish_non_exhaustive()
+        f.debug_struct("Ddpg")
+            .field("config", &self.config)
+            .field("progress", &self.progress)
+            .finish_non_exhaustive()
     }
 }
 
 impl Ddpg {
     /// A fresh agent for an environment with the given observation and action bounds.
-    pub fn new(config: DdpgConfig, observation_bounds: Bounds, action_bounds: Bounds) -> Result<Self, AgentError> {
+    pub fn new(
+        config: DdpgConfig,
+        observation_bounds: Bounds,
+        action_bounds: Bounds,
+    ) -> Result<Self, AgentError> {
         config.validate()?;
         if !observation_bounds.is_valid() || !action_bounds.is_valid() {
-            return Err(AgentError::InvalidConfig("every lower bound must be below its upper bound".into()));
+            return Err(AgentError::InvalidConfig(
+                "every lower bound must be below its upper bound".into(),
+            ));
         }
         let device = config.device.resolve()?;
         tch::set_num_threads(config.num_threads);
@@ -369,11 +415,15 @@ impl Ddpg {
     }
 
     fn row(&self, values: &[f32]) -> Tensor {
-        Tensor::from_slice(values).view([1, values.len() as i64]).to_device(self.device)
+        Tensor::from_slice(values)
+            .view([1, values.len() as i64])
+            .to_device(self.device)
     }
 
     fn matrix(&self, values: &[f32], rows: usize) -> Tensor {
-        Tensor::from_slice(values).view([rows as i64, (values.len() / rows) as i64]).to_device(self.device)
+        Tensor::from_slice(values)
+            .view([rows as i64, (values.len() / rows) as i64])
+            .to_device(self.device)
     }
 
     fn update(&mut self) {
@@ -389,16 +439,26 @@ impl Ddpg {
 
         let target_q = tch::no_grad(|| {
             let next_actions = self.actor.target.forward_t(&next_obs, false);
-            let next_q = self.critic.target.forward_t(&Tensor::cat(&[&next_obs, &next_actions], 1), false);
+            let next_q = self
+                .critic
+                .target
+                .forward_t(&Tensor::cat(&[&next_obs, &next_actions], 1), false);
             rewards * self.config.reward_scale + next_q * not_terminal * self.config.gamma
         });
-        let q = self.critic.net.forward_t(&Tensor::cat(&[&obs, &actions], 1), true);
+        let q = self
+            .critic
+            .net
+            .forward_t(&Tensor::cat(&[&obs, &actions], 1), true);
         let critic_loss = q.mse_loss(&target_q, tch::Reduction::Mean);
         self.critic_opt.backward_step(&critic_loss);
         let t2 = Instant::now();
 
         let policy_actions = self.actor.net.forward_t(&obs, true);
-        let actor_loss = -self.critic.net.forward_t(&Tensor::cat(&[&obs, &policy_actions], 1), false).mean(Kind::Float);
+        let actor_loss = -self
+            .critic
+            .net
+            .forward_t(&Tensor::cat(&[&obs, &policy_actions], 1), false)
+            .mean(Kind::Float);
         self.actor_opt.backward_step(&actor_loss);
         let t3 = Instant::now();
 
@@ -426,7 +486,8 @@ impl Agent for Ddpg {
             let u: Vec<f32> = (0..a).map(|_| self.rng.random_range(-1.0f32..=1.0)).collect();
             return self.action_bounds.denormalize(&u);
         }
-        self.observation_bounds.normalize_into(observation, &mut self.scratch_obs);
+        self.observation_bounds
+            .normalize_into(observation, &mut self.scratch_obs);
         let x = self.row(&self.scratch_obs);
         let y = tch::no_grad(|| self.actor.net.forward_t(&x, false));
         let mut u = vec![0.0f32; a];
@@ -441,13 +502,22 @@ impl Agent for Ddpg {
     }
 
     fn observe(&mut self, t: Transition<'_>) {
-        self.observation_bounds.normalize_into(t.observation, &mut self.scratch_obs);
-        self.observation_bounds.normalize_into(t.next_observation, &mut self.scratch_next);
-        self.action_bounds.normalize_into(t.action, &mut self.scratch_action);
+        self.observation_bounds
+            .normalize_into(t.observation, &mut self.scratch_obs);
+        self.observation_bounds
+            .normalize_into(t.next_observation, &mut self.scratch_next);
+        self.action_bounds
+            .normalize_into(t.action, &mut self.scratch_action);
         for u in &mut self.scratch_action {
             *u = u.clamp(-1.0, 1.0);
         }
-        self.replay.push(&self.scratch_obs, &self.scratch_action, t.reward, &self.scratch_next, t.terminal);
+        self.replay.push(
+            &self.scratch_obs,
+            &self.scratch_action,
+            t.reward,
+            &self.scratch_next,
+            t.terminal,
+        );
         self.progress.steps += 1;
     }
 
@@ -463,7 +533,8 @@ impl Agent for Ddpg {
     fn end_episode(&mut self) {
         self.progress.episodes += 1;
         self.noise.reset();
-        self.noise.set_sigma(self.config.noise.sigma_at(self.progress.episodes));
+        self.noise
+            .set_sigma(self.config.noise.sigma_at(self.progress.episodes));
     }
 
     fn episodes_done(&self) -> usize {
@@ -485,7 +556,12 @@ impl Agent for Ddpg {
             has_replay: self.save_replay,
         };
         super::write_checkpoint_json(dir, &header)?;
-        let stores = [&self.actor.vs, &self.critic.vs, &self.actor.target_vs, &self.critic.target_vs];
+        let stores = [
+            &self.actor.vs,
+            &self.critic.vs,
+            &self.actor.target_vs,
+            &self.critic.target_vs,
+        ];
         for (file, vs) in FILES.iter().zip(stores) {
             vs.save(dir.join(file))?;
         }
@@ -499,30 +575,56 @@ impl Agent for Ddpg {
         let header: Header = super::read_checkpoint_json(dir)?;
         super::expect_kind(dir, &header.agent, "ddpg")?;
         let path = dir.join(super::CHECKPOINT_FILE);
-        if header.observation_bounds != self.observation_bounds || header.action_bounds != self.action_bounds {
-            return Err(AgentError::CorruptCheckpoint { path, reason: "observation or action bounds differ from this agent's".into() });
+        if header.observation_bounds != self.observation_bounds || header.action_bounds != self.action_bounds
+        {
+            return Err(AgentError::CorruptCheckpoint {
+                path,
+                reason: "observation or action bounds differ from this agent's".into(),
+            });
         }
         if header.config.hidden != self.config.hidden || header.config.batch_norm != self.config.batch_norm {
-            return Err(AgentError::CorruptCheckpoint { path, reason: "network shape differs from this agent's".into() });
+            return Err(AgentError::CorruptCheckpoint {
+                path,
+                reason: "network shape differs from this agent's".into(),
+            });
         }
-        let stores = [&mut self.actor.vs, &mut self.critic.vs, &mut self.actor.target_vs, &mut self.critic.target_vs];
+        let stores = [
+            &mut self.actor.vs,
+            &mut self.critic.vs,
+            &mut self.actor.target_vs,
+            &mut self.critic.target_vs,
+        ];
         for (file, vs) in FILES.iter().zip(stores) {
             let path = dir.join(file);
             if !path.exists() {
-                return Err(AgentError::CorruptCheckpoint { path, reason: "file missing".into() });
+                return Err(AgentError::CorruptCheckpoint {
+                    path,
+                    reason: "file missing".into(),
+                });
             }
-            vs.load(&path).map_err(|e| AgentError::CorruptCheckpoint { path: path.clone(), reason: e.to_string() })?;
+            vs.load(&path).map_err(|e| AgentError::CorruptCheckpoint {
+                path: path.clone(),
+                reason: e.to_string(),
+            })?;
         }
         self.rng = header
             .rng
             .restore()
-            .ok_or_else(|| AgentError::CorruptCheckpoint { path: path.clone(), reason: "bad rng state".into() })?;
+            .ok_or_else(|| AgentError::CorruptCheckpoint {
+                path: path.clone(),
+                reason: "bad rng state".into(),
+            })?;
         if header.has_replay {
-            self.replay = ReplayBuffer::load(&dir.join("replay.bin"), self.observation_bounds.dim(), self.action_bounds.dim())?;
+            self.replay = ReplayBuffer::load(
+                &dir.join("replay.bin"),
+                self.observation_bounds.dim(),
+                self.action_bounds.dim(),
+            )?;
         }
         self.progress = header.progress;
         self.noise.reset();
-        self.noise.set_sigma(self.config.noise.sigma_at(self.progress.episodes));
+        self.noise
+            .set_sigma(self.config.noise.sigma_at(self.progress.episodes));
         Ok(())
     }
 

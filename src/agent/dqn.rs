@@ -17,7 +17,7 @@ use tch::{Device, Kind, Tensor};
 
 /// Every DQN hyper-parameter; saved with each checkpoint.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct DqnConfig {
     /// Hidden-layer widths (ReLU).
     pub hidden: Vec<usize>,
@@ -78,7 +78,9 @@ impl DqnConfig {
             return bad("dqn.lr must be positive and dqn.gamma in [0, 1]");
         }
         if self.batch_size == 0 || self.replay_capacity < self.batch_size || self.target_update_steps == 0 {
-            return bad("dqn.batch_size and target_update_steps must be positive, batch_size ≤ replay_capacity");
+            return bad(
+                "dqn.batch_size and target_update_steps must be positive, batch_size ≤ replay_capacity",
+            );
         }
         Ok(())
     }
@@ -96,7 +98,14 @@ fn q_network(path: &nn::Path, input: usize, output: usize, hidden: &[usize]) -> 
     let mut net = nn::seq();
     let mut width = input as i64;
     for (k, &h) in hidden.iter().enumerate() {
-        net = net.add(nn::linear(path / format!("fc{k}"), width, h as i64, Default::default())).add_fn(|x| x.relu());
+        net = net
+            .add(nn::linear(
+                path / format!("fc{k}"),
+                width,
+                h as i64,
+                Default::default(),
+            ))
+            .add_fn(|x| x.relu());
         width = h as i64;
     }
     net.add(nn::linear(path / "out", width, output as i64, Default::default()))
@@ -136,7 +145,10 @@ pub struct Dqn {
 
 impl std::fmt::Debug for Dqn {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Dqn").field("config", &self.config).field("steps", &self.steps).finish_non_exhaustive()
+        f.debug_struct("Dqn")
+            .field("config", &self.config)
+            .field("steps", &self.steps)
+            .finish_non_exhaustive()
     }
 }
 
@@ -185,15 +197,19 @@ impl Dqn {
     }
 
     fn greedy(&mut self, observation: &[f32]) -> usize {
-        self.observation_bounds.normalize_into(observation, &mut self.scratch_obs);
-        let x = Tensor::from_slice(&self.scratch_obs).view([1, -1]).to_device(self.device);
+        self.observation_bounds
+            .normalize_into(observation, &mut self.scratch_obs);
+        let x = Tensor::from_slice(&self.scratch_obs)
+            .view([1, -1])
+            .to_device(self.device);
         tch::no_grad(|| self.net.forward(&x).argmax(1, false).int64_value(&[0])) as usize
     }
 
     fn update(&mut self) {
         let t0 = Instant::now();
         let n = self.config.batch_size as i64;
-        self.replay.sample_into(&mut self.rng, n as usize, &mut self.batch);
+        self.replay
+            .sample_into(&mut self.rng, n as usize, &mut self.batch);
         let m = |v: &[f32], d: Device| Tensor::from_slice(v).view([n, -1]).to_device(d);
         let obs = m(&self.batch.observations, self.device);
         let actions = m(&self.batch.actions, self.device).to_kind(Kind::Int64);
@@ -235,10 +251,18 @@ impl Agent for Dqn {
     }
 
     fn observe(&mut self, t: Transition<'_>) {
-        self.observation_bounds.normalize_into(t.observation, &mut self.scratch_obs);
-        self.observation_bounds.normalize_into(t.next_observation, &mut self.scratch_next);
+        self.observation_bounds
+            .normalize_into(t.observation, &mut self.scratch_obs);
+        self.observation_bounds
+            .normalize_into(t.next_observation, &mut self.scratch_next);
         let index = self.grid.nearest(t.action) as f32;
-        self.replay.push(&self.scratch_obs, &[index], t.reward, &self.scratch_next, t.terminal);
+        self.replay.push(
+            &self.scratch_obs,
+            &[index],
+            t.reward,
+            &self.scratch_next,
+            t.terminal,
+        );
         self.steps += 1;
     }
 
@@ -282,14 +306,32 @@ impl Agent for Dqn {
         let header: Header = super::read_checkpoint_json(dir)?;
         super::expect_kind(dir, &header.agent, "dqn")?;
         let json = dir.join(super::CHECKPOINT_FILE);
-        if header.grid != self.grid || header.observation_bounds != self.observation_bounds || header.config.hidden != self.config.hidden {
-            return Err(AgentError::CorruptCheckpoint { path: json, reason: "network shape or grid differs from this agent's".into() });
+        if header.grid != self.grid
+            || header.observation_bounds != self.observation_bounds
+            || header.config.hidden != self.config.hidden
+        {
+            return Err(AgentError::CorruptCheckpoint {
+                path: json,
+                reason: "network shape or grid differs from this agent's".into(),
+            });
         }
-        for (file, vs) in [("q.safetensors", &mut self.vs), ("q_target.safetensors", &mut self.target_vs)] {
+        for (file, vs) in [
+            ("q.safetensors", &mut self.vs),
+            ("q_target.safetensors", &mut self.target_vs),
+        ] {
             let path = dir.join(file);
-            vs.load(&path).map_err(|e| AgentError::CorruptCheckpoint { path: path.clone(), reason: e.to_string() })?;
+            vs.load(&path).map_err(|e| AgentError::CorruptCheckpoint {
+                path: path.clone(),
+                reason: e.to_string(),
+            })?;
         }
-        self.rng = header.rng.restore().ok_or_else(|| AgentError::CorruptCheckpoint { path: json, reason: "bad rng state".into() })?;
+        self.rng = header
+            .rng
+            .restore()
+            .ok_or_else(|| AgentError::CorruptCheckpoint {
+                path: json,
+                reason: "bad rng state".into(),
+            })?;
         self.episodes = header.episodes;
         self.steps = header.steps;
         Ok(())

@@ -46,7 +46,10 @@ impl Agent for FixedRule {
     }
 
     fn save(&self, dir: &Path) -> Result<(), AgentError> {
-        super::write_checkpoint_json(dir, &serde_json::json!({ "agent": "fixed", "action": self.action }))
+        super::write_checkpoint_json(
+            dir,
+            &serde_json::json!({ "agent": "fixed", "action": self.action }),
+        )
     }
 
     fn load(&mut self, dir: &Path) -> Result<(), AgentError> {

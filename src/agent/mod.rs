@@ -8,6 +8,7 @@ pub mod dqn;
 pub mod fixed;
 pub mod grid;
 pub mod noise;
+pub mod oracle;
 pub mod replay;
 pub mod tabular;
 
@@ -76,7 +77,9 @@ impl DeviceConfig {
         match self {
             Self::Cpu => Ok(tch::Device::Cpu),
             Self::Cuda if tch::Cuda::is_available() => Ok(tch::Device::Cuda(0)),
-            Self::Cuda => Err(AgentError::DeviceUnavailable { requested: "cuda".into() }),
+            Self::Cuda => Err(AgentError::DeviceUnavailable {
+                requested: "cuda".into(),
+            }),
         }
     }
 }
@@ -183,12 +186,20 @@ pub fn run_episode(
     timings: &mut LoopTimings,
 ) -> EpisodeOutcome {
     let mut observation = env.reset();
-    let mut outcome = EpisodeOutcome { episode_return: 0.0, steps: 0 };
+    let mut outcome = EpisodeOutcome {
+        episode_return: 0.0,
+        steps: 0,
+    };
     while outcome.steps < max_steps {
         let t0 = Instant::now();
         let action = agent.act(&observation, learn);
         let t1 = Instant::now();
-        let Step { observation: next, reward, terminal, truncated } = env.step(&action);
+        let Step {
+            observation: next,
+            reward,
+            terminal,
+            truncated,
+        } = env.step(&action);
         let t2 = Instant::now();
         let episode_end = terminal || truncated || outcome.steps + 1 >= max_steps;
         if learn {
@@ -269,13 +280,22 @@ pub const CHECKPOINT_FILE: &str = "agent.json";
 /// file.
 pub(crate) fn read_checkpoint_json<T: serde::de::DeserializeOwned>(dir: &Path) -> Result<T, AgentError> {
     let path = dir.join(CHECKPOINT_FILE);
-    let text = std::fs::read_to_string(&path).map_err(|source| AgentError::Io { path: path.clone(), source })?;
-    serde_json::from_str(&text).map_err(|e| AgentError::CorruptCheckpoint { path, reason: e.to_string() })
+    let text = std::fs::read_to_string(&path).map_err(|source| AgentError::Io {
+        path: path.clone(),
+        source,
+    })?;
+    serde_json::from_str(&text).map_err(|e| AgentError::CorruptCheckpoint {
+        path,
+        reason: e.to_string(),
+    })
 }
 
 /// Writes a value as pretty JSON to `agent.json` in a directory, creating it.
 pub(crate) fn write_checkpoint_json<T: serde::Serialize>(dir: &Path, value: &T) -> Result<(), AgentError> {
-    std::fs::create_dir_all(dir).map_err(|source| AgentError::Io { path: dir.to_path_buf(), source })?;
+    std::fs::create_dir_all(dir).map_err(|source| AgentError::Io {
+        path: dir.to_path_buf(),
+        source,
+    })?;
     let path = dir.join(CHECKPOINT_FILE);
     let text = serde_json::to_string_pretty(value).expect("checkpoint headers serialize");
     std::fs::write(&path, text).map_err(|source| AgentError::Io { path, source })
@@ -295,7 +315,11 @@ pub(crate) fn expect_kind(dir: &Path, found: &str, expected: &str) -> Result<(),
     if found == expected {
         Ok(())
     } else {
-        Err(AgentError::WrongAgent { path: dir.to_path_buf(), expected: expected.into(), found: found.into() })
+        Err(AgentError::WrongAgent {
+            path: dir.to_path_buf(),
+            expected: expected.into(),
+            found: found.into(),
+        })
     }
 }
 
@@ -313,7 +337,11 @@ pub struct RngState {
 impl RngState {
     /// Captures a generator's position.
     pub fn capture(rng: &rand_chacha::ChaCha8Rng) -> Self {
-        Self { seed: rng.get_seed(), stream: rng.get_stream(), word_pos: rng.get_word_pos().to_string() }
+        Self {
+            seed: rng.get_seed(),
+            stream: rng.get_stream(),
+            word_pos: rng.get_word_pos().to_string(),
+        }
     }
 
     /// Rebuilds the generator at the captured position.
@@ -324,4 +352,25 @@ impl RngState {
         rng.set_word_pos(self.word_pos.parse().ok()?);
         Some(rng)
     }
+}
+
+/// Loads whichever agent a checkpoint directory holds.
+pub fn load_agent(dir: &Path) -> Result<Box<dyn Agent>, AgentError> {
+    let kind = checkpoint_kind(dir)?;
+    Ok(match kind.as_str() {
+        "ddpg" => Box::new(ddpg::Ddpg::from_checkpoint(dir)?),
+        "dqn" => Box::new(dqn::Dqn::from_checkpoint(dir)?),
+        "qlearning" | "sarsa" => Box::new(tabular::Tabular::from_checkpoint(dir)?),
+        "fixed" => {
+            let mut rule = fixed::FixedRule::building_default();
+            rule.load(dir)?;
+            Box::new(rule)
+        }
+        other => {
+            return Err(AgentError::CorruptCheckpoint {
+                path: dir.join(CHECKPOINT_FILE),
+                reason: format!("unknown agent kind {other:?}"),
+            })
+        }
+    })
 }

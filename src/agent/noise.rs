@@ -22,7 +22,12 @@ pub struct NoiseConfig {
 impl Default for NoiseConfig {
     /// The paper's schedule with Lillicrap et al.'s θ = 0.15.
     fn default() -> Self {
-        Self { theta: 0.15, sigma_start: 0.7, sigma_end: 0.1, decay_episodes: 300 }
+        Self {
+            theta: 0.15,
+            sigma_start: 0.7,
+            sigma_end: 0.1,
+            decay_episodes: 300,
+        }
     }
 }
 
@@ -48,7 +53,11 @@ pub struct OrnsteinUhlenbeck {
 impl OrnsteinUhlenbeck {
     /// A process at rest with the given mean reversion and scale.
     pub fn new(dim: usize, theta: f64, sigma: f64) -> Self {
-        Self { theta, sigma, state: vec![0.0; dim] }
+        Self {
+            theta,
+            sigma,
+            state: vec![0.0; dim],
+        }
     }
 
     /// Sets the scale σ (for the per-episode schedule).

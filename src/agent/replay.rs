@@ -100,7 +100,9 @@ impl ReplayBuffer {
         batch.terminals.clear();
         for _ in 0..batch_size {
             let i = rng.random_range(0..self.len);
-            batch.observations.extend_from_slice(&self.observations[i * o..(i + 1) * o]);
+            batch
+                .observations
+                .extend_from_slice(&self.observations[i * o..(i + 1) * o]);
             batch.actions.extend_from_slice(&self.actions[i * a..(i + 1) * a]);
             batch.rewards.push(self.rewards[i]);
             batch
@@ -112,7 +114,10 @@ impl ReplayBuffer {
 
     /// Writes the buffer to a file (a small header, then little-endian `f32` arrays).
     pub fn save(&self, path: &Path) -> Result<(), AgentError> {
-        let io = |source| AgentError::Io { path: path.to_path_buf(), source };
+        let io = |source| AgentError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
         let mut out = std::io::BufWriter::new(std::fs::File::create(path).map_err(io)?);
         out.write_all(MAGIC).map_err(io)?;
         for n in [self.capacity, self.obs_dim, self.action_dim, self.len, self.next] {
@@ -141,7 +146,10 @@ impl ReplayBuffer {
         let mut bytes = Vec::new();
         std::fs::File::open(path)
             .and_then(|mut f| f.read_to_end(&mut bytes))
-            .map_err(|source| AgentError::Io { path: path.to_path_buf(), source })?;
+            .map_err(|source| AgentError::Io {
+                path: path.to_path_buf(),
+                source,
+            })?;
         if bytes.len() < 48 || &bytes[..8] != MAGIC {
             return Err(corrupt("not a setpoint replay file"));
         }

@@ -114,7 +114,11 @@ pub struct Tabular {
 
 impl Tabular {
     /// A learner with a zero table over the given observation bounds and action grid.
-    pub fn new(config: TabularConfig, observation_bounds: Bounds, grid: ActionGrid) -> Result<Self, AgentError> {
+    pub fn new(
+        config: TabularConfig,
+        observation_bounds: Bounds,
+        grid: ActionGrid,
+    ) -> Result<Self, AgentError> {
         config.validate()?;
         let bins = StateBins::uniform(observation_bounds, config.bins_per_dim);
         let q = vec![0.0; bins.len() * grid.len()];
@@ -133,7 +137,11 @@ impl Tabular {
     /// Builds a learner from a checkpoint directory.
     pub fn from_checkpoint(dir: &Path) -> Result<Self, AgentError> {
         let header: Header = super::read_checkpoint_json(dir)?;
-        let mut agent = Self::new(header.config.clone(), header.bins.bounds.clone(), header.grid.clone())?;
+        let mut agent = Self::new(
+            header.config.clone(),
+            header.bins.bounds.clone(),
+            header.grid.clone(),
+        )?;
         agent.load(dir)?;
         Ok(agent)
     }
@@ -152,7 +160,9 @@ impl Tabular {
 
     fn greedy(&self, state: usize) -> usize {
         let row = self.row(state);
-        (0..row.len()).max_by(|&a, &b| row[a].total_cmp(&row[b]).then(b.cmp(&a))).unwrap_or(0)
+        (0..row.len())
+            .max_by(|&a, &b| row[a].total_cmp(&row[b]).then(b.cmp(&a)))
+            .unwrap_or(0)
     }
 
     fn choose(&mut self, state: usize, explore: bool) -> usize {
@@ -181,7 +191,11 @@ impl Agent for Tabular {
             if let Some((s, a, r, s_next)) = self.pending.take() {
                 // The SARSA target uses the action chosen now, in s′ (= `state` when the runner
                 // follows the trajectory).
-                let next = if s_next == state { action } else { self.greedy(s_next) };
+                let next = if s_next == state {
+                    action
+                } else {
+                    self.greedy(s_next)
+                };
                 let target = r + self.config.gamma * self.row(s_next)[next];
                 self.update(s, a, target);
             }
@@ -245,10 +259,22 @@ impl Agent for Tabular {
         let header: Header = super::read_checkpoint_json(dir)?;
         super::expect_kind(dir, &header.agent, self.kind())?;
         let path = dir.join(super::CHECKPOINT_FILE);
-        if header.q.len() != self.bins.len() * self.grid.len() || header.bins != self.bins || header.grid != self.grid {
-            return Err(AgentError::CorruptCheckpoint { path, reason: "Q-table shape differs from this agent's".into() });
+        if header.q.len() != self.bins.len() * self.grid.len()
+            || header.bins != self.bins
+            || header.grid != self.grid
+        {
+            return Err(AgentError::CorruptCheckpoint {
+                path,
+                reason: "Q-table shape differs from this agent's".into(),
+            });
         }
-        self.rng = header.rng.restore().ok_or_else(|| AgentError::CorruptCheckpoint { path, reason: "bad rng state".into() })?;
+        self.rng = header
+            .rng
+            .restore()
+            .ok_or_else(|| AgentError::CorruptCheckpoint {
+                path,
+                reason: "bad rng state".into(),
+            })?;
         self.q = header.q;
         self.episodes = header.episodes;
         Ok(())

@@ -93,7 +93,12 @@ pub struct Breakdown {
 }
 
 /// Timing of a run from its counters.
-pub fn run_timing(wall_s: f64, loop_t: &LoopTimings, upd: &UpdateTimings, eval_return: Option<f64>) -> RunTiming {
+pub fn run_timing(
+    wall_s: f64,
+    loop_t: &LoopTimings,
+    upd: &UpdateTimings,
+    eval_return: Option<f64>,
+) -> RunTiming {
     let per_step = |d: std::time::Duration| 1e3 * d.as_secs_f64() / loop_t.steps.max(1) as f64;
     let per_update = |d: std::time::Duration| 1e3 * d.as_secs_f64() / upd.updates.max(1) as f64;
     RunTiming {
@@ -102,7 +107,9 @@ pub fn run_timing(wall_s: f64, loop_t: &LoopTimings, upd: &UpdateTimings, eval_r
         wall_s,
         steps_per_s: loop_t.steps as f64 / wall_s.max(1e-9),
         ms_per_step: 1e3 * wall_s / loop_t.steps.max(1) as f64,
-        ms_per_update: per_update(upd.replay_sample + upd.critic_update + upd.actor_update + upd.target_update),
+        ms_per_update: per_update(
+            upd.replay_sample + upd.critic_update + upd.actor_update + upd.target_update,
+        ),
         breakdown_ms: Breakdown {
             act: per_step(loop_t.act),
             env_step: per_step(loop_t.env_step),
@@ -146,7 +153,11 @@ pub struct DdpgBenchReport {
 /// batch 128, γ 0.98, τ 0.005, OU σ 0.1, learning starts 1,000).
 pub fn bench_pendulum(steps: usize, seed: u64, threads: i32) -> anyhow::Result<RunTiming> {
     let mut env = Pendulum::new(seed);
-    let config = DdpgConfig { seed, num_threads: threads, ..DdpgConfig::pendulum() };
+    let config = DdpgConfig {
+        seed,
+        num_threads: threads,
+        ..DdpgConfig::pendulum()
+    };
     let mut agent = Ddpg::new(config, env.observation_bounds(), env.action_bounds())?;
     let mut loop_t = LoopTimings::default();
     let started = Instant::now();
@@ -179,9 +190,20 @@ fn run_sb3(args: &DdpgBenchArgs) -> anyhow::Result<Option<Sb3Timing>> {
         .output()
         .with_context(|| format!("while running {} {}", python.display(), script.display()))?;
     let stdout = String::from_utf8_lossy(&output.stdout);
-    let line = stdout.lines().rev().find(|l| l.contains("wall")).unwrap_or_default().to_string();
+    let line = stdout
+        .lines()
+        .rev()
+        .find(|l| l.contains("wall"))
+        .unwrap_or_default()
+        .to_string();
     if !output.status.success() || line.is_empty() {
-        anyhow::bail!("the SB3 script failed: {}", String::from_utf8_lossy(&output.stderr).lines().last().unwrap_or(""));
+        anyhow::bail!(
+            "the SB3 script failed: {}",
+            String::from_utf8_lossy(&output.stderr)
+                .lines()
+                .last()
+                .unwrap_or("")
+        );
     }
     // "sb3 DDPG Pendulum-v1 20k steps: 97.3 s wall, 206 steps/s, eval return -150.2 +- 80.1"
     let number_before = |marker: &str| -> Option<f64> {
@@ -194,7 +216,11 @@ fn run_sb3(args: &DdpgBenchArgs) -> anyhow::Result<Option<Sb3Timing>> {
         .nth(1)
         .and_then(|rest| rest.split_whitespace().next())
         .and_then(|v| v.parse().ok());
-    Ok(Some(Sb3Timing { wall_s, eval_return, line }))
+    Ok(Some(Sb3Timing {
+        wall_s,
+        eval_return,
+        line,
+    }))
 }
 
 impl DdpgBenchArgs {
@@ -211,7 +237,13 @@ impl DdpgBenchArgs {
         tracing::info!("running the Stable-Baselines3 reference");
         let sb3_pendulum = run_sb3(&self)?;
         let speedup_vs_sb3 = sb3_pendulum.as_ref().map(|s| s.wall_s / pendulum.wall_s);
-        let report = DdpgBenchReport { threads: self.threads, pendulum, building, sb3_pendulum, speedup_vs_sb3 };
+        let report = DdpgBenchReport {
+            threads: self.threads,
+            pendulum,
+            building,
+            sb3_pendulum,
+            speedup_vs_sb3,
+        };
         if self.json {
             println!("{}", serde_json::to_string_pretty(&report)?);
         } else {

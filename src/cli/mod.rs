@@ -1,6 +1,7 @@
 //! The `setpoint` command line: one file per subcommand, dispatched from [`Command`].
 
 pub mod bench;
+pub mod evaluate;
 pub mod train;
 
 use clap::{Parser, Subcommand};
@@ -21,6 +22,10 @@ pub enum Command {
     Version,
     /// Time the learners (DDPG on Pendulum-v1 and the building) against Stable-Baselines3.
     Bench(bench::BenchArgs),
+    /// Train an agent on the building decision problem.
+    Train(train::TrainArgs),
+    /// Evaluate a controller on the test days.
+    Evaluate(evaluate::EvaluateArgs),
 }
 
 impl Cli {
@@ -34,6 +39,8 @@ impl Cli {
             Command::Bench(args) => match args.target {
                 bench::BenchTarget::Ddpg(args) => args.run(),
             },
+            Command::Train(args) => args.run(),
+            Command::Evaluate(args) => args.run(),
         }
     }
 }

@@ -2,6 +2,8 @@
 //! observation and action vectors, and its implementations: the Gymnasium Pendulum-v1 port
 //! ([`pendulum`]) used to check the learners, and the building decision problem ([`building`]).
 
+pub mod building;
+pub mod metrics;
 pub mod pendulum;
 
 /// Lower and upper bounds of every component of a vector space (observations or actions), in the
@@ -24,7 +26,11 @@ impl Bounds {
     /// True when every lower bound is finite and strictly below its finite upper bound.
     pub fn is_valid(&self) -> bool {
         self.low.len() == self.high.len()
-            && self.low.iter().zip(&self.high).all(|(l, h)| l.is_finite() && h.is_finite() && l < h)
+            && self
+                .low
+                .iter()
+                .zip(&self.high)
+                .all(|(l, h)| l.is_finite() && h.is_finite() && l < h)
     }
 
     /// Number of components.

@@ -1,0 +1,159 @@
+//! `setpoint evaluate`: runs a controller (the fixed rule, the CEM-MPC oracle or a trained policy)
+//! on the test days and prints its electricity and comfort figures.
+
+use super::train::{comfort_model, ProblemArgs, ProblemRecord, PROBLEM_FILE};
+use crate::agent::fixed::FixedRule;
+use crate::agent::oracle::{Oracle, OracleConfig};
+use crate::agent::Agent;
+use crate::comfort::ComfortModel;
+use crate::env::metrics::{evaluate_building, BuildingMetrics};
+use anyhow::{bail, Context};
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// Controllers `evaluate` knows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ControllerKind {
+    /// Constant 24 °C / 60 % (or --fixed-setpoint).
+    Fixed,
+    /// CEM model-predictive control on simulator clones with perfect knowledge.
+    Oracle,
+    /// A trained DDPG policy.
+    Ddpg,
+    /// A trained DQN policy.
+    Dqn,
+    /// A trained Q-learning table.
+    Qlearning,
+    /// A trained SARSA table.
+    Sarsa,
+}
+
+/// Options of `setpoint evaluate`.
+#[derive(Debug, clap::Args)]
+pub struct EvaluateArgs {
+    /// The controller.
+    #[arg(long, value_enum)]
+    pub agent: ControllerKind,
+    /// Directory written by `setpoint train` (required for learned policies).
+    #[arg(long)]
+    pub policy: Option<PathBuf>,
+    /// Test hours (whole days, taken in calendar order from the test days).
+    #[arg(long, default_value_t = 5_000.0)]
+    pub hours: f64,
+    /// The problem (a policy's own problem.json is the default).
+    #[command(flatten)]
+    pub problem: ProblemArgs,
+    /// Set-point of the fixed rule, "T,RH".
+    #[arg(long, default_value = "24,60")]
+    pub fixed_setpoint: String,
+    /// Oracle horizon, slots (at least 6).
+    #[arg(long, default_value_t = 6)]
+    pub oracle_horizon: usize,
+    /// Oracle population per CEM iteration.
+    #[arg(long, default_value_t = 64)]
+    pub oracle_population: usize,
+    /// Oracle CEM iterations per slot.
+    #[arg(long, default_value_t = 4)]
+    pub oracle_iterations: usize,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl EvaluateArgs {
+    /// Runs `evaluate` with the comfort model named by `--comfort` (or the policy's).
+    pub fn run(self) -> anyhow::Result<()> {
+        let name = match self.record()? {
+            Some(record) => record.comfort,
+            None => self.problem.comfort.clone(),
+        };
+        let comfort = comfort_model(&name)?;
+        let metrics = self.run_with(comfort)?;
+        if self.json {
+            println!("{}", serde_json::to_string(&metrics)?);
+        } else {
+            println!("{}", serde_json::to_string_pretty(&metrics)?);
+        }
+        Ok(())
+    }
+
+    fn record(&self) -> anyhow::Result<Option<ProblemRecord>> {
+        let Some(dir) = &self.policy else { return Ok(None) };
+        let path = dir.join(PROBLEM_FILE);
+        if !path.exists() {
+            return Ok(None);
+        }
+        let text =
+            std::fs::read_to_string(&path).with_context(|| format!("while reading {}", path.display()))?;
+        Ok(Some(
+            serde_json::from_str(&text).with_context(|| format!("while parsing {}", path.display()))?,
+        ))
+    }
+
+    /// Evaluates with a given comfort model and returns the metrics.
+    pub fn run_with(&self, comfort: Arc<dyn ComfortModel>) -> anyhow::Result<BuildingMetrics> {
+        if !(self.hours >= 24.0 && self.hours.is_finite()) {
+            bail!("--hours must be at least 24 (one test day), got {}", self.hours);
+        }
+        let learned = !matches!(self.agent, ControllerKind::Fixed | ControllerKind::Oracle);
+        let mut agent: Option<Box<dyn Agent>> = None;
+        if learned {
+            let Some(dir) = &self.policy else {
+                bail!(
+                    "--agent {:?} needs --policy DIR, the output directory of `setpoint train`",
+                    self.agent
+                )
+            };
+            let loaded = crate::agent::load_agent(dir)
+                .with_context(|| format!("while loading the policy in {}", dir.display()))?;
+            let expected = format!("{:?}", self.agent).to_lowercase();
+            if loaded.name() != expected {
+                bail!(
+                    "{} holds a {} policy, not {expected}",
+                    dir.display(),
+                    loaded.name()
+                );
+            }
+            agent = Some(loaded);
+        }
+        let record = self.record()?;
+        let config = self.problem.problem_config(record.as_ref().map(|r| &r.problem));
+        let mut problem = self.problem.build(config, comfort)?;
+        let episodes = ((self.hours / 24.0).floor() as usize).min(problem.test_episodes());
+        if let Some(a) = &agent {
+            tracing::debug!(agent = a.name(), episodes, "evaluating");
+        }
+        let metrics = match self.agent {
+            ControllerKind::Fixed => {
+                let (t, rh) = self
+                    .fixed_setpoint
+                    .split_once(',')
+                    .and_then(|(a, b)| Some((a.trim().parse::<f32>().ok()?, b.trim().parse::<f32>().ok()?)))
+                    .context("--fixed-setpoint must look like 24,60")?;
+                let mut rule = FixedRule::new(vec![t, rh]);
+                evaluate_building(&mut problem, "fixed", episodes, |_, obs, _| rule.act(obs, false))
+            }
+            ControllerKind::Oracle => {
+                let mut oracle = Oracle::new(OracleConfig {
+                    horizon: self.oracle_horizon,
+                    population: self.oracle_population,
+                    iterations: self.oracle_iterations,
+                    seed: self.problem.seed,
+                    ..OracleConfig::default()
+                });
+                evaluate_building(&mut problem, "oracle", episodes, |p, _, first| {
+                    if first {
+                        oracle.reset();
+                    }
+                    oracle.act(p)
+                })
+            }
+            _ => {
+                let agent = agent.as_mut().expect("loaded above");
+                let name = agent.name();
+                evaluate_building(&mut problem, name, episodes, |_, obs, _| agent.act(obs, false))
+            }
+        };
+        Ok(metrics)
+    }
+}

@@ -1,0 +1,473 @@
+//! The building decision problem of Gao, Li & Wen 2019: every 30-minute slot the controller picks
+//! the temperature and humidity set-points of the lab's HVAC, trading electricity for thermal
+//! comfort.
+//!
+//! * State: (T_in, H_in, T_out, H_out) by default; optionally the hour of day, the occupants
+//!   present and a perfect forecast of the next slots' outdoor temperature and humidity.
+//! * Action: (T_set, H_set), continuous within bounds (default 18..30 °C, 40..80 %).
+//! * Reward: R = −β·P − max(0, M − D) − max(0, −D − M), with P the slot's HVAC electricity (kWh)
+//!   and M = Φ(T_in, H_in) the thermal sensation a [`ComfortModel`] predicts for the room at the
+//!   end of the slot (β = 0.05, D = 0.5 by default). The comfort term counts in every slot, or
+//!   only in occupied ones.
+//! * Episodes: one day, 48 slots, from the simulator's default initial state at midnight.
+//! * Train/test split of the weather year ([`DayLayout`]): days are interleaved with period five,
+//!   days 0 and 2 of each five-day block train, days 1, 3 and 4 test, so every test day is unseen in
+//!   training and both sets cycle through all weekdays and seasons. That gives 146 training days
+//!   (3,504 h, sampled at random with repetition up to the training budget, 10,000 h by default)
+//!   and 219 test days (5,256 h, of which evaluation takes the first 5,000 h in calendar order).
+
+use super::{Bounds, Environment, Step};
+use crate::comfort::{ComfortInputs, ComfortModel};
+use crate::sim::env::{SetPoint, SlotReport, SLOTS_PER_DAY};
+use crate::sim::{Environment as Simulator, Observation};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::sync::Arc;
+
+/// Days in the weather year.
+pub const DAYS_PER_YEAR: u64 = 365;
+
+/// Which slots the comfort term of the reward counts.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum ComfortSlots {
+    /// Every slot (the paper's formulation).
+    #[default]
+    All,
+    /// Only slots with someone present.
+    Occupied,
+}
+
+/// Optional observation features beyond (T_in, H_in, T_out, H_out).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Features {
+    /// Append the hour of day (0..24).
+    pub hour_of_day: bool,
+    /// Append the number of occupants present.
+    pub occupancy: bool,
+    /// Append the outdoor temperature and humidity of this many following slots.
+    pub forecast_slots: usize,
+}
+
+/// The train/test layout of days on the weather year.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct DayLayout {
+    /// Length of the repeating block of days.
+    pub period_days: u64,
+    /// Positions within the block that are training days; the others are test days.
+    pub train_positions: Vec<u64>,
+}
+
+impl Default for DayLayout {
+    fn default() -> Self {
+        Self {
+            period_days: 5,
+            train_positions: vec![0, 2],
+        }
+    }
+}
+
+impl DayLayout {
+    /// Whether a day of the year (0-based) is a training day.
+    pub fn is_train_day(&self, day: u64) -> bool {
+        self.train_positions.contains(&(day % self.period_days.max(1)))
+    }
+
+    /// Training days of the year, in order.
+    pub fn train_days(&self) -> Vec<u64> {
+        (0..DAYS_PER_YEAR).filter(|&d| self.is_train_day(d)).collect()
+    }
+
+    /// Test days of the year, in order.
+    pub fn test_days(&self) -> Vec<u64> {
+        (0..DAYS_PER_YEAR).filter(|&d| !self.is_train_day(d)).collect()
+    }
+}
+
+/// Everything that defines the decision problem; saved with every policy.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BuildingProblemConfig {
+    /// Weight β of the electricity term, per kWh.
+    pub beta: f64,
+    /// Comfort threshold D on the sensation scale.
+    pub threshold: f64,
+    /// Which slots the comfort term counts.
+    pub comfort_slots: ComfortSlots,
+    /// Temperature set-point bounds, °C.
+    pub t_set_bounds_c: (f64, f64),
+    /// Humidity set-point bounds, %.
+    pub rh_set_bounds_pct: (f64, f64),
+    /// Extra observation features.
+    pub features: Features,
+    /// Slots per episode.
+    pub episode_slots: usize,
+    /// Air speed assumed by the comfort model, m/s.
+    pub air_speed_m_s: f64,
+    /// Occupants' metabolic rate, met.
+    pub met: f64,
+    /// Occupants' clothing insulation, clo.
+    pub clo: f64,
+    /// Comfortable operative band for the thermal-discomfort integral (tdis), °C.
+    pub tdis_band_c: (f64, f64),
+    /// Train/test day layout.
+    pub layout: DayLayout,
+}
+
+impl Default for BuildingProblemConfig {
+    fn default() -> Self {
+        Self {
+            beta: 0.05,
+            threshold: 0.5,
+            comfort_slots: ComfortSlots::All,
+            t_set_bounds_c: (18.0, 30.0),
+            rh_set_bounds_pct: (40.0, 80.0),
+            features: Features::default(),
+            episode_slots: SLOTS_PER_DAY as usize,
+            air_speed_m_s: 0.1,
+            met: 1.1,
+            clo: 0.5,
+            tdis_band_c: (23.0, 26.0),
+            layout: DayLayout::default(),
+        }
+    }
+}
+
+/// A building problem that cannot be set up; the message says what to fix.
+#[derive(Debug, thiserror::Error)]
+#[error("invalid building problem: {0}")]
+pub struct ProblemConfigError(pub String);
+
+impl BuildingProblemConfig {
+    /// Checks every value, naming the option to fix.
+    pub fn validate(&self) -> Result<(), ProblemConfigError> {
+        let bad = |m: String| Err(ProblemConfigError(m));
+        if !(self.beta >= 0.0 && self.beta.is_finite()) {
+            return bad(format!(
+                "beta (--beta) must be a non-negative number, got {}",
+                self.beta
+            ));
+        }
+        if !(self.threshold >= 0.0 && self.threshold.is_finite()) {
+            return bad(format!(
+                "threshold D (--threshold) must be non-negative, got {}",
+                self.threshold
+            ));
+        }
+        let (tl, th) = self.t_set_bounds_c;
+        let within = |lo: f64, hi: f64, (min, max): (f64, f64)| min <= lo && lo < hi && hi <= max;
+        if !within(tl, th, SetPoint::T_RANGE_C) {
+            return bad(format!(
+                "temperature set-point bounds must satisfy {} ≤ low < high ≤ {} °C, got {tl}..{th}",
+                SetPoint::T_RANGE_C.0,
+                SetPoint::T_RANGE_C.1
+            ));
+        }
+        let (hl, hh) = self.rh_set_bounds_pct;
+        if !within(hl, hh, SetPoint::RH_RANGE_PCT) {
+            return bad(format!(
+                "humidity set-point bounds must satisfy {} ≤ low < high ≤ {} %, got {hl}..{hh}",
+                SetPoint::RH_RANGE_PCT.0,
+                SetPoint::RH_RANGE_PCT.1
+            ));
+        }
+        if self.episode_slots == 0 {
+            return bad("episode_slots must be positive".into());
+        }
+        if self.layout.period_days == 0
+            || self.layout.train_days().is_empty()
+            || self.layout.test_days().is_empty()
+        {
+            return bad("the day layout must leave both training and test days".into());
+        }
+        Ok(())
+    }
+}
+
+/// Which days episodes start on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Split {
+    /// Random training days.
+    Train,
+    /// Test days in calendar order, from the first.
+    Test,
+}
+
+/// What one slot did, beyond the reward.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SlotOutcome {
+    /// The simulator's report.
+    pub report: SlotReport,
+    /// The predicted thermal sensation M at the end of the slot.
+    pub sensation: f64,
+    /// Whether someone was present during the slot.
+    pub occupied: bool,
+    /// Whether the comfort term counted in this slot.
+    pub comfort_counted: bool,
+    /// The reward.
+    pub reward: f64,
+}
+
+/// The building decision problem as an [`Environment`].
+#[derive(Clone)]
+pub struct BuildingProblem {
+    sim: Simulator,
+    comfort: Arc<dyn ComfortModel>,
+    config: BuildingProblemConfig,
+    train_days: Vec<u64>,
+    test_days: Vec<u64>,
+    split: Split,
+    next_test: usize,
+    rng: ChaCha8Rng,
+    current: Observation,
+    slots_in_episode: usize,
+    last: Option<SlotOutcome>,
+}
+
+impl std::fmt::Debug for BuildingProblem {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("BuildingProblem")
+            .field("config", &self.config)
+            .field("comfort", &self.comfort.name())
+            .finish_non_exhaustive()
+    }
+}
+
+/// Observation scaling constants: the range each component is mapped to [−1, 1] from (values
+/// outside stay affine). Fixed, so a policy can be evaluated under another weather file.
+const T_IN_RANGE_C: (f32, f32) = (15.0, 35.0);
+const RH_RANGE_PCT: (f32, f32) = (30.0, 100.0);
+const T_OUT_RANGE_C: (f32, f32) = (20.0, 36.0);
+
+impl BuildingProblem {
+    /// The problem on a simulator; episodes start on training days chosen with `seed`.
+    pub fn new(
+        sim: Simulator,
+        comfort: Arc<dyn ComfortModel>,
+        config: BuildingProblemConfig,
+        seed: u64,
+    ) -> Result<Self, ProblemConfigError> {
+        config.validate()?;
+        let current = sim.observe();
+        Ok(Self {
+            train_days: config.layout.train_days(),
+            test_days: config.layout.test_days(),
+            sim,
+            comfort,
+            config,
+            split: Split::Train,
+            next_test: 0,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            current,
+            slots_in_episode: 0,
+            last: None,
+        })
+    }
+
+    /// The problem's configuration.
+    pub fn config(&self) -> &BuildingProblemConfig {
+        &self.config
+    }
+
+    /// The simulator in its current state (clone it to plan ahead).
+    pub fn simulator(&self) -> &Simulator {
+        &self.sim
+    }
+
+    /// The comfort model.
+    pub fn comfort_model(&self) -> &Arc<dyn ComfortModel> {
+        &self.comfort
+    }
+
+    /// Switches between random training days and calendar-ordered test days (restarting at the
+    /// first test day).
+    pub fn set_split(&mut self, split: Split) {
+        self.split = split;
+        self.next_test = 0;
+    }
+
+    /// Test episodes available.
+    pub fn test_episodes(&self) -> usize {
+        self.test_days.len()
+    }
+
+    /// The current raw observation of the simulator.
+    pub fn current(&self) -> &Observation {
+        &self.current
+    }
+
+    /// What the last step did.
+    pub fn last_outcome(&self) -> Option<&SlotOutcome> {
+        self.last.as_ref()
+    }
+
+    /// Slots left in the current episode.
+    pub fn slots_left(&self) -> usize {
+        self.config.episode_slots.saturating_sub(self.slots_in_episode)
+    }
+
+    /// The comfort model's inputs for a room state.
+    pub fn comfort_inputs(&self, obs: &Observation) -> ComfortInputs {
+        ComfortInputs {
+            ta_c: obs.t_in_c,
+            tr_c: obs.t_mrt_c,
+            rh_pct: obs.rh_in_pct,
+            vel_m_s: self.config.air_speed_m_s,
+            met: self.config.met,
+            clo: self.config.clo,
+        }
+    }
+
+    /// The reward and sensation of a slot that started with `occupants` present and ended in
+    /// `report` (pure: used by the environment and by planners on simulator clones).
+    pub fn score(&self, occupants: u32, report: &SlotReport) -> SlotOutcome {
+        let sensation = self.comfort.sensation(&self.comfort_inputs(&report.next));
+        let occupied = occupants > 0;
+        let comfort_counted = match self.config.comfort_slots {
+            ComfortSlots::All => true,
+            ComfortSlots::Occupied => occupied,
+        };
+        let d = self.config.threshold;
+        let discomfort = if comfort_counted {
+            (sensation - d).max(0.0) + (-d - sensation).max(0.0)
+        } else {
+            0.0
+        };
+        SlotOutcome {
+            report: *report,
+            sensation,
+            occupied,
+            comfort_counted,
+            reward: -self.config.beta * report.hvac_kwh - discomfort,
+        }
+    }
+
+    /// The observation vector of a simulator observation.
+    pub fn features(&self, obs: &Observation) -> Vec<f32> {
+        let mut v = vec![
+            obs.t_in_c as f32,
+            obs.rh_in_pct as f32,
+            obs.t_out_c as f32,
+            obs.rh_out_pct as f32,
+        ];
+        let f = &self.config.features;
+        if f.hour_of_day {
+            v.push(obs.hour_of_day as f32);
+        }
+        if f.occupancy {
+            v.push(obs.occupants as f32);
+        }
+        for k in 1..=f.forecast_slots as u64 {
+            let (t, rh) = self.sim.outdoor(obs.slot_idx + k);
+            v.push(t as f32);
+            v.push(rh as f32);
+        }
+        v
+    }
+
+    /// Maps an action vector to a set-point within the configured bounds.
+    pub fn setpoint(&self, action: &[f32]) -> SetPoint {
+        let (tl, th) = self.config.t_set_bounds_c;
+        let (hl, hh) = self.config.rh_set_bounds_pct;
+        let t = f64::from(action[0]);
+        let h = f64::from(action[1]);
+        SetPoint {
+            t_set_c: if t.is_finite() { t.clamp(tl, th) } else { tl },
+            rh_set_pct: if h.is_finite() { h.clamp(hl, hh) } else { hh },
+        }
+    }
+
+    /// Starts an episode at a given day of the year.
+    pub fn reset_to_day(&mut self, day: u64) -> Vec<f32> {
+        self.current = self.sim.reset(day * SLOTS_PER_DAY);
+        self.slots_in_episode = 0;
+        self.last = None;
+        self.features(&self.current.clone())
+    }
+}
+
+impl Environment for BuildingProblem {
+    fn observation_bounds(&self) -> Bounds {
+        let mut low = vec![T_IN_RANGE_C.0, RH_RANGE_PCT.0, T_OUT_RANGE_C.0, RH_RANGE_PCT.0];
+        let mut high = vec![T_IN_RANGE_C.1, RH_RANGE_PCT.1, T_OUT_RANGE_C.1, RH_RANGE_PCT.1];
+        let f = &self.config.features;
+        if f.hour_of_day {
+            low.push(0.0);
+            high.push(24.0);
+        }
+        if f.occupancy {
+            low.push(0.0);
+            high.push(self.sim.building().occupancy.occupants.max(1) as f32);
+        }
+        for _ in 0..f.forecast_slots {
+            low.extend([T_OUT_RANGE_C.0, RH_RANGE_PCT.0]);
+            high.extend([T_OUT_RANGE_C.1, RH_RANGE_PCT.1]);
+        }
+        Bounds::new(low, high)
+    }
+
+    fn action_bounds(&self) -> Bounds {
+        let (tl, th) = self.config.t_set_bounds_c;
+        let (hl, hh) = self.config.rh_set_bounds_pct;
+        Bounds::new(vec![tl as f32, hl as f32], vec![th as f32, hh as f32])
+    }
+
+    fn reset(&mut self) -> Vec<f32> {
+        let day = match self.split {
+            Split::Train => self.train_days[self.rng.random_range(0..self.train_days.len())],
+            Split::Test => {
+                let day = self.test_days[self.next_test % self.test_days.len()];
+                self.next_test += 1;
+                day
+            }
+        };
+        self.reset_to_day(day)
+    }
+
+    fn step(&mut self, action: &[f32]) -> Step {
+        let occupants = self.current.occupants;
+        let report = self.sim.step(self.setpoint(action));
+        let outcome = self.score(occupants, &report);
+        self.current = report.next;
+        self.slots_in_episode += 1;
+        self.last = Some(outcome);
+        Step {
+            observation: self.features(&report.next),
+            reward: outcome.reward as f32,
+            terminal: false,
+            truncated: self.slots_in_episode >= self.config.episode_slots,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn layout_is_disjoint_and_sized() {
+        let layout = DayLayout::default();
+        let (train, test) = (layout.train_days(), layout.test_days());
+        assert_eq!(train.len(), 146);
+        assert_eq!(test.len(), 219);
+        assert!(train.iter().all(|d| !test.contains(d)));
+        assert!(test.len() * 24 >= 5_000);
+    }
+
+    #[test]
+    fn bad_values_name_the_option() {
+        let config = BuildingProblemConfig {
+            beta: -1.0,
+            ..Default::default()
+        };
+        assert!(config.validate().unwrap_err().to_string().contains("--beta"));
+        let config = BuildingProblemConfig {
+            t_set_bounds_c: (30.0, 18.0),
+            ..Default::default()
+        };
+        assert!(config.validate().unwrap_err().to_string().contains("temperature"));
+    }
+}

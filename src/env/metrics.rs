@@ -1,0 +1,168 @@
+//! What an evaluation of a building controller reports: electricity, cooling load, comfort
+//! statistics, PPD and the BOPTEST thermal-discomfort integral, accumulated slot by slot.
+
+use super::building::{BuildingProblem, SlotOutcome, Split};
+use super::Environment;
+
+/// ISO 7730 predicted percentage dissatisfied for a sensation on the seven-point scale, %.
+pub fn ppd_from_sensation(m: f64) -> f64 {
+    100.0 - 95.0 * (-0.03353 * m.powi(4) - 0.2179 * m * m).exp()
+}
+
+/// Summary of a controller over test episodes.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct BuildingMetrics {
+    /// Controller name.
+    pub agent: String,
+    /// Episodes (days) evaluated.
+    pub episodes: usize,
+    /// Slots evaluated.
+    pub slots: usize,
+    /// Mean episode return.
+    pub mean_reward: f64,
+    /// HVAC electricity over the evaluation, kWh.
+    pub hvac_kwh: f64,
+    /// HVAC electricity per m² of floor, kWh/m².
+    pub hvac_kwh_per_m2: f64,
+    /// Coil cooling load (sensible + latent), kWh thermal.
+    pub cooling_load_kwh: f64,
+    /// Mean predicted sensation over the slots whose comfort counts.
+    pub mean_comfort: f64,
+    /// Mean |sensation| over the slots whose comfort counts.
+    pub mean_abs_comfort: f64,
+    /// Share of the comfort-counted slots with |M| > D.
+    pub violation_share: f64,
+    /// Share of the occupied slots with |M| > D.
+    pub occupied_violation_share: f64,
+    /// Mean PPD over occupied slots, %.
+    pub mean_ppd: f64,
+    /// BOPTEST-style thermal discomfort: ∫ distance of T_in outside the comfort band over
+    /// occupied time, K·h.
+    pub tdis_kh: f64,
+    /// Mean temperature set-point applied, °C.
+    pub mean_t_set_c: f64,
+    /// Mean humidity set-point applied, %.
+    pub mean_rh_set_pct: f64,
+}
+
+/// Accumulates [`SlotOutcome`]s into [`BuildingMetrics`].
+#[derive(Debug, Clone, Default)]
+pub struct MetricsAccumulator {
+    episodes: usize,
+    slots: usize,
+    reward: f64,
+    hvac_kwh: f64,
+    cooling_kwh: f64,
+    counted: usize,
+    sum_m: f64,
+    sum_abs_m: f64,
+    violations: usize,
+    occupied: usize,
+    occupied_violations: usize,
+    sum_ppd: f64,
+    tdis_kh: f64,
+    sum_t_set: f64,
+    sum_rh_set: f64,
+    applied: usize,
+}
+
+impl MetricsAccumulator {
+    /// Adds one slot.
+    pub fn add(&mut self, problem: &BuildingProblem, outcome: &SlotOutcome) {
+        let c = problem.config();
+        let m = outcome.sensation;
+        let violated = m.abs() > c.threshold;
+        self.slots += 1;
+        self.reward += outcome.reward;
+        self.hvac_kwh += outcome.report.hvac_kwh;
+        self.cooling_kwh += outcome.report.cooling_load_kwh();
+        if outcome.comfort_counted {
+            self.counted += 1;
+            self.sum_m += m;
+            self.sum_abs_m += m.abs();
+            self.violations += usize::from(violated);
+        }
+        if outcome.occupied {
+            self.occupied += 1;
+            self.occupied_violations += usize::from(violated);
+            self.sum_ppd += ppd_from_sensation(m);
+            let t = outcome.report.next.t_in_c;
+            let (lo, hi) = c.tdis_band_c;
+            self.tdis_kh += ((t - hi).max(0.0) + (lo - t).max(0.0)) * 0.5;
+        }
+        if let Some(sp) = outcome.report.applied {
+            self.applied += 1;
+            self.sum_t_set += sp.t_set_c;
+            self.sum_rh_set += sp.rh_set_pct;
+        }
+    }
+
+    /// Marks the end of an episode.
+    pub fn end_episode(&mut self) {
+        self.episodes += 1;
+    }
+
+    /// The summary.
+    pub fn finish(&self, agent: &str, floor_area_m2: f64) -> BuildingMetrics {
+        let ratio = |a: f64, b: usize| if b == 0 { 0.0 } else { a / b as f64 };
+        BuildingMetrics {
+            agent: agent.to_string(),
+            episodes: self.episodes,
+            slots: self.slots,
+            mean_reward: ratio(self.reward, self.episodes),
+            hvac_kwh: self.hvac_kwh,
+            hvac_kwh_per_m2: self.hvac_kwh / floor_area_m2.max(1e-9),
+            cooling_load_kwh: self.cooling_kwh,
+            mean_comfort: ratio(self.sum_m, self.counted),
+            mean_abs_comfort: ratio(self.sum_abs_m, self.counted),
+            violation_share: ratio(self.violations as f64, self.counted),
+            occupied_violation_share: ratio(self.occupied_violations as f64, self.occupied),
+            mean_ppd: ratio(self.sum_ppd, self.occupied),
+            tdis_kh: self.tdis_kh,
+            mean_t_set_c: ratio(self.sum_t_set, self.applied),
+            mean_rh_set_pct: ratio(self.sum_rh_set, self.applied),
+        }
+    }
+}
+
+/// Runs `episodes` test days in calendar order with a controller that maps the problem (its
+/// observation vector and, for planners, its simulator) to an action, and summarizes them.
+pub fn evaluate_building(
+    problem: &mut BuildingProblem,
+    agent_name: &str,
+    episodes: usize,
+    mut controller: impl FnMut(&BuildingProblem, &[f32], bool) -> Vec<f32>,
+) -> BuildingMetrics {
+    problem.set_split(Split::Test);
+    let mut acc = MetricsAccumulator::default();
+    for _ in 0..episodes {
+        let mut observation = problem.reset();
+        let mut first = true;
+        loop {
+            let action = controller(problem, &observation, first);
+            first = false;
+            let step = problem.step(&action);
+            let outcome = *problem.last_outcome().expect("a step leaves an outcome");
+            acc.add(problem, &outcome);
+            let done = step.done();
+            observation = step.observation;
+            if done {
+                break;
+            }
+        }
+        acc.end_episode();
+    }
+    problem.set_split(Split::Train);
+    acc.finish(agent_name, problem.simulator().floor_area_m2())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ppd_is_five_percent_at_neutral() {
+        assert!((ppd_from_sensation(0.0) - 5.0).abs() < 1e-9);
+        assert!((ppd_from_sensation(0.5) - 10.2).abs() < 0.1);
+    }
+}
