@@ -150,3 +150,127 @@ fn oracle_beats_the_fixed_rule_on_a_test_day() {
         fixed.mean_reward
     );
 }
+
+/// Mean and sample standard deviation.
+fn mean_std(values: &[f64]) -> (f64, f64) {
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    let var = if values.len() > 1 {
+        values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)
+    } else {
+        0.0
+    };
+    (mean, var.sqrt())
+}
+
+fn env_or<T: std::str::FromStr>(name: &str, default: T) -> T {
+    std::env::var(name)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
+/// Measures the building goals: for each seed, trains every learner on the training days and
+/// evaluates it, the fixed rule and the oracle on the test days; prints one JSON line per run and
+/// a summary (mean ± sample std over seeds), and writes everything to `target/goals.json`.
+/// Knobs: SETPOINT_GOALS_SEEDS (default "0,1,2"), SETPOINT_GOALS_TRAIN_HOURS (10000),
+/// SETPOINT_GOALS_TEST_HOURS (5000), SETPOINT_GOALS_AGENTS ("fixed,oracle,ddpg,dqn,qlearning,sarsa"),
+/// SETPOINT_GOALS_EXTRA (extra flags for train and evaluate, e.g. "--comfort-slots occupied").
+#[test]
+#[ignore = "minutes of training; run with --release -- --ignored --nocapture"]
+fn measure_building_goals() {
+    let seeds: Vec<u64> = std::env::var("SETPOINT_GOALS_SEEDS")
+        .unwrap_or_else(|_| "0,1,2".into())
+        .split(',')
+        .map(|s| s.trim().parse().unwrap())
+        .collect();
+    let train_hours: f64 = env_or("SETPOINT_GOALS_TRAIN_HOURS", 10_000.0);
+    let test_hours: f64 = env_or("SETPOINT_GOALS_TEST_HOURS", 5_000.0);
+    let agents = std::env::var("SETPOINT_GOALS_AGENTS")
+        .unwrap_or_else(|_| "fixed,oracle,ddpg,dqn,qlearning,sarsa".into());
+    let extra = std::env::var("SETPOINT_GOALS_EXTRA").unwrap_or_default();
+    let extra: Vec<&str> = extra.split_whitespace().collect();
+    let agent_config = std::env::var("SETPOINT_GOALS_DDPG_CONFIG").ok();
+    let root = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("goals");
+    let mut results: Vec<(String, u64, BuildingMetrics, f64)> = Vec::new();
+    for &seed in &seeds {
+        for agent in agents.split(',') {
+            let seed_s = seed.to_string();
+            let started = std::time::Instant::now();
+            let test_h = test_hours.to_string();
+            let mut eval: Vec<&str> = vec!["--agent", agent, "--hours", &test_h, "--seed", &seed_s];
+            let out = root.join(format!("{agent}-{seed}"));
+            let out_s = out.to_str().unwrap().to_string();
+            if !matches!(agent, "fixed" | "oracle") {
+                let train_h = train_hours.to_string();
+                let mut train = vec![
+                    "--agent", agent, "--hours", &train_h, "--seed", &seed_s, "--out", &out_s,
+                ];
+                if agent == "ddpg" {
+                    if let Some(c) = &agent_config {
+                        train.extend(["--agent-config", c.as_str()]);
+                    }
+                }
+                train.extend(extra.iter().copied());
+                train_args(&train).run_with(support::comfort()).unwrap();
+                eval.extend(["--policy", &out_s]);
+            } else {
+                eval.extend(extra.iter().copied());
+            }
+            let metrics = evaluate(&eval);
+            let seconds = started.elapsed().as_secs_f64();
+            println!(
+                "{}",
+                serde_json::json!({ "seed": seed, "seconds": seconds, "metrics": metrics })
+            );
+            results.push((agent.to_string(), seed, metrics, seconds));
+        }
+    }
+    println!("\nagent      mean_reward        hvac_kwh            violation_share   occ_violation     mean_ppd   seconds");
+    for agent in agents.split(',') {
+        let rows: Vec<&BuildingMetrics> = results.iter().filter(|r| r.0 == agent).map(|r| &r.2).collect();
+        let f = |g: fn(&BuildingMetrics) -> f64| mean_std(&rows.iter().map(|m| g(m)).collect::<Vec<_>>());
+        let (r, rs) = f(|m| m.mean_reward);
+        let (e, es) = f(|m| m.hvac_kwh);
+        let (v, vs) = f(|m| m.violation_share);
+        let (o, os) = f(|m| m.occupied_violation_share);
+        let (p, _) = f(|m| m.mean_ppd);
+        let secs: f64 = results.iter().filter(|x| x.0 == agent).map(|x| x.3).sum::<f64>() / rows.len() as f64;
+        println!(
+            "{agent:10} {r:8.3} ± {rs:6.3}  {e:8.0} ± {es:6.0}  {v:.4} ± {vs:.4}  {o:.4} ± {os:.4}  {p:6.2}  {secs:6.1}"
+        );
+    }
+    // Per-seed goal ratios against the fixed rule and the oracle.
+    for &seed in &seeds {
+        let get = |a: &str| {
+            results
+                .iter()
+                .find(|r| r.0 == a && r.1 == seed)
+                .map(|r| r.2.clone())
+        };
+        if let (Some(fixed), Some(ddpg)) = (get("fixed"), get("ddpg")) {
+            let saving = 1.0 - ddpg.hvac_kwh / fixed.hvac_kwh;
+            let dv = 100.0 * (ddpg.violation_share - fixed.violation_share);
+            let gap = get("oracle")
+                .map(|o| (ddpg.mean_reward - fixed.mean_reward) / (o.mean_reward - fixed.mean_reward));
+            println!("seed {seed}: ddpg saves {:.1} % electricity vs fixed, violation {dv:+.2} pp, closes {:?} of the fixed→oracle gap", 100.0 * saving, gap);
+        }
+    }
+    let json: Vec<_> = results
+        .iter()
+        .map(|(a, s, m, t)| serde_json::json!({ "agent": a, "seed": s, "seconds": t, "metrics": m }))
+        .collect();
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/goals.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&json).unwrap()).unwrap();
+}
+
+/// The building half of `setpoint bench ddpg` with the test comfort model: 20,000 slots of DDPG
+/// with the paper's settings.
+#[test]
+#[ignore = "benchmark; run with --release -- --ignored --nocapture"]
+fn bench_building_20k_slots() {
+    let slots: usize = env_or("SETPOINT_BENCH_SLOTS", 20_000);
+    let threads: i32 = env_or("SETPOINT_BENCH_THREADS", 1);
+    let timing = setpoint::cli::train::bench_building_with(slots, 0, threads, support::comfort()).unwrap();
+    println!("{}", serde_json::to_string_pretty(&timing).unwrap());
+}

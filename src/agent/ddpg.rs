@@ -230,6 +230,8 @@ struct Networks {
     net: Mlp,
     target: Mlp,
     pairs: Vec<(Tensor, Tensor)>,
+    buffers: Vec<(Tensor, Tensor)>,
+    trainable: Vec<Tensor>,
 }
 
 impl Networks {
@@ -245,27 +247,43 @@ impl Networks {
         let net = Mlp::new(&vs.root(), input, output, config, squash);
         let target = Mlp::new(&target_vs.root(), input, output, config, squash);
         target_vs.copy(&vs)?;
-        let pairs = tensor_pairs(&target_vs, &vs);
+        let (pairs, buffers) = tensor_pairs(&target_vs, &vs);
+        let trainable = vs.trainable_variables();
         Ok(Self {
             vs,
             target_vs,
             net,
             target,
             pairs,
+            buffers,
+            trainable,
         })
     }
 
-    /// θ′ ← τθ + (1 − τ)θ′ for every variable, batch-norm statistics included.
+    /// Turns gradient tracking of the network's trainable weights on or off.
+    fn set_trainable(&mut self, on: bool) {
+        for v in &mut self.trainable {
+            let _ = v.requires_grad_(on);
+        }
+    }
+
+    /// θ′ ← τθ + (1 − τ)θ′ for every trainable variable; batch-norm statistics are copied.
     fn soft_update(&mut self, tau: f64) {
         tch::no_grad(|| {
             for (target, source) in &mut self.pairs {
                 let _ = target.lerp_(source, tau);
             }
+            // Batch-norm running statistics describe the activations, not learned weights: the
+            // targets take them as they are, so they never normalize with stale statistics.
+            for (target, source) in &mut self.buffers {
+                target.copy_(source);
+            }
         });
     }
 }
 
-fn tensor_pairs(target: &nn::VarStore, source: &nn::VarStore) -> Vec<(Tensor, Tensor)> {
+/// Matching (target, source) tensors by name: trainable weights first, then buffers.
+fn tensor_pairs(target: &nn::VarStore, source: &nn::VarStore) -> TensorPairs {
     let source = source.variables();
     let mut pairs: Vec<(String, Tensor, Tensor)> = target
         .variables()
@@ -276,8 +294,12 @@ fn tensor_pairs(target: &nn::VarStore, source: &nn::VarStore) -> Vec<(Tensor, Te
         })
         .collect();
     pairs.sort_by(|a, b| a.0.cmp(&b.0));
-    pairs.into_iter().map(|(_, t, s)| (t, s)).collect()
+    let (weights, buffers): (Vec<_>, Vec<_>) = pairs.into_iter().partition(|(_, _, s)| s.requires_grad());
+    let strip = |v: Vec<(String, Tensor, Tensor)>| v.into_iter().map(|(_, t, s)| (t, s)).collect();
+    (strip(weights), strip(buffers))
 }
+
+type TensorPairs = (Vec<(Tensor, Tensor)>, Vec<(Tensor, Tensor)>);
 
 /// Training progress saved with a checkpoint.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -453,6 +475,9 @@ impl Ddpg {
         self.critic_opt.backward_step(&critic_loss);
         let t2 = Instant::now();
 
+        // The actor's loss needs gradients through the critic's activations, not into its
+        // weights: freezing them for this pass skips the weight-gradient matrix products.
+        self.critic.set_trainable(false);
         let policy_actions = self.actor.net.forward_t(&obs, true);
         let actor_loss = -self
             .critic
@@ -460,6 +485,7 @@ impl Ddpg {
             .forward_t(&Tensor::cat(&[&obs, &policy_actions], 1), false)
             .mean(Kind::Float);
         self.actor_opt.backward_step(&actor_loss);
+        self.critic.set_trainable(true);
         let t3 = Instant::now();
 
         self.actor.soft_update(self.config.tau);
