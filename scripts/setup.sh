@@ -11,6 +11,10 @@ if ! .venv/bin/python -c "import torch, sys; sys.exit(0 if torch.__version__.spl
   .venv/bin/pip install --upgrade pip
   .venv/bin/pip install "torch==$TORCH_VERSION"
 fi
+# `scripts/setup.sh --with-bench` also installs the Stable-Baselines3 reference of `setpoint bench`.
+if [ "${1:-}" = "--with-bench" ] && ! .venv/bin/python -c "import stable_baselines3, gymnasium" 2>/dev/null; then
+  .venv/bin/pip install "stable-baselines3==2.9.2" gymnasium
+fi
 # shellcheck source=scripts/env.sh
 . scripts/env.sh
 cargo build --release

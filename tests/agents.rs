@@ -103,3 +103,16 @@ fn dqn_runs_and_round_trips_on_a_torque_grid() {
     let obs = [1.0, 0.0, 0.0];
     assert_eq!(loaded.act(&obs, false), agent.act(&obs, false));
 }
+
+#[test]
+fn cuda_is_used_only_when_present_and_its_absence_is_explained() {
+    use setpoint::agent::DeviceConfig;
+    assert_eq!(DeviceConfig::default().resolve().unwrap(), tch::Device::Cpu);
+    match DeviceConfig::Cuda.resolve() {
+        Ok(device) => assert!(tch::Cuda::is_available() && device.is_cuda()),
+        Err(error) => {
+            assert!(!tch::Cuda::is_available());
+            assert!(error.to_string().contains("CUDA is not available"), "{error}");
+        }
+    }
+}

@@ -63,6 +63,9 @@ pub struct DdpgConfig {
     /// Final layers initialized U[−s, s] (Lillicrap et al. use 3e-3); `None` keeps PyTorch's
     /// default initialization.
     pub final_layer_init: Option<f64>,
+    /// Act greedily (evaluation) with the target actor, the Polyak average of the recent actors,
+    /// instead of the last iterate.
+    pub deploy_target_actor: bool,
     /// Rewards are multiplied by this before learning.
     pub reward_scale: f64,
     /// Exploration noise and its schedule (normalized action units).
@@ -78,7 +81,7 @@ pub struct DdpgConfig {
 impl Default for DdpgConfig {
     /// The paper's building settings (Gao, Li & Wen 2019; Lillicrap et al. 2015 where the paper is
     /// silent): 2×128 tanh with batch normalization, Adam 1e-3, τ = 0.001, batch 128, OU noise
-    /// 0.7 → 0.1 over 300 episodes, γ = 0.95.
+    /// 0.7 → 0.1 over 300 episodes; γ = 0.7 (see docs/agents.md for why).
     fn default() -> Self {
         Self {
             hidden: vec![128, 128],
@@ -86,13 +89,14 @@ impl Default for DdpgConfig {
             batch_norm: true,
             actor_lr: 1e-3,
             critic_lr: 1e-3,
-            gamma: 0.95,
+            gamma: 0.7,
             tau: 0.001,
             batch_size: 128,
             replay_capacity: 100_000,
             learning_starts: 128,
             updates_per_step: 1,
             final_layer_init: Some(3e-3),
+            deploy_target_actor: false,
             reward_scale: 1.0,
             noise: NoiseConfig::default(),
             seed: 0,
@@ -515,7 +519,13 @@ impl Agent for Ddpg {
         self.observation_bounds
             .normalize_into(observation, &mut self.scratch_obs);
         let x = self.row(&self.scratch_obs);
-        let y = tch::no_grad(|| self.actor.net.forward_t(&x, false));
+        let y = tch::no_grad(|| {
+            if !explore && self.config.deploy_target_actor {
+                self.actor.target.forward_t(&x, false)
+            } else {
+                self.actor.net.forward_t(&x, false)
+            }
+        });
         let mut u = vec![0.0f32; a];
         y.view([-1]).to_device(Device::Cpu).copy_data(&mut u, a);
         if explore {

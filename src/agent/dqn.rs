@@ -52,7 +52,7 @@ impl Default for DqnConfig {
         Self {
             hidden: vec![128, 128],
             lr: 1e-3,
-            gamma: 0.95,
+            gamma: 0.7,
             batch_size: 128,
             replay_capacity: 100_000,
             learning_starts: 500,

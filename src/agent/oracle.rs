@@ -35,10 +35,10 @@ pub struct OracleConfig {
 impl Default for OracleConfig {
     fn default() -> Self {
         Self {
-            horizon: 6,
-            population: 64,
+            horizon: 8,
+            population: 128,
             elites: 8,
-            iterations: 4,
+            iterations: 5,
             initial_std: 0.5,
             seed: 0,
         }

@@ -51,7 +51,7 @@ impl TabularConfig {
         Self {
             rule,
             alpha: 0.1,
-            gamma: 0.95,
+            gamma: 0.7,
             epsilon_start: 1.0,
             epsilon_end: 0.05,
             epsilon_decay_episodes: 300,
@@ -95,7 +95,8 @@ struct Header {
     grid: ActionGrid,
     episodes: usize,
     rng: RngState,
-    q: Vec<f64>,
+    /// Visited cells only, as (cell index, Q, visits): most of a large table is never visited.
+    cells: Vec<(usize, f64, u32)>,
 }
 
 /// A Q-table learner (Q-learning or SARSA).
@@ -105,6 +106,12 @@ pub struct Tabular {
     bins: StateBins,
     grid: ActionGrid,
     q: Vec<f64>,
+    /// Updates of each cell; unvisited cells are never chosen greedily.
+    visits: Vec<u32>,
+    /// Greedy action of states never visited: the best on average over visited cells.
+    fallback_action: usize,
+    /// Bootstrap value of states never visited: the mean of the visited cells.
+    fallback_value: f64,
     rng: ChaCha8Rng,
     episodes: usize,
     /// SARSA's transition waiting for its next action: (state, action, reward, next state).
@@ -127,7 +134,10 @@ impl Tabular {
             config,
             bins,
             grid,
+            visits: vec![0; q.len()],
             q,
+            fallback_action: 0,
+            fallback_value: 0.0,
             episodes: 0,
             pending: None,
             last_action: None,
@@ -158,11 +168,48 @@ impl Tabular {
         &self.q[state * n..(state + 1) * n]
     }
 
+    /// The best visited action of a state; states never visited take the fallback action.
+    /// (A zero-initialized table is optimistic under negative rewards, so unvisited cells
+    /// would otherwise win every greedy choice.)
     fn greedy(&self, state: usize) -> usize {
+        let n = self.grid.len();
         let row = self.row(state);
-        (0..row.len())
+        let visits = &self.visits[state * n..(state + 1) * n];
+        (0..n)
+            .filter(|&a| visits[a] > 0)
             .max_by(|&a, &b| row[a].total_cmp(&row[b]).then(b.cmp(&a)))
-            .unwrap_or(0)
+            .unwrap_or(self.fallback_action)
+    }
+
+    /// max_a Q(s, a) over visited actions, or the fallback value.
+    fn state_value(&self, state: usize) -> f64 {
+        let a = self.greedy(state);
+        if self.visits[state * self.grid.len() + a] > 0 {
+            self.row(state)[a]
+        } else {
+            self.fallback_value
+        }
+    }
+
+    fn refresh_fallbacks(&mut self) {
+        let n = self.grid.len();
+        let mut sums = vec![0.0; n];
+        let mut counts = vec![0usize; n];
+        for (k, (&q, &v)) in self.q.iter().zip(&self.visits).enumerate() {
+            if v > 0 {
+                sums[k % n] += q;
+                counts[k % n] += 1;
+            }
+        }
+        let total: usize = counts.iter().sum();
+        if total == 0 {
+            return;
+        }
+        self.fallback_value = sums.iter().sum::<f64>() / total as f64;
+        self.fallback_action = (0..n)
+            .filter(|&a| counts[a] > 0)
+            .max_by(|&a, &b| (sums[a] / counts[a] as f64).total_cmp(&(sums[b] / counts[b] as f64)))
+            .unwrap_or(0);
     }
 
     fn choose(&mut self, state: usize, explore: bool) -> usize {
@@ -173,9 +220,13 @@ impl Tabular {
         }
     }
 
+    /// Q ← Q + α_n (target − Q) with α_n = max(α, 1/n): a sample average over a cell's first
+    /// visits, then the constant step size.
     fn update(&mut self, state: usize, action: usize, target: f64) {
-        let cell = &mut self.q[state * self.grid.len() + action];
-        *cell += self.config.alpha * (target - *cell);
+        let k = state * self.grid.len() + action;
+        self.visits[k] = self.visits[k].saturating_add(1);
+        let step = self.config.alpha.max(1.0 / f64::from(self.visits[k]));
+        self.q[k] += step * (target - self.q[k]);
     }
 }
 
@@ -196,7 +247,13 @@ impl Agent for Tabular {
                 } else {
                     self.greedy(s_next)
                 };
-                let target = r + self.config.gamma * self.row(s_next)[next];
+                let k = s_next * self.grid.len() + next;
+                let value = if self.visits[k] > 0 {
+                    self.q[k]
+                } else {
+                    self.fallback_value
+                };
+                let target = r + self.config.gamma * value;
                 self.update(s, a, target);
             }
             self.last_action = Some((state, action));
@@ -214,8 +271,8 @@ impl Agent for Tabular {
         let reward = f64::from(t.reward);
         let bootstrap = match (self.config.rule, t.terminal) {
             (_, true) => Some(0.0),
-            (TabularRule::QLearning, false) => Some(self.row(next)[self.greedy(next)]),
-            (TabularRule::Sarsa, false) if t.episode_end => Some(self.row(next)[self.greedy(next)]),
+            (TabularRule::QLearning, false) => Some(self.state_value(next)),
+            (TabularRule::Sarsa, false) if t.episode_end => Some(self.state_value(next)),
             (TabularRule::Sarsa, false) => None,
         };
         match bootstrap {
@@ -228,6 +285,7 @@ impl Agent for Tabular {
 
     fn end_episode(&mut self) {
         self.episodes += 1;
+        self.refresh_fallbacks();
         self.pending = None;
         self.last_action = None;
     }
@@ -250,7 +308,13 @@ impl Agent for Tabular {
                 grid: self.grid.clone(),
                 episodes: self.episodes,
                 rng: RngState::capture(&self.rng),
-                q: self.q.clone(),
+                cells: self
+                    .visits
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, &v)| v > 0)
+                    .map(|(k, &v)| (k, self.q[k], v))
+                    .collect(),
             },
         )
     }
@@ -259,13 +323,17 @@ impl Agent for Tabular {
         let header: Header = super::read_checkpoint_json(dir)?;
         super::expect_kind(dir, &header.agent, self.kind())?;
         let path = dir.join(super::CHECKPOINT_FILE);
-        if header.q.len() != self.bins.len() * self.grid.len()
-            || header.bins != self.bins
-            || header.grid != self.grid
-        {
+        if header.bins != self.bins || header.grid != self.grid {
             return Err(AgentError::CorruptCheckpoint {
                 path,
                 reason: "Q-table shape differs from this agent's".into(),
+            });
+        }
+        let size = self.bins.len() * self.grid.len();
+        if header.cells.iter().any(|&(k, q, _)| k >= size || !q.is_finite()) {
+            return Err(AgentError::CorruptCheckpoint {
+                path,
+                reason: "Q-table cell out of range or not finite".into(),
             });
         }
         self.rng = header
@@ -275,7 +343,13 @@ impl Agent for Tabular {
                 path,
                 reason: "bad rng state".into(),
             })?;
-        self.q = header.q;
+        self.q = vec![0.0; size];
+        self.visits = vec![0; size];
+        for (k, q, v) in header.cells {
+            self.q[k] = q;
+            self.visits[k] = v.max(1);
+        }
+        self.refresh_fallbacks();
         self.episodes = header.episodes;
         Ok(())
     }

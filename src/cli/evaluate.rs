@@ -47,13 +47,13 @@ pub struct EvaluateArgs {
     #[arg(long, default_value = "24,60")]
     pub fixed_setpoint: String,
     /// Oracle horizon, slots (at least 6).
-    #[arg(long, default_value_t = 6)]
+    #[arg(long, default_value_t = 8)]
     pub oracle_horizon: usize,
     /// Oracle population per CEM iteration.
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, default_value_t = 128)]
     pub oracle_population: usize,
     /// Oracle CEM iterations per slot.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 5)]
     pub oracle_iterations: usize,
     /// Print one JSON object.
     #[arg(long)]
