@@ -10,6 +10,10 @@ if ! .venv/bin/python -c "import torch, sys; sys.exit(torch.__version__.split('+
     python3 -m venv .venv
     .venv/bin/pip install --quiet --disable-pip-version-check "torch==$TORCH_VERSION"
 fi
+# `scripts/setup.sh --with-bench` also installs the Stable-Baselines3 reference of `setpoint bench`.
+if [ "${1:-}" = "--with-bench" ] && ! .venv/bin/python -c "import stable_baselines3, gymnasium" 2>/dev/null; then
+    .venv/bin/pip install --quiet --disable-pip-version-check "stable-baselines3==2.9.2" gymnasium
+fi
 # shellcheck source=scripts/env.sh
 source scripts/env.sh
 cargo build --release --workspace --bins

@@ -29,6 +29,8 @@ pub struct ServiceConfig {
     pub comfort_model: Option<PathBuf>,
     /// Where training jobs write their policies.
     pub jobs_dir: PathBuf,
+    /// Occupant-side comfort inputs the buildings do not measure.
+    pub comfort: crate::comfort::control::ControlComfortConfig,
     /// Set-point bounds and safety limits.
     pub control: ControlConfig,
     /// The bridge loop.
@@ -125,6 +127,7 @@ impl Default for ServiceConfig {
             policy_dirs: vec![PathBuf::from("policies")],
             comfort_model: None,
             jobs_dir: PathBuf::from("policies/jobs"),
+            comfort: Default::default(),
             control: ControlConfig::default(),
             bridge: BridgeConfig::default(),
             http: HttpConfig::default(),
@@ -303,7 +306,7 @@ fn is_service_setting(key: &figment::value::UncasedStr) -> bool {
         "comfort_model",
         "jobs_dir",
     ];
-    const NESTED: [&str; 3] = ["control__", "bridge__", "http__"];
+    const NESTED: [&str; 4] = ["comfort__", "control__", "bridge__", "http__"];
     let key = key.as_str().to_ascii_lowercase();
     TOP.contains(&key.as_str()) || NESTED.iter().any(|prefix| key.starts_with(prefix))
 }

@@ -12,7 +12,9 @@ use setpoint::comfort::ComfortInputs;
 
 fn data_file(relative: &str) -> Option<PathBuf> {
     let Some(dir) = setpoint::comfort::data_dir() else {
-        eprintln!("SKIPPED: no data directory ($SETPOINT_DATA_DIR, ./data or ../shared/data); {relative} is needed");
+        eprintln!(
+            "SKIPPED: no data directory ($SETPOINT_DATA_DIR, ./data or ../shared/data); {relative} is needed"
+        );
         return None;
     };
     let path = dir.join(relative);
@@ -32,8 +34,7 @@ fn pmv_matches_the_iso_7730_validation_table() {
     let Some(path) = data_file("comfort-validation/pmv_ppd_iso7730.json") else {
         return;
     };
-    let table: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let table: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
     let pmv_tolerance = table["tolerance"]["pmv"].as_f64().unwrap();
     let ppd_tolerance = table["tolerance"]["ppd"].as_f64().unwrap();
     let rows = table["data"].as_array().unwrap();
@@ -74,10 +75,7 @@ fn loader_keeps_the_complete_rp884_rows() {
     assert_eq!(data.records.len(), 18_445);
     assert_eq!(data.n_rows_skipped_missing, 25_288 - 18_445);
     assert_eq!(data.file_sha256.len(), 64);
-    assert!(data
-        .records
-        .iter()
-        .all(|r| (-3.0..=3.0).contains(&r.sensation)));
+    assert!(data.records.iter().all(|r| (-3.0..=3.0).contains(&r.sensation)));
 }
 
 #[test]
@@ -116,8 +114,8 @@ fn cli_pmv_prints_json() {
 #[test]
 fn cli_pmv_out_of_range_exits_with_status_2() {
     let args = [
-        "comfort", "pmv", "--ta", "35", "--tr", "22", "--rh", "50", "--vel", "0.1", "--met", "1.2",
-        "--clo", "0.5",
+        "comfort", "pmv", "--ta", "35", "--tr", "22", "--rh", "50", "--vel", "0.1", "--met", "1.2", "--clo",
+        "0.5",
     ];
     let output = setpoint().args(args).output().unwrap();
     assert_eq!(output.status.code(), Some(2));
@@ -154,14 +152,7 @@ fn rp884_subset(dir: &std::path::Path, step: usize) -> Option<PathBuf> {
 }
 
 const QUICK_NETWORK: [&str; 4] = ["--hidden", "5,5", "--max-iterations", "15"];
-const QUICK_BASELINES: [&str; 6] = [
-    "--svr-rows",
-    "300",
-    "--gpr-rows",
-    "200",
-    "--forest-trees",
-    "10",
-];
+const QUICK_BASELINES: [&str; 6] = ["--svr-rows", "300", "--gpr-rows", "200", "--forest-trees", "10"];
 
 #[test]
 fn cli_evaluate_reports_every_method_and_draws_the_figures() {
@@ -212,10 +203,7 @@ fn cli_evaluate_reports_every_method_and_draws_the_figures() {
         "training_curve.png",
     ] {
         let bytes = std::fs::read(plots.join(name)).unwrap();
-        assert!(
-            bytes.len() > 5_000 && bytes.starts_with(b"\x89PNG"),
-            "{name}"
-        );
+        assert!(bytes.len() > 5_000 && bytes.starts_with(b"\x89PNG"), "{name}");
     }
 }
 
@@ -239,14 +227,10 @@ fn cli_train_predict_and_score_a_saved_model() {
         "{}",
         String::from_utf8_lossy(&output.stderr)
     );
-    let saved: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&model).unwrap()).unwrap();
+    let saved: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&model).unwrap()).unwrap();
     assert_eq!(saved["format_version"], 1);
     assert_eq!(saved["config"]["seed"], 3);
-    assert_eq!(
-        saved["provenance"]["data_sha256"].as_str().unwrap().len(),
-        64
-    );
+    assert_eq!(saved["provenance"]["data_sha256"].as_str().unwrap().len(), 64);
 
     let predict = |ta: &str| -> f64 {
         let output = setpoint()
@@ -306,8 +290,7 @@ fn cli_refuses_a_corrupt_model_file() {
 }
 
 fn committed_model() -> setpoint::comfort::BayesNet {
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/comfort_bayes_net.json");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/comfort_bayes_net.json");
     setpoint::comfort::BayesNet::load(&path).unwrap()
 }
 

@@ -27,6 +27,9 @@ pub enum ApiError {
     /// The request conflicts with the resource's state.
     #[error("{0}")]
     Conflict(String),
+    /// The request body is larger than the configured limit.
+    #[error("the request body is larger than the limit of this service")]
+    TooLarge,
     /// A dependency (the database) is unavailable.
     #[error("service unavailable")]
     Unavailable(#[source] anyhow::Error),
@@ -64,6 +67,7 @@ impl IntoResponse for ApiError {
             Self::Unauthorized(_) => (StatusCode::UNAUTHORIZED, "unauthorized", None),
             Self::NotFound(_) => (StatusCode::NOT_FOUND, "not_found", None),
             Self::Conflict(_) => (StatusCode::CONFLICT, "conflict", None),
+            Self::TooLarge => (StatusCode::PAYLOAD_TOO_LARGE, "too_large", None),
             Self::Unavailable(e) => {
                 tracing::error!(error = %format!("{e:#}"), "request failed: dependency unavailable");
                 (StatusCode::SERVICE_UNAVAILABLE, "unavailable", None)
@@ -97,6 +101,9 @@ impl IntoResponse for ApiError {
 
 impl From<JsonRejection> for ApiError {
     fn from(rejection: JsonRejection) -> Self {
+        if rejection.status() == StatusCode::PAYLOAD_TOO_LARGE {
+            return Self::TooLarge;
+        }
         match rejection {
             JsonRejection::JsonDataError(e) => {
                 // serde's message names the field ("missing field `t_in`", "… at line 1 column 9").

@@ -54,7 +54,7 @@ async fn health(State(state): State<Arc<AppState>>) -> impl IntoResponse {
             reachable,
         },
         policy: state.policy.get().info().label(),
-        comfort_model: state.comfort.name().to_owned(),
+        comfort_model: state.comfort.model_name().to_owned(),
         version: env!("CARGO_PKG_VERSION"),
     };
     let status = if reachable {

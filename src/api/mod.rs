@@ -2,6 +2,7 @@
 //! [`app`] merges them with the shared layers: body limit, timeout, metrics, and bearer-token
 //! authentication on the routes that change anything. This is the only module that knows HTTP.
 
+pub mod comfort;
 pub mod error;
 pub mod health;
 pub mod policies;
@@ -30,6 +31,7 @@ pub fn app(state: Arc<AppState>) -> Router {
         .route_layer(middleware::from_fn_with_state(Arc::clone(&state), require_token));
     Router::new()
         .merge(setpoint::router())
+        .merge(comfort::router())
         .merge(policies::router())
         .merge(zones::router())
         .merge(health::router())

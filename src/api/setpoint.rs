@@ -169,7 +169,7 @@ fn answer(
                 t_set: sp.t_set_c,
                 rh_set: sp.rh_set_pct,
                 comfort,
-                comfort_model: state.comfort.name().to_owned(),
+                comfort_model: state.comfort.model_name().to_owned(),
                 policy: PolicyRef {
                     name: if fallback {
                         "fallback".into()

@@ -7,9 +7,7 @@ use clap::{Args, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::comfort::baselines::BaselineConfig;
-use crate::comfort::bayes_net::{
-    features, Activation, BayesNetConfig, CurvePoint, Provenance, TrainingData,
-};
+use crate::comfort::bayes_net::{features, Activation, BayesNetConfig, CurvePoint, Provenance, TrainingData};
 use crate::comfort::dataset::{self, Dataset, SplitKind};
 use crate::comfort::evaluate::{evaluate_model, evaluate_split, Evaluation};
 use crate::comfort::pmv::{pmv_ppd, RangePolicy};
@@ -248,11 +246,9 @@ fn load_data(path: &std::path::Path) -> anyhow::Result<Dataset> {
 fn progress(max_iterations: usize) -> ProgressBar {
     let bar = ProgressBar::new(max_iterations as u64);
     bar.set_style(
-        ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:30}] {pos}/{len} LM iterations {msg}",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar())
-        .progress_chars("=> "),
+        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} LM iterations {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
     );
     bar
 }
@@ -307,8 +303,7 @@ fn run_evaluate(args: &EvaluateArgs) -> anyhow::Result<()> {
     let data = load_data(&args.data)?;
     let evaluation: Evaluation = match &args.model {
         Some(path) => {
-            let net = BayesNet::load(path)
-                .with_context(|| format!("while loading {}", path.display()))?;
+            let net = BayesNet::load(path).with_context(|| format!("while loading {}", path.display()))?;
             evaluate_model(net, &data)
         }
         None => {
@@ -325,11 +320,10 @@ fn run_evaluate(args: &EvaluateArgs) -> anyhow::Result<()> {
                 ..BaselineConfig::default()
             };
             let bar = progress(config.max_iterations);
-            let evaluation =
-                evaluate_split(&data, kind, args.seed, &config, &baselines, &mut |point| {
-                    update(&bar, point)
-                })
-                .context("while evaluating")?;
+            let evaluation = evaluate_split(&data, kind, args.seed, &config, &baselines, &mut |point| {
+                update(&bar, point)
+            })
+            .context("while evaluating")?;
             bar.finish_and_clear();
             evaluation
         }
@@ -394,8 +388,8 @@ fn run_predict(args: &PredictArgs) -> anyhow::Result<()> {
             .into());
         }
     }
-    let net = BayesNet::load(&args.model)
-        .with_context(|| format!("while loading {}", args.model.display()))?;
+    let net =
+        BayesNet::load(&args.model).with_context(|| format!("while loading {}", args.model.display()))?;
     let sensation = net.sensation(&inputs);
     if args.json {
         println!(

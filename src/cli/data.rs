@@ -62,9 +62,7 @@ fn fetch(args: &FetchArgs) -> anyhow::Result<()> {
         .with_context(|| format!("while requesting {}", args.url))?
         .error_for_status()
         .with_context(|| format!("while requesting {}", args.url))?;
-    let bytes = response
-        .bytes()
-        .context("while reading the response body")?;
+    let bytes = response.bytes().context("while reading the response body")?;
     let sha256 = write_verified(&bytes, args.sha256.as_deref(), &args.out)?;
     println!(
         "{} bytes written to {} (sha256 {sha256})",
@@ -77,11 +75,7 @@ fn fetch(args: &FetchArgs) -> anyhow::Result<()> {
 /// Checks `bytes` against the expected SHA-256 (when given) and writes them to `dest` through a
 /// temporary file in the same directory, renamed into place, so a reader never sees half a file.
 /// Returns the SHA-256 of the bytes.
-pub fn write_verified(
-    bytes: &[u8],
-    expected_sha256: Option<&str>,
-    dest: &Path,
-) -> anyhow::Result<String> {
+pub fn write_verified(bytes: &[u8], expected_sha256: Option<&str>, dest: &Path) -> anyhow::Result<String> {
     let actual = sha256_hex(bytes);
     if let Some(expected) = expected_sha256 {
         if !expected.trim().eq_ignore_ascii_case(&actual) {

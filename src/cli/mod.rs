@@ -1,9 +1,14 @@
 //! The `setpoint` command line: one file per subcommand, dispatched from [`Command`].
 
+pub mod bench;
+pub mod evaluate;
+pub mod train;
+
 use clap::{Parser, Subcommand};
 
 pub mod comfort;
 pub mod data;
+pub mod serve;
 
 /// Energy-efficient thermal-comfort control for buildings with deep reinforcement learning.
 #[derive(Debug, Parser)]
@@ -23,6 +28,14 @@ pub enum Command {
     Comfort(comfort::ComfortArgs),
     /// Data sets: download the public comfort database.
     Data(data::DataArgs),
+    /// Time the learners (DDPG on Pendulum-v1 and the building) against Stable-Baselines3.
+    Bench(bench::BenchArgs),
+    /// Train an agent on the building decision problem.
+    Train(train::TrainArgs),
+    /// Evaluate a controller on the test days.
+    Evaluate(evaluate::EvaluateArgs),
+    /// Run the controller service: REST API, bridge loop and training jobs.
+    Serve(serve::ServeArgs),
 }
 
 /// Whether an error, anywhere in its chain of causes, is input that failed validation; the
@@ -32,9 +45,7 @@ pub fn is_invalid_input(error: &anyhow::Error) -> bool {
         cause
             .downcast_ref::<crate::comfort::pmv::PmvError>()
             .is_some_and(crate::comfort::pmv::PmvError::is_invalid_input)
-            || cause
-                .downcast_ref::<crate::comfort::InvalidInput>()
-                .is_some()
+            || cause.downcast_ref::<crate::comfort::InvalidInput>().is_some()
     })
 }
 
@@ -48,6 +59,12 @@ impl Cli {
             }
             Command::Comfort(args) => args.run(),
             Command::Data(args) => args.run(),
+            Command::Bench(args) => match args.target {
+                bench::BenchTarget::Ddpg(args) => args.run(),
+            },
+            Command::Train(args) => args.run(),
+            Command::Evaluate(args) => args.run(),
+            Command::Serve(args) => args.run(),
         }
     }
 }

@@ -11,9 +11,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use smartcore::ensemble::random_forest_regressor::{
-    RandomForestRegressor, RandomForestRegressorParameters,
-};
+use smartcore::ensemble::random_forest_regressor::{RandomForestRegressor, RandomForestRegressorParameters};
 use smartcore::linalg::basic::matrix::DenseMatrix;
 use smartcore::linear::linear_regression::{LinearRegression, LinearRegressionParameters};
 use smartcore::svm::svr::{SVRParameters, SVR};
@@ -39,12 +37,7 @@ pub enum Baseline {
 
 impl Baseline {
     /// Every baseline, in report order.
-    pub const ALL: [Baseline; 4] = [
-        Baseline::Linear,
-        Baseline::Svr,
-        Baseline::Gpr,
-        Baseline::Ensemble,
-    ];
+    pub const ALL: [Baseline; 4] = [Baseline::Linear, Baseline::Svr, Baseline::Gpr, Baseline::Ensemble];
 
     /// The method name in reports.
     pub fn name(self) -> &'static str {
@@ -157,12 +150,7 @@ impl Scaler {
     }
 }
 
-fn subset(
-    rows: &[Vec<f64>],
-    targets: &[f64],
-    max_rows: usize,
-    seed: u64,
-) -> (Vec<Vec<f64>>, Vec<f64>) {
+fn subset(rows: &[Vec<f64>], targets: &[f64], max_rows: usize, seed: u64) -> (Vec<Vec<f64>>, Vec<f64>) {
     if rows.len() <= max_rows {
         return (rows.to_vec(), targets.to_vec());
     }
@@ -209,19 +197,12 @@ pub fn fit_predict(
         Baseline::Linear => {
             let x = matrix(name, train_rows)?;
             let y = train_targets.to_vec();
-            let model = LinearRegression::fit(&x, &y, LinearRegressionParameters::default())
-                .map_err(failed(name))?;
-            model
-                .predict(&matrix(name, test_rows)?)
-                .map_err(failed(name))
+            let model =
+                LinearRegression::fit(&x, &y, LinearRegressionParameters::default()).map_err(failed(name))?;
+            model.predict(&matrix(name, test_rows)?).map_err(failed(name))
         }
         Baseline::Svr => {
-            let (rows, targets) = subset(
-                train_rows,
-                train_targets,
-                config.svr_max_train_rows,
-                config.seed,
-            );
+            let (rows, targets) = subset(train_rows, train_targets, config.svr_max_train_rows, config.seed);
             let x = matrix(name, &scaler.apply(&rows))?;
             let gamma = config.svr_gamma.unwrap_or(1.0 / train_rows[0].len() as f64);
             let parameters = SVRParameters::default()
@@ -233,12 +214,7 @@ pub fn fit_predict(
             model.predict(&test).map_err(failed(name))
         }
         Baseline::Gpr => {
-            let (rows, targets) = subset(
-                train_rows,
-                train_targets,
-                config.gpr_max_train_rows,
-                config.seed,
-            );
+            let (rows, targets) = subset(train_rows, train_targets, config.gpr_max_train_rows, config.seed);
             let rows = scaler.apply(&rows);
             // A constant prior at the training mean, a Gaussian kernel, and noise on the scale of
             // the votes' spread; the kernel's parameters are fitted to the data's likelihood.
@@ -269,14 +245,8 @@ pub fn fit_predict(
                         .with_n_trees(part_trees)
                         .with_min_samples_leaf(config.forest_min_samples_leaf.max(1))
                         .with_m(config.forest_max_features.unwrap_or(d).clamp(1, d))
-                        .with_seed(
-                            config
-                                .seed
-                                .wrapping_mul(1_000_003)
-                                .wrapping_add(part as u64),
-                        );
-                    let model =
-                        RandomForestRegressor::fit(&x, &y, parameters).map_err(failed(name))?;
+                        .with_seed(config.seed.wrapping_mul(1_000_003).wrapping_add(part as u64));
+                    let model = RandomForestRegressor::fit(&x, &y, parameters).map_err(failed(name))?;
                     Ok((part_trees, model.predict(&test).map_err(failed(name))?))
                 })
                 .collect::<Result<_, BaselineError>>()?;

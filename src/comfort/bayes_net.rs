@@ -110,10 +110,7 @@ impl Default for BayesNetConfig {
 impl BayesNetConfig {
     /// The input names a network with this configuration takes.
     pub fn input_names(&self) -> Vec<String> {
-        let mut names: Vec<String> = BASE_INPUT_NAMES
-            .iter()
-            .map(|name| name.to_string())
-            .collect();
+        let mut names: Vec<String> = BASE_INPUT_NAMES.iter().map(|name| name.to_string()).collect();
         if self.pmv_input {
             names.push(PMV_INPUT_NAME.to_owned());
         }
@@ -255,10 +252,7 @@ pub struct Provenance {
 
 /// Number of weights and biases of a network with these layer sizes.
 pub fn n_weights(layer_sizes: &[usize]) -> usize {
-    layer_sizes
-        .windows(2)
-        .map(|pair| pair[1] * (pair[0] + 1))
-        .sum()
+    layer_sizes.windows(2).map(|pair| pair[1] * (pair[0] + 1)).sum()
 }
 
 /// The feature vector a network with the given input names sees for one observation.
@@ -379,8 +373,7 @@ fn sum_squared_errors(net: &Network, weights: &[f64], x: &[f64], y: &[f64]) -> f
             let mut scratch = net.scratch();
             range
                 .map(|i| {
-                    let residual =
-                        net.forward(weights, &x[i * d..(i + 1) * d], &mut scratch) - y[i];
+                    let residual = net.forward(weights, &x[i * d..(i + 1) * d], &mut scratch) - y[i];
                     residual * residual
                 })
                 .sum::<f64>()
@@ -462,12 +455,7 @@ fn column_stats(x: &[f64], d: usize) -> (Vec<f64>, Vec<f64>) {
 
 fn standardize(rows: &[Vec<f64>], means: &[f64], stds: &[f64]) -> Vec<f64> {
     rows.iter()
-        .flat_map(|row| {
-            row.iter()
-                .zip(means)
-                .zip(stds)
-                .map(|((v, m), s)| (v - m) / s)
-        })
+        .flat_map(|row| row.iter().zip(means).zip(stds).map(|((v, m), s)| (v - m) / s))
         .collect()
 }
 
@@ -520,8 +508,7 @@ impl BayesNet {
             )));
         }
         for (i, row) in data.rows.iter().enumerate() {
-            if row.len() != d || row.iter().any(|v| !v.is_finite()) || !data.targets[i].is_finite()
-            {
+            if row.len() != d || row.iter().any(|v| !v.is_finite()) || !data.targets[i].is_finite() {
                 return Err(BayesNetError::InvalidData(format!(
                     "row {i} does not have {d} finite inputs and a finite target"
                 )));
@@ -598,9 +585,9 @@ impl BayesNet {
             let point = CurvePoint {
                 iteration,
                 train_mse: normal.sse / n as f64,
-                monitor_mse: monitor.as_ref().map(|(mx, my)| {
-                    sum_squared_errors(&net, &weights, mx, my) / my.len().max(1) as f64
-                }),
+                monitor_mse: monitor
+                    .as_ref()
+                    .map(|(mx, my)| sum_squared_errors(&net, &weights, mx, my) / my.len().max(1) as f64),
                 sum_squared_weights: e_w,
                 objective: step_objective,
                 gamma,
@@ -614,11 +601,8 @@ impl BayesNet {
             // moves: the training error and the effective number of parameters.
             if curve.len() > config.patience {
                 let then = &curve[curve.len() - 1 - config.patience];
-                let relative_mse =
-                    (then.train_mse - point.train_mse).abs() / then.train_mse.max(1e-12);
-                if relative_mse < config.relative_tolerance
-                    && (then.gamma - point.gamma).abs() < 0.5
-                {
+                let relative_mse = (then.train_mse - point.train_mse).abs() / then.train_mse.max(1e-12);
+                if relative_mse < config.relative_tolerance && (then.gamma - point.gamma).abs() < 0.5 {
                     stop_reason = StopReason::Converged;
                     break;
                 }
@@ -693,9 +677,7 @@ impl BayesNet {
         }
         let d = self.input_names.len();
         if self.input_means.len() != d || self.input_stds.len() != d {
-            return invalid(format!(
-                "{d} inputs need {d} means and {d} standard deviations"
-            ));
+            return invalid(format!("{d} inputs need {d} means and {d} standard deviations"));
         }
         let mut sizes = vec![d];
         sizes.extend(&self.config.hidden_sizes);
@@ -862,9 +844,8 @@ mod tests {
                 plus[k] += 1e-6;
                 let mut minus = weights.clone();
                 minus[k] -= 1e-6;
-                let numeric = (net.forward(&plus, &row, &mut scratch)
-                    - net.forward(&minus, &row, &mut scratch))
-                    / 2e-6;
+                let numeric =
+                    (net.forward(&plus, &row, &mut scratch) - net.forward(&minus, &row, &mut scratch)) / 2e-6;
                 assert!(
                     (numeric - gradient[k]).abs() < 1e-6,
                     "{activation:?} weight {k}: {numeric} vs {}",
@@ -882,19 +863,14 @@ mod tests {
             targets: &targets,
             monitor: None,
         };
-        let net =
-            BayesNet::train(&small_config(), &data, Provenance::default(), &mut |_| {}).unwrap();
+        let net = BayesNet::train(&small_config(), &data, Provenance::default(), &mut |_| {}).unwrap();
         let report = &net.training;
         // The noise is uniform on ±0.1, variance 0.0033; a good fit gets close to it.
         assert!(report.train_mse < 0.01, "train mse {}", report.train_mse);
         assert!(report.gamma > 1.0 && report.gamma < report.n_weights as f64);
         assert!(report.alpha > 0.0 && report.beta > 0.0);
         // β estimates the inverse noise variance, 1 / 0.0033 ≈ 300.
-        assert!(
-            report.beta > 50.0 && report.beta < 1000.0,
-            "beta {}",
-            report.beta
-        );
+        assert!(report.beta > 50.0 && report.beta < 1000.0, "beta {}", report.beta);
         assert!(!report.curve.is_empty());
         net.validate().unwrap();
     }
@@ -967,10 +943,9 @@ mod tests {
         value["input_names"][0] = "ta".into();
         value["weights"].as_array_mut().unwrap().pop();
         check(&value, "weights stored");
-        let text =
-            serde_json::to_string(&net)
-                .unwrap()
-                .replacen("\"weights\":[", "\"weights\":[NaN,", 1);
+        let text = serde_json::to_string(&net)
+            .unwrap()
+            .replacen("\"weights\":[", "\"weights\":[NaN,", 1);
         assert!(matches!(
             BayesNet::from_json(&text, path),
             Err(BayesNetError::Parse { .. })

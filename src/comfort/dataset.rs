@@ -146,9 +146,7 @@ fn parse_csv(path: &Path, reader: impl Read) -> Result<Dataset, DatasetError> {
         path: path.to_owned(),
         source,
     };
-    let mut reader = csv::ReaderBuilder::new()
-        .flexible(false)
-        .from_reader(reader);
+    let mut reader = csv::ReaderBuilder::new().flexible(false).from_reader(reader);
     let headers = reader.headers().map_err(csv_error)?.clone();
     let column_index = |column: &'static str| {
         headers
@@ -271,10 +269,8 @@ pub fn split(records: &[ComfortRecord], kind: SplitKind, seed: u64) -> Split {
         }
         SplitKind::Building => {
             // Sorting first makes the draw independent of the file's row order.
-            let buildings: BTreeSet<&str> = records
-                .iter()
-                .map(|record| record.building_id.as_str())
-                .collect();
+            let buildings: BTreeSet<&str> =
+                records.iter().map(|record| record.building_id.as_str()).collect();
             let mut buildings: Vec<&str> = buildings.into_iter().collect();
             buildings.shuffle(&mut rng);
             let n_test = ((buildings.len() as f64 * TEST_FRACTION).round() as usize).max(1);
@@ -321,10 +317,7 @@ mod tests {
         let error = parse(&text).unwrap_err();
         match &error {
             DatasetError::MalformedValue {
-                line,
-                column,
-                value,
-                ..
+                line, column, value, ..
             } => {
                 assert_eq!((*line, *column, value.as_str()), (3, "rh", "wet"));
             }
@@ -336,10 +329,7 @@ mod tests {
     #[test]
     fn missing_column_is_an_error() {
         let error = parse("building_id,ta\n1,2\n").unwrap_err();
-        assert!(matches!(
-            error,
-            DatasetError::MissingColumn { column: "tr", .. }
-        ));
+        assert!(matches!(error, DatasetError::MissingColumn { column: "tr", .. }));
     }
 
     fn synthetic(n_buildings: usize, per_building: usize) -> Vec<ComfortRecord> {

@@ -105,17 +105,9 @@ pub enum EvaluateError {
 pub fn score(method: &str, predicted: &[f64], actual: &[f64], seconds: f64) -> MethodScore {
     let n = actual.len().max(1) as f64;
     let mean = actual.iter().sum::<f64>() / n;
-    let sse: f64 = predicted
-        .iter()
-        .zip(actual)
-        .map(|(p, a)| (p - a).powi(2))
-        .sum();
+    let sse: f64 = predicted.iter().zip(actual).map(|(p, a)| (p - a).powi(2)).sum();
     let sst: f64 = actual.iter().map(|a| (a - mean).powi(2)).sum();
-    let sae: f64 = predicted
-        .iter()
-        .zip(actual)
-        .map(|(p, a)| (p - a).abs())
-        .sum();
+    let sae: f64 = predicted.iter().zip(actual).map(|(p, a)| (p - a).abs()).sum();
     let hits = predicted
         .iter()
         .zip(actual)
@@ -188,10 +180,7 @@ pub fn evaluate_split(
         idx.iter()
             .map(|&i| {
                 let record = &dataset.records[i];
-                (
-                    features(&record.inputs, net_config.pmv_input),
-                    record.sensation,
-                )
+                (features(&record.inputs, net_config.pmv_input), record.sensation)
             })
             .unzip()
     };
@@ -211,11 +200,7 @@ pub fn evaluate_split(
     let net = BayesNet::train(net_config, &data, provenance, on_iteration)?;
     let started = Instant::now();
     let test_residuals = residuals(&net, &test_rows, &test_y);
-    let predicted: Vec<f64> = test_residuals
-        .iter()
-        .zip(&test_y)
-        .map(|(r, y)| r + y)
-        .collect();
+    let predicted: Vec<f64> = test_residuals.iter().zip(&test_y).map(|(r, y)| r + y).collect();
     let mut methods = vec![score(
         "bayesian_net",
         &predicted,
@@ -237,8 +222,7 @@ pub fn evaluate_split(
             started.elapsed().as_secs_f64(),
         ));
     }
-    let test_records: Vec<&ComfortRecord> =
-        indices.test.iter().map(|&i| &dataset.records[i]).collect();
+    let test_records: Vec<&ComfortRecord> = indices.test.iter().map(|&i| &dataset.records[i]).collect();
     let (pmv_score, n_pmv_failed) = score_pmv(&test_records);
     methods.push(pmv_score);
 
@@ -269,11 +253,7 @@ pub fn evaluate_model(net: BayesNet, dataset: &Dataset) -> Evaluation {
         .map(|record| (features(&record.inputs, pmv_input), record.sensation))
         .unzip();
     let test_residuals = residuals(&net, &rows, &targets);
-    let predicted: Vec<f64> = test_residuals
-        .iter()
-        .zip(&targets)
-        .map(|(r, y)| r + y)
-        .collect();
+    let predicted: Vec<f64> = test_residuals.iter().zip(&targets).map(|(r, y)| r + y).collect();
     let net_score = score(
         "bayesian_net",
         &predicted,

@@ -56,3 +56,15 @@ pub trait ComfortModel: Send + Sync {
     /// Predicted thermal sensation on the ASHRAE seven-point scale.
     fn sensation(&self, inputs: &ComfortInputs) -> f64;
 }
+
+/// The comfort network trained by the project (`models/comfort_bayes_net.json`, see
+/// `models/README.md` for the command that made it), embedded in the binary.
+pub const EMBEDDED_MODEL_JSON: &str = include_str!("../../models/comfort_bayes_net.json");
+
+/// Parses the embedded comfort network.
+pub fn embedded_model() -> Result<bayes_net::BayesNet, bayes_net::BayesNetError> {
+    bayes_net::BayesNet::from_json(
+        EMBEDDED_MODEL_JSON,
+        std::path::Path::new("models/comfort_bayes_net.json"),
+    )
+}

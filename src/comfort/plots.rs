@@ -71,8 +71,7 @@ fn ensure_font() -> Result<(), PlotError> {
                 .iter()
                 .find(|path| path.is_file())
                 .ok_or_else(|| format!("looked in {candidates:?}"))?;
-            let bytes =
-                std::fs::read(path).map_err(|error| format!("{}: {error}", path.display()))?;
+            let bytes = std::fs::read(path).map_err(|error| format!("{}: {error}", path.display()))?;
             // The font registry keeps a reference for the life of the process.
             let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
             plotters::style::register_font(FAMILY, FontStyle::Normal, bytes)
@@ -235,11 +234,7 @@ fn mse_by_method(evaluation: &Evaluation, path: &Path) -> Result<(), String> {
         .map_err(|e| e.to_string())?;
     chart
         .draw_series(methods.iter().enumerate().map(|(i, m)| {
-            let color = if m.method == "bayesian_net" {
-                RED
-            } else {
-                BLUE
-            };
+            let color = if m.method == "bayesian_net" { RED } else { BLUE };
             Rectangle::new(
                 [(i as f64 + 0.15, 0.0), (i as f64 + 0.85, m.mse)],
                 color.mix(0.75).filled(),

@@ -107,10 +107,7 @@ pub enum PmvError {
 impl PmvError {
     /// Whether the error is the caller's input (as opposed to a numerical failure).
     pub fn is_invalid_input(&self) -> bool {
-        matches!(
-            self,
-            PmvError::OutOfRange { .. } | PmvError::InvalidValue { .. }
-        )
+        matches!(self, PmvError::OutOfRange { .. } | PmvError::InvalidValue { .. })
     }
 }
 
@@ -199,10 +196,7 @@ fn check_physical(inputs: &ComfortInputs) -> Result<(), PmvError> {
     // Temperatures may be any finite value; the others are magnitudes and cannot be negative.
     for (input, value) in &all[2..] {
         if *value < 0.0 {
-            return Err(PmvError::InvalidValue {
-                input,
-                value: *value,
-            });
+            return Err(PmvError::InvalidValue { input, value: *value });
         }
     }
     if inputs.met <= 0.0 {
@@ -308,14 +302,7 @@ impl ComfortModel for Pmv {
 mod tests {
     use super::*;
 
-    fn inputs(
-        ta_c: f64,
-        tr_c: f64,
-        rh_pct: f64,
-        vel_m_s: f64,
-        met: f64,
-        clo: f64,
-    ) -> ComfortInputs {
+    fn inputs(ta_c: f64, tr_c: f64, rh_pct: f64, vel_m_s: f64, met: f64, clo: f64) -> ComfortInputs {
         ComfortInputs {
             ta_c,
             tr_c,
@@ -328,11 +315,7 @@ mod tests {
 
     #[test]
     fn first_annex_d_row_matches() {
-        let result = pmv_ppd(
-            &inputs(22.0, 22.0, 60.0, 0.1, 1.2, 0.5),
-            RangePolicy::Enforce,
-        )
-        .unwrap();
+        let result = pmv_ppd(&inputs(22.0, 22.0, 60.0, 0.1, 1.2, 0.5), RangePolicy::Enforce).unwrap();
         assert!((result.pmv - -0.75).abs() < 0.05, "pmv {}", result.pmv);
         assert!((result.ppd - 16.9).abs() < 1.0, "ppd {}", result.ppd);
     }
@@ -345,15 +328,9 @@ mod tests {
 
     #[test]
     fn out_of_range_air_temperature_is_named() {
-        let error = pmv_ppd(
-            &inputs(35.0, 22.0, 50.0, 0.1, 1.2, 0.5),
-            RangePolicy::Enforce,
-        )
-        .unwrap_err();
+        let error = pmv_ppd(&inputs(35.0, 22.0, 50.0, 0.1, 1.2, 0.5), RangePolicy::Enforce).unwrap_err();
         match error {
-            PmvError::OutOfRange {
-                input, min, max, ..
-            } => {
+            PmvError::OutOfRange { input, min, max, .. } => {
                 assert_eq!(input, "ta");
                 assert_eq!((min, max), (10.0, 30.0));
             }
@@ -366,11 +343,7 @@ mod tests {
     #[test]
     fn humid_air_exceeds_the_vapour_pressure_range() {
         // 30 °C at 80 % gives about 3400 Pa, above the standard's 2700 Pa.
-        let error = pmv_ppd(
-            &inputs(30.0, 30.0, 80.0, 0.1, 1.2, 0.5),
-            RangePolicy::Enforce,
-        )
-        .unwrap_err();
+        let error = pmv_ppd(&inputs(30.0, 30.0, 80.0, 0.1, 1.2, 0.5), RangePolicy::Enforce).unwrap_err();
         assert!(matches!(error, PmvError::OutOfRange { max, .. } if max == 2700.0));
     }
 

@@ -13,55 +13,15 @@ use anyhow::Context;
 use tokio::net::TcpListener;
 use tokio::sync::watch;
 
-use crate::comfort::{ComfortInputs, ComfortModel};
+use crate::comfort::bayes_net::BayesNet;
+use crate::comfort::control::ControlComfort;
+use crate::comfort::pmv::Pmv;
+use crate::comfort::ComfortModel;
 use crate::config::ServiceConfig;
 use crate::sim::bridge::{redact, Database};
 use crate::sim::SetPoint;
 use metrics::Metrics;
 use policy::{ActivePolicy, FixedPolicy, Policy};
-
-/// Comfort predictions for control and for the API: the configured model at documented defaults
-/// for the inputs a building does not measure (air speed 0.1 m/s, 1.1 met, 0.5 clo).
-pub struct ComfortService {
-    model: Arc<dyn ComfortModel>,
-}
-
-impl ComfortService {
-    /// Air speed assumed when the caller gives none, m/s.
-    pub const DEFAULT_VEL_M_S: f64 = 0.1;
-    /// Metabolic rate assumed when the caller gives none, met.
-    pub const DEFAULT_MET: f64 = 1.1;
-    /// Clothing assumed when the caller gives none, clo.
-    pub const DEFAULT_CLO: f64 = 0.5;
-
-    /// Wraps a model.
-    pub fn new(model: Arc<dyn ComfortModel>) -> Self {
-        Self { model }
-    }
-
-    /// The model's name.
-    pub fn name(&self) -> &str {
-        self.model.name()
-    }
-
-    /// The model.
-    pub fn model(&self) -> &Arc<dyn ComfortModel> {
-        &self.model
-    }
-
-    /// Thermal sensation at air temperature `ta_c` and humidity `rh_pct`; the radiant
-    /// temperature is the air's when not given.
-    pub fn sensation(&self, ta_c: f64, rh_pct: f64, tr_c: Option<f64>) -> f64 {
-        self.model.sensation(&ComfortInputs {
-            ta_c,
-            tr_c: tr_c.unwrap_or(ta_c),
-            rh_pct,
-            vel_m_s: Self::DEFAULT_VEL_M_S,
-            met: Self::DEFAULT_MET,
-            clo: Self::DEFAULT_CLO,
-        })
-    }
-}
 
 /// Everything the handlers and the background tasks share.
 pub struct AppState {
@@ -71,8 +31,11 @@ pub struct AppState {
     pub db: Database,
     /// The active policy.
     pub policy: ActivePolicy,
-    /// Comfort predictions.
-    pub comfort: ComfortService,
+    /// Comfort for control: the network when one is loaded, PMV otherwise, at the configured
+    /// occupant defaults.
+    pub comfort: ControlComfort,
+    /// The trained comfort network, when one is loaded.
+    pub comfort_net: Option<Arc<BayesNet>>,
     /// The service's metrics.
     pub metrics: Metrics,
     /// The last set-points answered per zone through the API (for the per-slot change limit).
@@ -87,14 +50,20 @@ impl AppState {
         config: ServiceConfig,
         db: Database,
         policy: Option<Box<dyn Policy>>,
-        comfort: Arc<dyn ComfortModel>,
+        comfort_net: Option<Arc<BayesNet>>,
     ) -> Self {
+        let model: Arc<dyn ComfortModel> = match &comfort_net {
+            Some(net) => Arc::clone(net) as Arc<dyn ComfortModel>,
+            None => Arc::new(Pmv),
+        };
+        let comfort = ControlComfort::new(model, config.comfort);
         let policy = policy.unwrap_or_else(|| Box::new(FixedPolicy::new(config.control.fixed_rule)));
         Self {
             config,
             db,
             policy: ActivePolicy::new(policy),
-            comfort: ComfortService::new(comfort),
+            comfort,
+            comfort_net,
             metrics: Metrics::new(),
             last_api_setpoints: Mutex::new(HashMap::new()),
             started: Instant::now(),
@@ -162,13 +131,13 @@ pub async fn start(state: Arc<AppState>) -> anyhow::Result<Running> {
 pub async fn serve(
     config: ServiceConfig,
     policy: Option<Box<dyn Policy>>,
-    comfort: Arc<dyn ComfortModel>,
+    comfort_net: Option<Arc<BayesNet>>,
 ) -> anyhow::Result<()> {
     tracing::info!(url = %redact(&config.database_url), "connecting to the bridge database");
     let db = crate::sim::run::connect_with_retry(&config.database_url)
         .await
         .with_context(|| format!("while connecting to {}", redact(&config.database_url)))?;
-    let state = Arc::new(AppState::new(config, db, policy, comfort));
+    let state = Arc::new(AppState::new(config, db, policy, comfort_net));
     let running = start(state).await?;
     shutdown_signal().await;
     tracing::info!("shutting down: finishing in-flight requests and the bridge batch");

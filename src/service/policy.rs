@@ -269,11 +269,123 @@ pub fn discover(dirs: &[std::path::PathBuf]) -> Vec<FoundPolicy> {
 }
 
 /// The kind of trained policy a directory holds, if any.
-fn trained_kind(_dir: &std::path::Path) -> Option<String> {
-    None
+fn trained_kind(dir: &std::path::Path) -> Option<String> {
+    if !dir.join(crate::cli::train::PROBLEM_FILE).is_file() {
+        return None;
+    }
+    crate::agent::checkpoint_kind(dir).ok()
 }
 
-/// Loads the trained policy stored in `dir`.
+/// A trained agent served as a policy: its checkpoint and the problem it was trained on (which
+/// features it observes, which set-point bounds its actions map to).
+pub struct AgentPolicy {
+    agent: std::sync::Mutex<Box<dyn crate::agent::Agent>>,
+    problem: crate::env::building::BuildingProblemConfig,
+    info: PolicyInfo,
+}
+
+impl AgentPolicy {
+    fn features(&self, input: &PolicyInput) -> Result<Vec<f32>, PolicyError> {
+        let missing = |feature| PolicyError::MissingFeature {
+            policy: self.info.name.clone(),
+            feature,
+        };
+        let mut v = vec![
+            input.t_in_c as f32,
+            input.rh_in_pct as f32,
+            input.t_out_c as f32,
+            input.rh_out_pct as f32,
+        ];
+        if self.problem.features.hour_of_day {
+            v.push(input.hour_of_day.ok_or_else(|| missing("hour_of_day"))? as f32);
+        }
+        if self.problem.features.occupancy {
+            v.push(input.occupants.ok_or_else(|| missing("occupants"))? as f32);
+        }
+        Ok(v)
+    }
+}
+
+impl Policy for AgentPolicy {
+    fn info(&self) -> &PolicyInfo {
+        &self.info
+    }
+
+    fn decide(&self, inputs: &[PolicyInput]) -> Result<Vec<SetPoint>, PolicyError> {
+        let observations = inputs
+            .iter()
+            .map(|i| self.features(i))
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut agent = self.agent.lock().map_err(|_| PolicyError::Inference {
+            policy: self.info.name.clone(),
+            reason: "an earlier inference panicked".into(),
+        })?;
+        let (t_lo, t_hi) = self.problem.t_set_bounds_c;
+        let (h_lo, h_hi) = self.problem.rh_set_bounds_pct;
+        observations
+            .iter()
+            .map(|obs| {
+                let action = agent.act(obs, false);
+                let (t, h) = (f64::from(action[0]), f64::from(action[1]));
+                if !(t.is_finite() && h.is_finite()) {
+                    return Err(PolicyError::Inference {
+                        policy: self.info.name.clone(),
+                        reason: format!("non-finite action {action:?}"),
+                    });
+                }
+                Ok(SetPoint {
+                    t_set_c: t.clamp(t_lo, t_hi),
+                    rh_set_pct: h.clamp(h_lo, h_hi),
+                })
+            })
+            .collect()
+    }
+}
+
+/// Loads the trained policy stored in `dir` (written by `setpoint train`).
 pub fn load_trained(dir: &std::path::Path) -> anyhow::Result<Box<dyn Policy>> {
-    anyhow::bail!("{} holds no trained policy this build can load", dir.display())
+    use anyhow::Context;
+    let problem_path = dir.join(crate::cli::train::PROBLEM_FILE);
+    let text = std::fs::read_to_string(&problem_path).with_context(|| {
+        format!(
+            "{} is not a trained policy: cannot read {}",
+            dir.display(),
+            problem_path.display()
+        )
+    })?;
+    let record: crate::cli::train::ProblemRecord =
+        serde_json::from_str(&text).with_context(|| format!("while parsing {}", problem_path.display()))?;
+    if record.problem.features.forecast_slots > 0 {
+        anyhow::bail!(
+            "{} observes a weather forecast, which the service does not receive; serve a policy trained without --forecast-slots",
+            dir.display()
+        );
+    }
+    let agent = crate::agent::load_agent(dir)?;
+    let kind = agent.name().to_owned();
+    let checkpoint = std::fs::read(dir.join(crate::agent::CHECKPOINT_FILE)).unwrap_or_default();
+    let digest = {
+        use sha2::Digest;
+        hex::encode(&sha2::Sha256::digest(&checkpoint)[..6])
+    };
+    let mut features = Vec::new();
+    if record.problem.features.hour_of_day {
+        features.push("hour_of_day".to_owned());
+    }
+    if record.problem.features.occupancy {
+        features.push("occupants".to_owned());
+    }
+    let name = dir
+        .file_name()
+        .map_or_else(|| kind.clone(), |n| n.to_string_lossy().into_owned());
+    Ok(Box::new(AgentPolicy {
+        agent: std::sync::Mutex::new(agent),
+        problem: record.problem,
+        info: PolicyInfo {
+            name,
+            version: digest,
+            kind,
+            features,
+        },
+    }))
 }

@@ -1,0 +1,103 @@
+//! `POST /comfort/predict`: the comfort network's predicted sensation with PMV and PPD beside it.
+
+use std::sync::Arc;
+
+use axum::extract::State;
+use axum::routing::post;
+use axum::{Json, Router};
+use serde::{Deserialize, Serialize};
+
+use super::error::{check_range, ApiError, ValidJson};
+use crate::comfort::pmv::{self, PmvError, RangePolicy};
+use crate::comfort::{ComfortInputs, ComfortModel};
+use crate::service::AppState;
+
+/// Conditions to assess; the optional ones default to the service's comfort defaults.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ComfortRequest {
+    /// Air temperature, °C.
+    pub ta: f64,
+    /// Relative humidity, %.
+    pub rh: f64,
+    /// Mean radiant temperature, °C (default: the air temperature).
+    pub tr: Option<f64>,
+    /// Relative air speed, m/s.
+    pub vel: Option<f64>,
+    /// Metabolic rate, met.
+    pub met: Option<f64>,
+    /// Clothing insulation, clo.
+    pub clo: Option<f64>,
+    /// Compute PMV outside the ISO 7730 validity ranges instead of answering 422.
+    #[serde(default)]
+    pub allow_out_of_range: bool,
+}
+
+/// The predictions.
+#[derive(Debug, Clone, Serialize)]
+pub struct ComfortResponse {
+    /// The comfort network's predicted thermal sensation (−3..+3); null without a network.
+    pub sensation: Option<f64>,
+    /// Fanger's predicted mean vote (ISO 7730).
+    pub pmv: f64,
+    /// Predicted percentage of dissatisfied, %.
+    pub ppd: f64,
+    /// The inputs used, defaults filled in.
+    pub inputs: ComfortInputs,
+}
+
+/// The routes of this resource.
+pub fn router() -> Router<Arc<AppState>> {
+    Router::new().route("/comfort/predict", post(predict))
+}
+
+async fn predict(
+    State(state): State<Arc<AppState>>,
+    ValidJson(r): ValidJson<ComfortRequest>,
+) -> Result<Json<ComfortResponse>, ApiError> {
+    let defaults = state.comfort.config();
+    let ta = check_range("ta", r.ta, -20.0, 60.0, "°C")?;
+    let inputs = ComfortInputs {
+        ta_c: ta,
+        tr_c: check_range("tr", r.tr.unwrap_or(ta), -20.0, 80.0, "°C")?,
+        rh_pct: check_range("rh", r.rh, 0.0, 100.0, "%")?,
+        vel_m_s: check_range("vel", r.vel.unwrap_or(defaults.vel_m_s), 0.0, 5.0, "m/s")?,
+        met: check_range("met", r.met.unwrap_or(defaults.met), 0.5, 6.0, "met")?,
+        clo: check_range("clo", r.clo.unwrap_or(defaults.clo), 0.0, 3.0, "clo")?,
+    };
+    let policy = if r.allow_out_of_range {
+        RangePolicy::AllowOutOfRange
+    } else {
+        RangePolicy::Enforce
+    };
+    let indices = pmv::pmv_ppd(&inputs, policy).map_err(|e| match e {
+        PmvError::OutOfRange {
+            input,
+            value,
+            min,
+            max,
+            unit,
+        } => ApiError::invalid(
+            input,
+            format!(
+                "{value} is outside the ISO 7730:2005 range {min}..{max} {unit}; \
+                 send \"allow_out_of_range\": true to compute anyway"
+            ),
+        ),
+        PmvError::InvalidValue { input, value } => {
+            ApiError::invalid(input, format!("{value} is not a usable value"))
+        }
+        other => ApiError::Internal(other.into()),
+    })?;
+    let sensation = state
+        .comfort_net
+        .as_ref()
+        .map(|net| net.sensation(&inputs))
+        .filter(|s| s.is_finite());
+    Ok(Json(ComfortResponse {
+        sensation,
+        pmv: indices.pmv,
+        ppd: indices.ppd,
+        inputs,
+    }))
+}

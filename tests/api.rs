@@ -1,0 +1,332 @@
+//! The REST API through `tower::ServiceExt::oneshot`, and a real server on port 0 with its bridge
+//! loop, over a fresh SQLite database per test.
+
+mod common;
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use axum::body::Body;
+use axum::http::{Request, StatusCode};
+use common::TestDb;
+use http_body_util::BodyExt;
+use serde_json::{json, Value};
+use setpoint::config::{ApiToken, ServiceConfig};
+use setpoint::service::{self, AppState};
+use setpoint::sim::bridge::{self, ZoneRow, ZoneStateRow};
+use tower::ServiceExt;
+
+const TOKEN: &str = "test-token-0123456789abcdef";
+
+async fn state(db: &TestDb) -> Arc<AppState> {
+    let mut config = ServiceConfig {
+        database_url: db.url.clone(),
+        ..ServiceConfig::default()
+    };
+    config.api_token = Some(ApiToken::new(TOKEN));
+    config.listen = "127.0.0.1:0".parse().unwrap();
+    config.policy_dirs = vec![];
+    let net = Arc::new(setpoint::comfort::embedded_model().unwrap());
+    Arc::new(AppState::new(config, db.db.clone(), None, Some(net)))
+}
+
+async fn call(
+    state: &Arc<AppState>,
+    method: &str,
+    uri: &str,
+    body: Option<Value>,
+    token: Option<&str>,
+) -> (StatusCode, Value) {
+    let mut req = Request::builder().method(method).uri(uri);
+    if let Some(t) = token {
+        req = req.header("authorization", format!("Bearer {t}"));
+    }
+    let req = match body {
+        Some(b) => req
+            .header("content-type", "application/json")
+            .body(Body::from(b.to_string()))
+            .unwrap(),
+        None => req.body(Body::empty()).unwrap(),
+    };
+    let response = setpoint::api::app(Arc::clone(state)).oneshot(req).await.unwrap();
+    let status = response.status();
+    let bytes = response.into_body().collect().await.unwrap().to_bytes();
+    let value = serde_json::from_slice(&bytes)
+        .unwrap_or_else(|_| Value::String(String::from_utf8_lossy(&bytes).into()));
+    (status, value)
+}
+
+#[tokio::test]
+async fn setpoint_answers_with_the_fixed_rule_when_no_policy_is_trained() {
+    let db = TestDb::sqlite().await;
+    let s = state(&db).await;
+    let (status, body) = call(
+        &s,
+        "POST",
+        "/setpoint",
+        Some(json!({"t_in": 26.0, "rh_in": 65.0, "t_out": 31.0, "rh_out": 80.0})),
+        None,
+    )
+    .await;
+    assert_eq!(status, StatusCode::OK, "{body}");
+    assert_eq!(body["t_set"], 24.0);
+    assert_eq!(body["rh_set"], 60.0);
+    assert_eq!(body["policy"]["name"], "fixed");
+    assert_eq!(body["comfort_model"], "bayesian_net");
+    assert!(body["comfort"].as_f64().unwrap().is_finite());
+
+    let (status, body) = call(
+        &s,
+        "POST",
+        "/setpoint/batch",
+        Some(json!({"requests": [
+            {"t_in": 26.0, "rh_in": 65.0, "t_out": 31.0, "rh_out": 80.0, "zone": "a"},
+            {"t_in": 22.0, "rh_in": 55.0, "t_out": 29.0, "rh_out": 85.0, "zone": "b"}
+        ]})),
+        None,
+    )
+    .await;
+    assert_eq!(status, StatusCode::OK, "{body}");
+    assert_eq!(body["results"].as_array().unwrap().len(), 2);
+    assert_eq!(body["results"][1]["zone"], "b");
+}
+
+#[tokio::test]
+async fn bad_input_is_422_naming_the_field() {
+    let db = TestDb::sqlite().await;
+    let s = state(&db).await;
+    let cases = [
+        (
+            json!({"t_in": 99.0, "rh_in": 65.0, "t_out": 31.0, "rh_out": 80.0}),
+            "t_in",
+        ),
+        (
+            json!({"t_in": 25.0, "rh_in": 165.0, "t_out": 31.0, "rh_out": 80.0}),
+            "rh_in",
+        ),
+        (json!({"t_in": 25.0, "rh_in": 65.0, "rh_out": 80.0}), "t_out"),
+        (
+            json!({"t_in": "warm", "rh_in": 65.0, "t_out": 31.0, "rh_out": 80.0}),
+            "body",
+        ),
+        (
+            json!({"t_in": 25.0, "rh_in": 65.0, "t_out": 31.0, "rh_out": 80.0, "colour": 1}),
+            "colour",
+        ),
+    ];
+    for (body, field) in cases {
+        let (status, answer) = call(&s, "POST", "/setpoint", Some(body.clone()), None).await;
+        assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{body} → {answer}");
+        assert_eq!(answer["error"], "invalid_input");
+        assert!(
+            answer["field"].as_str().unwrap().contains(field) || field == "body",
+            "{body} → {answer}"
+        );
+    }
+    let (status, answer) = call(
+        &s,
+        "POST",
+        "/setpoint/batch",
+        Some(json!({"requests": [{"t_in": 25.0, "rh_in": 65.0, "t_out": 91.0, "rh_out": 80.0}]})),
+        None,
+    )
+    .await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
+    assert_eq!(answer["field"], "requests[0].t_out");
+    // An oversized body is refused before it is read whole.
+    let big = json!({"requests": vec![json!({"t_in": 25.0, "rh_in": 65.0, "t_out": 31.0, "rh_out": 80.0}); 10_000]});
+    let (status, _) = call(&s, "POST", "/setpoint/batch", Some(big), None).await;
+    assert_eq!(status, StatusCode::PAYLOAD_TOO_LARGE);
+}
+
+#[tokio::test]
+async fn comfort_predict_gives_the_network_and_pmv() {
+    let db = TestDb::sqlite().await;
+    let s = state(&db).await;
+    let (status, body) = call(
+        &s,
+        "POST",
+        "/comfort/predict",
+        Some(json!({"ta": 22.0, "rh": 60.0, "tr": 22.0, "vel": 0.1, "met": 1.2, "clo": 0.5})),
+        None,
+    )
+    .await;
+    assert_eq!(status, StatusCode::OK, "{body}");
+    assert!((body["pmv"].as_f64().unwrap() - -0.75).abs() < 0.1, "{body}");
+    assert!(body["ppd"].as_f64().unwrap() > 5.0);
+    assert!(body["sensation"].as_f64().unwrap().abs() < 3.0);
+    // Outside ISO 7730's range: 422 naming the input, unless asked to compute anyway.
+    let (status, body) = call(
+        &s,
+        "POST",
+        "/comfort/predict",
+        Some(json!({"ta": 34.0, "rh": 50.0})),
+        None,
+    )
+    .await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{body}");
+    assert_eq!(body["field"], "ta");
+    let (status, _) = call(
+        &s,
+        "POST",
+        "/comfort/predict",
+        Some(json!({"ta": 34.0, "rh": 50.0, "allow_out_of_range": true})),
+        None,
+    )
+    .await;
+    assert_eq!(status, StatusCode::OK);
+}
+
+#[tokio::test]
+async fn changing_the_policy_needs_the_token() {
+    let db = TestDb::sqlite().await;
+    let s = state(&db).await;
+    let body = Some(json!({"name": "fixed"}));
+    let (status, answer) = call(&s, "PUT", "/policies/active", body.clone(), None).await;
+    assert_eq!(status, StatusCode::UNAUTHORIZED, "{answer}");
+    let (status, _) = call(
+        &s,
+        "PUT",
+        "/policies/active",
+        body.clone(),
+        Some("wrong-token-0123456789"),
+    )
+    .await;
+    assert_eq!(status, StatusCode::UNAUTHORIZED);
+    let (status, answer) = call(&s, "PUT", "/policies/active", body, Some(TOKEN)).await;
+    assert_eq!(status, StatusCode::OK, "{answer}");
+    assert_eq!(answer["name"], "fixed");
+    let (status, answer) = call(
+        &s,
+        "PUT",
+        "/policies/active",
+        Some(json!({"name": "nope"})),
+        Some(TOKEN),
+    )
+    .await;
+    assert_eq!(status, StatusCode::NOT_FOUND, "{answer}");
+    let (status, answer) = call(&s, "GET", "/policies", None, None).await;
+    assert_eq!(status, StatusCode::OK);
+    assert_eq!(answer["active"]["name"], "fixed");
+}
+
+#[tokio::test]
+async fn health_metrics_and_unknown_routes() {
+    let db = TestDb::sqlite().await;
+    let s = state(&db).await;
+    let (status, body) = call(&s, "GET", "/health", None, None).await;
+    assert_eq!(status, StatusCode::OK);
+    assert_eq!(body["database"]["reachable"], true);
+    call(
+        &s,
+        "POST",
+        "/setpoint",
+        Some(json!({"t_in": 26.0, "rh_in": 65.0, "t_out": 31.0, "rh_out": 80.0})),
+        None,
+    )
+    .await;
+    let (status, body) = call(&s, "GET", "/metrics", None, None).await;
+    assert_eq!(status, StatusCode::OK);
+    let text = body.as_str().unwrap();
+    assert!(
+        text.contains("setpoint_http_requests_total{route=\"/setpoint\",method=\"POST\",status=\"200\"} 1"),
+        "{text}"
+    );
+    assert!(text.contains("setpoint_setpoint_decisions_total"), "{text}");
+    let (status, body) = call(&s, "GET", "/nope", None, None).await;
+    assert_eq!(status, StatusCode::NOT_FOUND);
+    assert_eq!(body["error"], "not_found");
+    let (status, _) = call(&s, "GET", "/zones/ghost/history", None, None).await;
+    assert_eq!(status, StatusCode::NOT_FOUND);
+}
+
+fn state_row(zone: &str, slot: i64) -> ZoneStateRow {
+    ZoneStateRow {
+        zone_id: zone.into(),
+        slot_idx: slot,
+        slot_start_unix_s: 1_767_196_800 + slot * 1800,
+        t_in_c: 26.0,
+        rh_in_pct: 62.0,
+        t_out_c: 31.0,
+        rh_out_pct: 78.0,
+        t_mrt_c: 26.5,
+        occupants: 20,
+        hvac_kwh: 2.0,
+        cooling_load_kwh: 7.0,
+        heating_kwh: 0.0,
+        created_at_ms: bridge::now_ms(),
+    }
+}
+
+#[tokio::test]
+async fn a_real_server_answers_http_and_the_bridge_loop_answers_rows() {
+    for db in TestDb::all("api_server").await {
+        let s = state(&db).await;
+        let running = service::start(Arc::clone(&s)).await.unwrap();
+        let base = format!("http://{}", running.addr);
+        let client = reqwest::Client::new();
+        let health: Value = client
+            .get(format!("{base}/health"))
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        assert_eq!(health["status"], "ok");
+
+        let zones = ["a", "b"].map(|z| ZoneRow {
+            zone_id: z.into(),
+            name: z.into(),
+            floor_area_m2: 307.0,
+            source: "test".into(),
+        });
+        bridge::register_zones(&db.db, &zones).await.unwrap();
+        // Zone a is current at slot 0; zone b has slot 0 and a newer slot 3, so its slot 0 is stale.
+        let rows = [state_row("a", 0), state_row("b", 0), state_row("b", 3)];
+        bridge::write_states(&db.db, &rows, &[]).await.unwrap();
+        let mut answered = Vec::new();
+        for _ in 0..200 {
+            let (_, _, n) = bridge::row_counts(&db.db).await.unwrap();
+            if n == 3 {
+                answered = bridge::zone_history(&db.db, "b", 10).await.unwrap().1;
+                break;
+            }
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+        assert_eq!(
+            answered.len(),
+            2,
+            "{}: the bridge loop answered every row",
+            db.url
+        );
+        let stale = answered.iter().find(|r| r.slot_idx == 0).unwrap();
+        assert!(stale.is_fallback && stale.decided_by == "fallback", "{stale:?}");
+        let fresh = answered.iter().find(|r| r.slot_idx == 3).unwrap();
+        assert!(
+            !fresh.is_fallback && fresh.decided_by.starts_with("fixed@"),
+            "{fresh:?}"
+        );
+
+        let history: Value = client
+            .get(format!("{base}/zones/a/history?limit=5"))
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        assert_eq!(history["setpoints"].as_array().unwrap().len(), 1, "{history}");
+        let metrics = client
+            .get(format!("{base}/metrics"))
+            .send()
+            .await
+            .unwrap()
+            .text()
+            .await
+            .unwrap();
+        assert!(metrics.contains("reason=\"stale\""), "{metrics}");
+        running.shutdown().await.unwrap();
+        db.drop_db().await;
+    }
+}
