@@ -330,3 +330,94 @@ async fn a_real_server_answers_http_and_the_bridge_loop_answers_rows() {
         db.drop_db().await;
     }
 }
+
+#[tokio::test]
+async fn a_training_job_runs_and_its_policy_can_be_activated() {
+    let db = TestDb::sqlite().await;
+    let dir = tempfile::tempdir().unwrap();
+    let mut config = ServiceConfig {
+        database_url: db.url.clone(),
+        ..ServiceConfig::default()
+    };
+    config.api_token = Some(ApiToken::new(TOKEN));
+    config.jobs_dir = dir.path().join("jobs");
+    config.policy_dirs = vec![config.jobs_dir.clone()];
+    let s = Arc::new(AppState::new(config, db.db.clone(), None, None));
+
+    let request = json!({"agent": "qlearning", "hours": 48, "comfort": "pmv", "seed": 1});
+    let (status, _) = call(&s, "POST", "/training", Some(request.clone()), None).await;
+    assert_eq!(status, StatusCode::UNAUTHORIZED);
+    let (status, body) = call(
+        &s,
+        "POST",
+        "/training",
+        Some(json!({"agent": "ppo"})),
+        Some(TOKEN),
+    )
+    .await;
+    assert_eq!(
+        (status, body["field"].as_str()),
+        (StatusCode::UNPROCESSABLE_ENTITY, Some("agent")),
+        "{body}"
+    );
+    let (status, body) = call(
+        &s,
+        "POST",
+        "/training",
+        Some(json!({"agent": "dqn", "beta": -1.0})),
+        Some(TOKEN),
+    )
+    .await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{body}");
+
+    let (status, body) = call(&s, "POST", "/training", Some(request), Some(TOKEN)).await;
+    assert_eq!(status, StatusCode::ACCEPTED, "{body}");
+    let id = body["id"].as_u64().unwrap();
+    let mut job = Value::Null;
+    for _ in 0..600 {
+        job = call(&s, "GET", &format!("/training/{id}"), None, None).await.1;
+        if job["state"] == "succeeded" || job["state"] == "failed" {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    assert_eq!(job["state"], "succeeded", "{job}");
+    assert_eq!(job["slots"], 96);
+    assert_eq!(job["episode"], 2);
+    let (_, list) = call(&s, "GET", "/training", None, None).await;
+    assert_eq!(list["jobs"].as_array().unwrap().len(), 1);
+
+    let name = format!("job-{id}-qlearning");
+    let (_, policies) = call(&s, "GET", "/policies", None, None).await;
+    assert!(
+        policies["available"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|p| p["name"] == name.as_str()),
+        "{policies}"
+    );
+    let (status, body) = call(
+        &s,
+        "PUT",
+        "/policies/active",
+        Some(json!({"name": name})),
+        Some(TOKEN),
+    )
+    .await;
+    assert_eq!(status, StatusCode::OK, "{body}");
+    assert_eq!(body["kind"], "qlearning");
+    let (_, answer) = call(
+        &s,
+        "POST",
+        "/setpoint",
+        Some(json!({"t_in": 27.0, "rh_in": 70.0, "t_out": 31.0, "rh_out": 80.0})),
+        None,
+    )
+    .await;
+    assert_eq!(answer["policy"]["name"], name.as_str(), "{answer}");
+    let t = answer["t_set"].as_f64().unwrap();
+    assert!((18.0..=30.0).contains(&t));
+    let (status, _) = call(&s, "DELETE", "/training/99", None, Some(TOKEN)).await;
+    assert_eq!(status, StatusCode::NOT_FOUND);
+}

@@ -7,6 +7,7 @@ pub mod error;
 pub mod health;
 pub mod policies;
 pub mod setpoint;
+pub mod training;
 pub mod zones;
 
 use std::sync::Arc;
@@ -28,12 +29,14 @@ pub use error::ApiError;
 pub fn app(state: Arc<AppState>) -> Router {
     let protected = Router::new()
         .merge(policies::protected_router())
+        .merge(training::protected_router())
         .route_layer(middleware::from_fn_with_state(Arc::clone(&state), require_token));
     Router::new()
         .merge(setpoint::router())
         .merge(comfort::router())
         .merge(policies::router())
         .merge(zones::router())
+        .merge(training::router())
         .merge(health::router())
         .merge(protected)
         .fallback(not_found)

@@ -2,6 +2,7 @@
 //! one configuration and one database pool.
 
 pub mod bridge_loop;
+pub mod jobs;
 pub mod metrics;
 pub mod policy;
 
@@ -37,7 +38,9 @@ pub struct AppState {
     /// The trained comfort network, when one is loaded.
     pub comfort_net: Option<Arc<BayesNet>>,
     /// The service's metrics.
-    pub metrics: Metrics,
+    pub metrics: Arc<Metrics>,
+    /// Training jobs.
+    pub jobs: jobs::Jobs,
     /// The last set-points answered per zone through the API (for the per-slot change limit).
     pub last_api_setpoints: Mutex<HashMap<String, SetPoint>>,
     /// When the process started.
@@ -57,6 +60,7 @@ impl AppState {
             None => Arc::new(Pmv),
         };
         let comfort = ControlComfort::new(model, config.comfort);
+        let jobs_dir = config.jobs_dir.clone();
         let policy = policy.unwrap_or_else(|| Box::new(FixedPolicy::new(config.control.fixed_rule)));
         Self {
             config,
@@ -64,7 +68,8 @@ impl AppState {
             policy: ActivePolicy::new(policy),
             comfort,
             comfort_net,
-            metrics: Metrics::new(),
+            metrics: Arc::new(Metrics::new()),
+            jobs: jobs::Jobs::new(jobs_dir),
             last_api_setpoints: Mutex::new(HashMap::new()),
             started: Instant::now(),
         }
@@ -105,14 +110,20 @@ pub async fn start(state: Arc<AppState>) -> anyhow::Result<Running> {
     let mut server_stop = stop_rx.clone();
     let task_state = Arc::clone(&state);
     let task = tokio::spawn(async move {
+        let jobs_state = Arc::clone(&task_state);
         axum::serve(listener, app)
             .with_graceful_shutdown(async move {
                 let _ = server_stop.wait_for(|stopped| *stopped).await;
+                // Running training jobs stop at the end of their episode and save a checkpoint.
+                jobs_state.jobs.cancel_all();
             })
             .await
             .context("while serving HTTP")?;
         if let Some(bridge) = bridge {
             bridge.await.context("the bridge loop panicked")?;
+        }
+        while task_state.jobs.any_active() {
+            tokio::time::sleep(std::time::Duration::from_millis(50)).await;
         }
         task_state.db.close().await;
         tracing::info!("service stopped");
