@@ -13,4 +13,5 @@ pub mod env;
 pub use setpoint_sim as sim;
 pub mod api;
 pub mod config;
+pub mod plot;
 pub mod service;

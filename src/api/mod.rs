@@ -25,6 +25,24 @@ use crate::service::metrics::{RequestLabels, RouteLabels};
 use crate::service::AppState;
 pub use error::ApiError;
 
+/// Every (method, path) operation the router serves; `openapi.yaml` describes exactly these (a
+/// test checks both against each other and against the router).
+pub const ROUTES: &[(&str, &str)] = &[
+    ("POST", "/setpoint"),
+    ("POST", "/setpoint/batch"),
+    ("POST", "/comfort/predict"),
+    ("GET", "/training"),
+    ("POST", "/training"),
+    ("GET", "/training/{id}"),
+    ("DELETE", "/training/{id}"),
+    ("GET", "/policies"),
+    ("PUT", "/policies/active"),
+    ("GET", "/zones"),
+    ("GET", "/zones/{id}/history"),
+    ("GET", "/health"),
+    ("GET", "/metrics"),
+];
+
 /// The whole API over `state`.
 pub fn app(state: Arc<AppState>) -> Router {
     let protected = Router::new()

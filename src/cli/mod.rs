@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 
 pub mod comfort;
 pub mod data;
+pub mod demo;
 pub mod serve;
 
 /// Energy-efficient thermal-comfort control for buildings with deep reinforcement learning.
@@ -36,6 +37,8 @@ pub enum Command {
     Evaluate(evaluate::EvaluateArgs),
     /// Run the controller service: REST API, bridge loop and training jobs.
     Serve(serve::ServeArgs),
+    /// The whole system on SQLite: train, serve, simulate a week, compare with the fixed rule.
+    Demo(demo::DemoArgs),
 }
 
 /// Whether an error, anywhere in its chain of causes, is input that failed validation; the
@@ -65,6 +68,7 @@ impl Cli {
             Command::Train(args) => args.run(),
             Command::Evaluate(args) => args.run(),
             Command::Serve(args) => args.run(),
+            Command::Demo(args) => args.run(),
         }
     }
 }

@@ -58,7 +58,7 @@ pub enum PlotError {
 }
 
 /// Registers the font once per process; later calls return the first outcome.
-fn ensure_font() -> Result<(), PlotError> {
+pub(crate) fn ensure_font() -> Result<(), PlotError> {
     static REGISTERED: OnceLock<Result<(), String>> = OnceLock::new();
     REGISTERED
         .get_or_init(|| {
@@ -81,7 +81,7 @@ fn ensure_font() -> Result<(), PlotError> {
         .map_err(PlotError::Font)
 }
 
-fn draw_error(path: &Path) -> impl Fn(String) -> PlotError + '_ {
+pub(crate) fn draw_error(path: &Path) -> impl Fn(String) -> PlotError + '_ {
     move |message| PlotError::Draw {
         path: path.to_owned(),
         message,

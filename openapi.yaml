@@ -1,0 +1,277 @@
+openapi: 3.1.0
+info:
+  title: setpoint controller service
+  version: 0.1.0
+  description: |
+    Policy inference, comfort predictions, training jobs and the bridge's zones. Endpoints that
+    change anything (training, policy swap) need `Authorization: Bearer <token>` (the service's
+    `api_token`, or `SETPOINT_API_TOKEN`). Invalid input is answered with 422 and an `Error` body
+    that names the field.
+servers:
+  - url: http://127.0.0.1:8080
+components:
+  securitySchemes:
+    bearer:
+      type: http
+      scheme: bearer
+  schemas:
+    Error:
+      type: object
+      required: [error, message]
+      properties:
+        error: {type: string, enum: [invalid_input, unauthorized, not_found, conflict, too_large, unavailable, internal]}
+        message: {type: string}
+        field: {type: string, description: The offending field, for invalid_input.}
+    SetpointRequest:
+      type: object
+      additionalProperties: false
+      required: [t_in, rh_in, t_out, rh_out]
+      properties:
+        t_in: {type: number, minimum: -10, maximum: 60, description: Indoor air temperature, °C}
+        rh_in: {type: number, minimum: 0, maximum: 100, description: Indoor relative humidity, %}
+        t_out: {type: number, minimum: -60, maximum: 60, description: Outdoor temperature, °C}
+        rh_out: {type: number, minimum: 0, maximum: 100, description: Outdoor relative humidity, %}
+        hour_of_day: {type: number, minimum: 0, maximum: 24, description: For policies that use it}
+        occupants: {type: number, minimum: 0, description: For policies that use it}
+        zone: {type: string, maxLength: 64, description: Applies the per-slot change limit against this zone's previous answer}
+    SetpointResponse:
+      type: object
+      required: [t_set, rh_set, comfort, comfort_model, policy]
+      properties:
+        t_set: {type: number, description: Temperature set-point, °C}
+        rh_set: {type: number, description: Relative-humidity set-point, %}
+        comfort: {type: number, description: Predicted thermal sensation at the current conditions (−3..+3)}
+        comfort_model: {type: string}
+        policy:
+          type: object
+          required: [name, version]
+          properties:
+            name: {type: string, description: "`fixed` when no trained policy is active, `fallback` when inference failed"}
+            version: {type: string}
+        zone: {type: string}
+    ComfortRequest:
+      type: object
+      additionalProperties: false
+      required: [ta, rh]
+      properties:
+        ta: {type: number, description: Air temperature, °C}
+        rh: {type: number, description: Relative humidity, %}
+        tr: {type: number, description: Mean radiant temperature, °C (default the air temperature)}
+        vel: {type: number, description: Relative air speed, m/s (default 0.1)}
+        met: {type: number, description: Metabolic rate, met (default 1.1)}
+        clo: {type: number, description: Clothing, clo (default 0.5)}
+        allow_out_of_range: {type: boolean, default: false, description: Compute PMV outside the ISO 7730 ranges}
+    ComfortResponse:
+      type: object
+      required: [pmv, ppd, inputs]
+      properties:
+        sensation: {type: [number, "null"], description: The comfort network's prediction; null without a network}
+        pmv: {type: number}
+        ppd: {type: number}
+        inputs: {type: object}
+    PolicyInfo:
+      type: object
+      required: [name, version, kind, features]
+      properties:
+        name: {type: string}
+        version: {type: string}
+        kind: {type: string, enum: [fixed, ddpg, dqn, qlearning, sarsa]}
+        features: {type: array, items: {type: string}}
+    TrainingRequest:
+      type: object
+      additionalProperties: false
+      required: [agent]
+      properties:
+        agent: {type: string, enum: [ddpg, dqn, qlearning, sarsa]}
+        hours: {type: number, minimum: 1, maximum: 100000, default: 10000}
+        beta: {type: number, minimum: 0, default: 0.05}
+        threshold: {type: number, minimum: 0, default: 0.5}
+        seed: {type: integer, minimum: 0, default: 0}
+        comfort: {type: string, default: bayesian_net, description: "`bayesian_net`, `pmv` or a model file"}
+    TrainingJob:
+      type: object
+      required: [id, state, request, episode, slots, total_slots, created_at_ms, policy_dir]
+      properties:
+        id: {type: integer}
+        state: {type: string, enum: [queued, running, succeeded, failed, cancelled]}
+        request: {type: object}
+        episode: {type: integer}
+        slots: {type: integer}
+        total_slots: {type: integer}
+        last_return: {type: [number, "null"]}
+        moving_avg_return: {type: [number, "null"]}
+        best_moving_avg_return: {type: [number, "null"]}
+        created_at_ms: {type: integer}
+        started_at_ms: {type: [integer, "null"]}
+        finished_at_ms: {type: [integer, "null"]}
+        error: {type: [string, "null"]}
+        policy_dir: {type: string}
+  responses:
+    Invalid:
+      description: Invalid input; the body names the field
+      content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
+    Unauthorized:
+      description: Missing or wrong bearer token
+      content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
+    NotFound:
+      description: No such resource
+      content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
+paths:
+  /setpoint:
+    post:
+      summary: Set-points for one zone from the active policy
+      requestBody:
+        required: true
+        content: {application/json: {schema: {$ref: "#/components/schemas/SetpointRequest"}}}
+      responses:
+        "200":
+          description: The set-points, clamped to the configured bounds
+          content: {application/json: {schema: {$ref: "#/components/schemas/SetpointResponse"}}}
+        "413": {description: Body too large}
+        "422": {$ref: "#/components/responses/Invalid"}
+  /setpoint/batch:
+    post:
+      summary: Set-points for many zones in one request
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              required: [requests]
+              properties:
+                requests: {type: array, minItems: 1, items: {$ref: "#/components/schemas/SetpointRequest"}}
+      responses:
+        "200":
+          description: One answer per request, in order
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  results: {type: array, items: {$ref: "#/components/schemas/SetpointResponse"}}
+        "413": {description: Body too large}
+        "422": {$ref: "#/components/responses/Invalid"}
+  /comfort/predict:
+    post:
+      summary: The comfort network's sensation with PMV and PPD
+      requestBody:
+        required: true
+        content: {application/json: {schema: {$ref: "#/components/schemas/ComfortRequest"}}}
+      responses:
+        "200":
+          description: Predictions
+          content: {application/json: {schema: {$ref: "#/components/schemas/ComfortResponse"}}}
+        "422": {$ref: "#/components/responses/Invalid"}
+  /training:
+    get:
+      summary: Every training job of this process
+      responses:
+        "200":
+          description: Jobs, oldest first
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  jobs: {type: array, items: {$ref: "#/components/schemas/TrainingJob"}}
+    post:
+      summary: Start a training job (queued behind running ones)
+      security: [{bearer: []}]
+      requestBody:
+        required: true
+        content: {application/json: {schema: {$ref: "#/components/schemas/TrainingRequest"}}}
+      responses:
+        "202":
+          description: Queued
+          content: {application/json: {schema: {$ref: "#/components/schemas/TrainingJob"}}}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "422": {$ref: "#/components/responses/Invalid"}
+  /training/{id}:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: integer}}
+    get:
+      summary: One job's state, progress, reward summary, times and error
+      responses:
+        "200":
+          description: The job
+          content: {application/json: {schema: {$ref: "#/components/schemas/TrainingJob"}}}
+        "404": {$ref: "#/components/responses/NotFound"}
+    delete:
+      summary: Cancel a job; it stops within an episode and saves a checkpoint
+      security: [{bearer: []}]
+      responses:
+        "202":
+          description: Cancellation requested
+          content: {application/json: {schema: {$ref: "#/components/schemas/TrainingJob"}}}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /policies:
+    get:
+      summary: The active policy and those that can be activated
+      responses:
+        "200":
+          description: Policies
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  active: {$ref: "#/components/schemas/PolicyInfo"}
+                  available:
+                    type: array
+                    items:
+                      type: object
+                      properties:
+                        name: {type: string}
+                        kind: {type: string}
+                        path: {type: string}
+  /policies/active:
+    put:
+      summary: Swap the active policy without dropping a request
+      security: [{bearer: []}]
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              required: [name]
+              properties:
+                name: {type: string, description: "A name from GET /policies; `fixed` for the built-in rule"}
+      responses:
+        "200":
+          description: The policy now active
+          content: {application/json: {schema: {$ref: "#/components/schemas/PolicyInfo"}}}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {description: The policy cannot be loaded}
+  /zones:
+    get:
+      summary: The bridge's zones
+      responses:
+        "200": {description: Zones}
+  /zones/{id}/history:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: string}}
+      - {name: limit, in: query, required: false, schema: {type: integer, minimum: 1, maximum: 1000, default: 48}}
+    get:
+      summary: A zone's newest state and set-point rows
+      responses:
+        "200": {description: Rows, newest first}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "422": {$ref: "#/components/responses/Invalid"}
+  /health:
+    get:
+      summary: Process and database health
+      responses:
+        "200": {description: Healthy}
+        "503": {description: The database is unreachable}
+  /metrics:
+    get:
+      summary: Prometheus metrics (requests, latency, bridge lag, fallbacks, training progress)
+      responses:
+        "200":
+          description: OpenMetrics text
+          content: {application/openmetrics-text: {schema: {type: string}}}
