@@ -1,9 +1,6 @@
-# Source this file (`. scripts/env.sh`) before building: it points tch's build at the PyTorch
-# installed in the repository's .venv, whose libtorch the binaries then find through an rpath.
-_setpoint_root="$(cd "$(dirname "${BASH_SOURCE[0]:-$0}")/.." && pwd)"
+# Sourced by the other scripts: the build environment for the tch bindings (libtorch from the
+# project's .venv). Binaries carry an rpath to libtorch and need none of this to run.
+_setpoint_root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 export LIBTORCH_USE_PYTORCH=1
-case ":$PATH:" in
-  *":$_setpoint_root/.venv/bin:"*) ;;
-  *) export PATH="$_setpoint_root/.venv/bin:$PATH" ;;
-esac
+export PATH="$_setpoint_root/.venv/bin:$PATH"
 unset _setpoint_root

@@ -11,3 +11,6 @@ pub mod comfort;
 pub mod env;
 
 pub use setpoint_sim as sim;
+pub mod api;
+pub mod config;
+pub mod service;

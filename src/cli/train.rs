@@ -17,12 +17,19 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
-/// The comfort models this build offers, by name.
+/// The comfort models this build offers, by name: `pmv` (ISO 7730) and `bayesian_net` (the
+/// trained network in `models/comfort_bayes_net.json`, relative to the working directory).
 pub fn comfort_model(name: &str) -> anyhow::Result<Arc<dyn ComfortModel>> {
-    bail!(
-        "comfort model {name:?} is not available in this build; the comfort models (pmv, bayesian_net) \
-         come with the comfort module"
-    )
+    match name {
+        "pmv" => Ok(Arc::new(crate::comfort::pmv::Pmv)),
+        "bayesian_net" | "bayes_net" => {
+            let path = Path::new("models/comfort_bayes_net.json");
+            let net = crate::comfort::bayes_net::BayesNet::load(path)
+                .with_context(|| format!("while loading the comfort network {}", path.display()))?;
+            Ok(Arc::new(net))
+        }
+        other => bail!("unknown comfort model {other:?}; use --comfort pmv or --comfort bayesian_net"),
+    }
 }
 
 /// Options that define the building problem.

@@ -325,6 +325,13 @@ impl BuildingProblem {
     /// `report` (pure: used by the environment and by planners on simulator clones).
     pub fn score(&self, occupants: u32, report: &SlotReport) -> SlotOutcome {
         let sensation = self.comfort.sensation(&self.comfort_inputs(&report.next));
+        // A model that cannot answer (NaN) counts as the scale's extreme, so the reward stays
+        // finite and such states are avoided.
+        let sensation = if sensation.is_finite() {
+            sensation.clamp(-3.0, 3.0)
+        } else {
+            3.0
+        };
         let occupied = occupants > 0;
         let comfort_counted = match self.config.comfort_slots {
             ComfortSlots::All => true,
