@@ -12,7 +12,9 @@ use setpoint::comfort::ComfortInputs;
 
 fn data_file(relative: &str) -> Option<PathBuf> {
     let Some(dir) = setpoint::comfort::data_dir() else {
-        eprintln!("SKIPPED: no data directory ($SETPOINT_DATA_DIR, ./data or ../shared/data); {relative} is needed");
+        eprintln!(
+            "SKIPPED: no data directory ($SETPOINT_DATA_DIR, ./data or ../shared/data); {relative} is needed"
+        );
         return None;
     };
     let path = dir.join(relative);
@@ -241,8 +243,14 @@ fn cli_train_predict_and_score_a_saved_model() {
     );
     let saved: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&model).unwrap()).unwrap();
-    assert_eq!(saved["format_version"], 1);
+    assert_eq!(saved["format_version"], 2);
     assert_eq!(saved["config"]["seed"], 3);
+    let members = saved["members"].as_array().unwrap();
+    assert_eq!(
+        members.len(),
+        saved["config"]["committee_size"].as_u64().unwrap() as usize
+    );
+    assert_eq!(members[1]["seed"], 4);
     assert_eq!(
         saved["provenance"]["data_sha256"].as_str().unwrap().len(),
         64
@@ -316,6 +324,7 @@ fn committed_model_loads_and_drives_the_control_comfort() {
     use setpoint::comfort::{ComfortModel, ControlComfort, ControlComfortConfig};
     let net = committed_model();
     assert_eq!(net.training.n_train, 18_445);
+    assert_eq!(net.members.len(), net.config.committee_size);
     assert_eq!(net.name(), "bayesian_net");
     let comfort = ControlComfort::new(std::sync::Arc::new(net), ControlComfortConfig::default());
     let cool = comfort.sensation(20.0, 50.0, None);

@@ -51,6 +51,10 @@ pub struct NetworkArgs {
     /// Upper bound on Levenberg-Marquardt iterations.
     #[arg(long, default_value_t = BayesNetConfig::default().max_iterations)]
     pub max_iterations: usize,
+    /// Networks in the committee, each from its own initial weights (seeds SEED, SEED+1, …);
+    /// the prediction is their mean.
+    #[arg(long, default_value_t = BayesNetConfig::default().committee_size)]
+    pub committee: usize,
 }
 
 /// The hidden layers' transfer function.
@@ -73,6 +77,7 @@ impl NetworkArgs {
             pmv_input: self.pmv_input,
             max_iterations: self.max_iterations,
             seed,
+            committee_size: self.committee,
             ..BayesNetConfig::default()
         }
     }
@@ -361,8 +366,8 @@ fn run_evaluate(args: &EvaluateArgs) -> anyhow::Result<()> {
         }
         let n = &report.network;
         println!(
-            "network {:?}: γ {:.2} of {} weights, α {:.4e}, β {:.4}, {} iterations, {:.1} s",
-            n.layer_sizes, n.gamma, n.n_weights, n.alpha, n.beta, n.iterations, n.train_seconds
+            "network {:?}, committee of {}: mean γ {:.2} of {} weights, α {:.4e}, β {:.4}, {} iterations, {:.1} s",
+            n.layer_sizes, n.committee_size, n.gamma, n.n_weights, n.alpha, n.beta, n.iterations, n.train_seconds
         );
     }
     Ok(())

@@ -21,11 +21,15 @@ use super::pmv::{pmv_ppd, RangePolicy};
 use super::{ComfortInputs, ComfortModel};
 
 /// Version of the model file format this code writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
+/// The older single-network format, still read (as a committee of one).
+pub const FORMAT_VERSION_SINGLE: u32 = 1;
 /// The six inputs, in the order the network sees them.
 pub const BASE_INPUT_NAMES: [&str; 6] = ["ta", "tr", "rh", "vel", "met", "clo"];
 /// The optional seventh input: ISO 7730 PMV computed from the six.
 pub const PMV_INPUT_NAME: &str = "pmv";
+/// Members of the committee by default (chosen by measurement, see `docs/comfort.md`).
+pub const DEFAULT_COMMITTEE_SIZE: usize = 5;
 /// Rows per block when the Jacobian is accumulated into JᵀJ.
 const BLOCK_ROWS: usize = 256;
 /// The rows are cut into this many chunks, each summed by one task and the chunk sums added in
@@ -85,8 +89,11 @@ pub struct BayesNetConfig {
     pub mu_increase: f64,
     /// Training stops when μ exceeds this.
     pub mu_max: f64,
-    /// Seed of the weight initialisation.
+    /// Seed of the weight initialisation; committee member `i` is initialised with `seed + i`.
     pub seed: u64,
+    /// Networks in the committee (MacKay 1992): each trained from its own initial weights, the
+    /// prediction is their mean.
+    pub committee_size: usize,
 }
 
 impl Default for BayesNetConfig {
@@ -103,6 +110,7 @@ impl Default for BayesNetConfig {
             mu_increase: 10.0,
             mu_max: 1e10,
             seed: 0,
+            committee_size: DEFAULT_COMMITTEE_SIZE,
         }
     }
 }
@@ -229,17 +237,75 @@ pub struct BayesNet {
     pub layer_sizes: Vec<usize>,
     /// Transfer function of the hidden layers.
     pub activation: Activation,
-    /// All weights: per layer, the weight matrix row by row (one row per unit), then the biases.
-    pub weights: Vec<f64>,
+    /// The committee's networks, in seed order; the prediction is the mean of their outputs.
+    pub members: Vec<Member>,
     /// The configuration the network was trained with.
     pub config: BayesNetConfig,
-    /// The training run's results and curve.
+    /// The committee's training: γ, α and β are the members' means, `train_mse` is the
+    /// committee's, `iterations` the most any member ran, `duration_s` the whole training's
+    /// wall-clock time and `curve` the first member's curve.
     pub training: TrainingReport,
     /// Provenance: the data the network learnt from.
     pub provenance: Provenance,
     /// Scores measured when the file was written, by name (for example `train_mse`).
     #[serde(default)]
     pub metrics: std::collections::BTreeMap<String, f64>,
+}
+
+/// One network of the committee.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Member {
+    /// Seed of this network's initial weights.
+    pub seed: u64,
+    /// All weights: per layer, the weight matrix row by row (one row per unit), then the biases.
+    pub weights: Vec<f64>,
+    /// This network's training run.
+    pub training: TrainingReport,
+}
+
+/// The single-network model file of format version 1, read as a committee of one.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SingleNetFile {
+    format_version: u32,
+    input_names: Vec<String>,
+    input_means: Vec<f64>,
+    input_stds: Vec<f64>,
+    layer_sizes: Vec<usize>,
+    activation: Activation,
+    weights: Vec<f64>,
+    config: BayesNetConfig,
+    training: TrainingReport,
+    provenance: Provenance,
+    #[serde(default)]
+    metrics: std::collections::BTreeMap<String, f64>,
+}
+
+impl From<SingleNetFile> for BayesNet {
+    fn from(file: SingleNetFile) -> Self {
+        let config = BayesNetConfig {
+            committee_size: 1,
+            ..file.config
+        };
+        BayesNet {
+            format_version: FORMAT_VERSION,
+            input_names: file.input_names,
+            input_means: file.input_means,
+            input_stds: file.input_stds,
+            layer_sizes: file.layer_sizes,
+            activation: file.activation,
+            members: vec![Member {
+                seed: config.seed,
+                weights: file.weights,
+                training: file.training.clone(),
+            }],
+            config,
+            training: file.training,
+            provenance: file.provenance,
+            metrics: file.metrics,
+        }
+    }
 }
 
 /// Where a model's training data came from.
@@ -536,106 +602,70 @@ impl BayesNet {
             .monitor
             .map(|(rows, targets)| (standardize(rows, &input_means, &input_stds), targets));
 
+        if config.committee_size == 0 {
+            return Err(BayesNetError::InvalidConfig(
+                "committee_size must be at least 1".to_owned(),
+            ));
+        }
         let net = Network {
             layer_sizes: &layer_sizes,
             activation: config.activation,
         };
-        let mut weights = initial_weights(&layer_sizes, config.seed);
-
-        // Foresee and Hagan start from α = 0, β = 1, so the first step is plain least squares.
-        let mut alpha = 0.0;
-        let mut beta = 1.0;
-        let mut gamma = nw as f64;
-        let mut mu = config.mu_initial;
-        let mut normal = normal_equations(&net, &weights, &x, y);
-        let mut e_w = sum_of_squares(&weights);
-        let mut curve = Vec::new();
-        let mut stop_reason = StopReason::MaxIterations;
-        let identity = DMatrix::<f64>::identity(nw, nw);
-
-        'iterations: for iteration in 1..=config.max_iterations {
-            let objective = beta * normal.sse + alpha * e_w;
-            let w = DVector::from_column_slice(&weights);
-            let gradient = beta * &normal.jtr + alpha * &w;
-            let gauss_newton = beta * &normal.jtj;
-            // Raise μ until a step lowers F (Levenberg-Marquardt); the accepted step then lowers μ.
-            let (new_weights, new_sse, new_e_w) = loop {
-                let system = &gauss_newton + (alpha + mu) * &identity;
-                if let Some(cholesky) = system.cholesky() {
-                    let step = cholesky.solve(&(-&gradient));
-                    let candidate: Vec<f64> = (&w + step).iter().copied().collect();
-                    let sse = sum_squared_errors(&net, &candidate, &x, y);
-                    let candidate_e_w = sum_of_squares(&candidate);
-                    if sse.is_finite() && beta * sse + alpha * candidate_e_w < objective {
-                        mu = (mu * config.mu_decrease).max(1e-20);
-                        break (candidate, sse, candidate_e_w);
-                    }
-                }
-                mu *= config.mu_increase;
-                if mu > config.mu_max {
-                    stop_reason = StopReason::MuMax;
-                    break 'iterations;
-                }
-            };
-            let step_objective = beta * new_sse + alpha * new_e_w;
-            weights = new_weights;
-            e_w = new_e_w;
-            normal = normal_equations(&net, &weights, &x, y);
-            debug_assert!((normal.sse - new_sse).abs() <= 1e-6 * new_sse.max(1.0));
-
-            // Re-estimate the hyper-parameters from the Gauss-Newton Hessian at the new weights,
-            // with H = ∇²F / 2 = β·JᵀJ + α·I, so that 2α·tr((∇²F)⁻¹) = α·tr(H⁻¹).
-            if iteration > 1 || alpha > 0.0 {
-                let hessian = beta * &normal.jtj + alpha * &identity;
-                if let Some(inverse) = hessian.cholesky().map(|c| c.inverse()) {
-                    gamma = nw as f64 - alpha * inverse.trace();
-                }
+        let monitor = monitor
+            .as_ref()
+            .map(|(rows, targets)| (rows.as_slice(), *targets));
+        // The members train in parallel; the first one's curve points reach `on_iteration` live
+        // through a channel, since the callback cannot leave this thread.
+        let (sender, receiver) = std::sync::mpsc::channel::<CurvePoint>();
+        let members: Vec<Member> = std::thread::scope(|scope| {
+            let (net, x) = (&net, &x);
+            let worker = scope.spawn(move || {
+                (0..config.committee_size)
+                    .into_par_iter()
+                    .map(|i| {
+                        let seed = config.seed.wrapping_add(i as u64);
+                        let sender = (i == 0).then(|| sender.clone());
+                        let mut report = |point: &CurvePoint| {
+                            if let Some(sender) = &sender {
+                                let _ = sender.send(*point);
+                            }
+                        };
+                        let watched = if i == 0 { monitor } else { None };
+                        train_member(net, config, seed, x, y, watched, &mut report)
+                    })
+                    .collect()
+            });
+            for point in receiver {
+                on_iteration(&point);
             }
-            gamma = gamma.clamp(1.0, nw as f64);
-            alpha = gamma / (2.0 * e_w.max(1e-12));
-            beta = ((n as f64 - gamma) / (2.0 * normal.sse.max(1e-12))).max(1e-12);
-
-            let point = CurvePoint {
-                iteration,
-                train_mse: normal.sse / n as f64,
-                monitor_mse: monitor.as_ref().map(|(mx, my)| {
-                    sum_squared_errors(&net, &weights, mx, my) / my.len().max(1) as f64
-                }),
-                sum_squared_weights: e_w,
-                objective: step_objective,
-                gamma,
-                alpha,
-                beta,
-                mu,
-            };
-            on_iteration(&point);
-            curve.push(point);
-            // At re-estimated hyper-parameters F is always N/2, so convergence is judged on what
-            // moves: the training error and the effective number of parameters.
-            if curve.len() > config.patience {
-                let then = &curve[curve.len() - 1 - config.patience];
-                let relative_mse =
-                    (then.train_mse - point.train_mse).abs() / then.train_mse.max(1e-12);
-                if relative_mse < config.relative_tolerance
-                    && (then.gamma - point.gamma).abs() < 0.5
-                {
-                    stop_reason = StopReason::Converged;
-                    break;
-                }
-            }
-        }
-
+            worker
+                .join()
+                .expect("a committee member's training panicked")
+        });
+        let committee_sse = sum_squared_errors_committee(&net, &members, &x, y);
+        let k = members.len() as f64;
+        let mean =
+            |f: fn(&TrainingReport) -> f64| members.iter().map(|m| f(&m.training)).sum::<f64>() / k;
+        let stop_reason = members
+            .iter()
+            .map(|m| m.training.stop_reason)
+            .find(|reason| *reason != StopReason::Converged)
+            .unwrap_or(StopReason::Converged);
         let training = TrainingReport {
             n_train: n,
             n_weights: nw,
-            gamma,
-            alpha,
-            beta,
-            train_mse: normal.sse / n as f64,
-            iterations: curve.len(),
+            gamma: mean(|t| t.gamma),
+            alpha: mean(|t| t.alpha),
+            beta: mean(|t| t.beta),
+            train_mse: committee_sse / n as f64,
+            iterations: members
+                .iter()
+                .map(|m| m.training.iterations)
+                .max()
+                .unwrap_or(0),
             stop_reason,
             duration_s: started.elapsed().as_secs_f64(),
-            curve,
+            curve: members[0].training.curve.clone(),
         };
         let mut metrics = std::collections::BTreeMap::new();
         metrics.insert("train_mse".to_owned(), training.train_mse);
@@ -646,7 +676,7 @@ impl BayesNet {
             input_stds,
             layer_sizes,
             activation: config.activation,
-            weights,
+            members,
             config: config.clone(),
             training,
             provenance,
@@ -667,7 +697,30 @@ impl BayesNet {
             activation: self.activation,
         };
         let mut scratch = net.scratch();
-        net.forward(&self.weights, &standardized, &mut scratch)
+        self.members
+            .iter()
+            .map(|member| net.forward(&member.weights, &standardized, &mut scratch))
+            .sum::<f64>()
+            / self.members.len() as f64
+    }
+
+    /// Each member's prediction for one feature row (the committee's spread).
+    pub fn member_predictions(&self, row: &[f64]) -> Vec<f64> {
+        let standardized: Vec<f64> = row
+            .iter()
+            .zip(&self.input_means)
+            .zip(&self.input_stds)
+            .map(|((v, m), s)| (v - m) / s)
+            .collect();
+        let net = Network {
+            layer_sizes: &self.layer_sizes,
+            activation: self.activation,
+        };
+        let mut scratch = net.scratch();
+        self.members
+            .iter()
+            .map(|member| net.forward(&member.weights, &standardized, &mut scratch))
+            .collect()
     }
 
     /// Whether PMV is one of the inputs.
@@ -680,7 +733,8 @@ impl BayesNet {
         let invalid = |message: String| Err(BayesNetError::InvalidModel(message));
         if self.format_version != FORMAT_VERSION {
             return invalid(format!(
-                "format_version {} is not the supported {FORMAT_VERSION}",
+                "format_version {} is not the supported {FORMAT_VERSION} \
+                 ({FORMAT_VERSION_SINGLE}, the single-network format, is read when loading)",
                 self.format_version
             ));
         }
@@ -706,17 +760,27 @@ impl BayesNet {
                 self.layer_sizes
             ));
         }
-        let expected_weights = n_weights(&self.layer_sizes);
-        if self.weights.len() != expected_weights {
+        if self.members.is_empty() || self.members.len() != self.config.committee_size {
             return invalid(format!(
-                "{} weights stored, layer sizes {:?} need {expected_weights}",
-                self.weights.len(),
-                self.layer_sizes
+                "{} committee members stored, the configuration's committee_size is {}",
+                self.members.len(),
+                self.config.committee_size
             ));
         }
+        let expected_weights = n_weights(&self.layer_sizes);
+        for (i, member) in self.members.iter().enumerate() {
+            if member.weights.len() != expected_weights {
+                return invalid(format!(
+                    "member {i}: {} weights stored, layer sizes {:?} need {expected_weights}",
+                    member.weights.len(),
+                    self.layer_sizes
+                ));
+            }
+        }
         if self
-            .weights
+            .members
             .iter()
+            .flat_map(|member| &member.weights)
             .chain(&self.input_means)
             .any(|v| !v.is_finite())
         {
@@ -734,10 +798,35 @@ impl BayesNet {
     /// Parses and validates a model from JSON text.
     pub fn from_json(text: &str, path: &std::path::Path) -> Result<BayesNet, BayesNetError> {
         // serde_json reads NaN as an error already; validate catches the rest.
-        let net: BayesNet = serde_json::from_str(text).map_err(|source| BayesNetError::Parse {
+        let parse = |source| BayesNetError::Parse {
             path: path.to_owned(),
             source,
-        })?;
+        };
+        let value: serde_json::Value = serde_json::from_str(text).map_err(parse)?;
+        let version = value
+            .get("format_version")
+            .and_then(serde_json::Value::as_u64);
+        let net: BayesNet = match version {
+            Some(v) if v == u64::from(FORMAT_VERSION_SINGLE) => {
+                serde_json::from_value::<SingleNetFile>(value)
+                    .map_err(parse)?
+                    .into()
+            }
+            Some(v) if v == u64::from(FORMAT_VERSION) => {
+                serde_json::from_value(value).map_err(parse)?
+            }
+            Some(v) => {
+                return Err(BayesNetError::InvalidModel(format!(
+                    "format_version {v} is not supported: this build reads \
+                     {FORMAT_VERSION_SINGLE} (a single network) and {FORMAT_VERSION} (a committee)"
+                )))
+            }
+            None => {
+                return Err(BayesNetError::InvalidModel(
+                    "format_version is missing or not a non-negative integer".to_owned(),
+                ))
+            }
+        };
         net.validate()?;
         Ok(net)
     }
@@ -773,6 +862,136 @@ impl BayesNet {
         temp.persist(path).map_err(|error| io(error.error))?;
         Ok(())
     }
+}
+
+/// Trains one network of the committee from the initial weights of `seed` on standardized rows.
+fn train_member(
+    net: &Network,
+    config: &BayesNetConfig,
+    seed: u64,
+    x: &[f64],
+    y: &[f64],
+    monitor: Option<(&[f64], &[f64])>,
+    on_iteration: &mut dyn FnMut(&CurvePoint),
+) -> Member {
+    let started = Instant::now();
+    let n = y.len();
+    let nw = n_weights(net.layer_sizes);
+    let mut weights = initial_weights(net.layer_sizes, seed);
+
+    // Foresee and Hagan start from α = 0, β = 1, so the first step is plain least squares.
+    let mut alpha = 0.0;
+    let mut beta = 1.0;
+    let mut gamma = nw as f64;
+    let mut mu = config.mu_initial;
+    let mut normal = normal_equations(net, &weights, x, y);
+    let mut e_w = sum_of_squares(&weights);
+    let mut curve = Vec::new();
+    let mut stop_reason = StopReason::MaxIterations;
+    let identity = DMatrix::<f64>::identity(nw, nw);
+
+    'iterations: for iteration in 1..=config.max_iterations {
+        let objective = beta * normal.sse + alpha * e_w;
+        let w = DVector::from_column_slice(&weights);
+        let gradient = beta * &normal.jtr + alpha * &w;
+        let gauss_newton = beta * &normal.jtj;
+        // Raise μ until a step lowers F (Levenberg-Marquardt); the accepted step then lowers μ.
+        let (new_weights, new_sse, new_e_w) = loop {
+            let system = &gauss_newton + (alpha + mu) * &identity;
+            if let Some(cholesky) = system.cholesky() {
+                let step = cholesky.solve(&(-&gradient));
+                let candidate: Vec<f64> = (&w + step).iter().copied().collect();
+                let sse = sum_squared_errors(net, &candidate, x, y);
+                let candidate_e_w = sum_of_squares(&candidate);
+                if sse.is_finite() && beta * sse + alpha * candidate_e_w < objective {
+                    mu = (mu * config.mu_decrease).max(1e-20);
+                    break (candidate, sse, candidate_e_w);
+                }
+            }
+            mu *= config.mu_increase;
+            if mu > config.mu_max {
+                stop_reason = StopReason::MuMax;
+                break 'iterations;
+            }
+        };
+        let step_objective = beta * new_sse + alpha * new_e_w;
+        weights = new_weights;
+        e_w = new_e_w;
+        normal = normal_equations(net, &weights, x, y);
+        debug_assert!((normal.sse - new_sse).abs() <= 1e-6 * new_sse.max(1.0));
+
+        // Re-estimate the hyper-parameters from the Gauss-Newton Hessian at the new weights,
+        // with H = ∇²F / 2 = β·JᵀJ + α·I, so that 2α·tr((∇²F)⁻¹) = α·tr(H⁻¹).
+        if iteration > 1 || alpha > 0.0 {
+            let hessian = beta * &normal.jtj + alpha * &identity;
+            if let Some(inverse) = hessian.cholesky().map(|c| c.inverse()) {
+                gamma = nw as f64 - alpha * inverse.trace();
+            }
+        }
+        gamma = gamma.clamp(1.0, nw as f64);
+        alpha = gamma / (2.0 * e_w.max(1e-12));
+        beta = ((n as f64 - gamma) / (2.0 * normal.sse.max(1e-12))).max(1e-12);
+
+        let point = CurvePoint {
+            iteration,
+            train_mse: normal.sse / n as f64,
+            monitor_mse: monitor
+                .map(|(mx, my)| sum_squared_errors(net, &weights, mx, my) / my.len().max(1) as f64),
+            sum_squared_weights: e_w,
+            objective: step_objective,
+            gamma,
+            alpha,
+            beta,
+            mu,
+        };
+        on_iteration(&point);
+        curve.push(point);
+        // At re-estimated hyper-parameters F is always N/2, so convergence is judged on what
+        // moves: the training error and the effective number of parameters.
+        if curve.len() > config.patience {
+            let then = &curve[curve.len() - 1 - config.patience];
+            let relative_mse = (then.train_mse - point.train_mse).abs() / then.train_mse.max(1e-12);
+            if relative_mse < config.relative_tolerance && (then.gamma - point.gamma).abs() < 0.5 {
+                stop_reason = StopReason::Converged;
+                break;
+            }
+        }
+    }
+
+    let training = TrainingReport {
+        n_train: n,
+        n_weights: nw,
+        gamma,
+        alpha,
+        beta,
+        train_mse: normal.sse / n as f64,
+        iterations: curve.len(),
+        stop_reason,
+        duration_s: started.elapsed().as_secs_f64(),
+        curve,
+    };
+    Member {
+        seed,
+        weights,
+        training,
+    }
+}
+
+/// Sum of squared errors of the committee's mean prediction on standardized rows.
+fn sum_squared_errors_committee(net: &Network, members: &[Member], x: &[f64], y: &[f64]) -> f64 {
+    let d = net.layer_sizes[0];
+    let mut scratch = net.scratch();
+    x.chunks(d)
+        .zip(y)
+        .map(|(row, target)| {
+            let mean = members
+                .iter()
+                .map(|m| net.forward(&m.weights, row, &mut scratch))
+                .sum::<f64>()
+                / members.len() as f64;
+            (mean - target).powi(2)
+        })
+        .sum()
 }
 
 /// Temporary files are created private; a model file is meant to be shared.
@@ -835,6 +1054,7 @@ mod tests {
         BayesNetConfig {
             hidden_sizes: vec![6, 4],
             max_iterations: 60,
+            committee_size: 1,
             ..BayesNetConfig::default()
         }
     }
@@ -909,11 +1129,17 @@ mod tests {
         };
         let config = BayesNetConfig {
             max_iterations: 10,
+            committee_size: 3,
             ..small_config()
         };
         let a = BayesNet::train(&config, &data, Provenance::default(), &mut |_| {}).unwrap();
         let b = BayesNet::train(&config, &data, Provenance::default(), &mut |_| {}).unwrap();
-        assert_eq!(a.weights, b.weights);
+        let weights = |net: &BayesNet| -> Vec<Vec<f64>> {
+            net.members.iter().map(|m| m.weights.clone()).collect()
+        };
+        // Everything but the wall-clock durations is reproduced.
+        assert_eq!(weights(&a), weights(&b));
+        assert_eq!(a.training.curve, b.training.curve);
         let other = BayesNet::train(
             &BayesNetConfig { seed: 1, ..config },
             &data,
@@ -921,7 +1147,80 @@ mod tests {
             &mut |_| {},
         )
         .unwrap();
-        assert_ne!(a.weights, other.weights);
+        assert_ne!(a.members[0].weights, other.members[0].weights);
+        // Member i starts from seed + i, so seed 1's first member is seed 0's second.
+        assert_eq!(a.members[1].weights, other.members[0].weights);
+    }
+
+    #[test]
+    fn committee_predicts_the_mean_of_its_members() {
+        let (rows, targets) = toy_data(300, 4);
+        let data = TrainingData {
+            rows: &rows,
+            targets: &targets,
+            monitor: Some((&rows[..50], &targets[..50])),
+        };
+        let config = BayesNetConfig {
+            max_iterations: 8,
+            committee_size: 3,
+            ..small_config()
+        };
+        let mut points = 0;
+        let committee =
+            BayesNet::train(&config, &data, Provenance::default(), &mut |_| points += 1).unwrap();
+        assert_eq!(committee.members.len(), 3);
+        assert_eq!(points, committee.members[0].training.curve.len());
+        assert!(committee
+            .training
+            .curve
+            .iter()
+            .all(|p| p.monitor_mse.is_some()));
+        let single = BayesNet::train(
+            &BayesNetConfig {
+                committee_size: 1,
+                ..config.clone()
+            },
+            &data,
+            Provenance::default(),
+            &mut |_| {},
+        )
+        .unwrap();
+        assert_eq!(single.members[0].weights, committee.members[0].weights);
+        let row = &rows[7];
+        let each = committee.member_predictions(row);
+        let mean = each.iter().sum::<f64>() / 3.0;
+        assert!((committee.predict_row(row) - mean).abs() < 1e-12);
+        assert!(each[0] != each[1]);
+        let mse = rows
+            .iter()
+            .zip(&targets)
+            .map(|(r, y)| (committee.predict_row(r) - y).powi(2))
+            .sum::<f64>()
+            / rows.len() as f64;
+        assert!((committee.training.train_mse - mse).abs() < 1e-9);
+    }
+
+    #[test]
+    fn single_network_files_load_as_a_committee_of_one() {
+        let net = trained();
+        let mut value = serde_json::to_value(&net).unwrap();
+        value["format_version"] = FORMAT_VERSION_SINGLE.into();
+        let weights = value["members"][0]["weights"].clone();
+        let object = value.as_object_mut().unwrap();
+        object.remove("members");
+        object.insert("weights".to_owned(), weights);
+        object["config"]
+            .as_object_mut()
+            .unwrap()
+            .remove("committee_size");
+        let path = std::path::Path::new("old.json");
+        let loaded = BayesNet::from_json(&value.to_string(), path).unwrap();
+        assert_eq!(loaded.format_version, FORMAT_VERSION);
+        assert_eq!(loaded.config.committee_size, 1);
+        assert_eq!(loaded.members.len(), 1);
+        assert_eq!(loaded.members[0].weights, net.members[0].weights);
+        let row = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6];
+        assert_eq!(loaded.predict_row(&row), net.predict_row(&row));
     }
 
     fn trained() -> BayesNet {
@@ -965,7 +1264,10 @@ mod tests {
         value["input_names"][0] = "t_air".into();
         check(&value, "input_names");
         value["input_names"][0] = "ta".into();
-        value["weights"].as_array_mut().unwrap().pop();
+        value["config"]["committee_size"] = 2.into();
+        check(&value, "committee members stored");
+        value["config"]["committee_size"] = 1.into();
+        value["members"][0]["weights"].as_array_mut().unwrap().pop();
         check(&value, "weights stored");
         let text =
             serde_json::to_string(&net)

@@ -37,18 +37,25 @@ pub struct NetworkSummary {
     pub layer_sizes: Vec<usize>,
     /// Input names.
     pub input_names: Vec<String>,
-    /// Effective number of parameters γ.
+    /// Effective number of parameters γ (the committee members' mean).
     pub gamma: f64,
-    /// Weight-prior hyper-parameter α.
+    /// Weight-prior hyper-parameter α (members' mean).
     pub alpha: f64,
-    /// Noise hyper-parameter β.
+    /// Noise hyper-parameter β (members' mean).
     pub beta: f64,
-    /// Number of weights.
+    /// Number of weights of one member.
     pub n_weights: usize,
-    /// Levenberg-Marquardt iterations.
+    /// Levenberg-Marquardt iterations (the most any committee member ran).
     pub iterations: usize,
+    /// Networks in the committee.
+    #[serde(default = "one")]
+    pub committee_size: usize,
     /// Training time, s.
     pub train_seconds: f64,
+}
+
+fn one() -> usize {
+    1
 }
 
 /// The report `setpoint comfort evaluate` prints.
@@ -159,6 +166,7 @@ fn summary(net: &BayesNet) -> NetworkSummary {
         beta: net.training.beta,
         n_weights: net.training.n_weights,
         iterations: net.training.iterations,
+        committee_size: net.members.len(),
         train_seconds: net.training.duration_s,
     }
 }
