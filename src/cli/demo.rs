@@ -215,7 +215,8 @@ impl DemoArgs {
         );
 
         println!();
-        println!("{:<28}{:>14}{:>14}", "KPI (one week)", "DDPG", "fixed 24/60");
+        let title = format!("KPI ({} days, {} zones)", self.days, self.zones);
+        println!("{title:<28}{:>14}{:>14}", "DDPG", "fixed 24/60");
         let row = |name: &str, a: f64, b: f64| println!("{name:<28}{a:>14.3}{b:>14.3}");
         row("HVAC electricity, kWh", ddpg.hvac_kwh, fixed.hvac_kwh);
         row("HVAC kWh/m²", ddpg.hvac_kwh_per_m2, fixed.hvac_kwh_per_m2);
