@@ -6,7 +6,7 @@
 #
 # The trainer runs once and writes a DDPG policy that the controller activates at start-up.
 
-name: setpoint
+version: "2.4"
 
 x-database-url: &database_url "mysql://setpoint:setpoint@mysql:3306/setpoint"
 
