@@ -356,6 +356,28 @@ pub async fn connect_with_retry(url: &str) -> Result<Database, BridgeError> {
     retry("connect", || Database::connect(url)).await
 }
 
+/// Resolves on ctrl-c or SIGTERM.
+pub async fn shutdown_signal() {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let terminate = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let terminate = std::future::pending::<()>();
+    tokio::select! {
+        _ = ctrl_c => {}
+        _ = terminate => {}
+    }
+}
+
 /// The wait between two polls of a table: short at first, since the other side usually answers
 /// within milliseconds, then growing so that an idle poller costs the database little.
 #[derive(Debug, Clone)]

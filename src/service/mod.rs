@@ -150,29 +150,7 @@ pub async fn serve(
         .with_context(|| format!("while connecting to {}", redact(&config.database_url)))?;
     let state = Arc::new(AppState::new(config, db, policy, comfort_net));
     let running = start(state).await?;
-    shutdown_signal().await;
+    crate::sim::run::shutdown_signal().await;
     tracing::info!("shutting down: finishing in-flight requests and the bridge batch");
     running.shutdown().await
-}
-
-/// Resolves on ctrl-c or SIGTERM.
-pub async fn shutdown_signal() {
-    let ctrl_c = async {
-        let _ = tokio::signal::ctrl_c().await;
-    };
-    #[cfg(unix)]
-    let terminate = async {
-        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
-            Ok(mut s) => {
-                s.recv().await;
-            }
-            Err(_) => std::future::pending::<()>().await,
-        }
-    };
-    #[cfg(not(unix))]
-    let terminate = std::future::pending::<()>();
-    tokio::select! {
-        _ = ctrl_c => {}
-        _ = terminate => {}
-    }
 }

@@ -211,7 +211,7 @@ async fn run_command(args: RunArgs) -> anyhow::Result<()> {
     tracing::info!(zones = config.zones, slots = config.slots, "simulating");
     let outcome = tokio::select! {
         outcome = run::run(&db, &template, &config) => outcome.context("while running the lockstep loop")?,
-        _ = shutdown_signal() => {
+        _ = run::shutdown_signal() => {
             tracing::info!("stopping: every committed slot is kept and a restart resumes after it");
             db.close().await;
             return Ok(());
@@ -224,28 +224,6 @@ async fn run_command(args: RunArgs) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&outcome)?);
     }
     Ok(())
-}
-
-/// Resolves on ctrl-c or SIGTERM.
-async fn shutdown_signal() {
-    let ctrl_c = async {
-        let _ = tokio::signal::ctrl_c().await;
-    };
-    #[cfg(unix)]
-    let terminate = async {
-        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
-            Ok(mut s) => {
-                s.recv().await;
-            }
-            Err(_) => std::future::pending::<()>().await,
-        }
-    };
-    #[cfg(not(unix))]
-    let terminate = std::future::pending::<()>();
-    tokio::select! {
-        _ = ctrl_c => {}
-        _ = terminate => {}
-    }
 }
 
 async fn bench_command(args: BenchArgs) -> anyhow::Result<()> {
