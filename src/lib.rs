@@ -9,6 +9,7 @@ pub mod agent;
 pub mod cli;
 pub mod comfort;
 pub mod env;
+pub mod experiment;
 
 pub use setpoint_sim as sim;
 pub mod api;

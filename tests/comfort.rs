@@ -1,6 +1,6 @@
 //! Integration tests of the comfort models, the data loader and the `setpoint comfort` commands.
 //!
-//! Tests that need the public data sets find them through [`setpoint::comfort::data_dir`] and
+//! Tests that need the public data sets find them through [`setpoint::sim::data_path::find`] and
 //! skip, saying so on stderr, when they are absent.
 
 use std::path::PathBuf;
@@ -11,18 +11,13 @@ use setpoint::comfort::pmv::{pmv_ppd, RangePolicy};
 use setpoint::comfort::ComfortInputs;
 
 fn data_file(relative: &str) -> Option<PathBuf> {
-    let Some(dir) = setpoint::comfort::data_dir() else {
+    let found = setpoint::sim::data_path::find(relative).filter(|path| path.is_file());
+    if found.is_none() {
         eprintln!(
-            "SKIPPED: no data directory ($SETPOINT_DATA_DIR, ./data or ../shared/data); {relative} is needed"
+            "SKIPPED: {relative} is not in a data directory ($SETPOINT_DATA_DIR, ./data or ../shared/data)"
         );
-        return None;
-    };
-    let path = dir.join(relative);
-    if !path.is_file() {
-        eprintln!("SKIPPED: {} is absent", path.display());
-        return None;
     }
-    Some(path)
+    found
 }
 
 fn setpoint() -> Command {

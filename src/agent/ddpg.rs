@@ -381,10 +381,15 @@ impl Ddpg {
         }
         let device = config.device.resolve()?;
         tch::set_num_threads(config.num_threads);
-        tch::manual_seed(config.seed as i64);
         let (o, a) = (observation_bounds.dim(), action_bounds.dim());
-        let actor = Networks::new(device, o, a, &config, true)?;
-        let critic = Networks::new(device, o + a, 1, &config, false)?;
+        let (actor, critic) = {
+            let _init = super::TORCH_INIT.lock().unwrap_or_else(|e| e.into_inner());
+            tch::manual_seed(config.seed as i64);
+            (
+                Networks::new(device, o, a, &config, true)?,
+                Networks::new(device, o + a, 1, &config, false)?,
+            )
+        };
         let actor_opt = nn::Adam::default().build(&actor.vs, config.actor_lr)?;
         let critic_opt = nn::Adam::default().build(&critic.vs, config.critic_lr)?;
         let mut noise = OrnsteinUhlenbeck::new(a, config.noise.theta, config.noise.sigma_at(0));
@@ -438,6 +443,28 @@ impl Ddpg {
         self.action_bounds.normalize_into(action, &mut a);
         let x = Tensor::cat(&[self.row(&o), self.row(&a)], 1);
         tch::no_grad(|| self.critic.net.forward_t(&x, false).double_value(&[0, 0]))
+    }
+
+    /// The actor that [`Agent::act`] uses without exploration, copied out of libtorch.
+    pub fn frozen_actor(&self) -> Result<super::frozen::FrozenActor, AgentError> {
+        let vs = if self.config.deploy_target_actor {
+            &self.actor.target_vs
+        } else {
+            &self.actor.vs
+        };
+        Ok(super::frozen::FrozenActor {
+            network: super::frozen::FrozenMlp::from_var_store(
+                vs,
+                self.observation_bounds.dim(),
+                &self.config.hidden,
+                self.action_bounds.dim(),
+                self.config.batch_norm,
+                self.config.activation,
+                true,
+            )?,
+            observation_bounds: self.observation_bounds.clone(),
+            action_bounds: self.action_bounds.clone(),
+        })
     }
 
     fn row(&self, values: &[f32]) -> Tensor {
@@ -666,5 +693,11 @@ impl Agent for Ddpg {
 
     fn timings(&self) -> UpdateTimings {
         self.timings
+    }
+
+    fn freeze(&self) -> Option<Box<dyn super::frozen::GreedyPolicy>> {
+        self.frozen_actor()
+            .ok()
+            .map(|a| Box::new(a) as Box<dyn super::frozen::GreedyPolicy>)
     }
 }

@@ -158,12 +158,17 @@ impl Dqn {
         config.validate()?;
         let device = config.device.resolve()?;
         tch::set_num_threads(config.num_threads);
-        tch::manual_seed(config.seed as i64);
         let o = observation_bounds.dim();
         let vs = nn::VarStore::new(device);
         let mut target_vs = nn::VarStore::new(device);
-        let net = q_network(&vs.root(), o, grid.len(), &config.hidden);
-        let target = q_network(&target_vs.root(), o, grid.len(), &config.hidden);
+        let (net, target) = {
+            let _init = super::TORCH_INIT.lock().unwrap_or_else(|e| e.into_inner());
+            tch::manual_seed(config.seed as i64);
+            (
+                q_network(&vs.root(), o, grid.len(), &config.hidden),
+                q_network(&target_vs.root(), o, grid.len(), &config.hidden),
+            )
+        };
         target_vs.copy(&vs)?;
         let opt = nn::Adam::default().build(&vs, config.lr)?;
         Ok(Self {

@@ -6,6 +6,7 @@
 pub mod ddpg;
 pub mod dqn;
 pub mod fixed;
+pub mod frozen;
 pub mod grid;
 pub mod noise;
 pub mod oracle;
@@ -150,6 +151,12 @@ pub trait Agent: Send {
     fn timings(&self) -> UpdateTimings {
         UpdateTimings::default()
     }
+
+    /// A copy of the greedy policy that threads can share without a lock, for serving; `None`
+    /// when the agent has none (the caller then serializes calls to [`Agent::act`]).
+    fn freeze(&self) -> Option<Box<dyn frozen::GreedyPolicy>> {
+        None
+    }
 }
 
 /// Where one environment step's time goes, outside the learner's updates.
@@ -271,6 +278,10 @@ pub fn mean_std(values: &[f64]) -> (f64, f64) {
     let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
     (mean, var.sqrt())
 }
+
+/// Held while an agent seeds libtorch's global generator and draws its initial weights, so that
+/// agents built on several threads at once still start from the weights their seeds give.
+pub(crate) static TORCH_INIT: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 /// The JSON header every checkpoint directory holds, naming the agent kind first so a loader can
 /// dispatch on it.

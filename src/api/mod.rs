@@ -94,25 +94,24 @@ async fn require_token(State(state): State<Arc<AppState>>, request: Request, nex
 /// Counts every request by route template, method and status, and records its latency.
 async fn record_metrics(State(state): State<Arc<AppState>>, request: Request, next: Next) -> Response {
     let started = Instant::now();
+    // Labels are the static route templates, so counting allocates nothing.
     let route = request
         .extensions()
         .get::<MatchedPath>()
-        .map_or_else(|| "unmatched".to_owned(), |p| p.as_str().to_owned());
-    let method = request.method().clone();
-    let response = next.run(request).await;
-    let method = if method == Method::GET
-        || method == Method::POST
-        || method == Method::PUT
-        || method == Method::DELETE
-    {
-        method.as_str().to_owned()
-    } else {
-        "other".to_owned()
+        .and_then(|p| ROUTES.iter().find(|(_, path)| *path == p.as_str()))
+        .map_or("unmatched", |(_, path)| *path);
+    let method = match *request.method() {
+        Method::GET => "GET",
+        Method::POST => "POST",
+        Method::PUT => "PUT",
+        Method::DELETE => "DELETE",
+        _ => "other",
     };
+    let response = next.run(request).await;
     state
         .metrics
         .latency
-        .get_or_create(&RouteLabels { route: route.clone() })
+        .get_or_create(&RouteLabels { route })
         .observe(started.elapsed().as_secs_f64());
     state
         .metrics

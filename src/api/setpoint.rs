@@ -113,7 +113,14 @@ async fn batch(
 
 /// Checks every field and builds the policy's input.
 fn parse(r: &SetpointRequest, prefix: &str) -> Result<PolicyInput, ApiError> {
-    let f = |name: &str| format!("{prefix}{name}");
+    // Field names are built only for batch entries; a single request names them as they are.
+    let f = |name: &'static str| -> std::borrow::Cow<'static, str> {
+        if prefix.is_empty() {
+            name.into()
+        } else {
+            format!("{prefix}{name}").into()
+        }
+    };
     if let Some(zone) = &r.zone {
         if zone.is_empty() || zone.len() > 64 {
             return Err(ApiError::invalid(f("zone"), "must be 1 to 64 characters"));
@@ -150,20 +157,26 @@ fn answer(
     state
         .metrics
         .decided("api", fallback.then_some("inference"), inputs.len() as u64);
-    let mut last = state
-        .last_api_setpoints
-        .lock()
-        .expect("the lock is never poisoned");
+    // The per-zone history is locked only by requests that name a zone.
+    let mut last = requests.iter().any(|r| r.zone.is_some()).then(|| {
+        state
+            .last_api_setpoints
+            .lock()
+            .expect("the lock is never poisoned")
+    });
     Ok(inputs
         .iter()
         .zip(decided)
         .zip(requests)
         .map(|((input, sp), request)| {
-            let previous = request.zone.as_ref().and_then(|z| last.get(z).copied());
-            let sp = constrain(sp, previous, control);
-            if let Some(zone) = &request.zone {
-                last.insert(zone.clone(), sp);
-            }
+            let sp = match (&request.zone, last.as_mut()) {
+                (Some(zone), Some(last)) => {
+                    let sp = constrain(sp, last.get(zone).copied(), control);
+                    last.insert(zone.clone(), sp);
+                    sp
+                }
+                _ => constrain(sp, None, control),
+            };
             let comfort = state.comfort.sensation(input.t_in_c, input.rh_in_pct, None);
             SetpointResponse {
                 t_set: sp.t_set_c,

@@ -23,6 +23,10 @@ pub struct BenchArgs {
 pub enum BenchTarget {
     /// DDPG training speed on Pendulum-v1 and the building, against Stable-Baselines3.
     Ddpg(DdpgBenchArgs),
+    /// `POST /setpoint` under load (wrk), against a bare axum endpoint.
+    Http(super::bench_service::HttpBenchArgs),
+    /// The bridge loop in lockstep with the simulator through a fresh database, by zone count.
+    Bridge(super::bench_service::BridgeBenchArgs),
 }
 
 /// Options of `setpoint bench ddpg`.

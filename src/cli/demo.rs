@@ -267,7 +267,8 @@ impl DemoArgs {
     }
 }
 
-fn problem_args(seed: u64) -> ProblemArgs {
+/// The demo's decision problem: the paper's defaults on the synthetic year, the comfort network.
+pub(crate) fn problem_args(seed: u64) -> ProblemArgs {
     ProblemArgs {
         weather: None,
         seed,

@@ -1,7 +1,9 @@
 //! The `setpoint` command line: one file per subcommand, dispatched from [`Command`].
 
 pub mod bench;
+pub mod bench_service;
 pub mod evaluate;
+pub mod experiment;
 pub mod train;
 
 use clap::{Parser, Subcommand};
@@ -29,7 +31,7 @@ pub enum Command {
     Comfort(comfort::ComfortArgs),
     /// Data sets: download the public comfort database.
     Data(data::DataArgs),
-    /// Time the learners (DDPG on Pendulum-v1 and the building) against Stable-Baselines3.
+    /// Benchmarks: the learners against Stable-Baselines3, the HTTP API, the bridge loop.
     Bench(bench::BenchArgs),
     /// Train an agent on the building decision problem.
     Train(train::TrainArgs),
@@ -37,6 +39,8 @@ pub enum Command {
     Evaluate(evaluate::EvaluateArgs),
     /// Run the controller service: REST API, bridge loop and training jobs.
     Serve(serve::ServeArgs),
+    /// Regenerate the paper's evaluation: CSV, figures and REPORT.md.
+    Experiment(experiment::ExperimentArgs),
     /// The whole system on SQLite: train, serve, simulate a week, compare with the fixed rule.
     Demo(demo::DemoArgs),
 }
@@ -64,11 +68,14 @@ impl Cli {
             Command::Data(args) => args.run(),
             Command::Bench(args) => match args.target {
                 bench::BenchTarget::Ddpg(args) => args.run(),
+                bench::BenchTarget::Http(args) => args.run(),
+                bench::BenchTarget::Bridge(args) => args.run(),
             },
             Command::Train(args) => args.run(),
             Command::Evaluate(args) => args.run(),
             Command::Serve(args) => args.run(),
             Command::Demo(args) => args.run(),
+            Command::Experiment(args) => args.run(),
         }
     }
 }

@@ -18,8 +18,6 @@ pub const INPUT_COLUMNS: [&str; 6] = ["ta", "tr", "rh", "vel", "met", "clo"];
 pub const LABEL_COLUMN: &str = "thermal_sensation";
 /// The grouping column for building-level splits.
 pub const BUILDING_COLUMN: &str = "building_id";
-/// The environment variable that names the data directory.
-pub const DATA_DIR_ENV: &str = "SETPOINT_DATA_DIR";
 
 /// Why a data file could not be loaded.
 #[derive(Debug, thiserror::Error)]
@@ -92,26 +90,10 @@ pub struct Dataset {
     pub file_sha256: String,
 }
 
-/// Finds the data directory: `$SETPOINT_DATA_DIR`, then `./data`, then `../shared/data`, each
-/// relative to the current directory. Returns `None` when none exists.
-pub fn data_dir() -> Option<PathBuf> {
-    if let Some(dir) = std::env::var_os(DATA_DIR_ENV) {
-        let dir = PathBuf::from(dir);
-        if dir.is_dir() {
-            return Some(dir);
-        }
-    }
-    ["data", "../shared/data"]
-        .into_iter()
-        .map(PathBuf::from)
-        .find(|dir| dir.is_dir())
-}
-
-/// The path of the RP-884 measurement file inside the data directory, if present.
+/// The RP-884 records of the ASHRAE Global Thermal Comfort Database II, when present in a data
+/// directory (see [`crate::sim::data_path`]: `$SETPOINT_DATA_DIR`, `./data`, `../shared/data`).
 pub fn rp884_measurements_path() -> Option<PathBuf> {
-    data_dir()
-        .map(|dir| dir.join("ashrae-db2").join("rp884_measurements.csv.gz"))
-        .filter(|path| path.is_file())
+    crate::sim::data_path::find("ashrae-db2/rp884_measurements.csv.gz").filter(|path| path.is_file())
 }
 
 /// SHA-256 of a byte slice as lowercase hex.

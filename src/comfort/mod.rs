@@ -16,7 +16,6 @@ pub mod pmv;
 
 pub use bayes_net::BayesNet;
 pub use control::{ControlComfort, ControlComfortConfig};
-pub use dataset::data_dir;
 pub use pmv::Pmv;
 
 /// A value given to a comfort computation that it cannot accept; the command line exits with

@@ -131,7 +131,18 @@ pub fn evaluate_building(
     problem: &mut BuildingProblem,
     agent_name: &str,
     episodes: usize,
+    controller: impl FnMut(&BuildingProblem, &[f32], bool) -> Vec<f32>,
+) -> BuildingMetrics {
+    evaluate_building_traced(problem, agent_name, episodes, controller, |_| {})
+}
+
+/// [`evaluate_building`], also handing every slot's outcome to `on_slot` in order.
+pub fn evaluate_building_traced(
+    problem: &mut BuildingProblem,
+    agent_name: &str,
+    episodes: usize,
     mut controller: impl FnMut(&BuildingProblem, &[f32], bool) -> Vec<f32>,
+    mut on_slot: impl FnMut(&SlotOutcome),
 ) -> BuildingMetrics {
     problem.set_split(Split::Test);
     let mut acc = MetricsAccumulator::default();
@@ -144,6 +155,7 @@ pub fn evaluate_building(
             let step = problem.step(&action);
             let outcome = *problem.last_outcome().expect("a step leaves an outcome");
             acc.add(problem, &outcome);
+            on_slot(&outcome);
             let done = step.done();
             observation = step.observation;
             if done {

@@ -15,9 +15,9 @@ use prometheus_client::registry::Registry;
 #[derive(Clone, Debug, Hash, PartialEq, Eq, EncodeLabelSet)]
 pub struct RequestLabels {
     /// The route template (`/zones/{id}/history`), not the raw path.
-    pub route: String,
+    pub route: &'static str,
     /// HTTP method.
-    pub method: String,
+    pub method: &'static str,
     /// Status code.
     pub status: u16,
 }
@@ -26,18 +26,18 @@ pub struct RequestLabels {
 #[derive(Clone, Debug, Hash, PartialEq, Eq, EncodeLabelSet)]
 pub struct RouteLabels {
     /// The route template.
-    pub route: String,
+    pub route: &'static str,
 }
 
 /// Labels of a set-point decision.
 #[derive(Clone, Debug, Hash, PartialEq, Eq, EncodeLabelSet)]
 pub struct DecisionLabels {
     /// `policy` or `fallback`.
-    pub kind: String,
+    pub kind: &'static str,
     /// Why a fallback was used (`stale`, `inference`), or `none`.
-    pub reason: String,
+    pub reason: &'static str,
     /// `api` or `bridge`.
-    pub source: String,
+    pub source: &'static str,
 }
 
 /// Every metric of the service, registered once.
@@ -138,18 +138,33 @@ impl Metrics {
     }
 
     /// Counts `n` set-points.
-    pub fn decided(&self, source: &str, fallback_reason: Option<&str>, n: u64) {
+    pub fn decided(&self, source: &'static str, fallback_reason: Option<&'static str>, n: u64) {
         let labels = DecisionLabels {
             kind: if fallback_reason.is_some() {
                 "fallback"
             } else {
                 "policy"
-            }
-            .into(),
-            reason: fallback_reason.unwrap_or("none").into(),
-            source: source.into(),
+            },
+            reason: fallback_reason.unwrap_or("none"),
+            source,
         };
         self.decisions.get_or_create(&labels).inc_by(n);
+    }
+
+    /// Set-points decided by the fallback so far, from every source and for every reason.
+    pub fn fallback_total(&self) -> u64 {
+        let mut total = 0;
+        for source in ["api", "bridge"] {
+            for reason in ["stale", "inference"] {
+                let labels = DecisionLabels {
+                    kind: "fallback",
+                    reason,
+                    source,
+                };
+                total += self.decisions.get_or_create(&labels).get();
+            }
+        }
+        total
     }
 
     /// The Prometheus text exposition of every metric.

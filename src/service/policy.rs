@@ -276,10 +276,18 @@ fn trained_kind(dir: &std::path::Path) -> Option<String> {
     crate::agent::checkpoint_kind(dir).ok()
 }
 
+/// How a served agent computes its actions.
+enum Inference {
+    /// A lock-free copy of the greedy policy (DDPG's actor, outside libtorch).
+    Frozen(Box<dyn crate::agent::frozen::GreedyPolicy>),
+    /// The agent itself, one caller at a time.
+    Locked(std::sync::Mutex<Box<dyn crate::agent::Agent>>),
+}
+
 /// A trained agent served as a policy: its checkpoint and the problem it was trained on (which
 /// features it observes, which set-point bounds its actions map to).
 pub struct AgentPolicy {
-    agent: std::sync::Mutex<Box<dyn crate::agent::Agent>>,
+    inference: Inference,
     problem: crate::env::building::BuildingProblemConfig,
     info: PolicyInfo,
 }
@@ -316,16 +324,21 @@ impl Policy for AgentPolicy {
             .iter()
             .map(|i| self.features(i))
             .collect::<Result<Vec<_>, _>>()?;
-        let mut agent = self.agent.lock().map_err(|_| PolicyError::Inference {
-            policy: self.info.name.clone(),
-            reason: "an earlier inference panicked".into(),
-        })?;
+        let actions = match &self.inference {
+            Inference::Frozen(policy) => policy.act_batch(&observations),
+            Inference::Locked(agent) => {
+                let mut agent = agent.lock().map_err(|_| PolicyError::Inference {
+                    policy: self.info.name.clone(),
+                    reason: "an earlier inference panicked".into(),
+                })?;
+                observations.iter().map(|obs| agent.act(obs, false)).collect()
+            }
+        };
         let (t_lo, t_hi) = self.problem.t_set_bounds_c;
         let (h_lo, h_hi) = self.problem.rh_set_bounds_pct;
-        observations
+        actions
             .iter()
-            .map(|obs| {
-                let action = agent.act(obs, false);
+            .map(|action| {
                 let (t, h) = (f64::from(action[0]), f64::from(action[1]));
                 if !(t.is_finite() && h.is_finite()) {
                     return Err(PolicyError::Inference {
@@ -379,7 +392,10 @@ pub fn load_trained(dir: &std::path::Path) -> anyhow::Result<Box<dyn Policy>> {
         .file_name()
         .map_or_else(|| kind.clone(), |n| n.to_string_lossy().into_owned());
     Ok(Box::new(AgentPolicy {
-        agent: std::sync::Mutex::new(agent),
+        inference: match agent.freeze() {
+            Some(frozen) => Inference::Frozen(frozen),
+            None => Inference::Locked(std::sync::Mutex::new(agent)),
+        },
         problem: record.problem,
         info: PolicyInfo {
             name,

@@ -1,0 +1,196 @@
+//! `setpoint experiment NAME|all --out DIR [--quick]`: regenerates the paper's evaluation (see
+//! [`crate::experiment`]).
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Context};
+
+use crate::experiment::{self, report, ExperimentName, Scale, Settings};
+
+/// What the experiments in an output directory ran with, for `setpoint experiment report`.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct RunRecord {
+    scale: Scale,
+    weather: Option<PathBuf>,
+    seed: u64,
+    comfort: String,
+}
+
+const RUN_FILE: &str = "run.json";
+
+/// Options of `setpoint experiment`.
+#[derive(Debug, clap::Args)]
+pub struct ExperimentArgs {
+    /// comfort, convergence, threshold, weight, methods, all (which also writes REPORT.md), or
+    /// report (REPORT.md from the experiments already in --out).
+    pub name: String,
+    /// Output directory (one sub-directory per experiment).
+    #[arg(long, default_value = "experiments")]
+    pub out: PathBuf,
+    /// The quick scale CI runs: shorter training, ten test days, one seed.
+    #[arg(long)]
+    pub quick: bool,
+    /// EnergyPlus weather file (default: the Singapore IWEC file from the data directory).
+    #[arg(long, conflicts_with = "synthetic_weather")]
+    pub weather: Option<PathBuf>,
+    /// Use the synthetic Singapore year even when the IWEC file is present.
+    #[arg(long)]
+    pub synthetic_weather: bool,
+    /// RP-884 records for the comfort experiment (default: from the data directory).
+    #[arg(long)]
+    pub data: Option<PathBuf>,
+    /// Comfort model Φ of the control experiments: bayesian_net, pmv, or a model file.
+    #[arg(long, default_value = "bayesian_net")]
+    pub comfort: String,
+    /// Seed of the evaluation problem and of the first training run.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Exit with status 1 when a trend check fails.
+    #[arg(long)]
+    pub check: bool,
+}
+
+impl ExperimentArgs {
+    /// The names to run, in report order.
+    fn names(&self) -> anyhow::Result<Vec<ExperimentName>> {
+        if self.name == "all" {
+            return Ok(ExperimentName::ALL.to_vec());
+        }
+        match <ExperimentName as clap::ValueEnum>::from_str(&self.name, true) {
+            Ok(name) => Ok(vec![name]),
+            Err(_) => bail!(
+                "unknown experiment {:?}: use comfort, convergence, threshold, weight, methods, all or report",
+                self.name
+            ),
+        }
+    }
+
+    /// The settings these options describe.
+    pub fn settings(&self) -> anyhow::Result<Settings> {
+        let weather = if self.synthetic_weather {
+            None
+        } else {
+            match &self.weather {
+                Some(path) if !path.is_file() => bail!("--weather {}: no such file", path.display()),
+                Some(path) => Some(path.clone()),
+                None => crate::sim::data_path::singapore_epw(),
+            }
+            .map(|p| p.canonicalize().unwrap_or(p))
+        };
+        let comfort_data = match &self.data {
+            Some(path) if !path.is_file() => bail!("--data {}: no such file", path.display()),
+            Some(path) => Some(path.clone()),
+            None => crate::comfort::dataset::rp884_measurements_path(),
+        }
+        .map(|p| p.canonicalize().unwrap_or(p));
+        Ok(Settings {
+            out: self.out.clone(),
+            scale: if self.quick { Scale::quick() } else { Scale::full() },
+            weather,
+            comfort_data,
+            comfort: super::train::comfort_model(&self.comfort)?,
+            seed: self.seed,
+        })
+    }
+
+    /// Runs the experiments and prints where their results went.
+    pub fn run(self) -> anyhow::Result<()> {
+        let settings = self.settings()?;
+        let mut sections = Vec::new();
+        let mut findings = Vec::new();
+        if self.name == "report" {
+            // The report describes the scale, weather and seed the experiments ran with.
+            let mut settings = settings;
+            let recorded = settings.out.join(RUN_FILE);
+            if let Ok(text) = std::fs::read_to_string(&recorded) {
+                let run: RunRecord = serde_json::from_str(&text)
+                    .with_context(|| format!("while reading {}", recorded.display()))?;
+                settings.scale = run.scale;
+                settings.weather = run.weather;
+                settings.seed = run.seed;
+                settings.comfort = super::train::comfort_model(&run.comfort)?;
+            }
+            for name in ExperimentName::ALL {
+                if let Some((mut section, found)) = experiment::load(&settings.out, name)? {
+                    section.command = experiment::command_line(&settings, Some(name));
+                    sections.push(section);
+                    findings.push(found);
+                }
+            }
+            if sections.is_empty() {
+                bail!(
+                    "{} holds no experiment results to report on",
+                    settings.out.display()
+                );
+            }
+            return self.finish(&settings, &sections, &findings);
+        }
+        let names = self.names()?;
+        std::fs::create_dir_all(&settings.out)
+            .with_context(|| format!("while creating {}", settings.out.display()))?;
+        let record = RunRecord {
+            scale: settings.scale.clone(),
+            weather: settings.weather.clone(),
+            seed: settings.seed,
+            comfort: self.comfort.clone(),
+        };
+        std::fs::write(
+            settings.out.join(RUN_FILE),
+            serde_json::to_string_pretty(&record)?,
+        )?;
+        for name in &names {
+            eprintln!(
+                "experiment {}: running at the {} scale…",
+                name.as_str(),
+                settings.scale.name
+            );
+            let (section, found) = experiment::run(&settings, *name)
+                .with_context(|| format!("experiment {} failed", name.as_str()))?;
+            eprintln!(
+                "experiment {}: done in {:.0} s → {}",
+                name.as_str(),
+                section.seconds,
+                settings.out.join(name.as_str()).join("section.md").display()
+            );
+            sections.push(section);
+            findings.push(found);
+        }
+        if self.name == "all" {
+            return self.finish(&settings, &sections, &findings);
+        }
+        self.check_trends(&findings)
+    }
+
+    fn finish(
+        &self,
+        settings: &Settings,
+        sections: &[experiment::Section],
+        findings: &[experiment::Findings],
+    ) -> anyhow::Result<()> {
+        let path = settings.out.join("REPORT.md");
+        std::fs::write(&path, report::report_markdown(settings, sections, findings))
+            .with_context(|| format!("while writing {}", path.display()))?;
+        std::fs::write(
+            settings.out.join("findings.json"),
+            serde_json::to_string_pretty(&findings)?,
+        )?;
+        println!("{}", path.display());
+        self.check_trends(findings)
+    }
+
+    fn check_trends(&self, findings: &[experiment::Findings]) -> anyhow::Result<()> {
+        let checks = report::trend_checks(findings);
+        for c in &checks {
+            eprintln!(
+                "{} {}: {}",
+                if c.holds { "holds " } else { "FAILS " },
+                c.trend,
+                c.measured
+            );
+        }
+        if self.check && checks.iter().any(|c| !c.holds) {
+            bail!("a trend check failed (see above)");
+        }
+        Ok(())
+    }
+}

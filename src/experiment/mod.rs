@@ -1,0 +1,291 @@
+//! The paper's evaluation, regenerated: each experiment trains and evaluates what it needs, and
+//! writes its data (CSV), its figures (PNG) and a markdown section into its own directory;
+//! [`report`] puts the sections together with the paper's claims side by side.
+//!
+//! 1. [`comfort`]: the comfort network against the baselines and PMV, on both splits.
+//! 2. [`control::convergence`]: DDPG's episode reward over training.
+//! 3. [`control::threshold`]: the comfort threshold D against comfort and cooling load.
+//! 4. [`control::weight`]: the energy weight β against comfort and cooling load over time.
+//! 5. [`control::methods`]: DDPG against Q-learning, SARSA, DQN, the fixed rule and the oracle.
+
+pub mod comfort;
+pub mod control;
+pub mod report;
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+
+use crate::comfort::ComfortModel;
+
+/// The experiments, by name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum ExperimentName {
+    /// The comfort network against the baselines and PMV.
+    Comfort,
+    /// DDPG's training curve.
+    Convergence,
+    /// The comfort threshold D.
+    Threshold,
+    /// The energy weight β.
+    Weight,
+    /// DDPG against the other controllers.
+    Methods,
+}
+
+impl ExperimentName {
+    /// Every experiment, in report order.
+    pub const ALL: [ExperimentName; 5] = [
+        ExperimentName::Comfort,
+        ExperimentName::Convergence,
+        ExperimentName::Threshold,
+        ExperimentName::Weight,
+        ExperimentName::Methods,
+    ];
+
+    /// The name on the command line and of the output directory.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ExperimentName::Comfort => "comfort",
+            ExperimentName::Convergence => "convergence",
+            ExperimentName::Threshold => "threshold",
+            ExperimentName::Weight => "weight",
+            ExperimentName::Methods => "methods",
+        }
+    }
+}
+
+/// How large the experiments run: the paper's scale, or a quick one for CI that keeps every step
+/// and checks the trends only.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Scale {
+    /// `full` or `quick`.
+    pub name: String,
+    /// Simulated training hours per agent.
+    pub train_hours: f64,
+    /// Simulated test hours per evaluation (whole test days).
+    pub test_hours: f64,
+    /// Training seeds of the methods comparison.
+    pub seeds: Vec<u64>,
+    /// Training seeds of each point of the threshold and weight sweeps.
+    pub sweep_seeds: Vec<u64>,
+    /// Exploration noise of DDPG falls over this many episodes (the paper: 300).
+    pub noise_decay_episodes: usize,
+    /// Comfort records used (a seeded random subset), all when `None`.
+    pub comfort_rows: Option<usize>,
+    /// Networks in the comfort committee.
+    pub comfort_committee: usize,
+    /// Training rows of the SVR and GP baselines, trees of the forest.
+    pub comfort_baseline_rows: (usize, usize, usize),
+    /// Oracle receding horizon (slots), CEM population and iterations.
+    pub oracle: (usize, usize, usize),
+}
+
+impl Scale {
+    /// The paper's scale: 10,000 training hours, 5,000 test hours, three seeds.
+    pub fn full() -> Self {
+        Self {
+            name: "full".into(),
+            train_hours: 10_000.0,
+            test_hours: 5_000.0,
+            seeds: vec![0, 1, 2],
+            sweep_seeds: vec![0],
+            noise_decay_episodes: 300,
+            comfort_rows: None,
+            comfort_committee: crate::comfort::bayes_net::DEFAULT_COMMITTEE_SIZE,
+            comfort_baseline_rows: (3000, 600, 100),
+            oracle: (8, 128, 5),
+        }
+    }
+
+    /// A few minutes in all, for CI: shorter training, ten test days, one seed.
+    pub fn quick() -> Self {
+        Self {
+            name: "quick".into(),
+            train_hours: 1_500.0,
+            test_hours: 240.0,
+            seeds: vec![0],
+            sweep_seeds: vec![0],
+            noise_decay_episodes: 40,
+            comfort_rows: Some(4000),
+            comfort_committee: 1,
+            comfort_baseline_rows: (600, 300, 20),
+            oracle: (6, 32, 3),
+        }
+    }
+}
+
+/// What every experiment shares.
+#[derive(Clone)]
+pub struct Settings {
+    /// Output directory; each experiment writes into `out/<name>/`.
+    pub out: PathBuf,
+    /// The scale.
+    pub scale: Scale,
+    /// EnergyPlus weather file; the synthetic Singapore year when `None`.
+    pub weather: Option<PathBuf>,
+    /// The RP-884 comfort records; the comfort experiment is skipped (saying so) when `None`.
+    pub comfort_data: Option<PathBuf>,
+    /// The comfort model Φ of the control experiments.
+    pub comfort: Arc<dyn ComfortModel>,
+    /// Seed of the evaluation problem and of the first training run.
+    pub seed: u64,
+}
+
+impl Settings {
+    /// The directory of one experiment, created.
+    pub fn dir(&self, name: ExperimentName) -> anyhow::Result<PathBuf> {
+        let dir = self.out.join(name.as_str());
+        std::fs::create_dir_all(&dir).map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))?;
+        Ok(dir)
+    }
+
+    /// The weather the control experiments run on, as the report names it.
+    pub fn weather_label(&self) -> String {
+        match &self.weather {
+            Some(path) => path.file_name().map_or_else(
+                || path.display().to_string(),
+                |n| n.to_string_lossy().into_owned(),
+            ),
+            None => format!("synthetic Singapore year (seed {})", self.seed),
+        }
+    }
+}
+
+/// The markdown section an experiment wrote, with what it measured.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Section {
+    /// The experiment.
+    pub name: ExperimentName,
+    /// Heading.
+    pub title: String,
+    /// The command that regenerates it.
+    pub command: String,
+    /// Wall time, s.
+    pub seconds: f64,
+    /// Markdown body; figure and file links are relative to the output directory.
+    pub markdown: String,
+}
+
+/// What an experiment measured, for the claims table and the trend checks.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(tag = "experiment", rename_all = "snake_case")]
+pub enum Findings {
+    /// The comfort experiment.
+    Comfort(comfort::ComfortFindings),
+    /// The convergence experiment.
+    Convergence(control::ConvergenceFindings),
+    /// The threshold sweep.
+    Threshold(control::SweepFindings),
+    /// The weight sweep.
+    Weight(control::SweepFindings),
+    /// The methods comparison.
+    Methods(control::MethodsFindings),
+}
+
+/// Runs one experiment and writes `section.md` and `findings.json` beside its data.
+pub fn run(settings: &Settings, name: ExperimentName) -> anyhow::Result<(Section, Findings)> {
+    let started = std::time::Instant::now();
+    let dir = settings.dir(name)?;
+    let (title, markdown, findings) = match name {
+        ExperimentName::Comfort => comfort::run(settings, &dir)?,
+        ExperimentName::Convergence => control::convergence(settings, &dir)?,
+        ExperimentName::Threshold => control::threshold(settings, &dir)?,
+        ExperimentName::Weight => control::weight(settings, &dir)?,
+        ExperimentName::Methods => control::methods(settings, &dir)?,
+    };
+    let section = Section {
+        name,
+        title,
+        command: command_line(settings, Some(name)),
+        seconds: started.elapsed().as_secs_f64(),
+        markdown,
+    };
+    write(&dir.join("section.md"), &report::section_markdown(&section))?;
+    write(
+        &dir.join("section.json"),
+        &serde_json::to_string_pretty(&section)?,
+    )?;
+    write(
+        &dir.join("findings.json"),
+        &serde_json::to_string_pretty(&findings)?,
+    )?;
+    Ok((section, findings))
+}
+
+/// Reads back the section and findings an earlier [`run`] wrote into `out/<name>/`, if any.
+pub fn load(out: &Path, name: ExperimentName) -> anyhow::Result<Option<(Section, Findings)>> {
+    let dir = out.join(name.as_str());
+    let (section, findings) = (dir.join("section.json"), dir.join("findings.json"));
+    if !section.is_file() || !findings.is_file() {
+        return Ok(None);
+    }
+    let read = |path: &Path| {
+        std::fs::read_to_string(path).map_err(|e| anyhow::anyhow!("cannot read {}: {e}", path.display()))
+    };
+    let parse_error =
+        |path: &Path, e: serde_json::Error| anyhow::anyhow!("{} is not valid: {e}", path.display());
+    Ok(Some((
+        serde_json::from_str(&read(&section)?).map_err(|e| parse_error(&section, e))?,
+        serde_json::from_str(&read(&findings)?).map_err(|e| parse_error(&findings, e))?,
+    )))
+}
+
+/// The `setpoint experiment` command line that reproduces a run.
+pub fn command_line(settings: &Settings, name: Option<ExperimentName>) -> String {
+    let mut cmd = format!(
+        "setpoint experiment {} --out {}",
+        name.map_or("all", ExperimentName::as_str),
+        settings.out.display()
+    );
+    if settings.scale.name == "quick" {
+        cmd.push_str(" --quick");
+    }
+    let default_weather = crate::sim::data_path::singapore_epw().map(|p| p.canonicalize().unwrap_or(p));
+    match &settings.weather {
+        // The Singapore IWEC file from the data directory is the default.
+        Some(w) if Some(w) == default_weather.as_ref() => {}
+        Some(w) => cmd.push_str(&format!(" --weather {}", w.display())),
+        None => cmd.push_str(" --synthetic-weather"),
+    }
+    if settings.seed != 0 {
+        cmd.push_str(&format!(" --seed {}", settings.seed));
+    }
+    cmd
+}
+
+fn write(path: &Path, text: &str) -> anyhow::Result<()> {
+    std::fs::write(path, text).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))
+}
+
+/// Least-squares slope of `y` against `x` (0 for fewer than two distinct x).
+pub fn slope(points: &[(f64, f64)]) -> f64 {
+    let n = points.len() as f64;
+    if points.len() < 2 {
+        return 0.0;
+    }
+    let mx = points.iter().map(|p| p.0).sum::<f64>() / n;
+    let my = points.iter().map(|p| p.1).sum::<f64>() / n;
+    let sxx: f64 = points.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    let sxy: f64 = points.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    if sxx > 0.0 {
+        sxy / sxx
+    } else {
+        0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn slopes() {
+        assert!((slope(&[(0.0, 1.0), (1.0, 3.0), (2.0, 5.0)]) - 2.0).abs() < 1e-12);
+        assert!(slope(&[(0.0, 5.0), (1.0, 4.0), (2.0, 1.0)]) < 0.0);
+        assert_eq!(slope(&[(1.0, 2.0)]), 0.0);
+        assert_eq!(slope(&[(1.0, 2.0), (1.0, 3.0)]), 0.0);
+    }
+}

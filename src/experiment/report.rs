@@ -1,0 +1,315 @@
+//! `REPORT.md`: every section, and the paper's claims beside what we measured. The trend checks
+//! that CI asserts at the quick scale are computed here too.
+
+use std::fmt::Write as _;
+
+use serde::{Deserialize, Serialize};
+
+use super::comfort::PAPER_MSE;
+use super::control::{MethodsFindings, SweepFindings};
+use super::{Findings, Section, Settings};
+
+/// One claim of the paper, with our figure.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Claim {
+    /// The claim.
+    pub claim: String,
+    /// The paper's figure.
+    pub paper: String,
+    /// Ours.
+    pub ours: String,
+    /// Whether it holds here (`None`: not measured in this run).
+    pub holds: Option<bool>,
+}
+
+/// A trend that must hold at any scale (CI asserts these at the quick scale).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct TrendCheck {
+    /// What is checked.
+    pub trend: String,
+    /// The measured figure behind it.
+    pub measured: String,
+    /// Whether it holds.
+    pub holds: bool,
+}
+
+/// Text for a markdown table cell: a `|` would end the cell.
+fn cell(text: &str) -> String {
+    text.replace('|', "\\|")
+}
+
+/// A section as it appears in a report (and alone in `section.md`).
+pub fn section_markdown(section: &Section) -> String {
+    format!(
+        "## {}\n\n{}\n_Command: `{}`; run time {:.0} s._\n",
+        section.title, section.markdown, section.command, section.seconds
+    )
+}
+
+fn find<'a, T>(findings: &'a [Findings], pick: impl Fn(&'a Findings) -> Option<&'a T>) -> Option<&'a T> {
+    findings.iter().find_map(pick)
+}
+
+fn methods(findings: &[Findings]) -> Option<&MethodsFindings> {
+    find(findings, |f| match f {
+        Findings::Methods(m) => Some(m),
+        _ => None,
+    })
+}
+
+fn sweep(findings: &[Findings], threshold: bool) -> Option<&SweepFindings> {
+    find(findings, |f| match f {
+        Findings::Threshold(s) if threshold => Some(s),
+        Findings::Weight(s) if !threshold => Some(s),
+        _ => None,
+    })
+}
+
+/// The trends CI asserts: energy falls as D grows and as β grows, mean |M| follows D, and DDPG's
+/// reward is above the fixed rule's. Only those whose experiments ran are returned.
+pub fn trend_checks(findings: &[Findings]) -> Vec<TrendCheck> {
+    let mut checks = Vec::new();
+    if let Some(t) = sweep(findings, true) {
+        checks.push(TrendCheck {
+            trend: "HVAC electricity falls as the threshold D grows".into(),
+            measured: format!("slope {:.1} kWh per unit of D", t.energy_slope),
+            holds: t.energy_slope < 0.0,
+        });
+        checks.push(TrendCheck {
+            trend: "mean |M| follows D".into(),
+            measured: format!(
+                "slope {:.2}; {}",
+                t.abs_comfort_slope,
+                t.points
+                    .iter()
+                    .map(|p| format!("D {} → {:.2}", p.value, p.mean_abs_comfort))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+            holds: t.abs_comfort_slope > 0.0,
+        });
+    }
+    if let Some(w) = sweep(findings, false) {
+        checks.push(TrendCheck {
+            trend: "HVAC electricity falls as the energy weight β grows".into(),
+            measured: format!("slope {:.1} kWh per unit of β", w.energy_slope),
+            holds: w.energy_slope < 0.0,
+        });
+    }
+    if let Some(m) = methods(findings) {
+        if let (Some(d), Some(f)) = (m.row("ddpg"), m.row("fixed")) {
+            checks.push(TrendCheck {
+                trend: "DDPG's mean reward is above the fixed rule's".into(),
+                measured: format!("{:.2} against {:.2} per day", d.mean_reward.0, f.mean_reward.0),
+                holds: d.mean_reward.0 > f.mean_reward.0,
+            });
+        }
+    }
+    checks
+}
+
+/// The paper's claims, each with our figure and whether it holds.
+pub fn claims(findings: &[Findings]) -> Vec<Claim> {
+    let mut claims = Vec::new();
+    let paper = |m: &str| PAPER_MSE.iter().find(|(n, _)| *n == m).map_or(f64::NAN, |p| p.1);
+    if let Some(Findings::Comfort(c)) = findings.iter().find(|f| matches!(f, Findings::Comfort(_))) {
+        for split in ["random", "building"] {
+            let Some(net) = c.mse(split, "bayesian_net") else {
+                continue;
+            };
+            let others: Vec<(&str, f64)> = ["linear", "svr", "gpr", "ensemble"]
+                .iter()
+                .filter_map(|m| c.mse(split, m).map(|v| (*m, v)))
+                .collect();
+            let best = others
+                .iter()
+                .copied()
+                .fold(("", f64::INFINITY), |b, o| if o.1 < b.1 { o } else { b });
+            claims.push(Claim {
+                claim: format!("the network predicts comfort better than the four baselines ({split} split)"),
+                paper: format!(
+                    "MSE {:.4} vs {:.4}, {:.4}, {:.4}, {:.4}",
+                    paper("bayesian_net"),
+                    paper("linear"),
+                    paper("svr"),
+                    paper("gpr"),
+                    paper("ensemble")
+                ),
+                ours: format!(
+                    "MSE {net:.4} vs {}",
+                    others
+                        .iter()
+                        .map(|(m, v)| format!("{m} {v:.4}"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ) + &format!(" (best baseline: {})", best.0),
+                holds: Some(net < best.1),
+            });
+        }
+    }
+    let methods = methods(findings);
+    if let Some(m) = methods {
+        if let Some(d) = m.row("ddpg") {
+            let learners: Vec<_> = ["qlearning", "sarsa", "dqn"]
+                .iter()
+                .filter_map(|n| m.row(n))
+                .collect();
+            let d_final = d.final_training_reward.map_or(f64::NAN, |v| v.0);
+            let d_settle = d.settling_episode.map_or(f64::NAN, |v| v.0);
+            let higher = learners
+                .iter()
+                .all(|r| r.final_training_reward.is_some_and(|v| d_final > v.0));
+            let faster = learners
+                .iter()
+                .all(|r| r.settling_episode.is_some_and(|v| d_settle <= v.0));
+            claims.push(Claim {
+                claim: "DDPG converges, faster and higher than Q-learning, SARSA and DQN".into(),
+                paper: "figure 7: DDPG settles within ~100 episodes at the highest reward".into(),
+                ours: format!(
+                    "final training reward (100-episode average) {}; settling episode {}",
+                    std::iter::once(d)
+                        .chain(learners.iter().copied())
+                        .map(|r| format!(
+                            "{} {:.2}",
+                            r.agent,
+                            r.final_training_reward.map_or(f64::NAN, |v| v.0)
+                        ))
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    std::iter::once(d)
+                        .chain(learners.iter().copied())
+                        .map(|r| format!("{} {:.0}", r.agent, r.settling_episode.map_or(f64::NAN, |v| v.0)))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+                holds: Some(higher && faster),
+            });
+        }
+    }
+    if let Some(t) = sweep(findings, true) {
+        let close = t
+            .points
+            .iter()
+            .all(|p| (p.mean_abs_comfort - p.value).abs() <= 0.25);
+        claims.push(Claim {
+            claim: "the mean comfort value stays close to the threshold D, and a larger D uses less energy"
+                .into(),
+            paper: "figure 8: mean comfort tracks D; cooling load falls as D grows".into(),
+            ours: format!(
+                "mean |M| {}; HVAC slope {:.0} kWh per unit of D",
+                t.points
+                    .iter()
+                    .map(|p| format!("{:.2} at D {}", p.mean_abs_comfort, p.value))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                t.energy_slope
+            ),
+            holds: Some(close && t.energy_slope < 0.0),
+        });
+    }
+    if let Some(w) = sweep(findings, false) {
+        claims.push(Claim {
+            claim: "a larger energy weight β uses less energy and lets comfort vary more".into(),
+            paper: "figure 9: cooling load falls and comfort swings widen as β grows".into(),
+            ours: format!(
+                "HVAC {}; std of M {}",
+                w.points
+                    .iter()
+                    .map(|p| format!("{:.0} kWh at β {}", p.hvac_kwh, p.value))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                w.points
+                    .iter()
+                    .map(|p| format!("{:.2}", p.comfort_std))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+            holds: Some(w.energy_slope < 0.0 && w.comfort_std_slope > 0.0),
+        });
+    }
+    if let Some(m) = methods {
+        if let Some(d) = m.row("ddpg") {
+            let others: Vec<_> = ["qlearning", "sarsa", "dqn", "fixed"]
+                .iter()
+                .filter_map(|n| m.row(n))
+                .collect();
+            let less_energy = others.iter().all(|r| d.hvac_kwh.0 < r.hvac_kwh.0);
+            let better_comfort = others
+                .iter()
+                .all(|r| d.violation_share.0 <= r.violation_share.0 + 0.02);
+            claims.push(Claim {
+                claim: "DDPG uses less energy than the baselines with better comfort".into(),
+                paper: "table 4: lowest cooling load and comfort within the threshold".into(),
+                ours: format!(
+                    "HVAC {}; violations {} (gap to the oracle closed: {:.0} %)",
+                    std::iter::once(d)
+                        .chain(others.iter().copied())
+                        .map(|r| format!("{} {:.0} kWh", r.agent, r.hvac_kwh.0))
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    std::iter::once(d)
+                        .chain(others.iter().copied())
+                        .map(|r| format!("{} {:.1} %", r.agent, 100.0 * r.violation_share.0))
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    100.0 * m.ddpg_gap_closed
+                ),
+                holds: Some(less_energy && better_comfort),
+            });
+        }
+    }
+    claims
+}
+
+/// `REPORT.md` for a set of sections and their findings.
+pub fn report_markdown(settings: &Settings, sections: &[Section], findings: &[Findings]) -> String {
+    let mut md = String::from("# setpoint: the paper's evaluation, reproduced\n\n");
+    let total: f64 = sections.iter().map(|s| s.seconds).sum();
+    let _ = writeln!(
+        md,
+        "Scale `{}` ({} training hours per agent, {} test hours), weather {}, comfort model Φ `{}`, \
+         seed {}; {} experiments in {:.0} s. Regenerate with `{}`.\n",
+        settings.scale.name,
+        settings.scale.train_hours,
+        settings.scale.test_hours,
+        settings.weather_label(),
+        settings.comfort.name(),
+        settings.seed,
+        sections.len(),
+        total,
+        super::command_line(settings, None)
+    );
+    md.push_str(
+        "## The paper's claims, side by side\n\n| claim | paper | ours | holds |\n|---|---|---|---|\n",
+    );
+    for c in claims(findings) {
+        let holds = match c.holds {
+            Some(true) => "yes",
+            Some(false) => "no",
+            None => "not measured",
+        };
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {holds} |",
+            cell(&c.claim),
+            cell(&c.paper),
+            cell(&c.ours)
+        );
+    }
+    md.push_str("\n### Trend checks (asserted in CI at the quick scale)\n\n| trend | measured | holds |\n|---|---|---|\n");
+    for t in trend_checks(findings) {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} |",
+            t.trend,
+            t.measured,
+            if t.holds { "yes" } else { "no" }
+        );
+    }
+    md.push('\n');
+    for s in sections {
+        md.push_str(&section_markdown(s));
+        md.push('\n');
+    }
+    md
+}
