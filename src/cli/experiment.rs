@@ -113,6 +113,11 @@ impl ExperimentArgs {
             for name in ExperimentName::ALL {
                 if let Some((mut section, found)) = experiment::load(&settings.out, name)? {
                     section.command = experiment::command_line(&settings, Some(name));
+                    section.seed = settings.seed;
+                    section.weather = settings.weather_label();
+                    let dir = settings.out.join(name.as_str());
+                    std::fs::write(dir.join("section.md"), report::section_markdown(&section))?;
+                    std::fs::write(dir.join("section.json"), serde_json::to_string_pretty(&section)?)?;
                     sections.push(section);
                     findings.push(found);
                 }

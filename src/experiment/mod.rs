@@ -165,6 +165,12 @@ pub struct Section {
     pub command: String,
     /// Wall time, s.
     pub seconds: f64,
+    /// Seed of the evaluation problem and of the first training run.
+    #[serde(default)]
+    pub seed: u64,
+    /// The weather the control experiments ran on.
+    #[serde(default)]
+    pub weather: String,
     /// Markdown body; figure and file links are relative to the output directory.
     pub markdown: String,
 }
@@ -201,6 +207,8 @@ pub fn run(settings: &Settings, name: ExperimentName) -> anyhow::Result<(Section
         title,
         command: command_line(settings, Some(name)),
         seconds: started.elapsed().as_secs_f64(),
+        seed: settings.seed,
+        weather: settings.weather_label(),
         markdown,
     };
     write(&dir.join("section.md"), &report::section_markdown(&section))?;

@@ -41,8 +41,8 @@ fn cell(text: &str) -> String {
 /// A section as it appears in a report (and alone in `section.md`).
 pub fn section_markdown(section: &Section) -> String {
     format!(
-        "## {}\n\n{}\n_Command: `{}`; run time {:.0} s._\n",
-        section.title, section.markdown, section.command, section.seconds
+        "## {}\n\n{}\n_Command: `{}`; seed {}; weather {}; run time {:.0} s._\n",
+        section.title, section.markdown, section.command, section.seed, section.weather, section.seconds
     )
 }
 
