@@ -4,7 +4,6 @@
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
 use anyhow::Context;
@@ -128,7 +127,6 @@ fn train_all(settings: &Settings, jobs: Vec<Job>, what: &str) -> anyhow::Result<
             .expect("static template"),
     );
     bar.set_message(format!("{what}: {} training runs", jobs.len()));
-    let done = AtomicU64::new(0);
     let trained = jobs
         .into_par_iter()
         .map(|job| {
@@ -158,7 +156,6 @@ fn train_all(settings: &Settings, jobs: Vec<Job>, what: &str) -> anyhow::Result<
                 },
             );
             save(&job, agent.as_ref(), &curve, settings)?;
-            done.fetch_add(1, Ordering::Relaxed);
             Ok(Trained {
                 job,
                 agent,
