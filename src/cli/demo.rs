@@ -269,19 +269,7 @@ impl DemoArgs {
 
 /// The demo's decision problem: the paper's defaults on the synthetic year, the comfort network.
 pub(crate) fn problem_args(seed: u64) -> ProblemArgs {
-    ProblemArgs {
-        weather: None,
-        seed,
-        beta: None,
-        threshold: None,
-        comfort_slots: None,
-        hour_feature: false,
-        occupancy_feature: false,
-        forecast_slots: 0,
-        t_set_bounds: None,
-        rh_set_bounds: None,
-        comfort: "bayesian_net".into(),
-    }
+    ProblemArgs::paper(None, seed, None, None, "bayesian_net")
 }
 
 fn wait_healthy(base: &str, child: &mut Child) -> anyhow::Result<()> {

@@ -97,6 +97,31 @@ pub struct ProblemRecord {
 pub const PROBLEM_FILE: &str = "problem.json";
 
 impl ProblemArgs {
+    /// The paper's problem (four state features, default bounds and comfort slots) on `weather`
+    /// (the synthetic year when `None`), with `beta` and `threshold` left at their defaults when
+    /// `None`.
+    pub fn paper(
+        weather: Option<PathBuf>,
+        seed: u64,
+        beta: Option<f64>,
+        threshold: Option<f64>,
+        comfort: &str,
+    ) -> Self {
+        Self {
+            weather,
+            seed,
+            beta,
+            threshold,
+            comfort_slots: None,
+            hour_feature: false,
+            occupancy_feature: false,
+            forecast_slots: 0,
+            t_set_bounds: None,
+            rh_set_bounds: None,
+            comfort: comfort.to_owned(),
+        }
+    }
+
     /// The problem configuration: defaults, then `base` (a trained policy's), then the flags.
     pub fn problem_config(&self, base: Option<&BuildingProblemConfig>) -> BuildingProblemConfig {
         let mut c = base.cloned().unwrap_or_default();
@@ -475,19 +500,7 @@ pub fn bench_building_with(
     threads: i32,
     comfort: Arc<dyn ComfortModel>,
 ) -> anyhow::Result<super::bench::RunTiming> {
-    let args = ProblemArgs {
-        weather: None,
-        seed,
-        beta: None,
-        threshold: None,
-        comfort_slots: None,
-        hour_feature: false,
-        occupancy_feature: false,
-        forecast_slots: 0,
-        t_set_bounds: None,
-        rh_set_bounds: None,
-        comfort: comfort.name().to_string(),
-    };
+    let args = ProblemArgs::paper(None, seed, None, None, comfort.name());
     let mut problem = args.build(args.problem_config(None), comfort)?;
     let config = DdpgConfig {
         seed,

@@ -76,19 +76,13 @@ impl From<&SlotOutcome> for SlotTrace {
 }
 
 fn problem_args(settings: &Settings, seed: u64, beta: f64, threshold: f64) -> ProblemArgs {
-    ProblemArgs {
-        weather: settings.weather.clone(),
+    ProblemArgs::paper(
+        settings.weather.clone(),
         seed,
-        beta: Some(beta),
-        threshold: Some(threshold),
-        comfort_slots: None,
-        hour_feature: false,
-        occupancy_feature: false,
-        forecast_slots: 0,
-        t_set_bounds: None,
-        rh_set_bounds: None,
-        comfort: settings.comfort.name().to_string(),
-    }
+        Some(beta),
+        Some(threshold),
+        settings.comfort.name(),
+    )
 }
 
 fn build_problem(

@@ -253,19 +253,13 @@ fn learner_kind(name: &str) -> Result<LearnerKind, JobError> {
 }
 
 fn problem_args(request: &JobRequest) -> ProblemArgs {
-    ProblemArgs {
-        weather: None,
-        seed: request.seed,
-        beta: Some(request.beta),
-        threshold: Some(request.threshold),
-        comfort_slots: None,
-        hour_feature: false,
-        occupancy_feature: false,
-        forecast_slots: 0,
-        t_set_bounds: None,
-        rh_set_bounds: None,
-        comfort: request.comfort.clone(),
-    }
+    ProblemArgs::paper(
+        None,
+        request.seed,
+        Some(request.beta),
+        Some(request.threshold),
+        &request.comfort,
+    )
 }
 
 /// Trains episode by episode so that a cancellation is seen within one episode; returns whether
