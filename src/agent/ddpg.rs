@@ -21,7 +21,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::path::Path;
 use std::time::Instant;
-use tch::nn::{self, Module, ModuleT, OptimizerConfig};
+use tch::nn::{self, Module, ModuleT};
 use tch::{Device, Kind, Tensor};
 
 /// Hidden-layer non-linearity.
@@ -227,15 +227,18 @@ impl Mlp {
     }
 }
 
-/// A network, its target copy, and the pairs of tensors the soft update blends.
+/// A network and its target copy. The trainable weights of each are one flat tensor
+/// ([`FlatWeights`]); the target's batch-norm statistics are the network's own tensors, since
+/// statistics describe the activations, not learned weights, and the target never normalizes with
+/// stale ones.
 struct Networks {
     vs: nn::VarStore,
     target_vs: nn::VarStore,
     net: Mlp,
     target: Mlp,
-    pairs: Vec<(Tensor, Tensor)>,
-    buffers: Vec<(Tensor, Tensor)>,
-    trainable: Vec<Tensor>,
+    weights: FlatWeights,
+    target_weights: FlatWeights,
+    adam: FlatAdam,
 }
 
 impl Networks {
@@ -245,65 +248,172 @@ impl Networks {
         output: usize,
         config: &DdpgConfig,
         squash: bool,
+        lr: f64,
     ) -> Result<Self, AgentError> {
         let vs = nn::VarStore::new(device);
         let mut target_vs = nn::VarStore::new(device);
         let net = Mlp::new(&vs.root(), input, output, config, squash);
         let target = Mlp::new(&target_vs.root(), input, output, config, squash);
         target_vs.copy(&vs)?;
-        let (pairs, buffers) = tensor_pairs(&target_vs, &vs);
-        let trainable = vs.trainable_variables();
+        let source = vs.variables();
+        let mut names: Vec<&String> = source.keys().collect();
+        names.sort();
+        let mut targets = target_vs.variables();
+        let (mut weights, mut target_weights) = (Vec::new(), Vec::new());
+        for name in names {
+            let (s, mut t) = (
+                source[name].shallow_clone(),
+                targets.remove(name).expect("same layout"),
+            );
+            if s.requires_grad() {
+                weights.push(s);
+                target_weights.push(t);
+            } else {
+                t.set_data(&s);
+            }
+        }
+        let weights = FlatWeights::new(weights, device);
+        let target_weights = FlatWeights::new(target_weights, device);
+        let adam = FlatAdam::new(lr, &weights.flat);
         Ok(Self {
             vs,
             target_vs,
             net,
             target,
-            pairs,
-            buffers,
-            trainable,
+            weights,
+            target_weights,
+            adam,
         })
     }
 
-    /// Turns gradient tracking of the network's trainable weights on or off.
-    fn set_trainable(&mut self, on: bool) {
-        for v in &mut self.trainable {
-            let _ = v.requires_grad_(on);
-        }
+    /// One Adam step down the gradient of `loss` with respect to this network's weights.
+    fn descend(&mut self, loss: &Tensor) {
+        let grad = self.weights.gradient(loss);
+        self.adam.step(&mut self.weights.flat, &grad);
     }
 
-    /// θ′ ← τθ + (1 − τ)θ′ for every trainable variable; batch-norm statistics are copied.
+    /// θ′ ← τθ + (1 − τ)θ′ over every trainable weight at once.
     fn soft_update(&mut self, tau: f64) {
         tch::no_grad(|| {
-            for (target, source) in &mut self.pairs {
-                let _ = target.lerp_(source, tau);
-            }
-            // Batch-norm running statistics describe the activations, not learned weights: the
-            // targets take them as they are, so they never normalize with stale statistics.
-            for (target, source) in &mut self.buffers {
-                target.copy_(source);
-            }
+            let _ = self.target_weights.flat.lerp_(&self.weights.flat, tau);
         });
     }
 }
 
-/// Matching (target, source) tensors by name: trainable weights first, then buffers.
-fn tensor_pairs(target: &nn::VarStore, source: &nn::VarStore) -> TensorPairs {
-    let source = source.variables();
-    let mut pairs: Vec<(String, Tensor, Tensor)> = target
-        .variables()
-        .into_iter()
-        .map(|(name, t)| {
-            let s = source[&name].shallow_clone();
-            (name, t, s)
-        })
-        .collect();
-    pairs.sort_by(|a, b| a.0.cmp(&b.0));
-    let (weights, buffers): (Vec<_>, Vec<_>) = pairs.into_iter().partition(|(_, _, s)| s.requires_grad());
-    let strip = |v: Vec<(String, Tensor, Tensor)>| v.into_iter().map(|(_, t, s)| (t, s)).collect();
-    (strip(weights), strip(buffers))
+/// A network's trainable weights laid end to end in one tensor: each variable of the var store
+/// aliases a slice of it, so Adam and the soft update are a few whole-vector operations instead of
+/// a few per weight tensor (the updates of these small networks are bound by operator count).
+struct FlatWeights {
+    /// Every trainable weight, end to end.
+    flat: Tensor,
+    /// The variables, in the order of `flat`.
+    variables: Vec<Tensor>,
 }
 
-type TensorPairs = (Vec<(Tensor, Tensor)>, Vec<(Tensor, Tensor)>);
+impl FlatWeights {
+    /// Moves `variables` into one new tensor and points each at its slice.
+    fn new(mut variables: Vec<Tensor>, device: Device) -> Self {
+        let total: i64 = variables.iter().map(|v| v.numel() as i64).sum();
+        let flat = Tensor::zeros([total], (Kind::Float, device));
+        tch::no_grad(|| {
+            let mut offset = 0;
+            for variable in &mut variables {
+                let n = variable.numel() as i64;
+                let mut slot = flat.narrow(0, offset, n).view(variable.size().as_slice());
+                slot.copy_(variable);
+                variable.set_data(&slot);
+                offset += n;
+            }
+        });
+        Self { flat, variables }
+    }
+
+    /// The gradient of `loss` with respect to every weight, end to end. Only these weights are
+    /// differentiated: the other networks the loss passes through get no weight gradients.
+    fn gradient(&self, loss: &Tensor) -> Tensor {
+        let grads = Tensor::run_backward(&[loss], &self.variables, false, false);
+        let flat: Vec<Tensor> = grads.iter().map(|g| g.view([-1])).collect();
+        Tensor::cat(&flat, 0)
+    }
+}
+
+/// Adam (Kingma & Ba 2015) on a flat weight vector, with PyTorch's defaults (β₁ 0.9, β₂ 0.999,
+/// ε 1e-8, no weight decay) and its update rule, so it follows `torch.optim.Adam` step for step.
+struct FlatAdam {
+    lr: f64,
+    exp_avg: Tensor,
+    exp_avg_sq: Tensor,
+    steps: i64,
+}
+
+impl FlatAdam {
+    const BETA1: f64 = 0.9;
+    const BETA2: f64 = 0.999;
+    const EPS: f64 = 1e-8;
+
+    fn new(lr: f64, weights: &Tensor) -> Self {
+        Self {
+            lr,
+            exp_avg: weights.zeros_like(),
+            exp_avg_sq: weights.zeros_like(),
+            steps: 0,
+        }
+    }
+
+    /// One step of `weights` along `grad`.
+    fn step(&mut self, weights: &mut Tensor, grad: &Tensor) {
+        self.steps += 1;
+        let t = self.steps as i32;
+        let bias1 = 1.0 - Self::BETA1.powi(t);
+        let bias2 = 1.0 - Self::BETA2.powi(t);
+        let step_size = self.lr / bias1;
+        tch::no_grad(|| {
+            let _ = self.exp_avg.lerp_(grad, 1.0 - Self::BETA1);
+            let _ = self.exp_avg_sq.lerp_(&(grad * grad), 1.0 - Self::BETA2);
+            // weights −= step_size · m / (√v / √bias2 + ε), as one addcdiv with the sign and step
+            // size folded into the denominator.
+            let mut denom = self.exp_avg_sq.sqrt();
+            let _ = denom.g_div_scalar_(bias2.sqrt());
+            let _ = denom.g_add_scalar_(Self::EPS);
+            let _ = denom.g_mul_scalar_(-1.0 / step_size);
+            let _ = weights.addcdiv_(&self.exp_avg, &denom);
+        });
+    }
+
+    /// The moments and step count, for a checkpoint.
+    fn state(&self) -> [(&'static str, Tensor); 3] {
+        [
+            ("exp_avg", self.exp_avg.shallow_clone()),
+            ("exp_avg_sq", self.exp_avg_sq.shallow_clone()),
+            ("steps", Tensor::from_slice(&[self.steps])),
+        ]
+    }
+
+    /// Restores [`FlatAdam::state`]; `Err` names what does not fit.
+    fn restore(&mut self, tensors: &[(String, Tensor)]) -> Result<(), String> {
+        let get = |name: &str| {
+            tensors
+                .iter()
+                .find(|(n, _)| n == name)
+                .map(|(_, t)| t)
+                .ok_or_else(|| format!("no tensor {name}"))
+        };
+        let (m, v, steps) = (get("exp_avg")?, get("exp_avg_sq")?, get("steps")?);
+        if m.size() != self.exp_avg.size() || v.size() != self.exp_avg_sq.size() {
+            return Err(format!(
+                "optimizer moments of {:?} values, the network has {:?}",
+                m.size(),
+                self.exp_avg.size()
+            ));
+        }
+        tch::no_grad(|| {
+            self.exp_avg.copy_(m);
+            self.exp_avg_sq.copy_(v);
+        });
+        self.steps = steps.int64_value(&[0]);
+        Ok(())
+    }
+}
 
 /// Training progress saved with a checkpoint.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -334,6 +444,9 @@ const FILES: [&str; 4] = [
     "critic_target.safetensors",
 ];
 
+/// The Adam moments of the actor and the critic.
+const ADAM_FILES: [&str; 2] = ["actor_adam.safetensors", "critic_adam.safetensors"];
+
 /// The DDPG agent.
 pub struct Ddpg {
     config: DdpgConfig,
@@ -342,8 +455,6 @@ pub struct Ddpg {
     device: Device,
     actor: Networks,
     critic: Networks,
-    actor_opt: nn::Optimizer,
-    critic_opt: nn::Optimizer,
     replay: ReplayBuffer,
     noise: OrnsteinUhlenbeck,
     rng: ChaCha8Rng,
@@ -386,12 +497,10 @@ impl Ddpg {
             let _init = super::TORCH_INIT.lock().unwrap_or_else(|e| e.into_inner());
             tch::manual_seed(config.seed as i64);
             (
-                Networks::new(device, o, a, &config, true)?,
-                Networks::new(device, o + a, 1, &config, false)?,
+                Networks::new(device, o, a, &config, true, config.actor_lr)?,
+                Networks::new(device, o + a, 1, &config, false, config.critic_lr)?,
             )
         };
-        let actor_opt = nn::Adam::default().build(&actor.vs, config.actor_lr)?;
-        let critic_opt = nn::Adam::default().build(&critic.vs, config.critic_lr)?;
         let mut noise = OrnsteinUhlenbeck::new(a, config.noise.theta, config.noise.sigma_at(0));
         noise.reset();
         Ok(Self {
@@ -403,8 +512,6 @@ impl Ddpg {
             device,
             actor,
             critic,
-            actor_opt,
-            critic_opt,
             noise,
             progress: DdpgProgress::default(),
             batch: Batch::default(),
@@ -503,20 +610,18 @@ impl Ddpg {
             .net
             .forward_t(&Tensor::cat(&[&obs, &actions], 1), true);
         let critic_loss = q.mse_loss(&target_q, tch::Reduction::Mean);
-        self.critic_opt.backward_step(&critic_loss);
+        self.critic.descend(&critic_loss);
         let t2 = Instant::now();
 
-        // The actor's loss needs gradients through the critic's activations, not into its
-        // weights: freezing them for this pass skips the weight-gradient matrix products.
-        self.critic.set_trainable(false);
+        // The actor's gradient passes through the critic's activations but asks for none of its
+        // weights, so the critic's weight-gradient products are skipped.
         let policy_actions = self.actor.net.forward_t(&obs, true);
         let actor_loss = -self
             .critic
             .net
             .forward_t(&Tensor::cat(&[&obs, &policy_actions], 1), false)
             .mean(Kind::Float);
-        self.actor_opt.backward_step(&actor_loss);
-        self.critic.set_trainable(true);
+        self.actor.descend(&actor_loss);
         let t3 = Instant::now();
 
         self.actor.soft_update(self.config.tau);
@@ -628,6 +733,9 @@ impl Agent for Ddpg {
         for (file, vs) in FILES.iter().zip(stores) {
             vs.save(dir.join(file))?;
         }
+        for (file, networks) in ADAM_FILES.iter().zip([&self.actor, &self.critic]) {
+            Tensor::write_safetensors(&networks.adam.state(), dir.join(file))?;
+        }
         if self.save_replay {
             self.replay.save(&dir.join("replay.bin"))?;
         }
@@ -670,6 +778,18 @@ impl Agent for Ddpg {
                 reason: e.to_string(),
             })?;
         }
+        // Checkpoints from before the optimizer state was saved resume with fresh moments.
+        for (file, networks) in ADAM_FILES.iter().zip([&mut self.actor, &mut self.critic]) {
+            let path = dir.join(file);
+            if path.exists() {
+                let corrupt = |reason: String| AgentError::CorruptCheckpoint {
+                    path: path.clone(),
+                    reason,
+                };
+                let tensors = Tensor::read_safetensors(&path).map_err(|e| corrupt(e.to_string()))?;
+                networks.adam.restore(&tensors).map_err(corrupt)?;
+            }
+        }
         self.rng = header
             .rng
             .restore()
@@ -699,5 +819,145 @@ impl Agent for Ddpg {
         self.frozen_actor()
             .ok()
             .map(|a| Box::new(a) as Box<dyn super::frozen::GreedyPolicy>)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tch::nn::OptimizerConfig;
+
+    /// Every variable, flattened and end to end: what the flat tensor must hold.
+    fn concatenated(weights: &FlatWeights) -> Tensor {
+        let parts: Vec<Tensor> = weights.variables.iter().map(|v| v.detach().view([-1])).collect();
+        Tensor::cat(&parts, 0)
+    }
+
+    #[test]
+    fn flat_adam_follows_libtorch_adam() {
+        let x = Tensor::from_slice(&[0.5f32, -1.0, 2.0, 0.25, 1.5, -0.75]).view([2, 3]);
+        let make = || {
+            let vs = nn::VarStore::new(Device::Cpu);
+            let w = vs.root().var_copy(
+                "w",
+                &Tensor::from_slice(&[0.1f32, -0.2, 0.3, 0.4, -0.5, 0.6]).view([3, 2]),
+            );
+            let b = vs.root().var_copy("b", &Tensor::from_slice(&[0.05f32, -0.05]));
+            (vs, w, b)
+        };
+        let loss = |w: &Tensor, b: &Tensor| (x.matmul(w) + b).pow_tensor_scalar(2).sum(Kind::Float);
+        let (reference_vs, w1, b1) = make();
+        let mut reference = nn::Adam::default().build(&reference_vs, 1e-2).unwrap();
+        let (_vs, w2, b2) = make();
+        let mut weights = FlatWeights::new(vec![w2.shallow_clone(), b2.shallow_clone()], Device::Cpu);
+        let mut adam = FlatAdam::new(1e-2, &weights.flat);
+        for _ in 0..50 {
+            reference.backward_step(&loss(&w1, &b1));
+            let grad = weights.gradient(&loss(&w2, &b2));
+            adam.step(&mut weights.flat, &grad);
+        }
+        let diff = |a: &Tensor, b: &Tensor| (a - b).abs().max().double_value(&[]);
+        assert!(diff(&w1, &w2) < 1e-6, "w: {}", diff(&w1, &w2));
+        assert!(diff(&b1, &b2) < 1e-6, "b: {}", diff(&b1, &b2));
+        // The variables are views of the flat tensor, so they moved with it.
+        assert!(diff(&concatenated(&weights), &weights.flat) == 0.0);
+    }
+
+    fn small_agent(seed: u64) -> Ddpg {
+        let config = DdpgConfig {
+            hidden: vec![16, 16],
+            batch_size: 8,
+            learning_starts: 8,
+            tau: 0.1,
+            seed,
+            ..DdpgConfig::default()
+        };
+        let bounds = Bounds::new(vec![-1.0; 3], vec![1.0; 3]);
+        Ddpg::new(config, bounds, Bounds::new(vec![-2.0], vec![2.0])).unwrap()
+    }
+
+    fn feed(agent: &mut Ddpg, steps: usize) {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        for _ in 0..steps {
+            let obs: Vec<f32> = (0..3).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let next: Vec<f32> = (0..3).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let action = agent.act(&obs, true);
+            agent.observe(Transition {
+                observation: &obs,
+                action: &action,
+                reward: -obs[0].abs(),
+                next_observation: &next,
+                terminal: false,
+                episode_end: false,
+            });
+            agent.train();
+        }
+    }
+
+    fn assert_aliased(agent: &Ddpg) {
+        for networks in [&agent.actor, &agent.critic] {
+            for weights in [&networks.weights, &networks.target_weights] {
+                let gap = (concatenated(weights) - &weights.flat)
+                    .abs()
+                    .max()
+                    .double_value(&[]);
+                assert_eq!(gap, 0.0, "a variable no longer aliases the flat weights");
+            }
+        }
+    }
+
+    #[test]
+    fn weights_stay_one_flat_tensor_through_updates_and_checkpoints() {
+        let mut agent = small_agent(3);
+        let before = agent.actor.weights.flat.copy();
+        let target_before = agent.critic.target_weights.flat.copy();
+        feed(&mut agent, 40);
+        assert!(agent.progress().updates > 0);
+        assert_aliased(&agent);
+        assert!(
+            agent
+                .actor
+                .weights
+                .flat
+                .not_equal_tensor(&before)
+                .any()
+                .int64_value(&[])
+                == 1
+        );
+        assert!(
+            agent
+                .critic
+                .target_weights
+                .flat
+                .not_equal_tensor(&target_before)
+                .any()
+                .int64_value(&[])
+                == 1
+        );
+
+        let dir = tempfile::tempdir().unwrap();
+        agent.save(dir.path()).unwrap();
+        let mut loaded = small_agent(4);
+        loaded.load(dir.path()).unwrap();
+        assert_aliased(&loaded);
+        for (a, b) in [(&agent.actor, &loaded.actor), (&agent.critic, &loaded.critic)] {
+            assert!(a.weights.flat.equal(&b.weights.flat));
+            assert!(a.target_weights.flat.equal(&b.target_weights.flat));
+            assert!(a.adam.exp_avg_sq.equal(&b.adam.exp_avg_sq));
+            assert_eq!(a.adam.steps, b.adam.steps);
+        }
+        // Loaded weights train: the flat tensor the optimizer moves is the one the network uses.
+        feed(&mut loaded, 5);
+        assert_aliased(&loaded);
+    }
+
+    #[test]
+    fn a_corrupt_optimizer_state_is_a_clear_error() {
+        let agent = small_agent(5);
+        let dir = tempfile::tempdir().unwrap();
+        agent.save(dir.path()).unwrap();
+        std::fs::write(dir.path().join("critic_adam.safetensors"), b"garbage").unwrap();
+        let error = Ddpg::from_checkpoint(dir.path()).unwrap_err();
+        assert!(error.to_string().contains("critic_adam.safetensors"), "{error}");
     }
 }

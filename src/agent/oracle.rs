@@ -4,16 +4,22 @@
 //! simulator. It knows the weather and occupancy exactly, so it bounds what a controller that sees
 //! only the state can reach; it is a yardstick, not a deployable controller.
 //!
-//! Each slot it samples `population` set-point sequences of `horizon` slots from a Gaussian in the
-//! normalized action space, scores each by its summed reward on a simulator clone, refits the
-//! Gaussian to the `elites` best, repeats `iterations` times, applies the first set-point of the
-//! best sequence found, and warm-starts the next slot with the plan shifted by one.
+//! Each slot it first scores the plan of the previous slot shifted by one and every constant plan
+//! of a coarse set-point grid, and starts from the best of them. It then samples `population`
+//! set-point sequences of `horizon` slots from a Gaussian in the normalized action space, scores
+//! each by its summed reward on a simulator clone, refits the Gaussian to the `elites` best (the
+//! elites of the previous round take part again, as in Pinneri et al. 2020's iCEM), repeats
+//! `iterations` times, and applies the first set-point of the best sequence found. So the plan it
+//! applies is never worse, over its horizon, than holding any grid set-point or keeping its last
+//! plan. Candidates are drawn from one seeded generator and scored in parallel: the result does
+//! not depend on the number of threads.
 
 use crate::env::building::BuildingProblem;
-use crate::env::Environment;
+use crate::env::{Bounds, Environment};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
+use rayon::prelude::*;
 
 /// Planner settings.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -28,6 +34,8 @@ pub struct OracleConfig {
     pub iterations: usize,
     /// Initial standard deviation, normalized action units.
     pub initial_std: f64,
+    /// Levels per action dimension of the constant plans scored before sampling (0: none).
+    pub grid_levels: usize,
     /// Seed of the sampling.
     pub seed: u64,
 }
@@ -40,10 +48,14 @@ impl Default for OracleConfig {
             elites: 8,
             iterations: 5,
             initial_std: 0.5,
+            grid_levels: 7,
             seed: 0,
         }
     }
 }
+
+/// A scored plan: summed reward and the normalized set-points, `horizon × 2`.
+type Scored = (f64, Vec<f64>);
 
 /// The CEM-MPC planner.
 #[derive(Debug, Clone)]
@@ -72,7 +84,7 @@ impl Oracle {
     }
 
     /// Summed reward of a normalized plan from the problem's current state.
-    fn rollout(problem: &BuildingProblem, bounds: &crate::env::Bounds, plan: &[f64]) -> f64 {
+    fn rollout(problem: &BuildingProblem, bounds: &Bounds, plan: &[f64]) -> f64 {
         let mut sim = problem.simulator().clone();
         let mut total = 0.0;
         for step in plan.chunks_exact(2) {
@@ -85,31 +97,64 @@ impl Oracle {
         total
     }
 
+    /// Scores plans in parallel, best first (ties keep their order, so the result is
+    /// deterministic).
+    fn score_all(problem: &BuildingProblem, bounds: &Bounds, plans: Vec<Vec<f64>>) -> Vec<Scored> {
+        let mut scored: Vec<Scored> = plans
+            .into_par_iter()
+            .map(|plan| (Self::rollout(problem, bounds, &plan), plan))
+            .collect();
+        scored.sort_by(|a, b| b.0.total_cmp(&a.0));
+        scored
+    }
+
+    /// The shifted warm start and the constant plans of the grid.
+    fn seed_plans(&self) -> Vec<Vec<f64>> {
+        let n = self.plan.len();
+        let mut plans = vec![self.plan.clone()];
+        let levels = self.config.grid_levels;
+        let level = |i: usize| {
+            if levels == 1 {
+                0.0
+            } else {
+                -1.0 + 2.0 * i as f64 / (levels - 1) as f64
+            }
+        };
+        for i in 0..levels {
+            for j in 0..levels {
+                let step = [level(i), level(j)];
+                plans.push((0..n).map(|k| step[k % 2]).collect());
+            }
+        }
+        plans
+    }
+
     /// The set-point (physical units) to apply now.
     pub fn act(&mut self, problem: &BuildingProblem) -> Vec<f32> {
         let bounds = problem.action_bounds();
         let n = self.plan.len();
-        let mut mean = self.plan.clone();
+        let mut elites = Self::score_all(problem, &bounds, self.seed_plans());
+        elites.truncate(self.config.elites);
+        let mut best = elites[0].clone();
+        let mut mean = best.1.clone();
         let mut std = vec![self.config.initial_std; n];
-        let mut best = (Self::rollout(problem, &bounds, &mean), mean.clone());
-        let mut scored: Vec<(f64, Vec<f64>)> = Vec::with_capacity(self.config.population);
         for _ in 0..self.config.iterations {
-            scored.clear();
-            for _ in 0..self.config.population {
-                let candidate: Vec<f64> = (0..n)
-                    .map(|k| {
-                        let z: f64 = StandardNormal.sample(&mut self.rng);
-                        (mean[k] + std[k] * z).clamp(-1.0, 1.0)
-                    })
-                    .collect();
-                let value = Self::rollout(problem, &bounds, &candidate);
-                scored.push((value, candidate));
+            let mut candidates: Vec<Vec<f64>> = (0..self.config.population)
+                .map(|_| {
+                    (0..n)
+                        .map(|k| {
+                            let z: f64 = StandardNormal.sample(&mut self.rng);
+                            (mean[k] + std[k] * z).clamp(-1.0, 1.0)
+                        })
+                        .collect()
+                })
+                .collect();
+            candidates.extend(elites.iter().map(|e| e.1.clone()));
+            elites = Self::score_all(problem, &bounds, candidates);
+            elites.truncate(self.config.elites);
+            if elites[0].0 > best.0 {
+                best = elites[0].clone();
             }
-            scored.sort_by(|a, b| b.0.total_cmp(&a.0));
-            if scored[0].0 > best.0 {
-                best = scored[0].clone();
-            }
-            let elites = &scored[..self.config.elites];
             for k in 0..n {
                 let m = elites.iter().map(|e| e.1[k]).sum::<f64>() / elites.len() as f64;
                 let v = elites.iter().map(|e| (e.1[k] - m).powi(2)).sum::<f64>() / elites.len() as f64;
@@ -122,5 +167,39 @@ impl Oracle {
         self.plan[..n - 2].copy_from_slice(&plan[2..]);
         self.plan[n - 2..].copy_from_slice(&plan[n - 2..]);
         bounds.denormalize(&[plan[0] as f32, plan[1] as f32])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn seed_plans_hold_the_warm_start_and_every_grid_point() {
+        let oracle = Oracle::new(OracleConfig {
+            grid_levels: 3,
+            ..OracleConfig::default()
+        });
+        let plans = oracle.seed_plans();
+        assert_eq!(plans.len(), 1 + 9);
+        assert!(plans[0].iter().all(|&x| x == 0.0));
+        for plan in &plans {
+            assert_eq!(plan.len(), 16);
+            assert!(plan.iter().all(|x| [-1.0, 0.0, 1.0].contains(x)));
+            // Constant: every slot repeats the first set-point.
+            assert!(plan.chunks_exact(2).all(|s| s == &plan[..2]));
+        }
+        let corners: Vec<&[f64]> = plans.iter().map(|p| &p[..2]).collect();
+        assert!(corners.contains(&&[-1.0, 1.0][..]));
+        assert!(corners.contains(&&[1.0, -1.0][..]));
+    }
+
+    #[test]
+    fn a_short_horizon_is_raised_to_six_slots() {
+        let oracle = Oracle::new(OracleConfig {
+            horizon: 2,
+            ..OracleConfig::default()
+        });
+        assert_eq!(oracle.plan.len(), 12);
     }
 }
