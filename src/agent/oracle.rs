@@ -43,10 +43,10 @@ pub struct OracleConfig {
 impl Default for OracleConfig {
     fn default() -> Self {
         Self {
-            horizon: 8,
-            population: 128,
+            horizon: 6,
+            population: 64,
             elites: 8,
-            iterations: 5,
+            iterations: 16,
             initial_std: 0.5,
             grid_levels: 7,
             seed: 0,

@@ -47,13 +47,13 @@ pub struct EvaluateArgs {
     #[arg(long, default_value = "24,60")]
     pub fixed_setpoint: String,
     /// Oracle horizon, slots (at least 6).
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, default_value_t = 6)]
     pub oracle_horizon: usize,
     /// Oracle population per CEM iteration.
-    #[arg(long, default_value_t = 128)]
+    #[arg(long, default_value_t = 64)]
     pub oracle_population: usize,
     /// Oracle CEM iterations per slot.
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = 16)]
     pub oracle_iterations: usize,
     /// Print one JSON object.
     #[arg(long)]

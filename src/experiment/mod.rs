@@ -96,7 +96,7 @@ impl Scale {
             comfort_rows: None,
             comfort_committee: crate::comfort::bayes_net::DEFAULT_COMMITTEE_SIZE,
             comfort_baseline_rows: (3000, 600, 100),
-            oracle: (8, 128, 5),
+            oracle: (6, 64, 16),
         }
     }
 
@@ -112,7 +112,7 @@ impl Scale {
             comfort_rows: Some(4000),
             comfort_committee: 1,
             comfort_baseline_rows: (600, 300, 20),
-            oracle: (6, 32, 3),
+            oracle: (6, 32, 6),
         }
     }
 }
