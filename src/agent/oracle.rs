@@ -184,7 +184,7 @@ mod tests {
         assert_eq!(plans.len(), 1 + 9);
         assert!(plans[0].iter().all(|&x| x == 0.0));
         for plan in &plans {
-            assert_eq!(plan.len(), 16);
+            assert_eq!(plan.len(), 2 * oracle.config.horizon);
             assert!(plan.iter().all(|x| [-1.0, 0.0, 1.0].contains(x)));
             // Constant: every slot repeats the first set-point.
             assert!(plan.chunks_exact(2).all(|s| s == &plan[..2]));
@@ -192,6 +192,30 @@ mod tests {
         let corners: Vec<&[f64]> = plans.iter().map(|p| &p[..2]).collect();
         assert!(corners.contains(&&[-1.0, 1.0][..]));
         assert!(corners.contains(&&[1.0, -1.0][..]));
+    }
+
+    #[test]
+    fn the_plan_does_not_depend_on_the_thread_count() {
+        use crate::comfort::pmv::Pmv;
+        use crate::env::building::BuildingProblemConfig;
+        use crate::sim::building::BuildingConfig;
+        use crate::sim::weather::Weather;
+        let sim = crate::sim::Environment::new(&BuildingConfig::paper_lab(), Weather::synthetic(0), 0).unwrap();
+        let mut problem =
+            BuildingProblem::new(sim, std::sync::Arc::new(Pmv), BuildingProblemConfig::default(), 0).unwrap();
+        problem.reset_to_day(200);
+        let config = OracleConfig {
+            population: 16,
+            iterations: 3,
+            grid_levels: 3,
+            ..OracleConfig::default()
+        };
+        let plan_with = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let mut oracle = Oracle::new(config.clone());
+            pool.install(|| (oracle.act(&problem), oracle.plan.clone()))
+        };
+        assert_eq!(plan_with(1), plan_with(2));
     }
 
     #[test]
