@@ -200,7 +200,8 @@ mod tests {
         use crate::env::building::BuildingProblemConfig;
         use crate::sim::building::BuildingConfig;
         use crate::sim::weather::Weather;
-        let sim = crate::sim::Environment::new(&BuildingConfig::paper_lab(), Weather::synthetic(0), 0).unwrap();
+        let sim =
+            crate::sim::Environment::new(&BuildingConfig::paper_lab(), Weather::synthetic(0), 0).unwrap();
         let mut problem =
             BuildingProblem::new(sim, std::sync::Arc::new(Pmv), BuildingProblemConfig::default(), 0).unwrap();
         problem.reset_to_day(200);
@@ -211,7 +212,10 @@ mod tests {
             ..OracleConfig::default()
         };
         let plan_with = |threads: usize| {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
             let mut oracle = Oracle::new(config.clone());
             pool.install(|| (oracle.act(&problem), oracle.plan.clone()))
         };
