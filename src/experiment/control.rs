@@ -21,6 +21,8 @@ use crate::env::building::{BuildingProblem, SlotOutcome};
 use crate::env::metrics::{evaluate_building_traced, BuildingMetrics};
 use crate::plot::{bar_chart, histogram_points, line_chart, palette, Bar, Series};
 
+/// The methods row of DDPG with the hour-of-day and occupancy features.
+pub const TIMETABLE_DDPG: &str = "ddpg_timetable";
 /// The paper's energy weight and comfort threshold, where an experiment does not vary them.
 const PAPER_BETA: f64 = 0.05;
 const PAPER_THRESHOLD: f64 = 0.5;
@@ -40,6 +42,8 @@ struct Job {
     seed: u64,
     beta: f64,
     threshold: f64,
+    /// The hour-of-day and occupancy features beside the paper's four state variables.
+    timetable: bool,
     dir: PathBuf,
 }
 
@@ -75,14 +79,17 @@ impl From<&SlotOutcome> for SlotTrace {
     }
 }
 
-fn problem_args(settings: &Settings, seed: u64, beta: f64, threshold: f64) -> ProblemArgs {
-    ProblemArgs::paper(
+fn problem_args(settings: &Settings, seed: u64, beta: f64, threshold: f64, timetable: bool) -> ProblemArgs {
+    let mut args = ProblemArgs::paper(
         settings.weather.clone(),
         seed,
         Some(beta),
         Some(threshold),
         settings.comfort.name(),
-    )
+    );
+    args.hour_feature = timetable;
+    args.occupancy_feature = timetable;
+    args
 }
 
 fn build_problem(
@@ -90,8 +97,9 @@ fn build_problem(
     seed: u64,
     beta: f64,
     threshold: f64,
+    timetable: bool,
 ) -> anyhow::Result<BuildingProblem> {
-    let args = problem_args(settings, seed, beta, threshold);
+    let args = problem_args(settings, seed, beta, threshold, timetable);
     args.build(
         args.problem_config(None),
         std::sync::Arc::clone(&settings.comfort),
@@ -125,7 +133,7 @@ fn train_all(settings: &Settings, jobs: Vec<Job>, what: &str) -> anyhow::Result<
         .into_par_iter()
         .map(|job| {
             let started = Instant::now();
-            let mut problem = build_problem(settings, job.seed, job.beta, job.threshold)?;
+            let mut problem = build_problem(settings, job.seed, job.beta, job.threshold, job.timetable)?;
             let config = agent_config(settings, &job)?;
             let mut agent = new_learner(
                 job.agent,
@@ -168,7 +176,7 @@ fn save(job: &Job, agent: &dyn Agent, curve: &[EpisodeRecord], settings: &Settin
     agent
         .save(&job.dir)
         .with_context(|| format!("while saving the policy into {}", job.dir.display()))?;
-    let args = problem_args(settings, job.seed, job.beta, job.threshold);
+    let args = problem_args(settings, job.seed, job.beta, job.threshold, job.timetable);
     let record = ProblemRecord {
         problem: args.problem_config(None),
         weather: settings.weather.clone(),
@@ -203,14 +211,16 @@ enum Controller<'a> {
     Oracle,
 }
 
-/// Scores a controller on the test days of the evaluation problem (the settings' seed).
+/// Scores a controller on the test days of the evaluation problem (the settings' seed); a learner
+/// trained with the timetable features sees them here too.
 fn evaluate(
     settings: &Settings,
     beta: f64,
     threshold: f64,
+    timetable: bool,
     controller: Controller<'_>,
 ) -> anyhow::Result<(BuildingMetrics, Vec<SlotTrace>)> {
-    let mut problem = build_problem(settings, settings.seed, beta, threshold)?;
+    let mut problem = build_problem(settings, settings.seed, beta, threshold, timetable)?;
     let episodes = ((settings.scale.test_hours / 24.0).floor() as usize).min(problem.test_episodes());
     let mut trace = Vec::with_capacity(episodes * 48);
     let metrics = match controller {
@@ -327,6 +337,7 @@ pub fn convergence(settings: &Settings, dir: &Path) -> anyhow::Result<(String, S
         seed: settings.seed,
         beta: PAPER_BETA,
         threshold: PAPER_THRESHOLD,
+        timetable: false,
         dir: dir.join("policy-ddpg"),
     };
     let trained = train_all(settings, vec![job], "convergence")?
@@ -440,6 +451,7 @@ fn sweep(
                 seed,
                 beta,
                 threshold,
+                timetable: false,
                 dir: dir.join(format!("policy-{parameter}-{v}-seed{seed}")),
             });
         }
@@ -452,6 +464,7 @@ fn sweep(
                 settings,
                 t.job.beta,
                 t.job.threshold,
+                false,
                 Controller::Learned(t.agent.as_mut()),
             )?;
             Ok((t.job, metrics, trace))
@@ -764,6 +777,13 @@ impl MethodsFindings {
     pub fn row(&self, agent: &str) -> Option<&MethodRow> {
         self.rows.iter().find(|r| r.agent == agent)
     }
+
+    /// Share of the reward gap between the fixed rule and the oracle that `agent` closes.
+    pub fn gap_closed(&self, agent: &str) -> Option<f64> {
+        let reward = |n: &str| self.row(n).map(|r| r.mean_reward.0);
+        let (a, fixed, oracle) = (reward(agent)?, reward("fixed")?, reward("oracle")?);
+        Some((a - fixed) / (oracle - fixed))
+    }
 }
 
 fn row_of(agent: &str, metrics: &[&BuildingMetrics], curves: &[(&[EpisodeRecord], f64)]) -> MethodRow {
@@ -802,20 +822,23 @@ fn row_of(agent: &str, metrics: &[&BuildingMetrics], curves: &[(&[EpisodeRecord]
 
 /// Experiment 5: DDPG against Q-learning, SARSA and DQN, the fixed rule and the oracle.
 pub fn methods(settings: &Settings, dir: &Path) -> anyhow::Result<(String, String, Findings)> {
-    const LEARNERS: [(LearnerKind, &str); 4] = [
-        (LearnerKind::Ddpg, "ddpg"),
-        (LearnerKind::Dqn, "dqn"),
-        (LearnerKind::Qlearning, "qlearning"),
-        (LearnerKind::Sarsa, "sarsa"),
+    // The learners, by row name; the last is DDPG with the hour-of-day and occupancy features.
+    const LEARNERS: [(LearnerKind, &str, bool); 5] = [
+        (LearnerKind::Ddpg, "ddpg", false),
+        (LearnerKind::Dqn, "dqn", false),
+        (LearnerKind::Qlearning, "qlearning", false),
+        (LearnerKind::Sarsa, "sarsa", false),
+        (LearnerKind::Ddpg, TIMETABLE_DDPG, true),
     ];
     let mut jobs = Vec::new();
-    for (kind, name) in LEARNERS {
+    for (kind, name, timetable) in LEARNERS {
         for &seed in &settings.scale.seeds {
             jobs.push(Job {
                 agent: kind,
                 seed,
                 beta: PAPER_BETA,
                 threshold: PAPER_THRESHOLD,
+                timetable,
                 dir: dir.join(format!("policy-{name}-seed{seed}")),
             });
         }
@@ -824,7 +847,13 @@ pub fn methods(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Strin
     tracing::info!("methods: evaluating the trained agents, the fixed rule and the oracle");
     let mut tasks: Vec<(String, Option<Trained>)> = trained
         .into_iter()
-        .map(|t| (t.agent.name().to_owned(), Some(t)))
+        .map(|t| {
+            let name = LEARNERS
+                .iter()
+                .find(|(kind, _, timetable)| *kind == t.job.agent && *timetable == t.job.timetable)
+                .map_or("unknown", |l| l.1);
+            (name.to_owned(), Some(t))
+        })
         .collect();
     tasks.push(("fixed".into(), None));
     tasks.push(("oracle".into(), None));
@@ -838,16 +867,17 @@ pub fn methods(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Strin
                         settings,
                         PAPER_BETA,
                         PAPER_THRESHOLD,
+                        t.job.timetable,
                         Controller::Learned(t.agent.as_mut()),
                     )?;
                     (m, Some((t.curve, t.seconds, t.job.seed)))
                 }
                 None if name == "fixed" => (
-                    evaluate(settings, PAPER_BETA, PAPER_THRESHOLD, Controller::Fixed)?.0,
+                    evaluate(settings, PAPER_BETA, PAPER_THRESHOLD, false, Controller::Fixed)?.0,
                     None,
                 ),
                 None => (
-                    evaluate(settings, PAPER_BETA, PAPER_THRESHOLD, Controller::Oracle)?.0,
+                    evaluate(settings, PAPER_BETA, PAPER_THRESHOLD, false, Controller::Oracle)?.0,
                     None,
                 ),
             };
@@ -856,7 +886,15 @@ pub fn methods(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Strin
         .collect::<anyhow::Result<Vec<_>>>()?;
     tracing::info!(seconds = started.elapsed().as_secs_f64(), "methods: evaluated");
 
-    let names = ["ddpg", "dqn", "qlearning", "sarsa", "fixed", "oracle"];
+    let names = [
+        "ddpg",
+        TIMETABLE_DDPG,
+        "dqn",
+        "qlearning",
+        "sarsa",
+        "fixed",
+        "oracle",
+    ];
     let mut csv = String::from("agent,seed,mean_reward,hvac_kwh,cooling_load_kwh,mean_comfort,mean_abs_comfort,violation_share,occupied_violation_share,mean_ppd,tdis_kh\n");
     for (name, m, curve) in &evaluated {
         let _ = writeln!(
@@ -897,7 +935,7 @@ pub fn methods(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Strin
     // Convergence curves: each learner's 100-episode moving average, averaged over seeds.
     let mut curve_csv = String::from("agent,episode,moving_average_100\n");
     let mut curves = Vec::new();
-    for (_, name) in LEARNERS {
+    for (_, name, _) in LEARNERS {
         let per_seed: Vec<Vec<f64>> = evaluated
             .iter()
             .filter(|(n, _, _)| n == name)
@@ -997,16 +1035,24 @@ pub fn methods(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Strin
             r.settling_episode.map_or_else(|| "—".into(), |v| pm(v, 0)),
         );
     }
+    let timetable = rows.iter().find(|r| r.agent == TIMETABLE_DDPG);
+    let timetable_gap = timetable.map_or(f64::NAN, |r| {
+        (r.mean_reward.0 - reward("fixed")) / (reward("oracle") - reward("fixed"))
+    });
     let _ = write!(
         md,
-        "\nDDPG closes {:.0} % of the reward gap between the fixed rule and the oracle.\n\n\
+        "\nDDPG closes {:.0} % of the reward gap between the fixed rule and the oracle; `{TIMETABLE_DDPG}`, \
+         the same DDPG with the hour of day and the occupancy beside the paper's four state variables, \
+         closes {:.0} % with {:.1} % of slots beyond D.\n\n\
          ![convergence by method](methods/convergence_by_method.png)\n\n\
          ![reward by method](methods/reward_by_method.png)\n\n\
          ![cooling load by method](methods/cooling_load_by_method.png)\n\n\
          ![comfort by method](methods/comfort_by_method.png)\n\n\
          Data: [`methods/methods.csv`](methods/methods.csv), \
          [`methods/methods_curves.csv`](methods/methods_curves.csv).\n",
-        100.0 * ddpg_gap_closed
+        100.0 * ddpg_gap_closed,
+        100.0 * timetable_gap,
+        100.0 * timetable.map_or(f64::NAN, |r| r.violation_share.0)
     );
     Ok((
         "DDPG against the other controllers".into(),

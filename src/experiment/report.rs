@@ -253,7 +253,17 @@ pub fn claims(findings: &[Findings]) -> Vec<Claim> {
                         .collect::<Vec<_>>()
                         .join(", "),
                     100.0 * m.ddpg_gap_closed
-                ),
+                ) + &m
+                    .row(super::control::TIMETABLE_DDPG)
+                    .map(|t| {
+                        format!(
+                            "; with the hour and occupancy features: {:.0} kWh, violations {:.1} %, gap closed {:.0} %",
+                            t.hvac_kwh.0,
+                            100.0 * t.violation_share.0,
+                            100.0 * m.gap_closed(&t.agent).unwrap_or(f64::NAN)
+                        )
+                    })
+                    .unwrap_or_default(),
                 holds: Some(less_energy && better_comfort),
             });
         }
