@@ -97,15 +97,22 @@ impl Oracle {
         total
     }
 
-    /// Scores plans in parallel, best first (ties keep their order, so the result is
-    /// deterministic).
-    fn score_all(problem: &BuildingProblem, bounds: &Bounds, plans: Vec<Vec<f64>>) -> Vec<Scored> {
-        let mut scored: Vec<Scored> = plans
-            .into_par_iter()
-            .map(|plan| (Self::rollout(problem, bounds, &plan), plan))
-            .collect();
+    /// Scores `plans` in parallel and appends them to `scored`, then keeps the `keep` best, best
+    /// first (ties keep their order, so the result is deterministic).
+    fn score_into(
+        problem: &BuildingProblem,
+        bounds: &Bounds,
+        plans: Vec<Vec<f64>>,
+        scored: &mut Vec<Scored>,
+        keep: usize,
+    ) {
+        scored.par_extend(
+            plans
+                .into_par_iter()
+                .map(|plan| (Self::rollout(problem, bounds, &plan), plan)),
+        );
         scored.sort_by(|a, b| b.0.total_cmp(&a.0));
-        scored
+        scored.truncate(keep);
     }
 
     /// The shifted warm start and the constant plans of the grid.
@@ -133,13 +140,20 @@ impl Oracle {
     pub fn act(&mut self, problem: &BuildingProblem) -> Vec<f32> {
         let bounds = problem.action_bounds();
         let n = self.plan.len();
-        let mut elites = Self::score_all(problem, &bounds, self.seed_plans());
-        elites.truncate(self.config.elites);
-        let mut best = elites[0].clone();
-        let mut mean = best.1.clone();
+        // The elites of each round compete in the next, ahead of the new samples, so `elites[0]`
+        // is always the best plan found so far.
+        let mut elites = Vec::new();
+        Self::score_into(
+            problem,
+            &bounds,
+            self.seed_plans(),
+            &mut elites,
+            self.config.elites,
+        );
+        let mut mean = elites[0].1.clone();
         let mut std = vec![self.config.initial_std; n];
         for _ in 0..self.config.iterations {
-            let mut candidates: Vec<Vec<f64>> = (0..self.config.population)
+            let samples: Vec<Vec<f64>> = (0..self.config.population)
                 .map(|_| {
                     (0..n)
                         .map(|k| {
@@ -149,12 +163,7 @@ impl Oracle {
                         .collect()
                 })
                 .collect();
-            candidates.extend(elites.iter().map(|e| e.1.clone()));
-            elites = Self::score_all(problem, &bounds, candidates);
-            elites.truncate(self.config.elites);
-            if elites[0].0 > best.0 {
-                best = elites[0].clone();
-            }
+            Self::score_into(problem, &bounds, samples, &mut elites, self.config.elites);
             for k in 0..n {
                 let m = elites.iter().map(|e| e.1[k]).sum::<f64>() / elites.len() as f64;
                 let v = elites.iter().map(|e| (e.1[k] - m).powi(2)).sum::<f64>() / elites.len() as f64;
@@ -162,7 +171,7 @@ impl Oracle {
                 std[k] = v.sqrt().max(0.02);
             }
         }
-        let plan = best.1;
+        let plan = elites.swap_remove(0).1;
         // Warm start: shift by one slot, repeat the last set-point.
         self.plan[..n - 2].copy_from_slice(&plan[2..]);
         self.plan[n - 2..].copy_from_slice(&plan[n - 2..]);

@@ -780,10 +780,15 @@ impl MethodsFindings {
 
     /// Share of the reward gap between the fixed rule and the oracle that `agent` closes.
     pub fn gap_closed(&self, agent: &str) -> Option<f64> {
-        let reward = |n: &str| self.row(n).map(|r| r.mean_reward.0);
-        let (a, fixed, oracle) = (reward(agent)?, reward("fixed")?, reward("oracle")?);
-        Some((a - fixed) / (oracle - fixed))
+        gap_closed(&self.rows, agent)
     }
+}
+
+/// Share of the reward gap between the fixed rule and the oracle that `agent`'s row closes.
+fn gap_closed(rows: &[MethodRow], agent: &str) -> Option<f64> {
+    let reward = |n: &str| rows.iter().find(|r| r.agent == n).map(|r| r.mean_reward.0);
+    let (a, fixed, oracle) = (reward(agent)?, reward("fixed")?, reward("oracle")?);
+    Some((a - fixed) / (oracle - fixed))
 }
 
 fn row_of(agent: &str, metrics: &[&BuildingMetrics], curves: &[(&[EpisodeRecord], f64)]) -> MethodRow {
@@ -830,9 +835,10 @@ pub fn methods(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Strin
         (LearnerKind::Sarsa, "sarsa", false),
         (LearnerKind::Ddpg, TIMETABLE_DDPG, true),
     ];
-    let mut jobs = Vec::new();
+    let (mut jobs, mut job_names) = (Vec::new(), Vec::new());
     for (kind, name, timetable) in LEARNERS {
         for &seed in &settings.scale.seeds {
+            job_names.push(name);
             jobs.push(Job {
                 agent: kind,
                 seed,
@@ -845,15 +851,11 @@ pub fn methods(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Strin
     }
     let trained = train_all(settings, jobs, "methods")?;
     tracing::info!("methods: evaluating the trained agents, the fixed rule and the oracle");
-    let mut tasks: Vec<(String, Option<Trained>)> = trained
+    // `train_all` returns the runs in the order of their jobs.
+    let mut tasks: Vec<(String, Option<Trained>)> = job_names
         .into_iter()
-        .map(|t| {
-            let name = LEARNERS
-                .iter()
-                .find(|(kind, _, timetable)| *kind == t.job.agent && *timetable == t.job.timetable)
-                .map_or("unknown", |l| l.1);
-            (name.to_owned(), Some(t))
-        })
+        .zip(trained)
+        .map(|(name, t)| (name.to_owned(), Some(t)))
         .collect();
     tasks.push(("fixed".into(), None));
     tasks.push(("oracle".into(), None));
@@ -925,12 +927,7 @@ pub fn methods(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Strin
             row_of(name, &metrics, &curves)
         })
         .collect();
-    let reward = |n: &str| {
-        rows.iter()
-            .find(|r| r.agent == n)
-            .map_or(f64::NAN, |r| r.mean_reward.0)
-    };
-    let ddpg_gap_closed = (reward("ddpg") - reward("fixed")) / (reward("oracle") - reward("fixed"));
+    let ddpg_gap_closed = gap_closed(&rows, "ddpg").unwrap_or(f64::NAN);
 
     // Convergence curves: each learner's 100-episode moving average, averaged over seeds.
     let mut curve_csv = String::from("agent,episode,moving_average_100\n");
@@ -1035,10 +1032,7 @@ pub fn methods(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Strin
             r.settling_episode.map_or_else(|| "—".into(), |v| pm(v, 0)),
         );
     }
-    let timetable = rows.iter().find(|r| r.agent == TIMETABLE_DDPG);
-    let timetable_gap = timetable.map_or(f64::NAN, |r| {
-        (r.mean_reward.0 - reward("fixed")) / (reward("oracle") - reward("fixed"))
-    });
+    let timetable_gap = gap_closed(&rows, TIMETABLE_DDPG).unwrap_or(f64::NAN);
     let _ = write!(
         md,
         "\nDDPG closes {:.0} % of the reward gap between the fixed rule and the oracle; `{TIMETABLE_DDPG}`, \
@@ -1052,7 +1046,11 @@ pub fn methods(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Strin
          [`methods/methods_curves.csv`](methods/methods_curves.csv).\n",
         100.0 * ddpg_gap_closed,
         100.0 * timetable_gap,
-        100.0 * timetable.map_or(f64::NAN, |r| r.violation_share.0)
+        100.0
+            * rows
+                .iter()
+                .find(|r| r.agent == TIMETABLE_DDPG)
+                .map_or(f64::NAN, |r| r.violation_share.0)
     );
     Ok((
         "DDPG against the other controllers".into(),
