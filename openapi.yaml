@@ -177,6 +177,10 @@ paths:
                   jobs: {type: array, items: {$ref: "#/components/schemas/TrainingJob"}}
     post:
       summary: Start a training job (queued behind running ones)
+      description: >-
+        A finished job saves the greedy policy that scored best on 36 training days, checked every
+        10 episodes from episode 100 and at the end; a cancelled one saves its last policy, so that
+        training can resume from it.
       security: [{bearer: []}]
       requestBody:
         required: true

@@ -79,6 +79,31 @@ fn every_learner_trains_saves_and_evaluates() {
 }
 
 #[test]
+fn training_deploys_the_best_checked_policy_and_records_the_checks() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    let selection = ["--select-every", "1", "--select-from", "1", "--select-days", "2"];
+    let mut args = vec!["--agent", "ddpg", "--hours", "96", "--out", out];
+    args.extend(selection);
+    train_args(&args).run_with(support::comfort()).unwrap();
+    let record: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("selection.json")).unwrap()).unwrap();
+    let checks = record["checks"].as_array().unwrap();
+    assert_eq!(
+        checks.len(),
+        4,
+        "one check after each of the four episodes: {record}"
+    );
+    let best = checks
+        .iter()
+        .map(|c| c["mean_return"].as_f64().unwrap())
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert_eq!(record["chosen"]["mean_return"].as_f64(), Some(best));
+    assert_eq!(record["validation_days"].as_array().unwrap().len(), 2);
+    assert_eq!(record["config"]["every_episodes"], 1);
+}
+
+#[test]
 fn ddpg_training_resumes_from_its_checkpoint() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().to_str().unwrap();
@@ -116,6 +141,12 @@ fn bad_configuration_fails_before_training_and_says_what_to_fix() {
         !std::path::Path::new(out).exists(),
         "nothing written before validation"
     );
+
+    let error = train_args(&["--agent", "ddpg", "--select-days", "0", "--out", out])
+        .run_with(support::comfort())
+        .unwrap_err();
+    assert!(format!("{error:#}").contains("--select-days"), "{error:#}");
+    assert!(!std::path::Path::new(out).exists(), "nothing written");
 
     let unknown = Cli::try_parse_from(["setpoint", "train", "--agent", "ppo", "--out", out]).unwrap_err();
     assert!(unknown.to_string().contains("ppo"), "{unknown}");

@@ -66,6 +66,20 @@ fn quick_experiments_write_the_report_and_the_trends_hold() {
     }
     assert!(markdown.contains("## The paper's claims, side by side"));
 
+    // Every learner deployed the best policy of its validation checks.
+    for policy in ["policy-ddpg-seed0", "policy-dqn-seed0", "policy-ddpg_tuned-seed0"] {
+        let path = dir.path().join("methods").join(policy).join("selection.json");
+        let record: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        let checks = record["checks"].as_array().unwrap();
+        assert!(checks.len() >= 2, "{policy}: {checks:?}");
+        let best = checks
+            .iter()
+            .map(|c| c["mean_return"].as_f64().unwrap())
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert_eq!(record["chosen"]["mean_return"].as_f64(), Some(best), "{policy}");
+    }
+
     // The trends, not the numbers.
     let checks = report::trend_checks(&findings);
     assert_eq!(checks.len(), 4, "{checks:?}");

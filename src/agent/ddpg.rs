@@ -552,13 +552,19 @@ impl Ddpg {
         tch::no_grad(|| self.critic.net.forward_t(&x, false).double_value(&[0, 0]))
     }
 
-    /// The actor that [`Agent::act`] uses without exploration, copied out of libtorch.
-    pub fn frozen_actor(&self) -> Result<super::frozen::FrozenActor, AgentError> {
-        let vs = if self.config.deploy_target_actor {
+    /// The var store of the actor that acts greedily (the target actor with
+    /// `deploy_target_actor`).
+    fn acting_store(&self) -> &nn::VarStore {
+        if self.config.deploy_target_actor {
             &self.actor.target_vs
         } else {
             &self.actor.vs
-        };
+        }
+    }
+
+    /// The actor that [`Agent::act`] uses without exploration, copied out of libtorch.
+    pub fn frozen_actor(&self) -> Result<super::frozen::FrozenActor, AgentError> {
+        let vs = self.acting_store();
         Ok(super::frozen::FrozenActor {
             network: super::frozen::FrozenMlp::from_var_store(
                 vs,
@@ -667,6 +673,31 @@ impl Agent for Ddpg {
             }
         }
         self.action_bounds.denormalize(&u)
+    }
+
+    fn act_greedy_batch(&mut self, observations: &[Vec<f32>]) -> Vec<Vec<f32>> {
+        let (o, a) = (self.observation_bounds.dim(), self.action_bounds.dim());
+        if observations.is_empty() {
+            return Vec::new();
+        }
+        let mut x = vec![0.0f32; observations.len() * o];
+        for (row, observation) in x.chunks_mut(o).zip(observations) {
+            self.observation_bounds.normalize_into(observation, row);
+        }
+        let x = self.matrix(&x, observations.len());
+        let y = tch::no_grad(|| {
+            if self.config.deploy_target_actor {
+                self.actor.target.forward_t(&x, false)
+            } else {
+                self.actor.net.forward_t(&x, false)
+            }
+        });
+        let n = observations.len() * a;
+        let mut u = vec![0.0f32; n];
+        y.view([-1]).to_device(Device::Cpu).copy_data(&mut u, n);
+        u.chunks(a)
+            .map(|row| self.action_bounds.denormalize(row))
+            .collect()
     }
 
     fn observe(&mut self, t: Transition<'_>) {
@@ -820,6 +851,18 @@ impl Agent for Ddpg {
             .ok()
             .map(|a| Box::new(a) as Box<dyn super::frozen::GreedyPolicy>)
     }
+
+    fn policy_snapshot(&self) -> Option<super::PolicySnapshot> {
+        Some(super::PolicySnapshot::new(super::copy_variables(
+            self.acting_store(),
+        )))
+    }
+
+    fn restore_policy(&mut self, snapshot: super::PolicySnapshot) {
+        if let Some(copies) = snapshot.into_inner::<Vec<(String, Tensor)>>() {
+            super::restore_variables(self.acting_store(), &copies);
+        }
+    }
 }
 
 #[cfg(test)]
@@ -904,6 +947,39 @@ mod tests {
                 assert_eq!(gap, 0.0, "a variable no longer aliases the flat weights");
             }
         }
+    }
+
+    #[test]
+    fn a_restored_snapshot_acts_as_the_policy_it_copied() {
+        let mut agent = small_agent(5);
+        feed(&mut agent, 30);
+        let probes: Vec<Vec<f32>> = (0..5).map(|i| vec![0.4 * i as f32 - 0.8, 0.1, -0.3]).collect();
+        let before: Vec<Vec<f32>> = probes.iter().map(|o| agent.act(o, false)).collect();
+        let snapshot = agent.policy_snapshot().unwrap();
+        feed(&mut agent, 30);
+        let moved: Vec<Vec<f32>> = probes.iter().map(|o| agent.act(o, false)).collect();
+        assert_ne!(before, moved, "training moved the policy");
+        agent.restore_policy(snapshot);
+        let after: Vec<Vec<f32>> = probes.iter().map(|o| agent.act(o, false)).collect();
+        assert_eq!(before, after);
+        // Restoring writes into the flat weights, so training continues from the restored actor.
+        assert_aliased(&agent);
+        feed(&mut agent, 5);
+        assert_aliased(&agent);
+    }
+
+    #[test]
+    fn batched_greedy_actions_match_one_by_one() {
+        let mut agent = small_agent(6);
+        feed(&mut agent, 30);
+        let probes: Vec<Vec<f32>> = (0..7).map(|i| vec![0.3 * i as f32 - 1.0, -0.2, 0.5]).collect();
+        let batched = agent.act_greedy_batch(&probes);
+        assert_eq!(batched.len(), probes.len());
+        for (o, b) in probes.iter().zip(&batched) {
+            let single = agent.act(o, false);
+            assert!((single[0] - b[0]).abs() < 1e-5, "{single:?} against {b:?}");
+        }
+        assert!(agent.act_greedy_batch(&[]).is_empty());
     }
 
     #[test]

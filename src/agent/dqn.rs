@@ -345,4 +345,14 @@ impl Agent for Dqn {
     fn timings(&self) -> UpdateTimings {
         self.timings
     }
+
+    fn policy_snapshot(&self) -> Option<super::PolicySnapshot> {
+        Some(super::PolicySnapshot::new(super::copy_variables(&self.vs)))
+    }
+
+    fn restore_policy(&mut self, snapshot: super::PolicySnapshot) {
+        if let Some(copies) = snapshot.into_inner::<Vec<(String, tch::Tensor)>>() {
+            super::restore_variables(&self.vs, &copies);
+        }
+    }
 }

@@ -11,6 +11,7 @@ pub mod grid;
 pub mod noise;
 pub mod oracle;
 pub mod replay;
+pub mod selection;
 pub mod tabular;
 
 use crate::env::{Environment, Step};
@@ -157,6 +158,70 @@ pub trait Agent: Send {
     fn freeze(&self) -> Option<Box<dyn frozen::GreedyPolicy>> {
         None
     }
+
+    /// The greedy actions of several observations at once (no exploration): what
+    /// [`Agent::act`] without exploration returns for each, in one pass where the agent can.
+    fn act_greedy_batch(&mut self, observations: &[Vec<f32>]) -> Vec<Vec<f32>> {
+        observations.iter().map(|o| self.act(o, false)).collect()
+    }
+
+    /// A copy of the parameters of the greedy policy, which [`Agent::restore_policy`] makes the
+    /// greedy policy again (policy selection); `None` when the agent cannot go back.
+    fn policy_snapshot(&self) -> Option<PolicySnapshot> {
+        None
+    }
+
+    /// Makes a snapshot taken by this agent's [`Agent::policy_snapshot`] its greedy policy again.
+    /// Only the acting policy changes: the learner's other state (critic, optimizer, replay,
+    /// counters) stays as training left it.
+    fn restore_policy(&mut self, _snapshot: PolicySnapshot) {}
+}
+
+/// Parameters of a greedy policy saved by [`Agent::policy_snapshot`]; only the agent that took
+/// it knows its contents.
+pub struct PolicySnapshot(Box<dyn std::any::Any + Send>);
+
+impl PolicySnapshot {
+    /// Wraps an agent's own copy of its policy.
+    pub fn new<T: std::any::Any + Send>(policy: T) -> Self {
+        Self(Box::new(policy))
+    }
+
+    /// The wrapped value, if it is a `T`.
+    pub fn into_inner<T: std::any::Any>(self) -> Option<T> {
+        self.0.downcast().ok().map(|b| *b)
+    }
+}
+
+impl std::fmt::Debug for PolicySnapshot {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("PolicySnapshot")
+    }
+}
+
+/// Deep copies of every variable of a var store (weights and batch-norm statistics), by name.
+pub(crate) fn copy_variables(vs: &tch::nn::VarStore) -> Vec<(String, tch::Tensor)> {
+    let mut copies: Vec<(String, tch::Tensor)> = tch::no_grad(|| {
+        vs.variables()
+            .into_iter()
+            .map(|(name, t)| (name, t.detach().copy()))
+            .collect()
+    });
+    copies.sort_by(|a, b| a.0.cmp(&b.0));
+    copies
+}
+
+/// Writes copies from [`copy_variables`] back into the same var store's tensors in place, so
+/// tensors that alias others (flat weights) keep doing so.
+pub(crate) fn restore_variables(vs: &tch::nn::VarStore, copies: &[(String, tch::Tensor)]) {
+    let mut variables = vs.variables();
+    tch::no_grad(|| {
+        for (name, saved) in copies {
+            if let Some(t) = variables.get_mut(name) {
+                t.copy_(saved);
+            }
+        }
+    });
 }
 
 /// Where one environment step's time goes, outside the learner's updates.

@@ -119,6 +119,14 @@ pub struct Tabular {
     last_action: Option<(usize, usize)>,
 }
 
+/// What the greedy policy of a table depends on ([`Agent::policy_snapshot`]).
+struct TableSnapshot {
+    q: Vec<f64>,
+    visits: Vec<u32>,
+    fallback_action: usize,
+    fallback_value: f64,
+}
+
 impl Tabular {
     /// A learner with a zero table over the given observation bounds and action grid.
     pub fn new(
@@ -296,6 +304,24 @@ impl Agent for Tabular {
 
     fn exploration(&self) -> f64 {
         self.config.epsilon_at(self.episodes)
+    }
+
+    fn policy_snapshot(&self) -> Option<super::PolicySnapshot> {
+        Some(super::PolicySnapshot::new(TableSnapshot {
+            q: self.q.clone(),
+            visits: self.visits.clone(),
+            fallback_action: self.fallback_action,
+            fallback_value: self.fallback_value,
+        }))
+    }
+
+    fn restore_policy(&mut self, snapshot: super::PolicySnapshot) {
+        if let Some(t) = snapshot.into_inner::<TableSnapshot>() {
+            self.q = t.q;
+            self.visits = t.visits;
+            self.fallback_action = t.fallback_action;
+            self.fallback_value = t.fallback_value;
+        }
     }
 
     fn save(&self, dir: &Path) -> Result<(), AgentError> {

@@ -413,6 +413,7 @@ fn served_policy(dir: Option<&Path>, train_hours: f64, tmp: &Path) -> anyhow::Re
                 hours: train_hours,
                 problem: super::demo::problem_args(0),
                 agent_config: None,
+                selection: crate::agent::selection::SelectionConfig::on().into(),
                 device: super::train::DeviceArg::Cpu,
                 threads: 1,
                 resume: false,

@@ -107,6 +107,7 @@ impl DemoArgs {
                         hours: self.train_hours,
                         problem: problem_args(self.seed),
                         agent_config: None,
+                        selection: crate::agent::selection::SelectionConfig::on().into(),
                         device: super::train::DeviceArg::Cpu,
                         threads: 1,
                         resume: false,

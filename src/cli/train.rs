@@ -5,6 +5,7 @@
 use crate::agent::ddpg::{Ddpg, DdpgConfig};
 use crate::agent::dqn::{Dqn, DqnConfig};
 use crate::agent::grid::ActionGrid;
+use crate::agent::selection::{PolicySelector, SelectionConfig};
 use crate::agent::tabular::{Tabular, TabularConfig, TabularRule};
 use crate::agent::{Agent, DeviceConfig, LoopTimings, Transition};
 use crate::comfort::ComfortModel;
@@ -203,12 +204,50 @@ pub struct TrainArgs {
     /// libtorch threads.
     #[arg(long, default_value_t = 1)]
     pub threads: i32,
+    /// Policy selection.
+    #[command(flatten)]
+    pub selection: SelectionArgs,
     /// Continue from the checkpoint in --out.
     #[arg(long)]
     pub resume: bool,
     /// Output directory: policy checkpoint, problem.json, training_curve.csv.
     #[arg(long)]
     pub out: PathBuf,
+}
+
+/// Options of policy selection ([`SelectionConfig`]).
+#[derive(Debug, Clone, Copy, clap::Args)]
+pub struct SelectionArgs {
+    /// Score the greedy policy on validation days (training days) after every N episodes and
+    /// deploy the best-scoring one; 0 deploys the last iterate.
+    #[arg(long, default_value_t = SelectionConfig::on().every_episodes)]
+    pub select_every: usize,
+    /// The first episode after which the policy is scored.
+    #[arg(long, default_value_t = SelectionConfig::default().from_episode)]
+    pub select_from: usize,
+    /// Validation days scored at each check, spread evenly over the training days.
+    #[arg(long, default_value_t = SelectionConfig::default().days)]
+    pub select_days: usize,
+}
+
+impl From<SelectionConfig> for SelectionArgs {
+    fn from(c: SelectionConfig) -> Self {
+        Self {
+            select_every: c.every_episodes,
+            select_from: c.from_episode,
+            select_days: c.days,
+        }
+    }
+}
+
+impl From<SelectionArgs> for SelectionConfig {
+    fn from(a: SelectionArgs) -> Self {
+        Self {
+            every_episodes: a.select_every,
+            from_episode: a.select_from,
+            days: a.select_days,
+        }
+    }
 }
 
 /// Devices selectable on the command line.
@@ -295,13 +334,16 @@ pub struct EpisodeRecord {
     pub mean_abs_comfort: f64,
 }
 
-/// Trains `agent` on `problem` for `slots` slots, reporting each episode to `on_episode`.
+/// Trains `agent` on `problem` for `slots` slots, reporting each episode to `on_episode` and, when
+/// given, letting `selector` score the greedy policy after each episode (the caller then calls
+/// [`PolicySelector::finish`]).
 pub fn train_on_building(
     problem: &mut BuildingProblem,
     agent: &mut dyn Agent,
     slots: u64,
     start_slots: u64,
     timings: &mut LoopTimings,
+    mut selector: Option<&mut PolicySelector>,
     mut on_episode: impl FnMut(&EpisodeRecord),
 ) {
     let mut done = start_slots;
@@ -345,6 +387,9 @@ pub fn train_on_building(
             }
         }
         agent.end_episode();
+        if let Some(selector) = selector.as_deref_mut() {
+            selector.after_episode(agent);
+        }
         recent.push_back(ret);
         if recent.len() > 20 {
             recent.pop_front();
@@ -374,6 +419,10 @@ impl TrainArgs {
             bail!("--hours must be a positive number of hours, got {}", self.hours);
         }
         let slots = (self.hours * 2.0).round() as u64;
+        let selection = SelectionConfig::from(self.selection);
+        if let Err(e) = selection.validate() {
+            bail!("{e}");
+        }
         let config = self.problem.problem_config(None);
         let mut problem = self.problem.build(config.clone(), comfort)?;
         let mut agent = if self.resume {
@@ -432,12 +481,16 @@ impl TrainArgs {
         let started = Instant::now();
         let mut timings = LoopTimings::default();
         let mut write_error = None;
+        let mut selector = selection
+            .is_on()
+            .then(|| PolicySelector::new(selection, &problem));
         train_on_building(
             &mut problem,
             agent.as_mut(),
             slots,
             start_slots,
             &mut timings,
+            selector.as_mut(),
             |r| {
                 let rate = (r.slots - start_slots) as f64 / started.elapsed().as_secs_f64().max(1e-9);
                 bar.set_position(r.slots);
@@ -464,6 +517,10 @@ impl TrainArgs {
         if let Some(e) = write_error {
             return Err(e).context("while writing the training curve");
         }
+        if let Some(selector) = selector.as_mut() {
+            let chosen = selector.finish(agent.as_mut());
+            write_selection(&self.out.join(SELECTION_FILE), selector, chosen)?;
+        }
         agent
             .save(&self.out)
             .with_context(|| format!("while saving the policy into {}", self.out.display()))?;
@@ -475,6 +532,25 @@ impl TrainArgs {
         );
         Ok(())
     }
+}
+
+/// File name of the policy-selection record in a policy directory.
+pub const SELECTION_FILE: &str = "selection.json";
+
+/// Writes what a selector did: its settings, the validation days, every check and the chosen one.
+pub fn write_selection(
+    path: &Path,
+    selector: &PolicySelector,
+    chosen: Option<crate::agent::selection::SelectionPoint>,
+) -> anyhow::Result<()> {
+    let record = serde_json::json!({
+        "config": selector.config(),
+        "validation_days": selector.days(),
+        "checks": selector.checks(),
+        "chosen": chosen,
+    });
+    std::fs::write(path, serde_json::to_string_pretty(&record)?)
+        .with_context(|| format!("while writing {}", path.display()))
 }
 
 /// Times DDPG with the paper's settings on `slots` building slots, with the comfort model named
@@ -510,7 +586,15 @@ pub fn bench_building_with(
     let mut agent = Ddpg::new(config, problem.observation_bounds(), problem.action_bounds())?;
     let mut timings = LoopTimings::default();
     let started = Instant::now();
-    train_on_building(&mut problem, &mut agent, slots as u64, 0, &mut timings, |_| {});
+    train_on_building(
+        &mut problem,
+        &mut agent,
+        slots as u64,
+        0,
+        &mut timings,
+        None,
+        |_| {},
+    );
     let wall_s = started.elapsed().as_secs_f64();
     Ok(super::bench::run_timing(wall_s, &timings, &agent.timings(), None))
 }

@@ -13,14 +13,19 @@ use serde::{Deserialize, Serialize};
 use super::{slope, Findings, Settings};
 use crate::agent::fixed::FixedRule;
 use crate::agent::oracle::{Oracle, OracleConfig};
+use crate::agent::selection::PolicySelector;
 use crate::agent::{mean_std, Agent, DeviceConfig, LoopTimings};
 use crate::cli::train::{
-    new_learner, train_on_building, EpisodeRecord, LearnerKind, ProblemArgs, ProblemRecord, PROBLEM_FILE,
+    new_learner, train_on_building, write_selection, EpisodeRecord, LearnerKind, ProblemArgs, ProblemRecord,
+    PROBLEM_FILE, SELECTION_FILE,
 };
 use crate::env::building::{BuildingProblem, SlotOutcome};
 use crate::env::metrics::{evaluate_building_traced, BuildingMetrics};
 use crate::plot::{bar_chart, histogram_points, line_chart, palette, Bar, Series};
 
+/// The methods row of DDPG with the timetable features, final exploration noise σ 0.05 and three
+/// updates per slot.
+pub const TUNED_DDPG: &str = "ddpg_tuned";
 /// The methods row of DDPG with the hour-of-day and occupancy features.
 pub const TIMETABLE_DDPG: &str = "ddpg_timetable";
 /// The paper's energy weight and comfort threshold, where an experiment does not vary them.
@@ -44,6 +49,8 @@ struct Job {
     threshold: f64,
     /// The hour-of-day and occupancy features beside the paper's four state variables.
     timetable: bool,
+    /// DDPG's tuned settings ([`tune`]) instead of the paper's.
+    tuned: bool,
     dir: PathBuf,
 }
 
@@ -114,10 +121,20 @@ fn agent_config(settings: &Settings, job: &Job) -> anyhow::Result<Option<PathBuf
     }
     let mut config = crate::agent::ddpg::DdpgConfig::default();
     config.noise.decay_episodes = settings.scale.noise_decay_episodes;
+    if job.tuned {
+        tune(&mut config);
+    }
     std::fs::create_dir_all(&job.dir)?;
     let path = job.dir.join("ddpg_config.json");
     std::fs::write(&path, serde_json::to_string_pretty(&config)?)?;
     Ok(Some(path))
+}
+
+/// The settings of the `ddpg_tuned` row, measured in docs/agents.md ("What moves DDPG's score"):
+/// the exploration noise falls to σ 0.05 instead of 0.1, and each slot makes three updates.
+pub fn tune(config: &mut crate::agent::ddpg::DdpgConfig) {
+    config.noise.sigma_end = 0.05;
+    config.updates_per_step = 3;
 }
 
 /// Trains every job, in parallel, counting slots on one progress bar.
@@ -145,19 +162,28 @@ fn train_all(settings: &Settings, jobs: Vec<Job>, what: &str) -> anyhow::Result<
             )?;
             let mut curve = Vec::new();
             let mut last = 0;
+            let selection = settings.scale.selection;
+            let mut selector = selection
+                .is_on()
+                .then(|| PolicySelector::new(selection, &problem));
             train_on_building(
                 &mut problem,
                 agent.as_mut(),
                 slots,
                 0,
                 &mut LoopTimings::default(),
+                selector.as_mut(),
                 |r| {
                     curve.push(*r);
                     bar.inc(r.slots - last);
                     last = r.slots;
                 },
             );
+            let chosen = selector.as_mut().and_then(|s| s.finish(agent.as_mut()));
             save(&job, agent.as_ref(), &curve, settings)?;
+            if let Some(selector) = &selector {
+                write_selection(&job.dir.join(SELECTION_FILE), selector, chosen)?;
+            }
             Ok(Trained {
                 job,
                 agent,
@@ -338,6 +364,7 @@ pub fn convergence(settings: &Settings, dir: &Path) -> anyhow::Result<(String, S
         beta: PAPER_BETA,
         threshold: PAPER_THRESHOLD,
         timetable: false,
+        tuned: false,
         dir: dir.join("policy-ddpg"),
     };
     let trained = train_all(settings, vec![job], "convergence")?
@@ -452,6 +479,7 @@ fn sweep(
                 beta,
                 threshold,
                 timetable: false,
+                tuned: false,
                 dir: dir.join(format!("policy-{parameter}-{v}-seed{seed}")),
             });
         }
@@ -827,16 +855,18 @@ fn row_of(agent: &str, metrics: &[&BuildingMetrics], curves: &[(&[EpisodeRecord]
 
 /// Experiment 5: DDPG against Q-learning, SARSA and DQN, the fixed rule and the oracle.
 pub fn methods(settings: &Settings, dir: &Path) -> anyhow::Result<(String, String, Findings)> {
-    // The learners, by row name; the last is DDPG with the hour-of-day and occupancy features.
-    const LEARNERS: [(LearnerKind, &str, bool); 5] = [
-        (LearnerKind::Ddpg, "ddpg", false),
-        (LearnerKind::Dqn, "dqn", false),
-        (LearnerKind::Qlearning, "qlearning", false),
-        (LearnerKind::Sarsa, "sarsa", false),
-        (LearnerKind::Ddpg, TIMETABLE_DDPG, true),
+    // The learners, by row name, with the timetable features and the tuned DDPG settings; the
+    // last two rows are DDPG variants beside the paper's.
+    const LEARNERS: [(LearnerKind, &str, bool, bool); 6] = [
+        (LearnerKind::Ddpg, "ddpg", false, false),
+        (LearnerKind::Dqn, "dqn", false, false),
+        (LearnerKind::Qlearning, "qlearning", false, false),
+        (LearnerKind::Sarsa, "sarsa", false, false),
+        (LearnerKind::Ddpg, TIMETABLE_DDPG, true, false),
+        (LearnerKind::Ddpg, TUNED_DDPG, true, true),
     ];
     let (mut jobs, mut job_names) = (Vec::new(), Vec::new());
-    for (kind, name, timetable) in LEARNERS {
+    for (kind, name, timetable, tuned) in LEARNERS {
         for &seed in &settings.scale.seeds {
             job_names.push(name);
             jobs.push(Job {
@@ -845,6 +875,7 @@ pub fn methods(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Strin
                 beta: PAPER_BETA,
                 threshold: PAPER_THRESHOLD,
                 timetable,
+                tuned,
                 dir: dir.join(format!("policy-{name}-seed{seed}")),
             });
         }
@@ -891,6 +922,7 @@ pub fn methods(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Strin
     let names = [
         "ddpg",
         TIMETABLE_DDPG,
+        TUNED_DDPG,
         "dqn",
         "qlearning",
         "sarsa",
@@ -932,7 +964,7 @@ pub fn methods(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Strin
     // Convergence curves: each learner's 100-episode moving average, averaged over seeds.
     let mut curve_csv = String::from("agent,episode,moving_average_100\n");
     let mut curves = Vec::new();
-    for (_, name, _) in LEARNERS {
+    for (_, name, _, _) in LEARNERS {
         let per_seed: Vec<Vec<f64>> = evaluated
             .iter()
             .filter(|(n, _, _)| n == name)
@@ -1032,12 +1064,35 @@ pub fn methods(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Strin
             r.settling_episode.map_or_else(|| "—".into(), |v| pm(v, 0)),
         );
     }
-    let timetable_gap = gap_closed(&rows, TIMETABLE_DDPG).unwrap_or(f64::NAN);
+    let variant = |name: &str| {
+        (
+            100.0 * gap_closed(&rows, name).unwrap_or(f64::NAN),
+            100.0
+                * rows
+                    .iter()
+                    .find(|r| r.agent == name)
+                    .map_or(f64::NAN, |r| r.violation_share.0),
+        )
+    };
+    let (timetable_gap, timetable_violations) = variant(TIMETABLE_DDPG);
+    let (tuned_gap, tuned_violations) = variant(TUNED_DDPG);
+    let selection = &settings.scale.selection;
+    let selection_text = if selection.is_on() {
+        format!(
+            "Every learner deploys the greedy policy that scored best on {} training days, checked every {} \
+             episodes from episode {} and at the end. ",
+            selection.days, selection.every_episodes, selection.from_episode
+        )
+    } else {
+        "Every learner deploys its last policy. ".to_owned()
+    };
     let _ = write!(
         md,
-        "\nDDPG closes {:.0} % of the reward gap between the fixed rule and the oracle; `{TIMETABLE_DDPG}`, \
-         the same DDPG with the hour of day and the occupancy beside the paper's four state variables, \
-         closes {:.0} % with {:.1} % of slots beyond D.\n\n\
+        "\n{selection_text}DDPG closes {:.0} % of the reward gap between the fixed rule and the oracle; \
+         `{TIMETABLE_DDPG}`, the same DDPG with the hour of day and the occupancy beside the paper's four \
+         state variables, closes {timetable_gap:.0} % with {timetable_violations:.1} % of slots beyond D; \
+         `{TUNED_DDPG}`, with these features, the final exploration noise σ 0.05 and three updates per slot, \
+         closes {tuned_gap:.0} % with {tuned_violations:.1} % of slots beyond D.\n\n\
          ![convergence by method](methods/convergence_by_method.png)\n\n\
          ![reward by method](methods/reward_by_method.png)\n\n\
          ![cooling load by method](methods/cooling_load_by_method.png)\n\n\
@@ -1045,12 +1100,6 @@ pub fn methods(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Strin
          Data: [`methods/methods.csv`](methods/methods.csv), \
          [`methods/methods_curves.csv`](methods/methods_curves.csv).\n",
         100.0 * ddpg_gap_closed,
-        100.0 * timetable_gap,
-        100.0
-            * rows
-                .iter()
-                .find(|r| r.agent == TIMETABLE_DDPG)
-                .map_or(f64::NAN, |r| r.violation_share.0)
     );
     Ok((
         "DDPG against the other controllers".into(),

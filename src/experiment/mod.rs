@@ -17,6 +17,7 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
+use crate::agent::selection::SelectionConfig;
 use crate::comfort::ComfortModel;
 
 /// The experiments, by name.
@@ -81,6 +82,9 @@ pub struct Scale {
     pub comfort_baseline_rows: (usize, usize, usize),
     /// Oracle receding horizon (slots), CEM population and iterations.
     pub oracle: (usize, usize, usize),
+    /// Policy selection on validation (training) days, for every learner.
+    #[serde(default)]
+    pub selection: SelectionConfig,
 }
 
 impl Scale {
@@ -97,6 +101,7 @@ impl Scale {
             comfort_committee: crate::comfort::bayes_net::DEFAULT_COMMITTEE_SIZE,
             comfort_baseline_rows: (3000, 600, 100),
             oracle: (6, 64, 16),
+            selection: SelectionConfig::on(),
         }
     }
 
@@ -113,6 +118,11 @@ impl Scale {
             comfort_committee: 1,
             comfort_baseline_rows: (600, 300, 20),
             oracle: (6, 32, 6),
+            selection: SelectionConfig {
+                every_episodes: 5,
+                from_episode: 20,
+                days: 12,
+            },
         }
     }
 }

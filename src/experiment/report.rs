@@ -253,17 +253,25 @@ pub fn claims(findings: &[Findings]) -> Vec<Claim> {
                         .collect::<Vec<_>>()
                         .join(", "),
                     100.0 * m.ddpg_gap_closed
-                ) + &m
-                    .row(super::control::TIMETABLE_DDPG)
-                    .map(|t| {
+                ) + &[
+                    (
+                        super::control::TIMETABLE_DDPG,
+                        "with the hour and occupancy features",
+                    ),
+                    (super::control::TUNED_DDPG, "with them and the tuned settings"),
+                ]
+                .iter()
+                .filter_map(|(name, what)| {
+                    m.row(name).map(|t| {
                         format!(
-                            "; with the hour and occupancy features: {:.0} kWh, violations {:.1} %, gap closed {:.0} %",
+                            "; {what}: {:.0} kWh, violations {:.1} %, gap closed {:.0} %",
                             t.hvac_kwh.0,
                             100.0 * t.violation_share.0,
                             100.0 * m.gap_closed(&t.agent).unwrap_or(f64::NAN)
                         )
                     })
-                    .unwrap_or_default(),
+                })
+                .collect::<String>(),
                 holds: Some(less_energy && better_comfort),
             });
         }

@@ -10,6 +10,7 @@ use std::sync::{Arc, Mutex};
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
 
+use crate::agent::selection::{PolicySelector, SelectionConfig};
 use crate::cli::train::{
     comfort_model, new_learner, train_on_building, LearnerKind, ProblemArgs, ProblemRecord, PROBLEM_FILE,
 };
@@ -302,30 +303,43 @@ fn train(
     let mut timings = crate::agent::LoopTimings::default();
     let mut cancelled = false;
     let mut recent = std::collections::VecDeque::with_capacity(20);
+    let mut selector = PolicySelector::new(SelectionConfig::on(), &problem);
     while done < total {
         if job.cancel.load(Ordering::SeqCst) {
             cancelled = true;
             break;
         }
         let target = (done + episode_slots).min(total);
-        train_on_building(&mut problem, agent.as_mut(), target, done, &mut timings, |r| {
-            let mut status = job.status.lock().expect("never poisoned");
-            status.episode = r.episode;
-            status.slots = r.slots;
-            status.last_return = Some(r.episode_return);
-            if recent.len() == 20 {
-                recent.pop_front();
-            }
-            recent.push_back(r.episode_return);
-            let moving = recent.iter().sum::<f64>() / recent.len() as f64;
-            status.moving_avg_return = Some(moving);
-            let best = status
-                .best_moving_avg_return
-                .map_or(moving, |b: f64| b.max(moving));
-            status.best_moving_avg_return = Some(best);
-            metrics.training_episodes.set(r.episode as i64);
-        });
+        train_on_building(
+            &mut problem,
+            agent.as_mut(),
+            target,
+            done,
+            &mut timings,
+            Some(&mut selector),
+            |r| {
+                let mut status = job.status.lock().expect("never poisoned");
+                status.episode = r.episode;
+                status.slots = r.slots;
+                status.last_return = Some(r.episode_return);
+                if recent.len() == 20 {
+                    recent.pop_front();
+                }
+                recent.push_back(r.episode_return);
+                let moving = recent.iter().sum::<f64>() / recent.len() as f64;
+                status.moving_avg_return = Some(moving);
+                let best = status
+                    .best_moving_avg_return
+                    .map_or(moving, |b: f64| b.max(moving));
+                status.best_moving_avg_return = Some(best);
+                metrics.training_episodes.set(r.episode as i64);
+            },
+        );
         done = target;
+    }
+    // A cancelled job keeps its last policy, so that training can resume from where it stopped.
+    if !cancelled {
+        selector.finish(agent.as_mut());
     }
     agent
         .save(dir)

@@ -1,0 +1,325 @@
+//! Policy selection on validation days: during training, the greedy policy is scored at regular
+//! episodes on a fixed set of *training* days, and the best-scoring policy is the one deployed at
+//! the end (as Stable-Baselines3's evaluation callback keeps its best model). A learner's last
+//! iterate after a fixed budget is one draw from a policy that still moves from update to update;
+//! selection keeps the best of the draws it has seen, judged without looking at a test day.
+//!
+//! Every check replays the same days on clones of the problem, whose occupancy draws depend only
+//! on the seed and the day, so every check sees the same days and the scores compare policies
+//! only. The days run side by side and the policy acts on all of them in one batch.
+
+use super::{Agent, PolicySnapshot};
+use crate::env::building::BuildingProblem;
+use crate::env::Environment;
+
+/// When and on what the greedy policy is scored.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SelectionConfig {
+    /// Score the policy after every this many episodes; 0 turns selection off (the last iterate
+    /// is deployed).
+    pub every_episodes: usize,
+    /// The first episode after which the policy is scored.
+    pub from_episode: usize,
+    /// Training days scored at each check, spread evenly over the training days.
+    pub days: usize,
+}
+
+impl Default for SelectionConfig {
+    /// Off; when turned on, every 10 episodes from episode 100 on 36 training days.
+    fn default() -> Self {
+        Self {
+            every_episodes: 0,
+            from_episode: 100,
+            days: 36,
+        }
+    }
+}
+
+impl SelectionConfig {
+    /// Selection every 10 episodes from episode 100 on 36 training days.
+    pub fn on() -> Self {
+        Self {
+            every_episodes: 10,
+            ..Self::default()
+        }
+    }
+
+    /// Whether any check is made.
+    pub fn is_on(&self) -> bool {
+        self.every_episodes > 0
+    }
+
+    /// Checks the values, naming the option to fix.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.is_on() && self.days == 0 {
+            return Err("policy selection needs at least one validation day (--select-days)".into());
+        }
+        Ok(())
+    }
+}
+
+/// One check: the episode after which the policy was scored and its mean return per day.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SelectionPoint {
+    /// Episodes trained when the policy was scored.
+    pub episode: usize,
+    /// Mean greedy return per validation day.
+    pub mean_return: f64,
+}
+
+/// Scores a learner's greedy policy during training and restores the best one at the end.
+pub struct PolicySelector {
+    config: SelectionConfig,
+    problem: BuildingProblem,
+    days: Vec<u64>,
+    best: Option<(SelectionPoint, Option<PolicySnapshot>)>,
+    checks: Vec<SelectionPoint>,
+}
+
+impl std::fmt::Debug for PolicySelector {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PolicySelector")
+            .field("config", &self.config)
+            .field("days", &self.days.len())
+            .field("checks", &self.checks.len())
+            .finish_non_exhaustive()
+    }
+}
+
+impl PolicySelector {
+    /// A selector for training on `problem` (cloned now, before any training episode).
+    pub fn new(config: SelectionConfig, problem: &BuildingProblem) -> Self {
+        let train_days = problem.config().layout.train_days();
+        let n = config.days.min(train_days.len()).max(1);
+        let days = (0..n).map(|i| train_days[i * train_days.len() / n]).collect();
+        Self {
+            config,
+            problem: problem.clone(),
+            days,
+            best: None,
+            checks: Vec::new(),
+        }
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &SelectionConfig {
+        &self.config
+    }
+
+    /// The validation days (days of the year, all training days).
+    pub fn days(&self) -> &[u64] {
+        &self.days
+    }
+
+    /// Every check so far, in order.
+    pub fn checks(&self) -> &[SelectionPoint] {
+        &self.checks
+    }
+
+    /// The best check so far.
+    pub fn best(&self) -> Option<SelectionPoint> {
+        self.best.as_ref().map(|(p, _)| *p)
+    }
+
+    /// Scores the policy if this episode is due for a check.
+    pub fn after_episode(&mut self, agent: &mut dyn Agent) {
+        let c = self.config;
+        let episode = agent.episodes_done();
+        if c.is_on() && episode >= c.from_episode && (episode - c.from_episode) % c.every_episodes == 0 {
+            self.check(agent, false);
+        }
+    }
+
+    /// Scores the final policy too, then makes the best policy seen the agent's greedy policy.
+    /// Returns the chosen check, `None` when selection is off or made no check.
+    pub fn finish(&mut self, agent: &mut dyn Agent) -> Option<SelectionPoint> {
+        if !self.config.is_on() {
+            return None;
+        }
+        if self.checks.last().map(|p| p.episode) != Some(agent.episodes_done()) {
+            self.check(agent, true);
+        }
+        let (point, snapshot) = self.best.take()?;
+        if let Some(snapshot) = snapshot {
+            agent.restore_policy(snapshot);
+        }
+        tracing::info!(
+            episode = point.episode,
+            validation_return = point.mean_return,
+            "selected the greedy policy"
+        );
+        self.best = Some((point, None));
+        Some(point)
+    }
+
+    /// Scores the current greedy policy; `last` marks the final policy, which needs no snapshot
+    /// (it is already the agent's).
+    fn check(&mut self, agent: &mut dyn Agent, last: bool) {
+        let point = SelectionPoint {
+            episode: agent.episodes_done(),
+            mean_return: self.score(agent),
+        };
+        self.checks.push(point);
+        tracing::debug!(
+            episode = point.episode,
+            validation_return = point.mean_return,
+            "policy check"
+        );
+        let better = self
+            .best
+            .as_ref()
+            .is_none_or(|(b, _)| point.mean_return > b.mean_return);
+        if better {
+            let snapshot = if last { None } else { agent.policy_snapshot() };
+            // An agent without snapshots cannot go back, so only its last policy can be chosen.
+            if last || snapshot.is_some() {
+                self.best = Some((point, snapshot));
+            }
+        }
+    }
+
+    /// Mean greedy return per validation day. The days run side by side, so the policy chooses
+    /// the set-points of every day's slot in one batch.
+    fn score(&self, agent: &mut dyn Agent) -> f64 {
+        let mut problems: Vec<BuildingProblem> = self.days.iter().map(|_| self.problem.clone()).collect();
+        let mut observations: Vec<Vec<f32>> = problems
+            .iter_mut()
+            .zip(&self.days)
+            .map(|(p, &day)| p.reset_to_day(day))
+            .collect();
+        let mut running: Vec<usize> = (0..problems.len()).collect();
+        let mut total = 0.0;
+        while !running.is_empty() {
+            let batch: Vec<Vec<f32>> = running
+                .iter()
+                .map(|&i| std::mem::take(&mut observations[i]))
+                .collect();
+            let actions = agent.act_greedy_batch(&batch);
+            let mut still = Vec::with_capacity(running.len());
+            for (&i, action) in running.iter().zip(&actions) {
+                let step = problems[i].step(action);
+                total += f64::from(step.reward);
+                if !step.done() {
+                    observations[i] = step.observation;
+                    still.push(i);
+                }
+            }
+            running = still;
+        }
+        total / self.days.len() as f64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::agent::grid::ActionGrid;
+    use crate::agent::tabular::{Tabular, TabularConfig, TabularRule};
+    use crate::agent::Transition;
+    use crate::comfort::pmv::Pmv;
+    use crate::env::building::BuildingProblemConfig;
+    use crate::sim::building::BuildingConfig;
+    use crate::sim::weather::Weather;
+
+    fn problem() -> BuildingProblem {
+        let sim =
+            crate::sim::Environment::new(&BuildingConfig::paper_lab(), Weather::synthetic(0), 0).unwrap();
+        BuildingProblem::new(sim, std::sync::Arc::new(Pmv), BuildingProblemConfig::default(), 0).unwrap()
+    }
+
+    /// Trains a tabular learner episode by episode, letting `selector` check after each.
+    fn train(
+        problem: &mut BuildingProblem,
+        agent: &mut Tabular,
+        episodes: usize,
+        selector: &mut PolicySelector,
+    ) {
+        for _ in 0..episodes {
+            let mut observation = problem.reset();
+            loop {
+                let action = agent.act(&observation, true);
+                let step = problem.step(&action);
+                agent.observe(Transition {
+                    observation: &observation,
+                    action: &action,
+                    reward: step.reward,
+                    next_observation: &step.observation,
+                    terminal: step.terminal,
+                    episode_end: step.done(),
+                });
+                let done = step.done();
+                observation = step.observation;
+                if done {
+                    break;
+                }
+            }
+            agent.end_episode();
+            selector.after_episode(agent);
+        }
+    }
+
+    #[test]
+    fn validation_days_are_training_days_spread_over_the_year() {
+        let problem = problem();
+        let selector = PolicySelector::new(SelectionConfig::on(), &problem);
+        let layout = &problem.config().layout;
+        assert_eq!(selector.days().len(), 36);
+        assert!(selector.days().iter().all(|&d| layout.is_train_day(d)));
+        assert!(selector.days().windows(2).all(|w| w[0] < w[1]));
+        assert!(*selector.days().last().unwrap() > 300);
+    }
+
+    #[test]
+    fn the_deployed_policy_is_the_best_checked_one() {
+        let mut problem = problem();
+        let config = SelectionConfig {
+            every_episodes: 1,
+            from_episode: 1,
+            days: 3,
+        };
+        let mut selector = PolicySelector::new(config, &problem);
+        let tabular = TabularConfig {
+            epsilon_decay_episodes: 6,
+            ..TabularConfig::building(TabularRule::QLearning)
+        };
+        let mut agent = Tabular::new(tabular, problem.observation_bounds(), ActionGrid::paper()).unwrap();
+        train(&mut problem, &mut agent, 8, &mut selector);
+        let chosen = selector.finish(&mut agent).unwrap();
+        let checks = selector.checks();
+        assert_eq!(checks.len(), 8);
+        let best = checks
+            .iter()
+            .map(|p| p.mean_return)
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert_eq!(chosen.mean_return, best);
+        // The checks differ, so going back to the best is not a no-op here.
+        assert!(checks.iter().any(|p| p.mean_return < best));
+        // Scored again on the same days, the agent's greedy policy now earns the chosen score.
+        assert_eq!(selector.score(&mut agent), chosen.mean_return);
+    }
+
+    #[test]
+    fn selection_off_checks_nothing() {
+        let mut problem = problem();
+        let mut selector = PolicySelector::new(SelectionConfig::default(), &problem);
+        let mut agent = Tabular::new(
+            TabularConfig::building(TabularRule::Sarsa),
+            problem.observation_bounds(),
+            ActionGrid::paper(),
+        )
+        .unwrap();
+        train(&mut problem, &mut agent, 2, &mut selector);
+        assert_eq!(selector.finish(&mut agent), None);
+        assert!(selector.checks().is_empty());
+    }
+
+    #[test]
+    fn zero_validation_days_is_an_error_naming_the_option() {
+        let config = SelectionConfig {
+            days: 0,
+            ..SelectionConfig::on()
+        };
+        assert!(config.validate().unwrap_err().contains("--select-days"));
+    }
+}
