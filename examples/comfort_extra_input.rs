@@ -82,6 +82,14 @@ struct RawColumns {
     season: Vec<String>,
 }
 
+/// The index of a named column of a CSV header.
+fn column(headers: &csv::StringRecord, name: &str, path: &Path) -> usize {
+    headers
+        .iter()
+        .position(|h| h.trim() == name)
+        .unwrap_or_else(|| panic!("no column {name} in {}", path.display()))
+}
+
 /// Reads the columns the loader does not keep, for the rows it keeps, in its order.
 fn read_raw_columns(path: &Path, dataset: &Dataset) -> RawColumns {
     let mut text = Vec::new();
@@ -90,12 +98,7 @@ fn read_raw_columns(path: &Path, dataset: &Dataset) -> RawColumns {
         .expect("gzipped data file");
     let mut reader = csv::Reader::from_reader(text.as_slice());
     let headers = reader.headers().expect("header row").clone();
-    let col = |name: &str| {
-        headers
-            .iter()
-            .position(|h| h.trim() == name)
-            .unwrap_or_else(|| panic!("no column {name} in {}", path.display()))
-    };
+    let col = |name: &str| column(&headers, name, path);
     let kept: Vec<usize> = KEPT.iter().map(|c| col(c)).collect();
     let (t_out_col, rh_out_col, season_col) = (col("t_out"), col("rh_out"), col("season"));
     let mut raw = RawColumns {
@@ -129,12 +132,7 @@ fn read_cooling_types(path: &Path) -> HashMap<String, String> {
     let mut reader =
         csv::Reader::from_path(path).unwrap_or_else(|e| panic!("metadata {}: {e}", path.display()));
     let headers = reader.headers().expect("header row").clone();
-    let col = |name: &str| {
-        headers
-            .iter()
-            .position(|h| h.trim() == name)
-            .unwrap_or_else(|| panic!("no column {name} in {}", path.display()))
-    };
+    let col = |name: &str| column(&headers, name, path);
     let (id_col, cooling_col) = (col("building_id"), col("cooling_type"));
     reader
         .records()

@@ -216,7 +216,6 @@ mod tests {
     use super::*;
     use crate::agent::grid::ActionGrid;
     use crate::agent::tabular::{Tabular, TabularConfig, TabularRule};
-    use crate::agent::Transition;
     use crate::comfort::pmv::Pmv;
     use crate::env::building::BuildingProblemConfig;
     use crate::sim::building::BuildingConfig;
@@ -228,35 +227,17 @@ mod tests {
         BuildingProblem::new(sim, std::sync::Arc::new(Pmv), BuildingProblemConfig::default(), 0).unwrap()
     }
 
-    /// Trains a tabular learner episode by episode, letting `selector` check after each.
+    /// Trains a tabular learner for whole episodes with the training loop of `setpoint train`,
+    /// letting `selector` check after each.
     fn train(
         problem: &mut BuildingProblem,
         agent: &mut Tabular,
         episodes: usize,
         selector: &mut PolicySelector,
     ) {
-        for _ in 0..episodes {
-            let mut observation = problem.reset();
-            loop {
-                let action = agent.act(&observation, true);
-                let step = problem.step(&action);
-                agent.observe(Transition {
-                    observation: &observation,
-                    action: &action,
-                    reward: step.reward,
-                    next_observation: &step.observation,
-                    terminal: step.terminal,
-                    episode_end: step.done(),
-                });
-                let done = step.done();
-                observation = step.observation;
-                if done {
-                    break;
-                }
-            }
-            agent.end_episode();
-            selector.after_episode(agent);
-        }
+        let slots = (episodes * problem.config().episode_slots) as u64;
+        let mut timings = crate::agent::LoopTimings::default();
+        crate::cli::train::train_on_building(problem, agent, slots, 0, &mut timings, Some(selector), |_| {});
     }
 
     #[test]
