@@ -562,6 +562,15 @@ impl Ddpg {
         }
     }
 
+    /// The actor that acts greedily (the target actor with `deploy_target_actor`).
+    fn acting_actor(&self) -> &Mlp {
+        if self.config.deploy_target_actor {
+            &self.actor.target
+        } else {
+            &self.actor.net
+        }
+    }
+
     /// The actor that [`Agent::act`] uses without exploration, copied out of libtorch.
     pub fn frozen_actor(&self) -> Result<super::frozen::FrozenActor, AgentError> {
         let vs = self.acting_store();
@@ -657,13 +666,12 @@ impl Agent for Ddpg {
         self.observation_bounds
             .normalize_into(observation, &mut self.scratch_obs);
         let x = self.row(&self.scratch_obs);
-        let y = tch::no_grad(|| {
-            if !explore && self.config.deploy_target_actor {
-                self.actor.target.forward_t(&x, false)
-            } else {
-                self.actor.net.forward_t(&x, false)
-            }
-        });
+        let actor = if explore {
+            &self.actor.net
+        } else {
+            self.acting_actor()
+        };
+        let y = tch::no_grad(|| actor.forward_t(&x, false));
         let mut u = vec![0.0f32; a];
         y.view([-1]).to_device(Device::Cpu).copy_data(&mut u, a);
         if explore {
@@ -685,13 +693,7 @@ impl Agent for Ddpg {
             self.observation_bounds.normalize_into(observation, row);
         }
         let x = self.matrix(&x, observations.len());
-        let y = tch::no_grad(|| {
-            if self.config.deploy_target_actor {
-                self.actor.target.forward_t(&x, false)
-            } else {
-                self.actor.net.forward_t(&x, false)
-            }
-        });
+        let y = tch::no_grad(|| self.acting_actor().forward_t(&x, false));
         let n = observations.len() * a;
         let mut u = vec![0.0f32; n];
         y.view([-1]).to_device(Device::Cpu).copy_data(&mut u, n);

@@ -518,8 +518,8 @@ impl TrainArgs {
             return Err(e).context("while writing the training curve");
         }
         if let Some(selector) = selector.as_mut() {
-            let chosen = selector.finish(agent.as_mut());
-            write_selection(&self.out.join(SELECTION_FILE), selector, chosen)?;
+            selector.finish(agent.as_mut());
+            write_selection(&self.out.join(SELECTION_FILE), selector)?;
         }
         agent
             .save(&self.out)
@@ -537,17 +537,14 @@ impl TrainArgs {
 /// File name of the policy-selection record in a policy directory.
 pub const SELECTION_FILE: &str = "selection.json";
 
-/// Writes what a selector did: its settings, the validation days, every check and the chosen one.
-pub fn write_selection(
-    path: &Path,
-    selector: &PolicySelector,
-    chosen: Option<crate::agent::selection::SelectionPoint>,
-) -> anyhow::Result<()> {
+/// Writes what a finished selector did: its settings, the validation days, every check and the
+/// chosen one.
+pub fn write_selection(path: &Path, selector: &PolicySelector) -> anyhow::Result<()> {
     let record = serde_json::json!({
         "config": selector.config(),
         "validation_days": selector.days(),
         "checks": selector.checks(),
-        "chosen": chosen,
+        "chosen": selector.best(),
     });
     std::fs::write(path, serde_json::to_string_pretty(&record)?)
         .with_context(|| format!("while writing {}", path.display()))

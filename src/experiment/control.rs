@@ -179,10 +179,12 @@ fn train_all(settings: &Settings, jobs: Vec<Job>, what: &str) -> anyhow::Result<
                     last = r.slots;
                 },
             );
-            let chosen = selector.as_mut().and_then(|s| s.finish(agent.as_mut()));
+            if let Some(selector) = selector.as_mut() {
+                selector.finish(agent.as_mut());
+            }
             save(&job, agent.as_ref(), &curve, settings)?;
             if let Some(selector) = &selector {
-                write_selection(&job.dir.join(SELECTION_FILE), selector, chosen)?;
+                write_selection(&job.dir.join(SELECTION_FILE), selector)?;
             }
             Ok(Trained {
                 job,
