@@ -60,6 +60,7 @@ components:
         vel: {type: number, description: Relative air speed, m/s (default 0.1)}
         met: {type: number, description: Metabolic rate, met (default 1.1)}
         clo: {type: number, description: Clothing, clo (default 0.5)}
+        t_out: {type: number, minimum: -60, maximum: 60, description: "Outdoor air temperature, °C; required (422 without it) when the comfort network takes it"}
         allow_out_of_range: {type: boolean, default: false, description: Compute PMV outside the ISO 7730 ranges}
     ComfortResponse:
       type: object

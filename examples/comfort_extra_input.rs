@@ -3,27 +3,26 @@
 //!
 //! `cargo run --release --example comfort_extra_input -- DATA random|building SEED K EXTRAS [baselines]`
 //!
-//! `EXTRAS` is one extra input, a comma-separated list of them (`t_out,cooling_type`), or a
-//! weighted sum of them (`t_out+5*cooling_type`). With `baselines`, the baselines of
-//! `setpoint comfort evaluate` are fitted on the same seven inputs and scored on the same rows.
+//! `EXTRAS` is one or more extra inputs separated by `|` (`t_out|cooling_type`), each its own
+//! input of the network after the six, in the order given (`BayesNetConfig::extra_inputs`).
+//! One input can also carry a comma-separated list of extras (`t_out,cooling_type`) or a
+//! weighted sum of them (`t_out+5*cooling_type`), as below. With `baselines`, the baselines of
+//! `setpoint comfort evaluate` are fitted on the same inputs and scored on the same rows.
 //!
-//! # One input slot
+//! # Several extras in one input
 //!
-//! The network's input width is fixed by its configuration: the six inputs, plus a seventh when
-//! `pmv_input` is set (`BayesNetConfig::input_names`; `BayesNet::train` refuses rows of any other
-//! width). The extras therefore travel together in that seventh slot, so a network trained here
-//! is for measurement only and is not saved. A single extra is the slot's value as described
-//! below. A comma-separated list is folded into one number without losing information:
+//! A single extra is the input's value as described under Extras. A comma-separated list is
+//! folded into one number without losing information:
 //!
 //! * the categorical extras (`cooling_type`, `season`) number the groups of their combinations,
 //!   g = 0 … G − 1 (the first extra varies fastest);
-//! * with no continuous extra, the slot is g / (G − 1);
-//! * with one continuous extra v (at most one is allowed), the slot is
+//! * with no continuous extra, the value is g / (G − 1);
+//! * with one continuous extra v (at most one is allowed), the value is
 //!   clamp(v, min, max) + 2·(max − min)·g, with min and max over the training rows: each group
 //!   keeps v in its own band, the bands apart by a gap as wide as the range of v (a continuous
 //!   extra alone is not clamped).
 //!
-//! The slot is standardized like every input, so in the banded encoding the offsets dominate its
+//! The input is standardized like every input, so in the banded encoding the offsets dominate its
 //! spread and the continuous extra varies little within it. A weighted sum `W1*A+W2*B+…` (a
 //! weight of 1 may be left out) instead adds the single-extra values, `t_out+5*cooling_type`
 //! being the outdoor temperature shifted by 5 K in naturally ventilated buildings and 2.5 K in
@@ -34,8 +33,8 @@
 //! Continuous (a missing value takes the training rows' mean):
 //! * `t_out`: the outdoor air temperature of the record, °C;
 //! * `rh_out`: the outdoor relative humidity of the record, %;
-//! * `building_mean`: the mean training vote of the record's building (the training mean for a
-//!   building without training rows).
+//! * `building_mean`: the mean training vote of the record's building, leaving a training row's
+//!   own vote out (the training mean for a building without other training rows).
 //!
 //! Categorical, as a single extra an ordinal number in [0, 1]:
 //! * `cooling_type`: the building's cooling type from the metadata table beside `DATA` (its
@@ -157,11 +156,24 @@ fn extra_column(name: &str, data: &Path, dataset: &Dataset, raw: &RawColumns, tr
                 e.0 += r.sensation;
                 e.1 += 1;
             }
+            let mut in_train = vec![false; dataset.records.len()];
+            for &i in train {
+                in_train[i] = true;
+            }
             Column::Continuous(
                 dataset
                     .records
                     .iter()
-                    .map(|r| sums.get(r.building_id.as_str()).map(|(s, n)| s / *n as f64))
+                    .zip(&in_train)
+                    .map(|(r, &own)| {
+                        let &(sum, count) = sums.get(r.building_id.as_str())?;
+                        if own {
+                            // Leave the row's own vote out, as a test row's is.
+                            (count > 1).then(|| (sum - r.sensation) / (count - 1) as f64)
+                        } else {
+                            Some(sum / count as f64)
+                        }
+                    })
                     .collect(),
             )
         }
@@ -202,7 +214,7 @@ fn extra_column(name: &str, data: &Path, dataset: &Dataset, raw: &RawColumns, tr
     }
 }
 
-/// Folds the extras' columns into the one value per record the seventh slot carries (see the
+/// Folds the extras' columns into the one value per record an input carries (see the
 /// module documentation); statistics come from the `train` rows only.
 fn slot_values(columns: &[Column], train: &[usize], n: usize) -> Vec<f64> {
     let mut group = vec![0usize; n];
@@ -272,29 +284,34 @@ fn main() {
     let indices = split(&dataset.records, kind, seed);
     let n = dataset.records.len();
     let column = |name: &str| extra_column(name.trim(), path, &dataset, &raw, &indices.train);
-    let slot = if extras.contains('+') {
-        let mut sum = vec![0.0; n];
-        for term in extras.split('+') {
-            let (weight, name) = match term.split_once('*') {
-                Some((w, name)) => (w.trim().parse::<f64>().expect("weight"), name),
-                None => (1.0, term),
-            };
-            let values = slot_values(&[column(name)], &indices.train, n);
-            for (s, v) in sum.iter_mut().zip(values) {
-                *s += weight * v;
+    let slot = |spec: &str| -> Vec<f64> {
+        if spec.contains('+') {
+            let mut sum = vec![0.0; n];
+            for term in spec.split('+') {
+                let (weight, name) = match term.split_once('*') {
+                    Some((w, name)) => (w.trim().parse::<f64>().expect("weight"), name),
+                    None => (1.0, term),
+                };
+                let values = slot_values(&[column(name)], &indices.train, n);
+                for (s, v) in sum.iter_mut().zip(values) {
+                    *s += weight * v;
+                }
             }
+            sum
+        } else {
+            let columns: Vec<Column> = spec.split(',').map(column).collect();
+            slot_values(&columns, &indices.train, n)
         }
-        sum
-    } else {
-        let columns: Vec<Column> = extras.split(',').map(column).collect();
-        slot_values(&columns, &indices.train, n)
     };
+    let specs: Vec<&str> = extras.split('|').map(str::trim).collect();
+    let six = BayesNetConfig::default().input_names();
+    let slots: Vec<Vec<f64>> = specs.iter().map(|spec| slot(spec)).collect();
 
     let pick = |idx: &[usize]| -> (Vec<Vec<f64>>, Vec<f64>) {
         idx.iter()
             .map(|&i| {
-                let mut row = features(&dataset.records[i].inputs, false);
-                row.push(slot[i]);
+                let mut row = features(&dataset.records[i].inputs, &six);
+                row.extend(slots.iter().map(|slot| slot[i]));
                 (row, dataset.records[i].sensation)
             })
             .unzip()
@@ -302,8 +319,8 @@ fn main() {
     let (xr, yr) = pick(&indices.train);
     let (xt, yt) = pick(&indices.test);
     let config = BayesNetConfig {
-        pmv_input: true,
         committee_size: k,
+        extra_inputs: specs.iter().map(|spec| spec.to_string()).collect(),
         seed: 0,
         ..Default::default()
     };

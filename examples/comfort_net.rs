@@ -19,11 +19,16 @@ fn main() {
     let hidden: Vec<usize> = args[5].split('x').map(|s| s.parse().unwrap()).collect();
     let pmv_input = args.get(6).is_some_and(|a| a == "pmv");
     let indices = split(&dataset.records, kind, seed);
+    let names = BayesNetConfig {
+        pmv_input,
+        ..Default::default()
+    }
+    .input_names();
     let pick = |idx: &[usize]| -> (Vec<Vec<f64>>, Vec<f64>) {
         idx.iter()
             .map(|&i| {
                 (
-                    features(&dataset.records[i].inputs, pmv_input),
+                    features(&dataset.records[i].inputs, &names),
                     dataset.records[i].sensation,
                 )
             })

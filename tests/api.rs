@@ -177,6 +177,90 @@ async fn comfort_predict_gives_the_network_and_pmv() {
     assert_eq!(status, StatusCode::OK);
 }
 
+/// A small network that takes the outdoor temperature, trained on a smooth synthetic relation.
+fn t_out_network() -> setpoint::comfort::BayesNet {
+    use setpoint::comfort::bayes_net::{BayesNetConfig, Provenance, TrainingData, T_OUT_INPUT_NAME};
+    let mut rows = Vec::new();
+    let mut targets = Vec::new();
+    for i in 0..240 {
+        let (ta, rh, t_out) = (
+            18.0 + (i % 12) as f64,
+            40.0 + (i % 5) as f64 * 5.0,
+            15.0 + (i / 12) as f64,
+        );
+        rows.push(vec![ta, ta, rh, 0.1, 1.1, 0.5, t_out]);
+        targets.push(0.3 * (ta - 24.0) + 0.05 * (t_out - 25.0));
+    }
+    let config = BayesNetConfig {
+        hidden_sizes: vec![3, 3],
+        max_iterations: 10,
+        committee_size: 1,
+        extra_inputs: vec![T_OUT_INPUT_NAME.to_owned()],
+        ..BayesNetConfig::default()
+    };
+    let data = TrainingData {
+        rows: &rows,
+        targets: &targets,
+        monitor: None,
+    };
+    setpoint::comfort::BayesNet::train(&config, &data, Provenance::default(), &mut |_| {}).unwrap()
+}
+
+#[tokio::test]
+async fn a_network_that_takes_the_outdoor_temperature_needs_it() {
+    let db = TestDb::sqlite().await;
+    let config = ServiceConfig {
+        database_url: db.url.clone(),
+        policy_dirs: vec![],
+        ..ServiceConfig::default()
+    };
+    let s = Arc::new(AppState::new(
+        config,
+        db.db.clone(),
+        None,
+        Some(Arc::new(t_out_network())),
+    ));
+    let (status, body) = call(
+        &s,
+        "POST",
+        "/comfort/predict",
+        Some(json!({"ta": 24.0, "rh": 50.0})),
+        None,
+    )
+    .await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{body}");
+    assert_eq!(body["field"], "t_out");
+    let predict = |t_out: f64| {
+        let s = Arc::clone(&s);
+        async move {
+            let (status, body) = call(
+                &s,
+                "POST",
+                "/comfort/predict",
+                Some(json!({"ta": 24.0, "rh": 50.0, "t_out": t_out})),
+                None,
+            )
+            .await;
+            assert_eq!(status, StatusCode::OK, "{body}");
+            assert_eq!(body["inputs"]["t_out_c"], t_out);
+            body["sensation"].as_f64().unwrap()
+        }
+    };
+    let (mild, hot) = (predict(16.0).await, predict(34.0).await);
+    assert!(mild.is_finite() && hot.is_finite() && mild != hot, "{mild} {hot}");
+    // The set-point answer's comfort uses the request's outdoor temperature.
+    let (status, body) = call(
+        &s,
+        "POST",
+        "/setpoint",
+        Some(json!({"t_in": 24.0, "rh_in": 50.0, "t_out": 30.0, "rh_out": 70.0})),
+        None,
+    )
+    .await;
+    assert_eq!(status, StatusCode::OK, "{body}");
+    assert!(body["comfort"].as_f64().unwrap().is_finite(), "{body}");
+}
+
 #[tokio::test]
 async fn changing_the_policy_needs_the_token() {
     let db = TestDb::sqlite().await;

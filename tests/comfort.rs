@@ -43,6 +43,7 @@ fn pmv_matches_the_iso_7730_validation_table() {
             vel_m_s: input("vr"),
             met: input("met"),
             clo: input("clo"),
+            t_out_c: None,
         };
         let result = pmv_ppd(&inputs, RangePolicy::Enforce).unwrap();
         let expected_pmv = row["outputs"]["pmv"].as_f64().unwrap();
@@ -133,11 +134,12 @@ fn cli_pmv_out_of_range_exits_with_status_2() {
 fn rp884_subset(dir: &std::path::Path, step: usize) -> Option<PathBuf> {
     let path = data_file("ashrae-db2/rp884_measurements.csv.gz")?;
     let data = dataset::load(&path).unwrap();
-    let mut text = String::from("building_id,ta,tr,rh,vel,met,clo,thermal_sensation\n");
+    let mut text = String::from("building_id,ta,tr,rh,vel,met,clo,thermal_sensation,t_out\n");
     for record in data.records.iter().step_by(step) {
         let i = &record.inputs;
+        let t_out = i.t_out_c.map(|t| t.to_string()).unwrap_or_default();
         text.push_str(&format!(
-            "{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{t_out}\n",
             record.building_id, i.ta_c, i.tr_c, i.rh_pct, i.vel_m_s, i.met, i.clo, record.sensation
         ));
     }
@@ -276,6 +278,89 @@ fn cli_train_predict_and_score_a_saved_model() {
 }
 
 #[test]
+fn cli_network_with_the_outdoor_temperature_needs_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(subset) = rp884_subset(dir.path(), 10) else {
+        return;
+    };
+    let model = dir.path().join("t_out.json");
+    let output = setpoint()
+        .args(["comfort", "train", "--t-out-input", "--data"])
+        .arg(&subset)
+        .arg("--out")
+        .arg(&model)
+        .args(QUICK_NETWORK)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{stderr}");
+    assert!(stderr.contains("have an outdoor temperature"), "{stderr}");
+    let saved: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&model).unwrap()).unwrap();
+    assert_eq!(saved["input_names"].as_array().unwrap().last().unwrap(), "t_out");
+    assert_eq!(saved["layer_sizes"][0], 7);
+
+    let predict = |t_out: Option<&str>| {
+        let mut command = setpoint();
+        command
+            .args(["comfort", "predict", "--model"])
+            .arg(&model)
+            .args(["--ta", "25", "--rh", "60", "--json"]);
+        if let Some(t_out) = t_out {
+            command.args(["--t-out", t_out]);
+        }
+        command.output().unwrap()
+    };
+    let missing = predict(None);
+    assert_eq!(missing.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&missing.stderr).contains("--t-out"));
+    let sensation = |output: std::process::Output| -> f64 {
+        assert!(
+            output.status.success(),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        let value: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+        value["sensation"].as_f64().unwrap()
+    };
+    let (cool, hot) = (sensation(predict(Some("12"))), sensation(predict(Some("34"))));
+    assert!(cool.is_finite() && hot.is_finite() && cool != hot, "{cool} {hot}");
+
+    let output = setpoint()
+        .args(["comfort", "evaluate", "--json", "--model"])
+        .arg(&model)
+        .arg("--data")
+        .arg(&subset)
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    assert!(report["n_filled_inputs"].as_u64().is_some(), "{report}");
+
+    // A file without outdoor temperatures cannot train such a network, and nothing is written.
+    let plain = dir.path().join("plain.csv");
+    std::fs::write(
+        &plain,
+        "building_id,ta,tr,rh,vel,met,clo,thermal_sensation\n1,22,22,50,0.1,1.1,0.5,0\n",
+    )
+    .unwrap();
+    let refused = dir.path().join("refused.json");
+    let output = setpoint()
+        .args(["comfort", "train", "--t-out-input", "--data"])
+        .arg(&plain)
+        .arg("--out")
+        .arg(&refused)
+        .output()
+        .unwrap();
+    assert_eq!(output.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&output.stderr).contains("`t_out` column"));
+    assert!(!refused.exists());
+}
+
+#[test]
 fn cli_refuses_a_corrupt_model_file() {
     let dir = tempfile::tempdir().unwrap();
     let model = dir.path().join("broken.json");
@@ -303,9 +388,9 @@ fn committed_model_loads_and_drives_the_control_comfort() {
     assert_eq!(net.members.len(), net.config.committee_size);
     assert_eq!(net.name(), "bayesian_net");
     let comfort = ControlComfort::new(std::sync::Arc::new(net), ControlComfortConfig::default());
-    let cool = comfort.sensation(20.0, 50.0, None);
-    let neutral = comfort.sensation(24.0, 50.0, None);
-    let warm = comfort.sensation(29.0, 60.0, None);
+    let cool = comfort.sensation(20.0, 50.0, None, 30.0);
+    let neutral = comfort.sensation(24.0, 50.0, None, 30.0);
+    let warm = comfort.sensation(29.0, 60.0, None, 30.0);
     assert!(cool < neutral && neutral < warm, "{cool} {neutral} {warm}");
     assert!((-3.5..3.5).contains(&cool) && (-3.5..3.5).contains(&warm));
 }

@@ -8,6 +8,7 @@ use axum::{Json, Router};
 use serde::{Deserialize, Serialize};
 
 use super::error::{check_range, ApiError, ValidJson};
+use crate::comfort::bayes_net::T_OUT_INPUT_NAME;
 use crate::comfort::pmv::{self, PmvError, RangePolicy};
 use crate::comfort::{ComfortInputs, ComfortModel};
 use crate::service::AppState;
@@ -28,6 +29,8 @@ pub struct ComfortRequest {
     pub met: Option<f64>,
     /// Clothing insulation, clo.
     pub clo: Option<f64>,
+    /// Outdoor air temperature, °C; required when the comfort network takes it.
+    pub t_out: Option<f64>,
     /// Compute PMV outside the ISO 7730 validity ranges instead of answering 422.
     #[serde(default)]
     pub allow_out_of_range: bool,
@@ -64,7 +67,22 @@ async fn predict(
         vel_m_s: check_range("vel", r.vel.unwrap_or(defaults.vel_m_s), 0.0, 5.0, "m/s")?,
         met: check_range("met", r.met.unwrap_or(defaults.met), 0.5, 6.0, "met")?,
         clo: check_range("clo", r.clo.unwrap_or(defaults.clo), 0.0, 3.0, "clo")?,
+        t_out_c: r
+            .t_out
+            .map(|t| check_range("t_out", t, -60.0, 60.0, "°C"))
+            .transpose()?,
     };
+    if inputs.t_out_c.is_none()
+        && state
+            .comfort_net
+            .as_ref()
+            .is_some_and(|net| net.takes_input(T_OUT_INPUT_NAME))
+    {
+        return Err(ApiError::invalid(
+            "t_out",
+            "the comfort network takes the outdoor air temperature; send t_out (°C)".to_owned(),
+        ));
+    }
     let policy = if r.allow_out_of_range {
         RangePolicy::AllowOutOfRange
     } else {

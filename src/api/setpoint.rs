@@ -177,7 +177,9 @@ fn answer(
                 }
                 _ => constrain(sp, None, control),
             };
-            let comfort = state.comfort.sensation(input.t_in_c, input.rh_in_pct, None);
+            let comfort = state
+                .comfort
+                .sensation(input.t_in_c, input.rh_in_pct, None, input.t_out_c);
             SetpointResponse {
                 t_set: sp.t_set_c,
                 rh_set: sp.rh_set_pct,

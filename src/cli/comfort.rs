@@ -7,7 +7,9 @@ use clap::{Args, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::comfort::baselines::BaselineConfig;
-use crate::comfort::bayes_net::{features, Activation, BayesNetConfig, CurvePoint, Provenance, TrainingData};
+use crate::comfort::bayes_net::{
+    feature_rows, Activation, BayesNetConfig, CurvePoint, Provenance, TrainingData, T_OUT_INPUT_NAME,
+};
 use crate::comfort::dataset::{self, Dataset, SplitKind};
 use crate::comfort::evaluate::{evaluate_model, evaluate_split, Evaluation};
 use crate::comfort::pmv::{pmv_ppd, RangePolicy};
@@ -46,6 +48,10 @@ pub struct NetworkArgs {
     /// Add ISO 7730 PMV, computed from the six inputs, as a seventh input.
     #[arg(long)]
     pub pmv_input: bool,
+    /// Add the outdoor air temperature (the data's `t_out` column) as an input; the network
+    /// then needs it for every prediction.
+    #[arg(long)]
+    pub t_out_input: bool,
     /// Upper bound on Levenberg-Marquardt iterations.
     #[arg(long, default_value_t = BayesNetConfig::default().max_iterations)]
     pub max_iterations: usize,
@@ -76,6 +82,11 @@ impl NetworkArgs {
             max_iterations: self.max_iterations,
             seed,
             committee_size: self.committee,
+            extra_inputs: if self.t_out_input {
+                vec![T_OUT_INPUT_NAME.to_owned()]
+            } else {
+                Vec::new()
+            },
             ..BayesNetConfig::default()
         }
     }
@@ -166,6 +177,9 @@ pub struct PredictArgs {
     /// Clothing insulation, clo.
     #[arg(long, default_value_t = ControlComfortConfig::default().clo)]
     pub clo: f64,
+    /// Outdoor air temperature, °C; required by a network that takes it.
+    #[arg(long, allow_negative_numbers = true)]
+    pub t_out: Option<f64>,
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
@@ -220,6 +234,7 @@ fn run_pmv(args: &PmvArgs) -> anyhow::Result<()> {
         vel_m_s: args.vel,
         met: args.met,
         clo: args.clo,
+        t_out_c: None,
     };
     let policy = if args.allow_out_of_range {
         RangePolicy::AllowOutOfRange
@@ -235,7 +250,9 @@ fn run_pmv(args: &PmvArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn load_data(path: &std::path::Path) -> anyhow::Result<Dataset> {
+/// Loads a data file for a network with these inputs: one that takes the outdoor temperature
+/// needs a file with outdoor temperatures.
+fn load_data(path: &std::path::Path, input_names: &[String]) -> anyhow::Result<Dataset> {
     let data = dataset::load(path).with_context(|| format!("while loading {}", path.display()))?;
     eprintln!(
         "{}: {} rows kept of {} ({} skipped for a missing value)",
@@ -244,6 +261,25 @@ fn load_data(path: &std::path::Path) -> anyhow::Result<Dataset> {
         data.n_rows_read,
         data.n_rows_skipped_missing
     );
+    if input_names.iter().any(|name| name == T_OUT_INPUT_NAME) {
+        let known = data.records.iter().filter(|r| r.inputs.t_out_c.is_some()).count();
+        if known == 0 {
+            return Err(InvalidInput {
+                input: "data".to_owned(),
+                reason: format!(
+                    "{}: the network takes the outdoor temperature, but no kept row has a \
+                     value in a `t_out` column",
+                    path.display()
+                ),
+            }
+            .into());
+        }
+        eprintln!(
+            "{}: {} of the kept rows have an outdoor temperature; the others take the training mean",
+            path.display(),
+            known
+        );
+    }
     Ok(data)
 }
 
@@ -264,13 +300,15 @@ fn update(bar: &ProgressBar, point: &CurvePoint) {
 }
 
 fn run_train(args: &TrainArgs) -> anyhow::Result<()> {
-    let data = load_data(&args.data)?;
     let config = args.network.config(args.seed);
-    let (rows, targets): (Vec<Vec<f64>>, Vec<f64>) = data
-        .records
-        .iter()
-        .map(|record| (features(&record.inputs, config.pmv_input), record.sensation))
-        .unzip();
+    let data = load_data(&args.data, &config.input_names())?;
+    let rows = feature_rows(
+        data.records.iter().map(|r| &r.inputs),
+        &config.input_names(),
+        None,
+    )
+    .rows;
+    let targets: Vec<f64> = data.records.iter().map(|record| record.sensation).collect();
     let provenance = Provenance {
         data_file: args
             .data
@@ -305,10 +343,10 @@ fn run_train(args: &TrainArgs) -> anyhow::Result<()> {
 }
 
 fn run_evaluate(args: &EvaluateArgs) -> anyhow::Result<()> {
-    let data = load_data(&args.data)?;
     let evaluation: Evaluation = match &args.model {
         Some(path) => {
             let net = BayesNet::load(path).with_context(|| format!("while loading {}", path.display()))?;
+            let data = load_data(&args.data, &net.input_names)?;
             evaluate_model(net, &data)
         }
         None => {
@@ -317,6 +355,7 @@ fn run_evaluate(args: &EvaluateArgs) -> anyhow::Result<()> {
                 SplitArg::Building => SplitKind::Building,
             };
             let config = args.network.config(args.seed);
+            let data = load_data(&args.data, &config.input_names())?;
             let baselines = BaselineConfig {
                 svr_max_train_rows: args.svr_rows,
                 gpr_max_train_rows: args.gpr_rows,
@@ -375,6 +414,7 @@ fn run_predict(args: &PredictArgs) -> anyhow::Result<()> {
         vel_m_s: args.vel,
         met: args.met,
         clo: args.clo,
+        t_out_c: args.t_out,
     };
     let named = [
         ("ta", inputs.ta_c),
@@ -383,6 +423,7 @@ fn run_predict(args: &PredictArgs) -> anyhow::Result<()> {
         ("vel", inputs.vel_m_s),
         ("met", inputs.met),
         ("clo", inputs.clo),
+        ("t-out", args.t_out.unwrap_or(0.0)),
     ];
     for (input, value) in named {
         if !value.is_finite() {
@@ -395,6 +436,16 @@ fn run_predict(args: &PredictArgs) -> anyhow::Result<()> {
     }
     let net =
         BayesNet::load(&args.model).with_context(|| format!("while loading {}", args.model.display()))?;
+    if net.takes_input(T_OUT_INPUT_NAME) && args.t_out.is_none() {
+        return Err(InvalidInput {
+            input: "t-out".to_owned(),
+            reason: format!(
+                "{} takes the outdoor air temperature as an input; give it with --t-out",
+                args.model.display()
+            ),
+        }
+        .into());
+    }
     let sensation = net.sensation(&inputs);
     if args.json {
         println!(

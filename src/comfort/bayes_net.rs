@@ -26,8 +26,12 @@ pub const FORMAT_VERSION: u32 = 2;
 pub const FORMAT_VERSION_SINGLE: u32 = 1;
 /// The six inputs, in the order the network sees them.
 pub const BASE_INPUT_NAMES: [&str; 6] = ["ta", "tr", "rh", "vel", "met", "clo"];
-/// The optional seventh input: ISO 7730 PMV computed from the six.
+/// The optional input ISO 7730 PMV, computed from the six.
 pub const PMV_INPUT_NAME: &str = "pmv";
+/// The optional input outdoor air temperature ([`ComfortInputs::t_out_c`]).
+pub const T_OUT_INPUT_NAME: &str = "t_out";
+/// The extra inputs a saved network may take: [`features`] supplies them from [`ComfortInputs`].
+pub const KNOWN_EXTRA_INPUTS: [&str; 1] = [T_OUT_INPUT_NAME];
 /// Members of the committee by default (chosen by measurement, see `docs/comfort.md`).
 pub const DEFAULT_COMMITTEE_SIZE: usize = 5;
 /// Rows per block when the Jacobian is accumulated into JᵀJ.
@@ -94,6 +98,9 @@ pub struct BayesNetConfig {
     /// Networks in the committee (MacKay 1992): each trained from its own initial weights, the
     /// prediction is their mean.
     pub committee_size: usize,
+    /// Inputs after the six (and PMV), in order, by name. A saved network may take only
+    /// [`KNOWN_EXTRA_INPUTS`]; training accepts any name, with rows the caller builds.
+    pub extra_inputs: Vec<String>,
 }
 
 impl Default for BayesNetConfig {
@@ -111,6 +118,7 @@ impl Default for BayesNetConfig {
             mu_max: 1e10,
             seed: 0,
             committee_size: DEFAULT_COMMITTEE_SIZE,
+            extra_inputs: Vec::new(),
         }
     }
 }
@@ -122,6 +130,7 @@ impl BayesNetConfig {
         if self.pmv_input {
             names.push(PMV_INPUT_NAME.to_owned());
         }
+        names.extend(self.extra_inputs.iter().cloned());
         names
     }
 }
@@ -321,20 +330,79 @@ pub fn n_weights(layer_sizes: &[usize]) -> usize {
     layer_sizes.windows(2).map(|pair| pair[1] * (pair[0] + 1)).sum()
 }
 
-/// The feature vector a network with the given input names sees for one observation.
-pub fn features(inputs: &ComfortInputs, pmv_input: bool) -> Vec<f64> {
-    let mut row = vec![
-        inputs.ta_c,
-        inputs.tr_c,
-        inputs.rh_pct,
-        inputs.vel_m_s,
-        inputs.met,
-        inputs.clo,
-    ];
-    if pmv_input {
-        row.push(pmv_ppd(inputs, RangePolicy::AllowOutOfRange).map_or(f64::NAN, |r| r.pmv));
+/// The value of one named input for an observation: one of [`BASE_INPUT_NAMES`], PMV (computed
+/// outside the standard's ranges too) or the outdoor temperature; NaN where the observation has
+/// no value for it (no outdoor temperature, a PMV that cannot be computed, an unknown name).
+pub fn feature(inputs: &ComfortInputs, name: &str) -> f64 {
+    match name {
+        "ta" => inputs.ta_c,
+        "tr" => inputs.tr_c,
+        "rh" => inputs.rh_pct,
+        "vel" => inputs.vel_m_s,
+        "met" => inputs.met,
+        "clo" => inputs.clo,
+        PMV_INPUT_NAME => pmv_ppd(inputs, RangePolicy::AllowOutOfRange).map_or(f64::NAN, |r| r.pmv),
+        T_OUT_INPUT_NAME => inputs.t_out_c.unwrap_or(f64::NAN),
+        _ => f64::NAN,
     }
-    row
+}
+
+/// The feature vector a network with these input names sees for one observation.
+pub fn features(inputs: &ComfortInputs, names: &[String]) -> Vec<f64> {
+    names.iter().map(|name| feature(inputs, name)).collect()
+}
+
+/// Feature rows for many observations, with the values they lack filled in.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FeatureRows {
+    /// One row per observation, in the order of the input names.
+    pub rows: Vec<Vec<f64>>,
+    /// The value each input took where an observation had none.
+    pub fill: Vec<f64>,
+    /// Values filled in, over all rows and inputs.
+    pub n_filled: usize,
+}
+
+/// Builds the feature rows of `observations`. A value an observation lacks (see [`feature`])
+/// takes `fill` for its input, or without `fill` the mean of the rows that have it (training
+/// rows: the mean is then also that input's standardization mean, which a saved network keeps as
+/// `input_means`). An input no row has is filled with 0.
+pub fn feature_rows<'a>(
+    observations: impl IntoIterator<Item = &'a ComfortInputs>,
+    names: &[String],
+    fill: Option<&[f64]>,
+) -> FeatureRows {
+    let mut rows: Vec<Vec<f64>> = observations
+        .into_iter()
+        .map(|inputs| features(inputs, names))
+        .collect();
+    let fill: Vec<f64> = match fill {
+        Some(fill) => fill.to_vec(),
+        None => (0..names.len())
+            .map(|j| {
+                let (sum, count) = rows
+                    .iter()
+                    .map(|row| row[j])
+                    .filter(|v| v.is_finite())
+                    .fold((0.0, 0usize), |(sum, count), v| (sum + v, count + 1));
+                if count == 0 {
+                    0.0
+                } else {
+                    sum / count as f64
+                }
+            })
+            .collect(),
+    };
+    let mut n_filled = 0;
+    for row in &mut rows {
+        for (value, fill) in row.iter_mut().zip(&fill) {
+            if !value.is_finite() {
+                *value = *fill;
+                n_filled += 1;
+            }
+        }
+    }
+    FeatureRows { rows, fill, n_filled }
 }
 
 /// The network's structure and a forward/backward pass over a flat weight vector.
@@ -703,9 +771,9 @@ impl BayesNet {
             .collect()
     }
 
-    /// Whether PMV is one of the inputs.
-    pub fn uses_pmv_input(&self) -> bool {
-        self.input_names.iter().any(|name| name == PMV_INPUT_NAME)
+    /// Whether the network takes the named input (for example [`T_OUT_INPUT_NAME`]).
+    pub fn takes_input(&self, name: &str) -> bool {
+        self.input_names.iter().any(|input| input == name)
     }
 
     /// Checks that the file's parts fit together, so a loaded network can always be evaluated.
@@ -723,6 +791,17 @@ impl BayesNet {
             return invalid(format!(
                 "input_names {:?} do not match the configuration's {:?}",
                 self.input_names, expected
+            ));
+        }
+        if let Some(unknown) = self
+            .config
+            .extra_inputs
+            .iter()
+            .find(|name| !KNOWN_EXTRA_INPUTS.contains(&name.as_str()))
+        {
+            return invalid(format!(
+                "extra input {unknown:?} is not one this build can supply (known: {})",
+                KNOWN_EXTRA_INPUTS.join(", ")
             ));
         }
         let d = self.input_names.len();
@@ -1003,7 +1082,7 @@ impl ComfortModel for BayesNet {
     }
 
     fn sensation(&self, inputs: &ComfortInputs) -> f64 {
-        self.predict_row(&features(inputs, self.uses_pmv_input()))
+        self.predict_row(&features(inputs, &self.input_names))
     }
 }
 
@@ -1239,5 +1318,91 @@ mod tests {
             BayesNet::from_json("{", path),
             Err(BayesNetError::Parse { .. })
         ));
+    }
+
+    fn office(t_out_c: Option<f64>) -> ComfortInputs {
+        ComfortInputs {
+            ta_c: 24.0,
+            tr_c: 25.0,
+            rh_pct: 55.0,
+            vel_m_s: 0.1,
+            met: 1.1,
+            clo: 0.5,
+            t_out_c,
+        }
+    }
+
+    #[test]
+    fn features_follow_the_input_names_and_missing_values_are_filled() {
+        let config = BayesNetConfig {
+            pmv_input: true,
+            extra_inputs: vec![T_OUT_INPUT_NAME.to_owned()],
+            ..BayesNetConfig::default()
+        };
+        let names = config.input_names();
+        assert_eq!(names, ["ta", "tr", "rh", "vel", "met", "clo", "pmv", "t_out"]);
+        let row = features(&office(Some(31.0)), &names);
+        assert_eq!(&row[..6], &[24.0, 25.0, 55.0, 0.1, 1.1, 0.5]);
+        assert!(
+            row[6].is_finite() && row[6] > -3.0 && row[6] < 3.0,
+            "pmv {}",
+            row[6]
+        );
+        assert_eq!(row[7], 31.0);
+        assert!(features(&office(None), &names)[7].is_nan());
+
+        let observations = [office(Some(30.0)), office(None), office(Some(26.0))];
+        let train = feature_rows(&observations, &names, None);
+        assert_eq!(train.n_filled, 1);
+        assert_eq!(train.rows[1][7], 28.0, "the mean of the rows that have it");
+        assert_eq!(train.fill[7], 28.0);
+        let test = feature_rows(&[office(None)], &names, Some(&train.fill));
+        assert_eq!((test.rows[0][7], test.n_filled), (28.0, 1));
+    }
+
+    #[test]
+    fn a_network_can_take_the_outdoor_temperature() {
+        let (mut rows, targets) = toy_data(200, 4);
+        for (row, y) in rows.iter_mut().zip(&targets) {
+            row.push(10.0 * y + 20.0);
+        }
+        let config = BayesNetConfig {
+            max_iterations: 5,
+            extra_inputs: vec![T_OUT_INPUT_NAME.to_owned()],
+            ..small_config()
+        };
+        let data = TrainingData {
+            rows: &rows,
+            targets: &targets,
+            monitor: None,
+        };
+        let net = BayesNet::train(&config, &data, Provenance::default(), &mut |_| {}).unwrap();
+        assert_eq!(net.layer_sizes[0], 7);
+        assert!(net.takes_input(T_OUT_INPUT_NAME) && !net.takes_input(PMV_INPUT_NAME));
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("model.json");
+        net.save(&path).unwrap();
+        let loaded = BayesNet::load(&path).unwrap();
+        assert_eq!(loaded, net);
+        let (hot, mild) = (
+            loaded.sensation(&office(Some(35.0))),
+            loaded.sensation(&office(Some(15.0))),
+        );
+        assert!(hot.is_finite() && mild.is_finite() && hot != mild, "{hot} {mild}");
+        assert!(
+            loaded.sensation(&office(None)).is_nan(),
+            "no outdoor temperature, no answer"
+        );
+
+        let mut value = serde_json::to_value(&net).unwrap();
+        value["config"]["extra_inputs"][0] = "wind".into();
+        value["input_names"][6] = "wind".into();
+        let error = BayesNet::from_json(&value.to_string(), &path).unwrap_err();
+        assert!(
+            error
+                .to_string()
+                .contains("\"wind\" is not one this build can supply"),
+            "{error}"
+        );
     }
 }

@@ -29,7 +29,7 @@ impl Default for ControlComfortConfig {
     }
 }
 
-/// Φ(T_in, H_in, [T_r]): the thermal sensation the controller penalizes.
+/// Φ(T_in, H_in, [T_r, T_out]): the thermal sensation the controller penalizes.
 #[derive(Clone)]
 pub struct ControlComfort {
     model: Arc<dyn ComfortModel>,
@@ -61,9 +61,9 @@ impl ControlComfort {
         &self.config
     }
 
-    /// The six inputs for a zone state; the mean radiant temperature equals the air temperature
-    /// when the caller has none.
-    pub fn inputs(&self, t_in_c: f64, rh_in_pct: f64, tr_c: Option<f64>) -> ComfortInputs {
+    /// The comfort inputs for a zone state and the outdoor air temperature; the mean radiant
+    /// temperature equals the air temperature when the caller has none.
+    pub fn inputs(&self, t_in_c: f64, rh_in_pct: f64, tr_c: Option<f64>, t_out_c: f64) -> ComfortInputs {
         ComfortInputs {
             ta_c: t_in_c,
             tr_c: tr_c.unwrap_or(t_in_c),
@@ -71,12 +71,14 @@ impl ControlComfort {
             vel_m_s: self.config.vel_m_s,
             met: self.config.met,
             clo: self.config.clo,
+            t_out_c: Some(t_out_c),
         }
     }
 
-    /// Predicted thermal sensation for a zone state.
-    pub fn sensation(&self, t_in_c: f64, rh_in_pct: f64, tr_c: Option<f64>) -> f64 {
-        self.model.sensation(&self.inputs(t_in_c, rh_in_pct, tr_c))
+    /// Predicted thermal sensation for a zone state and the outdoor air temperature.
+    pub fn sensation(&self, t_in_c: f64, rh_in_pct: f64, tr_c: Option<f64>, t_out_c: f64) -> f64 {
+        self.model
+            .sensation(&self.inputs(t_in_c, rh_in_pct, tr_c, t_out_c))
     }
 }
 
@@ -104,12 +106,13 @@ mod tests {
     #[test]
     fn radiant_temperature_defaults_to_air_temperature() {
         let comfort = ControlComfort::new(Arc::new(Pmv), ControlComfortConfig::default());
-        assert_eq!(comfort.inputs(24.0, 50.0, None).tr_c, 24.0);
-        assert_eq!(comfort.inputs(24.0, 50.0, Some(27.0)).tr_c, 27.0);
-        let same = comfort.sensation(24.0, 50.0, None);
-        let explicit = comfort.sensation(24.0, 50.0, Some(24.0));
+        assert_eq!(comfort.inputs(24.0, 50.0, None, 30.0).tr_c, 24.0);
+        assert_eq!(comfort.inputs(24.0, 50.0, Some(27.0), 30.0).tr_c, 27.0);
+        assert_eq!(comfort.inputs(24.0, 50.0, None, 30.0).t_out_c, Some(30.0));
+        let same = comfort.sensation(24.0, 50.0, None, 30.0);
+        let explicit = comfort.sensation(24.0, 50.0, Some(24.0), 30.0);
         assert_eq!(same, explicit);
-        assert!(comfort.sensation(24.0, 50.0, Some(28.0)) > same);
+        assert!(comfort.sensation(24.0, 50.0, Some(28.0), 30.0) > same);
         assert_eq!(comfort.model_name(), "pmv");
     }
 }

@@ -18,6 +18,9 @@ pub const INPUT_COLUMNS: [&str; 6] = ["ta", "tr", "rh", "vel", "met", "clo"];
 pub const LABEL_COLUMN: &str = "thermal_sensation";
 /// The grouping column for building-level splits.
 pub const BUILDING_COLUMN: &str = "building_id";
+/// The optional column of the outdoor air temperature, °C ([`ComfortInputs::t_out_c`]); a row
+/// without a value is kept, with none.
+pub const T_OUT_COLUMN: &str = "t_out";
 
 /// Why a data file could not be loaded.
 #[derive(Debug, thiserror::Error)]
@@ -144,6 +147,7 @@ fn parse_csv(path: &Path, reader: impl Read) -> Result<Dataset, DatasetError> {
         numeric_columns.push((column, column_index(column)?));
     }
     let building_index = column_index(BUILDING_COLUMN)?;
+    let t_out_index = column_index(T_OUT_COLUMN).ok();
 
     let mut records = Vec::new();
     let mut n_rows_read = 0;
@@ -177,6 +181,21 @@ fn parse_csv(path: &Path, reader: impl Read) -> Result<Dataset, DatasetError> {
             n_rows_skipped_missing += 1;
             continue;
         }
+        let t_out_cell = t_out_index.map_or("", |index| row.get(index).unwrap_or("").trim());
+        let t_out_c = match t_out_cell {
+            "" => None,
+            cell => match cell.parse::<f64>() {
+                Ok(value) if value.is_finite() => Some(value),
+                _ => {
+                    return Err(DatasetError::MalformedValue {
+                        path: path.to_owned(),
+                        line,
+                        column: T_OUT_COLUMN,
+                        value: cell.to_owned(),
+                    })
+                }
+            },
+        };
         let [ta_c, tr_c, rh_pct, vel_m_s, met, clo, sensation] = values;
         records.push(ComfortRecord {
             inputs: ComfortInputs {
@@ -186,6 +205,7 @@ fn parse_csv(path: &Path, reader: impl Read) -> Result<Dataset, DatasetError> {
                 vel_m_s,
                 met,
                 clo,
+                t_out_c,
             },
             sensation,
             building_id: building_id.to_owned(),
@@ -309,6 +329,25 @@ mod tests {
     }
 
     #[test]
+    fn outdoor_temperature_is_read_where_present_and_checked() {
+        let header = "building_id,ta,tr,rh,vel,met,clo,thermal_sensation,t_out\n";
+        let dataset = parse(&format!(
+            "{header}1,22,22,50,0.1,1.1,0.5,0,31.5\n1,22,22,50,0.1,1.1,0.5,0,\n"
+        ))
+        .unwrap();
+        assert_eq!(dataset.records.len(), 2, "a row without t_out is kept");
+        assert_eq!(dataset.records[0].inputs.t_out_c, Some(31.5));
+        assert_eq!(dataset.records[1].inputs.t_out_c, None);
+        let without = parse(&format!("{HEADER}0,1,22,22,50,0.1,1.1,0.5,0,0.1\n")).unwrap();
+        assert_eq!(without.records[0].inputs.t_out_c, None, "the column is optional");
+        let error = parse(&format!("{header}1,22,22,50,0.1,1.1,0.5,0,hot\n")).unwrap_err();
+        assert!(
+            matches!(&error, DatasetError::MalformedValue { line: 2, column: "t_out", value, .. } if value == "hot"),
+            "{error}"
+        );
+    }
+
+    #[test]
     fn missing_column_is_an_error() {
         let error = parse("building_id,ta\n1,2\n").unwrap_err();
         assert!(matches!(error, DatasetError::MissingColumn { column: "tr", .. }));
@@ -322,6 +361,7 @@ mod tests {
             vel_m_s: 0.1,
             met: 1.1,
             clo: 0.5,
+            t_out_c: None,
         };
         (0..n_buildings * per_building)
             .map(|i| ComfortRecord {

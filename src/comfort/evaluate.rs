@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use super::baselines::{fit_predict, Baseline, BaselineConfig, BaselineError};
 use super::bayes_net::{
-    features, BayesNet, BayesNetConfig, BayesNetError, CurvePoint, Provenance, TrainingData,
+    feature_rows, BayesNet, BayesNetConfig, BayesNetError, CurvePoint, Provenance, TrainingData,
 };
 use super::dataset::{split, ComfortRecord, Dataset, SplitKind};
 use super::pmv::{pmv_ppd, RangePolicy};
@@ -75,6 +75,10 @@ pub struct EvaluationReport {
     /// Rows where PMV's iteration failed and which PMV's scores leave out.
     #[serde(default)]
     pub n_pmv_failed: usize,
+    /// Input values the rows lacked (a record without an outdoor temperature, for a network
+    /// that takes it), filled with the training rows' mean, on the training and scored rows.
+    #[serde(default)]
+    pub n_filled_inputs: usize,
     /// The network's training summary.
     pub network: NetworkSummary,
 }
@@ -184,16 +188,22 @@ pub fn evaluate_split(
     if indices.train.is_empty() || indices.test.is_empty() {
         return Err(EvaluateError::EmptySplit(kind.as_str()));
     }
-    let pick = |idx: &[usize]| -> (Vec<Vec<f64>>, Vec<f64>) {
+    let names = net_config.input_names();
+    let inputs = |idx: &[usize]| {
         idx.iter()
-            .map(|&i| {
-                let record = &dataset.records[i];
-                (features(&record.inputs, net_config.pmv_input), record.sensation)
-            })
-            .unzip()
+            .map(|&i| &dataset.records[i].inputs)
+            .collect::<Vec<_>>()
     };
-    let (train_rows, train_y) = pick(&indices.train);
-    let (test_rows, test_y) = pick(&indices.test);
+    let targets = |idx: &[usize]| {
+        idx.iter()
+            .map(|&i| dataset.records[i].sensation)
+            .collect::<Vec<_>>()
+    };
+    let train = feature_rows(inputs(&indices.train), &names, None);
+    let test = feature_rows(inputs(&indices.test), &names, Some(&train.fill));
+    let n_filled_inputs = train.n_filled + test.n_filled;
+    let (train_rows, train_y) = (train.rows, targets(&indices.train));
+    let (test_rows, test_y) = (test.rows, targets(&indices.test));
 
     let provenance = Provenance {
         data_file: String::new(),
@@ -242,6 +252,7 @@ pub fn evaluate_split(
             methods,
             seed: Some(seed),
             n_pmv_failed,
+            n_filled_inputs,
             network: summary(&net),
         },
         train_residuals: residuals(&net, &train_rows, &train_y),
@@ -254,12 +265,14 @@ pub fn evaluate_split(
 /// Scores a saved network, and PMV, on every record of a data set.
 pub fn evaluate_model(net: BayesNet, dataset: &Dataset) -> Evaluation {
     let started = Instant::now();
-    let pmv_input = net.uses_pmv_input();
-    let (rows, targets): (Vec<Vec<f64>>, Vec<f64>) = dataset
-        .records
-        .iter()
-        .map(|record| (features(&record.inputs, pmv_input), record.sensation))
-        .unzip();
+    // A value a record lacks takes the input's standardization mean: the training rows' mean.
+    let filled = feature_rows(
+        dataset.records.iter().map(|record| &record.inputs),
+        &net.input_names,
+        Some(&net.input_means),
+    );
+    let (rows, n_filled_inputs) = (filled.rows, filled.n_filled);
+    let targets: Vec<f64> = dataset.records.iter().map(|record| record.sensation).collect();
     let test_residuals = residuals(&net, &rows, &targets);
     let predicted: Vec<f64> = test_residuals.iter().zip(&targets).map(|(r, y)| r + y).collect();
     let net_score = score(
@@ -278,6 +291,7 @@ pub fn evaluate_model(net: BayesNet, dataset: &Dataset) -> Evaluation {
             methods: vec![net_score, pmv_score],
             seed: None,
             n_pmv_failed,
+            n_filled_inputs,
             network: summary(&net),
         },
         train_residuals: Vec::new(),

@@ -30,7 +30,7 @@ pub struct InvalidInput {
 }
 
 /// The six inputs every comfort model takes, in the units of the ASHRAE Global Thermal Comfort
-/// Database II.
+/// Database II, and the outdoor air temperature for the models that also take it.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ComfortInputs {
     /// Air temperature, °C.
@@ -45,6 +45,10 @@ pub struct ComfortInputs {
     pub met: f64,
     /// Clothing insulation, clo.
     pub clo: f64,
+    /// Outdoor air temperature at the time, °C, where known. PMV ignores it; a comfort network
+    /// trained with it as an input (`t_out`) needs it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub t_out_c: Option<f64>,
 }
 
 /// Anything that predicts a thermal sensation from the six comfort inputs.

@@ -310,6 +310,7 @@ mod tests {
             vel_m_s,
             met,
             clo,
+            t_out_c: None,
         }
     }
 

@@ -318,6 +318,7 @@ impl BuildingProblem {
             vel_m_s: self.config.air_speed_m_s,
             met: self.config.met,
             clo: self.config.clo,
+            t_out_c: Some(obs.t_out_c),
         }
     }
 
