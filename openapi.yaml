@@ -21,26 +21,26 @@ components:
       properties:
         error: {type: string, enum: [invalid_input, unauthorized, not_found, conflict, too_large, unavailable, internal]}
         message: {type: string}
-        field: {type: string, description: The offending field, for invalid_input.}
+        field: {type: string, description: "The offending field, for invalid_input."}
     SetpointRequest:
       type: object
       additionalProperties: false
       required: [t_in, rh_in, t_out, rh_out]
       properties:
-        t_in: {type: number, minimum: -10, maximum: 60, description: Indoor air temperature, °C}
-        rh_in: {type: number, minimum: 0, maximum: 100, description: Indoor relative humidity, %}
-        t_out: {type: number, minimum: -60, maximum: 60, description: Outdoor temperature, °C}
-        rh_out: {type: number, minimum: 0, maximum: 100, description: Outdoor relative humidity, %}
-        hour_of_day: {type: number, minimum: 0, maximum: 24, description: For policies that use it}
-        occupants: {type: number, minimum: 0, description: For policies that use it}
-        zone: {type: string, maxLength: 64, description: Applies the per-slot change limit against this zone's previous answer}
+        t_in: {type: number, minimum: -10, maximum: 60, description: "Indoor air temperature, °C"}
+        rh_in: {type: number, minimum: 0, maximum: 100, description: "Indoor relative humidity, %"}
+        t_out: {type: number, minimum: -60, maximum: 60, description: "Outdoor temperature, °C"}
+        rh_out: {type: number, minimum: 0, maximum: 100, description: "Outdoor relative humidity, %"}
+        hour_of_day: {type: number, minimum: 0, maximum: 24, description: "For policies that use it"}
+        occupants: {type: number, minimum: 0, description: "For policies that use it"}
+        zone: {type: string, maxLength: 64, description: "Applies the per-slot change limit against this zone's previous answer"}
     SetpointResponse:
       type: object
       required: [t_set, rh_set, comfort, comfort_model, policy]
       properties:
-        t_set: {type: number, description: Temperature set-point, °C}
-        rh_set: {type: number, description: Relative-humidity set-point, %}
-        comfort: {type: number, description: Predicted thermal sensation at the current conditions (−3..+3)}
+        t_set: {type: number, description: "Temperature set-point, °C"}
+        rh_set: {type: number, description: "Relative-humidity set-point, %"}
+        comfort: {type: number, description: "Predicted thermal sensation at the current conditions (−3..+3)"}
         comfort_model: {type: string}
         policy:
           type: object
@@ -54,19 +54,20 @@ components:
       additionalProperties: false
       required: [ta, rh]
       properties:
-        ta: {type: number, description: Air temperature, °C}
-        rh: {type: number, description: Relative humidity, %}
-        tr: {type: number, description: Mean radiant temperature, °C (default the air temperature)}
-        vel: {type: number, description: Relative air speed, m/s (default 0.1)}
-        met: {type: number, description: Metabolic rate, met (default 1.1)}
-        clo: {type: number, description: Clothing, clo (default 0.5)}
+        ta: {type: number, description: "Air temperature, °C"}
+        rh: {type: number, description: "Relative humidity, %"}
+        tr: {type: number, description: "Mean radiant temperature, °C (default the air temperature)"}
+        vel: {type: number, description: "Relative air speed, m/s (default 0.1)"}
+        met: {type: number, description: "Metabolic rate, met (default 1.1)"}
+        clo: {type: number, description: "Clothing, clo (default 0.5)"}
         t_out: {type: number, minimum: -60, maximum: 60, description: "Outdoor air temperature, °C; required (422 without it) when the comfort network takes it"}
-        allow_out_of_range: {type: boolean, default: false, description: Compute PMV outside the ISO 7730 ranges}
+        rh_out: {type: number, minimum: 0, maximum: 100, description: "Outdoor relative humidity, %; required (422 without it) when the comfort network takes it"}
+        allow_out_of_range: {type: boolean, default: false, description: "Compute PMV outside the ISO 7730 ranges"}
     ComfortResponse:
       type: object
       required: [pmv, ppd, inputs]
       properties:
-        sensation: {type: [number, "null"], description: The comfort network's prediction; null without a network}
+        sensation: {type: [number, "null"], description: "The comfort network's prediction; null without a network"}
         pmv: {type: number}
         ppd: {type: number}
         inputs: {type: object}
@@ -264,7 +265,7 @@ paths:
     get:
       summary: A zone's newest state and set-point rows
       responses:
-        "200": {description: Rows, newest first}
+        "200": {description: "Rows, newest first"}
         "404": {$ref: "#/components/responses/NotFound"}
         "422": {$ref: "#/components/responses/Invalid"}
   /health:

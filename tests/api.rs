@@ -56,16 +56,19 @@ async fn call(
     (status, value)
 }
 
+/// An unauthenticated POST of a JSON body.
+async fn post(state: &Arc<AppState>, uri: &str, body: Value) -> (StatusCode, Value) {
+    call(state, "POST", uri, Some(body), None).await
+}
+
 #[tokio::test]
 async fn setpoint_answers_with_the_fixed_rule_when_no_policy_is_trained() {
     let db = TestDb::sqlite().await;
     let s = state(&db).await;
-    let (status, body) = call(
+    let (status, body) = post(
         &s,
-        "POST",
         "/setpoint",
-        Some(json!({"t_in": 26.0, "rh_in": 65.0, "t_out": 31.0, "rh_out": 80.0})),
-        None,
+        json!({"t_in": 26.0, "rh_in": 65.0, "t_out": 31.0, "rh_out": 80.0}),
     )
     .await;
     assert_eq!(status, StatusCode::OK, "{body}");
@@ -75,15 +78,13 @@ async fn setpoint_answers_with_the_fixed_rule_when_no_policy_is_trained() {
     assert_eq!(body["comfort_model"], "bayesian_net");
     assert!(body["comfort"].as_f64().unwrap().is_finite());
 
-    let (status, body) = call(
+    let (status, body) = post(
         &s,
-        "POST",
         "/setpoint/batch",
-        Some(json!({"requests": [
+        json!({"requests": [
             {"t_in": 26.0, "rh_in": 65.0, "t_out": 31.0, "rh_out": 80.0, "zone": "a"},
             {"t_in": 22.0, "rh_in": 55.0, "t_out": 29.0, "rh_out": 85.0, "zone": "b"}
-        ]})),
-        None,
+        ]}),
     )
     .await;
     assert_eq!(status, StatusCode::OK, "{body}");
@@ -115,7 +116,7 @@ async fn bad_input_is_422_naming_the_field() {
         ),
     ];
     for (body, field) in cases {
-        let (status, answer) = call(&s, "POST", "/setpoint", Some(body.clone()), None).await;
+        let (status, answer) = post(&s, "/setpoint", body.clone()).await;
         assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{body} → {answer}");
         assert_eq!(answer["error"], "invalid_input");
         assert!(
@@ -123,19 +124,17 @@ async fn bad_input_is_422_naming_the_field() {
             "{body} → {answer}"
         );
     }
-    let (status, answer) = call(
+    let (status, answer) = post(
         &s,
-        "POST",
         "/setpoint/batch",
-        Some(json!({"requests": [{"t_in": 25.0, "rh_in": 65.0, "t_out": 91.0, "rh_out": 80.0}]})),
-        None,
+        json!({"requests": [{"t_in": 25.0, "rh_in": 65.0, "t_out": 91.0, "rh_out": 80.0}]}),
     )
     .await;
     assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
     assert_eq!(answer["field"], "requests[0].t_out");
     // An oversized body is refused before it is read whole.
     let big = json!({"requests": vec![json!({"t_in": 25.0, "rh_in": 65.0, "t_out": 31.0, "rh_out": 80.0}); 10_000]});
-    let (status, _) = call(&s, "POST", "/setpoint/batch", Some(big), None).await;
+    let (status, _) = post(&s, "/setpoint/batch", big).await;
     assert_eq!(status, StatusCode::PAYLOAD_TOO_LARGE);
 }
 
@@ -143,12 +142,10 @@ async fn bad_input_is_422_naming_the_field() {
 async fn comfort_predict_gives_the_network_and_pmv() {
     let db = TestDb::sqlite().await;
     let s = state(&db).await;
-    let (status, body) = call(
+    let (status, body) = post(
         &s,
-        "POST",
         "/comfort/predict",
-        Some(json!({"ta": 22.0, "rh": 60.0, "tr": 22.0, "vel": 0.1, "met": 1.2, "clo": 0.5})),
-        None,
+        json!({"ta": 22.0, "rh": 60.0, "tr": 22.0, "vel": 0.1, "met": 1.2, "clo": 0.5}),
     )
     .await;
     assert_eq!(status, StatusCode::OK, "{body}");
@@ -156,30 +153,24 @@ async fn comfort_predict_gives_the_network_and_pmv() {
     assert!(body["ppd"].as_f64().unwrap() > 5.0);
     assert!(body["sensation"].as_f64().unwrap().abs() < 3.0);
     // Outside ISO 7730's range: 422 naming the input, unless asked to compute anyway.
-    let (status, body) = call(
-        &s,
-        "POST",
-        "/comfort/predict",
-        Some(json!({"ta": 34.0, "rh": 50.0})),
-        None,
-    )
-    .await;
+    let (status, body) = post(&s, "/comfort/predict", json!({"ta": 34.0, "rh": 50.0})).await;
     assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{body}");
     assert_eq!(body["field"], "ta");
-    let (status, _) = call(
+    let (status, _) = post(
         &s,
-        "POST",
         "/comfort/predict",
-        Some(json!({"ta": 34.0, "rh": 50.0, "allow_out_of_range": true})),
-        None,
+        json!({"ta": 34.0, "rh": 50.0, "allow_out_of_range": true}),
     )
     .await;
     assert_eq!(status, StatusCode::OK);
 }
 
-/// A small network that takes the outdoor temperature, trained on a smooth synthetic relation.
-fn t_out_network() -> setpoint::comfort::BayesNet {
-    use setpoint::comfort::bayes_net::{BayesNetConfig, Provenance, TrainingData, T_OUT_INPUT_NAME};
+/// A small network that takes the outdoor air's temperature and humidity, trained on a smooth
+/// synthetic relation.
+fn outdoor_network() -> setpoint::comfort::BayesNet {
+    use setpoint::comfort::bayes_net::{
+        BayesNetConfig, Provenance, TrainingData, RH_OUT_INPUT_NAME, T_OUT_INPUT_NAME,
+    };
     let mut rows = Vec::new();
     let mut targets = Vec::new();
     for i in 0..240 {
@@ -188,14 +179,15 @@ fn t_out_network() -> setpoint::comfort::BayesNet {
             40.0 + (i % 5) as f64 * 5.0,
             15.0 + (i / 12) as f64,
         );
-        rows.push(vec![ta, ta, rh, 0.1, 1.1, 0.5, t_out]);
-        targets.push(0.3 * (ta - 24.0) + 0.05 * (t_out - 25.0));
+        let rh_out = 50.0 + (i % 7) as f64 * 6.0;
+        rows.push(vec![ta, ta, rh, 0.1, 1.1, 0.5, t_out, rh_out]);
+        targets.push(0.3 * (ta - 24.0) + 0.05 * (t_out - 25.0) + 0.01 * (rh_out - 70.0));
     }
     let config = BayesNetConfig {
         hidden_sizes: vec![3, 3],
         max_iterations: 10,
         committee_size: 1,
-        extra_inputs: vec![T_OUT_INPUT_NAME.to_owned()],
+        extra_inputs: vec![T_OUT_INPUT_NAME.to_owned(), RH_OUT_INPUT_NAME.to_owned()],
         ..BayesNetConfig::default()
     };
     let data = TrainingData {
@@ -207,7 +199,7 @@ fn t_out_network() -> setpoint::comfort::BayesNet {
 }
 
 #[tokio::test]
-async fn a_network_that_takes_the_outdoor_temperature_needs_it() {
+async fn a_network_that_takes_the_outdoor_air_needs_it() {
     let db = TestDb::sqlite().await;
     let config = ServiceConfig {
         database_url: db.url.clone(),
@@ -218,43 +210,42 @@ async fn a_network_that_takes_the_outdoor_temperature_needs_it() {
         config,
         db.db.clone(),
         None,
-        Some(Arc::new(t_out_network())),
+        Some(Arc::new(outdoor_network())),
     ));
-    let (status, body) = call(
-        &s,
-        "POST",
-        "/comfort/predict",
-        Some(json!({"ta": 24.0, "rh": 50.0})),
-        None,
-    )
-    .await;
-    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{body}");
-    assert_eq!(body["field"], "t_out");
+    for (request, field) in [
+        (json!({"ta": 24.0, "rh": 50.0, "rh_out": 70.0}), "t_out"),
+        (json!({"ta": 24.0, "rh": 50.0, "t_out": 30.0}), "rh_out"),
+        (
+            json!({"ta": 24.0, "rh": 50.0, "t_out": 30.0, "rh_out": 170.0}),
+            "rh_out",
+        ),
+    ] {
+        let (status, body) = post(&s, "/comfort/predict", request).await;
+        assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{body}");
+        assert_eq!(body["field"], field, "{body}");
+    }
     let predict = |t_out: f64| {
         let s = Arc::clone(&s);
         async move {
-            let (status, body) = call(
+            let (status, body) = post(
                 &s,
-                "POST",
                 "/comfort/predict",
-                Some(json!({"ta": 24.0, "rh": 50.0, "t_out": t_out})),
-                None,
+                json!({"ta": 24.0, "rh": 50.0, "t_out": t_out, "rh_out": 70.0}),
             )
             .await;
             assert_eq!(status, StatusCode::OK, "{body}");
             assert_eq!(body["inputs"]["t_out_c"], t_out);
+            assert_eq!(body["inputs"]["rh_out_pct"], 70.0);
             body["sensation"].as_f64().unwrap()
         }
     };
     let (mild, hot) = (predict(16.0).await, predict(34.0).await);
     assert!(mild.is_finite() && hot.is_finite() && mild != hot, "{mild} {hot}");
-    // The set-point answer's comfort uses the request's outdoor temperature.
-    let (status, body) = call(
+    // The set-point answer's comfort uses the request's outdoor air.
+    let (status, body) = post(
         &s,
-        "POST",
         "/setpoint",
-        Some(json!({"t_in": 24.0, "rh_in": 50.0, "t_out": 30.0, "rh_out": 70.0})),
-        None,
+        json!({"t_in": 24.0, "rh_in": 50.0, "t_out": 30.0, "rh_out": 70.0}),
     )
     .await;
     assert_eq!(status, StatusCode::OK, "{body}");
@@ -301,12 +292,10 @@ async fn health_metrics_and_unknown_routes() {
     let (status, body) = call(&s, "GET", "/health", None, None).await;
     assert_eq!(status, StatusCode::OK);
     assert_eq!(body["database"]["reachable"], true);
-    call(
+    post(
         &s,
-        "POST",
         "/setpoint",
-        Some(json!({"t_in": 26.0, "rh_in": 65.0, "t_out": 31.0, "rh_out": 80.0})),
-        None,
+        json!({"t_in": 26.0, "rh_in": 65.0, "t_out": 31.0, "rh_out": 80.0}),
     )
     .await;
     let (status, body) = call(&s, "GET", "/metrics", None, None).await;
@@ -429,7 +418,7 @@ async fn a_training_job_runs_and_its_policy_can_be_activated() {
     let s = Arc::new(AppState::new(config, db.db.clone(), None, None));
 
     let request = json!({"agent": "qlearning", "hours": 48, "comfort": "pmv", "seed": 1});
-    let (status, _) = call(&s, "POST", "/training", Some(request.clone()), None).await;
+    let (status, _) = post(&s, "/training", request.clone()).await;
     assert_eq!(status, StatusCode::UNAUTHORIZED);
     let (status, body) = call(
         &s,
@@ -491,12 +480,10 @@ async fn a_training_job_runs_and_its_policy_can_be_activated() {
     .await;
     assert_eq!(status, StatusCode::OK, "{body}");
     assert_eq!(body["kind"], "qlearning");
-    let (_, answer) = call(
+    let (_, answer) = post(
         &s,
-        "POST",
         "/setpoint",
-        Some(json!({"t_in": 27.0, "rh_in": 70.0, "t_out": 31.0, "rh_out": 80.0})),
-        None,
+        json!({"t_in": 27.0, "rh_in": 70.0, "t_out": 31.0, "rh_out": 80.0}),
     )
     .await;
     assert_eq!(answer["policy"]["name"], name.as_str(), "{answer}");

@@ -45,6 +45,7 @@ fn test_pmv_matches_iso7730_reference_values() {
         met: 1.2,
         clo: 0.5,
         t_out_c: None,
+        rh_out_pct: None,
     };
     let pmv = setpoint::comfort::ComfortModel::sensation(&m, &inputs);
     assert!((pmv + 0.75).abs() < 0.02, "{pmv}");

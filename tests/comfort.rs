@@ -4,7 +4,7 @@
 //! skip, saying so on stderr, when they are absent.
 
 use std::path::PathBuf;
-use std::process::Command;
+use std::process::{Command, Output};
 
 use setpoint::comfort::dataset;
 use setpoint::comfort::pmv::{pmv_ppd, RangePolicy};
@@ -22,6 +22,19 @@ fn data_file(relative: &str) -> Option<PathBuf> {
 
 fn setpoint() -> Command {
     Command::new(env!("CARGO_BIN_EXE_setpoint"))
+}
+
+/// The standard error of a command that must have succeeded (the assertion shows it otherwise).
+fn succeeded(output: &Output) -> String {
+    let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
+    assert!(output.status.success(), "{stderr}");
+    stderr
+}
+
+/// The JSON that a command that must have succeeded printed.
+fn stdout_json(output: &Output) -> serde_json::Value {
+    succeeded(output);
+    serde_json::from_slice(&output.stdout).unwrap()
 }
 
 #[test]
@@ -44,6 +57,7 @@ fn pmv_matches_the_iso_7730_validation_table() {
             met: input("met"),
             clo: input("clo"),
             t_out_c: None,
+            rh_out_pct: None,
         };
         let result = pmv_ppd(&inputs, RangePolicy::Enforce).unwrap();
         let expected_pmv = row["outputs"]["pmv"].as_f64().unwrap();
@@ -97,12 +111,7 @@ fn cli_pmv_prints_json() {
         .args(["--met", "1.2", "--clo", "0.5", "--json"])
         .output()
         .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let value: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    let value = stdout_json(&output);
     assert!((value["pmv"].as_f64().unwrap() - -0.75).abs() < 0.1);
     assert!((value["ppd"].as_f64().unwrap() - 16.9).abs() < 1.0);
 }
@@ -126,7 +135,7 @@ fn cli_pmv_out_of_range_exits_with_status_2() {
         .arg("--allow-out-of-range")
         .output()
         .unwrap();
-    assert!(output.status.success());
+    succeeded(&output);
 }
 
 /// Every `step`-th complete RP-884 row written as a small plain CSV, so the command-line tests
@@ -134,12 +143,13 @@ fn cli_pmv_out_of_range_exits_with_status_2() {
 fn rp884_subset(dir: &std::path::Path, step: usize) -> Option<PathBuf> {
     let path = data_file("ashrae-db2/rp884_measurements.csv.gz")?;
     let data = dataset::load(&path).unwrap();
-    let mut text = String::from("building_id,ta,tr,rh,vel,met,clo,thermal_sensation,t_out\n");
+    let mut text = String::from("building_id,ta,tr,rh,vel,met,clo,thermal_sensation,t_out,rh_out\n");
+    let cell = |value: Option<f64>| value.map(|v| v.to_string()).unwrap_or_default();
     for record in data.records.iter().step_by(step) {
         let i = &record.inputs;
-        let t_out = i.t_out_c.map(|t| t.to_string()).unwrap_or_default();
+        let (t_out, rh_out) = (cell(i.t_out_c), cell(i.rh_out_pct));
         text.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{t_out}\n",
+            "{},{},{},{},{},{},{},{},{t_out},{rh_out}\n",
             record.building_id, i.ta_c, i.tr_c, i.rh_pct, i.vel_m_s, i.met, i.clo, record.sensation
         ));
     }
@@ -167,12 +177,7 @@ fn cli_evaluate_reports_every_method_and_draws_the_figures() {
         .args(QUICK_BASELINES)
         .output()
         .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let report: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    let report = stdout_json(&output);
     assert_eq!(report["split"], "building");
     let n_train = report["n_train"].as_u64().unwrap();
     let n_test = report["n_test"].as_u64().unwrap();
@@ -219,11 +224,7 @@ fn cli_train_predict_and_score_a_saved_model() {
         .args(QUICK_NETWORK)
         .output()
         .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+    succeeded(&output);
     let saved: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&model).unwrap()).unwrap();
     assert_eq!(saved["format_version"], 2);
     assert_eq!(saved["config"]["seed"], 3);
@@ -242,12 +243,7 @@ fn cli_train_predict_and_score_a_saved_model() {
             .args(["--ta", ta, "--rh", "50", "--json"])
             .output()
             .unwrap();
-        assert!(
-            output.status.success(),
-            "{}",
-            String::from_utf8_lossy(&output.stderr)
-        );
-        let value: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+        let value = stdout_json(&output);
         assert_eq!(value["inputs"]["clo"], 0.5);
         value["sensation"].as_f64().unwrap()
     };
@@ -261,12 +257,7 @@ fn cli_train_predict_and_score_a_saved_model() {
         .arg("--json")
         .output()
         .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let report: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    let report = stdout_json(&output);
     let methods: Vec<&str> = report["methods"]
         .as_array()
         .unwrap()
@@ -278,51 +269,51 @@ fn cli_train_predict_and_score_a_saved_model() {
 }
 
 #[test]
-fn cli_network_with_the_outdoor_temperature_needs_it() {
+fn cli_network_with_the_outdoor_air_needs_it() {
     let dir = tempfile::tempdir().unwrap();
     let Some(subset) = rp884_subset(dir.path(), 10) else {
         return;
     };
     let model = dir.path().join("t_out.json");
     let output = setpoint()
-        .args(["comfort", "train", "--t-out-input", "--data"])
+        .args(["comfort", "train", "--t-out-input", "--rh-out-input", "--data"])
         .arg(&subset)
         .arg("--out")
         .arg(&model)
         .args(QUICK_NETWORK)
         .output()
         .unwrap();
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert!(output.status.success(), "{stderr}");
-    assert!(stderr.contains("have an outdoor temperature"), "{stderr}");
+    let stderr = succeeded(&output);
+    assert!(stderr.contains("have an outdoor air temperature"), "{stderr}");
+    assert!(stderr.contains("have an outdoor relative humidity"), "{stderr}");
     let saved: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&model).unwrap()).unwrap();
-    assert_eq!(saved["input_names"].as_array().unwrap().last().unwrap(), "t_out");
-    assert_eq!(saved["layer_sizes"][0], 7);
+    let names = saved["input_names"].as_array().unwrap();
+    assert_eq!(names[names.len() - 2..], ["t_out", "rh_out"]);
+    assert_eq!(saved["layer_sizes"][0], 8);
 
-    let predict = |t_out: Option<&str>| {
-        let mut command = setpoint();
-        command
+    let predict = |outdoor: &[&str]| {
+        setpoint()
             .args(["comfort", "predict", "--model"])
             .arg(&model)
-            .args(["--ta", "25", "--rh", "60", "--json"]);
-        if let Some(t_out) = t_out {
-            command.args(["--t-out", t_out]);
-        }
-        command.output().unwrap()
+            .args(["--ta", "25", "--rh", "60", "--json"])
+            .args(outdoor)
+            .output()
+            .unwrap()
     };
-    let missing = predict(None);
-    assert_eq!(missing.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&missing.stderr).contains("--t-out"));
-    let sensation = |output: std::process::Output| -> f64 {
-        assert!(
-            output.status.success(),
-            "{}",
-            String::from_utf8_lossy(&output.stderr)
-        );
-        let value: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    for (outdoor, missing) in [(&["--rh-out", "80"], "--t-out"), (&["--t-out", "30"], "--rh-out")] {
+        let refused = predict(outdoor);
+        assert_eq!(refused.status.code(), Some(2));
+        let stderr = String::from_utf8_lossy(&refused.stderr);
+        assert!(stderr.contains(&format!("give it with {missing}")), "{stderr}");
+    }
+    let sensation = |output: Output| -> f64 {
+        let value = stdout_json(&output);
         value["sensation"].as_f64().unwrap()
     };
-    let (cool, hot) = (sensation(predict(Some("12"))), sensation(predict(Some("34"))));
+    let (cool, hot) = (
+        sensation(predict(&["--t-out", "12", "--rh-out", "80"])),
+        sensation(predict(&["--t-out", "34", "--rh-out", "80"])),
+    );
     assert!(cool.is_finite() && hot.is_finite() && cool != hot, "{cool} {hot}");
 
     let output = setpoint()
@@ -332,15 +323,11 @@ fn cli_network_with_the_outdoor_temperature_needs_it() {
         .arg(&subset)
         .output()
         .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let report: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    let report = stdout_json(&output);
     assert!(report["n_filled_inputs"].as_u64().is_some(), "{report}");
 
-    // A file without outdoor temperatures cannot train such a network, and nothing is written.
+    // A file without outdoor temperatures cannot train a network that takes them, and nothing
+    // is written.
     let plain = dir.path().join("plain.csv");
     std::fs::write(
         &plain,
@@ -382,15 +369,19 @@ fn committed_model() -> setpoint::comfort::BayesNet {
 
 #[test]
 fn committed_model_loads_and_drives_the_control_comfort() {
-    use setpoint::comfort::{ComfortModel, ControlComfort, ControlComfortConfig};
+    use setpoint::comfort::{ComfortModel, ControlComfort, ControlComfortConfig, OutdoorAir};
     let net = committed_model();
     assert_eq!(net.training.n_train, 18_445);
     assert_eq!(net.members.len(), net.config.committee_size);
     assert_eq!(net.name(), "bayesian_net");
     let comfort = ControlComfort::new(std::sync::Arc::new(net), ControlComfortConfig::default());
-    let cool = comfort.sensation(20.0, 50.0, None, 30.0);
-    let neutral = comfort.sensation(24.0, 50.0, None, 30.0);
-    let warm = comfort.sensation(29.0, 60.0, None, 30.0);
+    let outdoor = OutdoorAir {
+        t_c: 30.0,
+        rh_pct: 80.0,
+    };
+    let cool = comfort.sensation(20.0, 50.0, None, outdoor);
+    let neutral = comfort.sensation(24.0, 50.0, None, outdoor);
+    let warm = comfort.sensation(29.0, 60.0, None, outdoor);
     assert!(cool < neutral && neutral < warm, "{cool} {neutral} {warm}");
     assert!((-3.5..3.5).contains(&cool) && (-3.5..3.5).contains(&warm));
 }

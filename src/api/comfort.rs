@@ -8,7 +8,7 @@ use axum::{Json, Router};
 use serde::{Deserialize, Serialize};
 
 use super::error::{check_range, ApiError, ValidJson};
-use crate::comfort::bayes_net::T_OUT_INPUT_NAME;
+use crate::comfort::bayes_net::{RH_OUT_INPUT_NAME, T_OUT_INPUT_NAME};
 use crate::comfort::pmv::{self, PmvError, RangePolicy};
 use crate::comfort::{ComfortInputs, ComfortModel};
 use crate::service::AppState;
@@ -31,6 +31,8 @@ pub struct ComfortRequest {
     pub clo: Option<f64>,
     /// Outdoor air temperature, °C; required when the comfort network takes it.
     pub t_out: Option<f64>,
+    /// Outdoor relative humidity, %; required when the comfort network takes it.
+    pub rh_out: Option<f64>,
     /// Compute PMV outside the ISO 7730 validity ranges instead of answering 422.
     #[serde(default)]
     pub allow_out_of_range: bool,
@@ -71,16 +73,27 @@ async fn predict(
             .t_out
             .map(|t| check_range("t_out", t, -60.0, 60.0, "°C"))
             .transpose()?,
+        rh_out_pct: r
+            .rh_out
+            .map(|rh| check_range("rh_out", rh, 0.0, 100.0, "%"))
+            .transpose()?,
     };
-    if inputs.t_out_c.is_none()
-        && state
+    let needs = |name: &str| {
+        state
             .comfort_net
             .as_ref()
-            .is_some_and(|net| net.takes_input(T_OUT_INPUT_NAME))
-    {
+            .is_some_and(|net| net.takes_input(name))
+    };
+    if inputs.t_out_c.is_none() && needs(T_OUT_INPUT_NAME) {
         return Err(ApiError::invalid(
             "t_out",
             "the comfort network takes the outdoor air temperature; send t_out (°C)".to_owned(),
+        ));
+    }
+    if inputs.rh_out_pct.is_none() && needs(RH_OUT_INPUT_NAME) {
+        return Err(ApiError::invalid(
+            "rh_out",
+            "the comfort network takes the outdoor relative humidity; send rh_out (%)".to_owned(),
         ));
     }
     let policy = if r.allow_out_of_range {

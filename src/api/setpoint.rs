@@ -179,7 +179,7 @@ fn answer(
             };
             let comfort = state
                 .comfort
-                .sensation(input.t_in_c, input.rh_in_pct, None, input.t_out_c);
+                .sensation(input.t_in_c, input.rh_in_pct, None, input.outdoor());
             SetpointResponse {
                 t_set: sp.t_set_c,
                 rh_set: sp.rh_set_pct,

@@ -8,7 +8,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::comfort::baselines::BaselineConfig;
 use crate::comfort::bayes_net::{
-    feature_rows, Activation, BayesNetConfig, CurvePoint, Provenance, TrainingData, T_OUT_INPUT_NAME,
+    feature_rows, Activation, BayesNetConfig, CurvePoint, Provenance, TrainingData, RH_OUT_INPUT_NAME,
+    T_OUT_INPUT_NAME,
 };
 use crate::comfort::dataset::{self, Dataset, SplitKind};
 use crate::comfort::evaluate::{evaluate_model, evaluate_split, Evaluation};
@@ -52,6 +53,10 @@ pub struct NetworkArgs {
     /// then needs it for every prediction.
     #[arg(long)]
     pub t_out_input: bool,
+    /// Add the outdoor relative humidity (the data's `rh_out` column) as an input, after the
+    /// outdoor temperature when both are given; the network then needs it for every prediction.
+    #[arg(long)]
+    pub rh_out_input: bool,
     /// Upper bound on Levenberg-Marquardt iterations.
     #[arg(long, default_value_t = BayesNetConfig::default().max_iterations)]
     pub max_iterations: usize,
@@ -82,11 +87,14 @@ impl NetworkArgs {
             max_iterations: self.max_iterations,
             seed,
             committee_size: self.committee,
-            extra_inputs: if self.t_out_input {
-                vec![T_OUT_INPUT_NAME.to_owned()]
-            } else {
-                Vec::new()
-            },
+            extra_inputs: [
+                (self.t_out_input, T_OUT_INPUT_NAME),
+                (self.rh_out_input, RH_OUT_INPUT_NAME),
+            ]
+            .into_iter()
+            .filter(|(wanted, _)| *wanted)
+            .map(|(_, name)| name.to_owned())
+            .collect(),
             ..BayesNetConfig::default()
         }
     }
@@ -180,6 +188,9 @@ pub struct PredictArgs {
     /// Outdoor air temperature, °C; required by a network that takes it.
     #[arg(long, allow_negative_numbers = true)]
     pub t_out: Option<f64>,
+    /// Outdoor relative humidity, %; required by a network that takes it.
+    #[arg(long)]
+    pub rh_out: Option<f64>,
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
@@ -235,6 +246,7 @@ fn run_pmv(args: &PmvArgs) -> anyhow::Result<()> {
         met: args.met,
         clo: args.clo,
         t_out_c: None,
+        rh_out_pct: None,
     };
     let policy = if args.allow_out_of_range {
         RangePolicy::AllowOutOfRange
@@ -250,8 +262,35 @@ fn run_pmv(args: &PmvArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// An input beyond the six that a record may lack: the outdoor air's temperature or humidity.
+struct OptionalInput {
+    /// The input's name in a model file, which is also its data column.
+    name: &'static str,
+    /// What it is, for messages.
+    what: &'static str,
+    /// The `predict` option that gives it.
+    flag: &'static str,
+    /// Its value in a record.
+    value: fn(&ComfortInputs) -> Option<f64>,
+}
+
+const OPTIONAL_INPUTS: [OptionalInput; 2] = [
+    OptionalInput {
+        name: T_OUT_INPUT_NAME,
+        what: "outdoor air temperature",
+        flag: "t-out",
+        value: |inputs| inputs.t_out_c,
+    },
+    OptionalInput {
+        name: RH_OUT_INPUT_NAME,
+        what: "outdoor relative humidity",
+        flag: "rh-out",
+        value: |inputs| inputs.rh_out_pct,
+    },
+];
+
 /// Loads a data file for a network with these inputs: one that takes the outdoor temperature
-/// needs a file with outdoor temperatures.
+/// or humidity needs a file with values of them.
 fn load_data(path: &std::path::Path, input_names: &[String]) -> anyhow::Result<Dataset> {
     let data = dataset::load(path).with_context(|| format!("while loading {}", path.display()))?;
     eprintln!(
@@ -261,23 +300,31 @@ fn load_data(path: &std::path::Path, input_names: &[String]) -> anyhow::Result<D
         data.n_rows_read,
         data.n_rows_skipped_missing
     );
-    if input_names.iter().any(|name| name == T_OUT_INPUT_NAME) {
-        let known = data.records.iter().filter(|r| r.inputs.t_out_c.is_some()).count();
+    for input in OPTIONAL_INPUTS
+        .iter()
+        .filter(|input| input_names.iter().any(|name| name == input.name))
+    {
+        let known = data
+            .records
+            .iter()
+            .filter(|r| (input.value)(&r.inputs).is_some())
+            .count();
         if known == 0 {
             return Err(InvalidInput {
                 input: "data".to_owned(),
                 reason: format!(
-                    "{}: the network takes the outdoor temperature, but no kept row has a \
-                     value in a `t_out` column",
-                    path.display()
+                    "{}: the network takes the {}, but no kept row has a value in a `{}` column",
+                    path.display(),
+                    input.what,
+                    input.name
                 ),
             }
             .into());
         }
         eprintln!(
-            "{}: {} of the kept rows have an outdoor temperature; the others take the training mean",
+            "{}: {known} of the kept rows have an {}; the others take the training mean",
             path.display(),
-            known
+            input.what
         );
     }
     Ok(data)
@@ -415,6 +462,7 @@ fn run_predict(args: &PredictArgs) -> anyhow::Result<()> {
         met: args.met,
         clo: args.clo,
         t_out_c: args.t_out,
+        rh_out_pct: args.rh_out,
     };
     let named = [
         ("ta", inputs.ta_c),
@@ -424,6 +472,7 @@ fn run_predict(args: &PredictArgs) -> anyhow::Result<()> {
         ("met", inputs.met),
         ("clo", inputs.clo),
         ("t-out", args.t_out.unwrap_or(0.0)),
+        ("rh-out", args.rh_out.unwrap_or(0.0)),
     ];
     for (input, value) in named {
         if !value.is_finite() {
@@ -436,12 +485,17 @@ fn run_predict(args: &PredictArgs) -> anyhow::Result<()> {
     }
     let net =
         BayesNet::load(&args.model).with_context(|| format!("while loading {}", args.model.display()))?;
-    if net.takes_input(T_OUT_INPUT_NAME) && args.t_out.is_none() {
+    if let Some(input) = OPTIONAL_INPUTS
+        .iter()
+        .find(|input| net.takes_input(input.name) && (input.value)(&inputs).is_none())
+    {
         return Err(InvalidInput {
-            input: "t-out".to_owned(),
+            input: input.flag.to_owned(),
             reason: format!(
-                "{} takes the outdoor air temperature as an input; give it with --t-out",
-                args.model.display()
+                "{} takes the {} as an input; give it with --{}",
+                args.model.display(),
+                input.what,
+                input.flag
             ),
         }
         .into());

@@ -294,7 +294,7 @@ fn wait_healthy(base: &str, child: &mut Child) -> anyhow::Result<()> {
     bail!("setpoint serve did not become healthy at {base} within 60 s")
 }
 
-fn sensation(comfort: &dyn ComfortModel, t: f64, rh: f64, tr: f64, t_out: f64) -> f64 {
+fn sensation(comfort: &dyn ComfortModel, t: f64, rh: f64, tr: f64, t_out: f64, rh_out: f64) -> f64 {
     comfort.sensation(&crate::comfort::ComfortInputs {
         ta_c: t,
         tr_c: tr,
@@ -303,6 +303,7 @@ fn sensation(comfort: &dyn ComfortModel, t: f64, rh: f64, tr: f64, t_out: f64) -
         met: 1.1,
         clo: 0.5,
         t_out_c: Some(t_out),
+        rh_out_pct: Some(rh_out),
     })
 }
 
@@ -312,7 +313,7 @@ fn kpis_from_rows(zones: &[Vec<ZoneStateRow>], comfort: &dyn ComfortModel, area:
     let (mut n, mut occupied, mut violations) = (0.0, 0.0, 0.0);
     for rows in zones {
         for r in rows.iter().skip(1) {
-            let m = sensation(comfort, r.t_in_c, r.rh_in_pct, r.t_mrt_c, r.t_out_c);
+            let m = sensation(comfort, r.t_in_c, r.rh_in_pct, r.t_mrt_c, r.t_out_c, r.rh_out_pct);
             k.hvac_kwh += r.hvac_kwh;
             k.mean_comfort += m;
             k.mean_abs_comfort += m.abs();
@@ -361,7 +362,7 @@ fn fixed_rule_kpis(
         for slot in 0..slots {
             let r = env.step(sp);
             let o = r.next;
-            let m = sensation(comfort, o.t_in_c, o.rh_in_pct, o.t_mrt_c, o.t_out_c);
+            let m = sensation(comfort, o.t_in_c, o.rh_in_pct, o.t_mrt_c, o.t_out_c, o.rh_out_pct);
             k.hvac_kwh += r.hvac_kwh;
             k.mean_comfort += m;
             k.mean_abs_comfort += m.abs();
@@ -410,7 +411,7 @@ fn write_plots(
         .map(|s| {
             (
                 hour(s.slot_idx),
-                sensation(comfort, s.t_in_c, s.rh_in_pct, s.t_mrt_c, s.t_out_c),
+                sensation(comfort, s.t_in_c, s.rh_in_pct, s.t_mrt_c, s.t_out_c, s.rh_out_pct),
             )
         })
         .collect();

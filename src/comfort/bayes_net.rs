@@ -30,8 +30,10 @@ pub const BASE_INPUT_NAMES: [&str; 6] = ["ta", "tr", "rh", "vel", "met", "clo"];
 pub const PMV_INPUT_NAME: &str = "pmv";
 /// The optional input outdoor air temperature ([`ComfortInputs::t_out_c`]).
 pub const T_OUT_INPUT_NAME: &str = "t_out";
+/// The optional input outdoor relative humidity ([`ComfortInputs::rh_out_pct`]).
+pub const RH_OUT_INPUT_NAME: &str = "rh_out";
 /// The extra inputs a saved network may take: [`features`] supplies them from [`ComfortInputs`].
-pub const KNOWN_EXTRA_INPUTS: [&str; 1] = [T_OUT_INPUT_NAME];
+pub const KNOWN_EXTRA_INPUTS: [&str; 2] = [T_OUT_INPUT_NAME, RH_OUT_INPUT_NAME];
 /// Members of the committee by default (chosen by measurement, see `docs/comfort.md`).
 pub const DEFAULT_COMMITTEE_SIZE: usize = 5;
 /// Rows per block when the Jacobian is accumulated into JᵀJ.
@@ -343,6 +345,7 @@ pub fn feature(inputs: &ComfortInputs, name: &str) -> f64 {
         "clo" => inputs.clo,
         PMV_INPUT_NAME => pmv_ppd(inputs, RangePolicy::AllowOutOfRange).map_or(f64::NAN, |r| r.pmv),
         T_OUT_INPUT_NAME => inputs.t_out_c.unwrap_or(f64::NAN),
+        RH_OUT_INPUT_NAME => inputs.rh_out_pct.unwrap_or(f64::NAN),
         _ => f64::NAN,
     }
 }
@@ -1322,6 +1325,13 @@ mod tests {
 
     fn office(t_out_c: Option<f64>) -> ComfortInputs {
         ComfortInputs {
+            rh_out_pct: t_out_c.map(|t| 100.0 - 2.0 * t),
+            ..office_indoors(t_out_c)
+        }
+    }
+
+    fn office_indoors(t_out_c: Option<f64>) -> ComfortInputs {
+        ComfortInputs {
             ta_c: 24.0,
             tr_c: 25.0,
             rh_pct: 55.0,
@@ -1329,6 +1339,7 @@ mod tests {
             met: 1.1,
             clo: 0.5,
             t_out_c,
+            rh_out_pct: None,
         }
     }
 
@@ -1336,11 +1347,14 @@ mod tests {
     fn features_follow_the_input_names_and_missing_values_are_filled() {
         let config = BayesNetConfig {
             pmv_input: true,
-            extra_inputs: vec![T_OUT_INPUT_NAME.to_owned()],
+            extra_inputs: vec![T_OUT_INPUT_NAME.to_owned(), RH_OUT_INPUT_NAME.to_owned()],
             ..BayesNetConfig::default()
         };
         let names = config.input_names();
-        assert_eq!(names, ["ta", "tr", "rh", "vel", "met", "clo", "pmv", "t_out"]);
+        assert_eq!(
+            names,
+            ["ta", "tr", "rh", "vel", "met", "clo", "pmv", "t_out", "rh_out"]
+        );
         let row = features(&office(Some(31.0)), &names);
         assert_eq!(&row[..6], &[24.0, 25.0, 55.0, 0.1, 1.1, 0.5]);
         assert!(
@@ -1348,16 +1362,21 @@ mod tests {
             "pmv {}",
             row[6]
         );
-        assert_eq!(row[7], 31.0);
-        assert!(features(&office(None), &names)[7].is_nan());
+        assert_eq!((row[7], row[8]), (31.0, 38.0));
+        assert!(features(&office(None), &names)[7..].iter().all(|v| v.is_nan()));
+        assert!(features(&office_indoors(Some(31.0)), &names)[8].is_nan());
 
         let observations = [office(Some(30.0)), office(None), office(Some(26.0))];
         let train = feature_rows(&observations, &names, None);
-        assert_eq!(train.n_filled, 1);
-        assert_eq!(train.rows[1][7], 28.0, "the mean of the rows that have it");
-        assert_eq!(train.fill[7], 28.0);
+        assert_eq!(train.n_filled, 2);
+        assert_eq!(
+            train.rows[1][7..],
+            [28.0, 44.0],
+            "the mean of the rows that have it"
+        );
+        assert_eq!(train.fill[7..], [28.0, 44.0]);
         let test = feature_rows(&[office(None)], &names, Some(&train.fill));
-        assert_eq!((test.rows[0][7], test.n_filled), (28.0, 1));
+        assert_eq!((&test.rows[0][7..], test.n_filled), (&[28.0, 44.0][..], 2));
     }
 
     #[test]

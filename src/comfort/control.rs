@@ -29,7 +29,17 @@ impl Default for ControlComfortConfig {
     }
 }
 
-/// Φ(T_in, H_in, [T_r, T_out]): the thermal sensation the controller penalizes.
+/// The outdoor air at the time: comfort networks trained on it take its temperature
+/// (`t_out`) and humidity (`rh_out`); PMV ignores it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OutdoorAir {
+    /// Air temperature, °C.
+    pub t_c: f64,
+    /// Relative humidity, %.
+    pub rh_pct: f64,
+}
+
+/// Φ(T_in, H_in, [T_r], T_out, H_out): the thermal sensation the controller penalizes.
 #[derive(Clone)]
 pub struct ControlComfort {
     model: Arc<dyn ComfortModel>,
@@ -61,9 +71,15 @@ impl ControlComfort {
         &self.config
     }
 
-    /// The comfort inputs for a zone state and the outdoor air temperature; the mean radiant
-    /// temperature equals the air temperature when the caller has none.
-    pub fn inputs(&self, t_in_c: f64, rh_in_pct: f64, tr_c: Option<f64>, t_out_c: f64) -> ComfortInputs {
+    /// The comfort inputs for a zone state and the outdoor air; the mean radiant temperature
+    /// equals the air temperature when the caller has none.
+    pub fn inputs(
+        &self,
+        t_in_c: f64,
+        rh_in_pct: f64,
+        tr_c: Option<f64>,
+        outdoor: OutdoorAir,
+    ) -> ComfortInputs {
         ComfortInputs {
             ta_c: t_in_c,
             tr_c: tr_c.unwrap_or(t_in_c),
@@ -71,14 +87,15 @@ impl ControlComfort {
             vel_m_s: self.config.vel_m_s,
             met: self.config.met,
             clo: self.config.clo,
-            t_out_c: Some(t_out_c),
+            t_out_c: Some(outdoor.t_c),
+            rh_out_pct: Some(outdoor.rh_pct),
         }
     }
 
-    /// Predicted thermal sensation for a zone state and the outdoor air temperature.
-    pub fn sensation(&self, t_in_c: f64, rh_in_pct: f64, tr_c: Option<f64>, t_out_c: f64) -> f64 {
+    /// Predicted thermal sensation for a zone state and the outdoor air.
+    pub fn sensation(&self, t_in_c: f64, rh_in_pct: f64, tr_c: Option<f64>, outdoor: OutdoorAir) -> f64 {
         self.model
-            .sensation(&self.inputs(t_in_c, rh_in_pct, tr_c, t_out_c))
+            .sensation(&self.inputs(t_in_c, rh_in_pct, tr_c, outdoor))
     }
 }
 
@@ -106,13 +123,18 @@ mod tests {
     #[test]
     fn radiant_temperature_defaults_to_air_temperature() {
         let comfort = ControlComfort::new(Arc::new(Pmv), ControlComfortConfig::default());
-        assert_eq!(comfort.inputs(24.0, 50.0, None, 30.0).tr_c, 24.0);
-        assert_eq!(comfort.inputs(24.0, 50.0, Some(27.0), 30.0).tr_c, 27.0);
-        assert_eq!(comfort.inputs(24.0, 50.0, None, 30.0).t_out_c, Some(30.0));
-        let same = comfort.sensation(24.0, 50.0, None, 30.0);
-        let explicit = comfort.sensation(24.0, 50.0, Some(24.0), 30.0);
+        let outdoor = OutdoorAir {
+            t_c: 30.0,
+            rh_pct: 80.0,
+        };
+        assert_eq!(comfort.inputs(24.0, 50.0, None, outdoor).tr_c, 24.0);
+        assert_eq!(comfort.inputs(24.0, 50.0, Some(27.0), outdoor).tr_c, 27.0);
+        let inputs = comfort.inputs(24.0, 50.0, None, outdoor);
+        assert_eq!((inputs.t_out_c, inputs.rh_out_pct), (Some(30.0), Some(80.0)));
+        let same = comfort.sensation(24.0, 50.0, None, outdoor);
+        let explicit = comfort.sensation(24.0, 50.0, Some(24.0), outdoor);
         assert_eq!(same, explicit);
-        assert!(comfort.sensation(24.0, 50.0, Some(28.0), 30.0) > same);
+        assert!(comfort.sensation(24.0, 50.0, Some(28.0), outdoor) > same);
         assert_eq!(comfort.model_name(), "pmv");
     }
 }

@@ -21,6 +21,9 @@ pub const BUILDING_COLUMN: &str = "building_id";
 /// The optional column of the outdoor air temperature, °C ([`ComfortInputs::t_out_c`]); a row
 /// without a value is kept, with none.
 pub const T_OUT_COLUMN: &str = "t_out";
+/// The optional column of the outdoor relative humidity, % ([`ComfortInputs::rh_out_pct`]); a
+/// row without a value is kept, with none.
+pub const RH_OUT_COLUMN: &str = "rh_out";
 
 /// Why a data file could not be loaded.
 #[derive(Debug, thiserror::Error)]
@@ -148,6 +151,7 @@ fn parse_csv(path: &Path, reader: impl Read) -> Result<Dataset, DatasetError> {
     }
     let building_index = column_index(BUILDING_COLUMN)?;
     let t_out_index = column_index(T_OUT_COLUMN).ok();
+    let rh_out_index = column_index(RH_OUT_COLUMN).ok();
 
     let mut records = Vec::new();
     let mut n_rows_read = 0;
@@ -181,21 +185,22 @@ fn parse_csv(path: &Path, reader: impl Read) -> Result<Dataset, DatasetError> {
             n_rows_skipped_missing += 1;
             continue;
         }
-        let t_out_cell = t_out_index.map_or("", |index| row.get(index).unwrap_or("").trim());
-        let t_out_c = match t_out_cell {
-            "" => None,
+        let optional = |index: Option<usize>, column: &'static str| match index
+            .map_or("", |index| row.get(index).unwrap_or("").trim())
+        {
+            "" => Ok(None),
             cell => match cell.parse::<f64>() {
-                Ok(value) if value.is_finite() => Some(value),
-                _ => {
-                    return Err(DatasetError::MalformedValue {
-                        path: path.to_owned(),
-                        line,
-                        column: T_OUT_COLUMN,
-                        value: cell.to_owned(),
-                    })
-                }
+                Ok(value) if value.is_finite() => Ok(Some(value)),
+                _ => Err(DatasetError::MalformedValue {
+                    path: path.to_owned(),
+                    line,
+                    column,
+                    value: cell.to_owned(),
+                }),
             },
         };
+        let t_out_c = optional(t_out_index, T_OUT_COLUMN)?;
+        let rh_out_pct = optional(rh_out_index, RH_OUT_COLUMN)?;
         let [ta_c, tr_c, rh_pct, vel_m_s, met, clo, sensation] = values;
         records.push(ComfortRecord {
             inputs: ComfortInputs {
@@ -206,6 +211,7 @@ fn parse_csv(path: &Path, reader: impl Read) -> Result<Dataset, DatasetError> {
                 met,
                 clo,
                 t_out_c,
+                rh_out_pct,
             },
             sensation,
             building_id: building_id.to_owned(),
@@ -329,22 +335,34 @@ mod tests {
     }
 
     #[test]
-    fn outdoor_temperature_is_read_where_present_and_checked() {
-        let header = "building_id,ta,tr,rh,vel,met,clo,thermal_sensation,t_out\n";
+    fn outdoor_air_is_read_where_present_and_checked() {
+        let header = "building_id,ta,tr,rh,vel,met,clo,thermal_sensation,t_out,rh_out\n";
         let dataset = parse(&format!(
-            "{header}1,22,22,50,0.1,1.1,0.5,0,31.5\n1,22,22,50,0.1,1.1,0.5,0,\n"
+            "{header}1,22,22,50,0.1,1.1,0.5,0,31.5,82\n1,22,22,50,0.1,1.1,0.5,0,,\n1,22,22,50,0.1,1.1,0.5,0,30,\n"
         ))
         .unwrap();
-        assert_eq!(dataset.records.len(), 2, "a row without t_out is kept");
-        assert_eq!(dataset.records[0].inputs.t_out_c, Some(31.5));
-        assert_eq!(dataset.records[1].inputs.t_out_c, None);
+        assert_eq!(dataset.records.len(), 3, "a row without t_out or rh_out is kept");
+        let outdoor = |i: usize| {
+            let inputs = &dataset.records[i].inputs;
+            (inputs.t_out_c, inputs.rh_out_pct)
+        };
+        assert_eq!(outdoor(0), (Some(31.5), Some(82.0)));
+        assert_eq!(outdoor(1), (None, None));
+        assert_eq!(outdoor(2), (Some(30.0), None));
         let without = parse(&format!("{HEADER}0,1,22,22,50,0.1,1.1,0.5,0,0.1\n")).unwrap();
-        assert_eq!(without.records[0].inputs.t_out_c, None, "the column is optional");
-        let error = parse(&format!("{header}1,22,22,50,0.1,1.1,0.5,0,hot\n")).unwrap_err();
-        assert!(
-            matches!(&error, DatasetError::MalformedValue { line: 2, column: "t_out", value, .. } if value == "hot"),
-            "{error}"
+        let inputs = without.records[0].inputs;
+        assert_eq!(
+            (inputs.t_out_c, inputs.rh_out_pct),
+            (None, None),
+            "the columns are optional"
         );
+        for (row, column, value) in [("hot,80", "t_out", "hot"), ("30,wet", "rh_out", "wet")] {
+            let error = parse(&format!("{header}1,22,22,50,0.1,1.1,0.5,0,{row}\n")).unwrap_err();
+            assert!(
+                matches!(&error, DatasetError::MalformedValue { line: 2, column: c, value: v, .. } if *c == column && v == value),
+                "{error}"
+            );
+        }
     }
 
     #[test]
@@ -362,6 +380,7 @@ mod tests {
             met: 1.1,
             clo: 0.5,
             t_out_c: None,
+            rh_out_pct: None,
         };
         (0..n_buildings * per_building)
             .map(|i| ComfortRecord {

@@ -15,7 +15,7 @@ pub mod plots;
 pub mod pmv;
 
 pub use bayes_net::BayesNet;
-pub use control::{ControlComfort, ControlComfortConfig};
+pub use control::{ControlComfort, ControlComfortConfig, OutdoorAir};
 pub use pmv::Pmv;
 
 /// A value given to a comfort computation that it cannot accept; the command line exits with
@@ -30,7 +30,7 @@ pub struct InvalidInput {
 }
 
 /// The six inputs every comfort model takes, in the units of the ASHRAE Global Thermal Comfort
-/// Database II, and the outdoor air temperature for the models that also take it.
+/// Database II, and the outdoor air's temperature and humidity for the models that also take them.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ComfortInputs {
     /// Air temperature, °C.
@@ -49,6 +49,10 @@ pub struct ComfortInputs {
     /// trained with it as an input (`t_out`) needs it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub t_out_c: Option<f64>,
+    /// Outdoor relative humidity at the time, %, where known. PMV ignores it; a comfort network
+    /// trained with it as an input (`rh_out`) needs it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rh_out_pct: Option<f64>,
 }
 
 /// Anything that predicts a thermal sensation from the six comfort inputs.

@@ -311,6 +311,7 @@ mod tests {
             met,
             clo,
             t_out_c: None,
+            rh_out_pct: None,
         }
     }
 

@@ -319,6 +319,7 @@ impl BuildingProblem {
             met: self.config.met,
             clo: self.config.clo,
             t_out_c: Some(obs.t_out_c),
+            rh_out_pct: Some(obs.rh_out_pct),
         }
     }
 

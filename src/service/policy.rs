@@ -6,6 +6,7 @@ use std::sync::Arc;
 use arc_swap::ArcSwap;
 use serde::{Deserialize, Serialize};
 
+use crate::comfort::OutdoorAir;
 use crate::sim::SetPoint;
 
 /// What a policy sees of one zone at the start of a slot.
@@ -23,6 +24,16 @@ pub struct PolicyInput {
     pub hour_of_day: Option<f64>,
     /// People present, for policies that use it.
     pub occupants: Option<f64>,
+}
+
+impl PolicyInput {
+    /// The outdoor air of the request, for the comfort model.
+    pub fn outdoor(&self) -> OutdoorAir {
+        OutdoorAir {
+            t_c: self.t_out_c,
+            rh_pct: self.rh_out_pct,
+        }
+    }
 }
 
 /// How a policy is named in answers, rows and `GET /policies`.
