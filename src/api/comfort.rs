@@ -8,7 +8,6 @@ use axum::{Json, Router};
 use serde::{Deserialize, Serialize};
 
 use super::error::{check_range, ApiError, ValidJson};
-use crate::comfort::bayes_net::{RH_OUT_INPUT_NAME, T_OUT_INPUT_NAME};
 use crate::comfort::pmv::{self, PmvError, RangePolicy};
 use crate::comfort::{ComfortInputs, ComfortModel};
 use crate::service::AppState;
@@ -78,22 +77,17 @@ async fn predict(
             .map(|rh| check_range("rh_out", rh, 0.0, 100.0, "%"))
             .transpose()?,
     };
-    let needs = |name: &str| {
-        state
-            .comfort_net
-            .as_ref()
-            .is_some_and(|net| net.takes_input(name))
-    };
-    if inputs.t_out_c.is_none() && needs(T_OUT_INPUT_NAME) {
+    if let Some(input) = state
+        .comfort_net
+        .as_ref()
+        .and_then(|net| net.missing_input(&inputs))
+    {
         return Err(ApiError::invalid(
-            "t_out",
-            "the comfort network takes the outdoor air temperature; send t_out (°C)".to_owned(),
-        ));
-    }
-    if inputs.rh_out_pct.is_none() && needs(RH_OUT_INPUT_NAME) {
-        return Err(ApiError::invalid(
-            "rh_out",
-            "the comfort network takes the outdoor relative humidity; send rh_out (%)".to_owned(),
+            input.name,
+            format!(
+                "the comfort network takes the {}; send {} ({})",
+                input.what, input.name, input.unit
+            ),
         ));
     }
     let policy = if r.allow_out_of_range {

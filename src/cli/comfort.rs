@@ -8,8 +8,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::comfort::baselines::BaselineConfig;
 use crate::comfort::bayes_net::{
-    feature_rows, Activation, BayesNetConfig, CurvePoint, Provenance, TrainingData, RH_OUT_INPUT_NAME,
-    T_OUT_INPUT_NAME,
+    feature, feature_rows, Activation, BayesNetConfig, CurvePoint, ExtraInput, Provenance, TrainingData,
+    KNOWN_EXTRA_INPUTS, RH_OUT_INPUT_NAME, T_OUT_INPUT_NAME,
 };
 use crate::comfort::dataset::{self, Dataset, SplitKind};
 use crate::comfort::evaluate::{evaluate_model, evaluate_split, Evaluation};
@@ -262,32 +262,10 @@ fn run_pmv(args: &PmvArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// An input beyond the six that a record may lack: the outdoor air's temperature or humidity.
-struct OptionalInput {
-    /// The input's name in a model file, which is also its data column.
-    name: &'static str,
-    /// What it is, for messages.
-    what: &'static str,
-    /// The `predict` option that gives it.
-    flag: &'static str,
-    /// Its value in a record.
-    value: fn(&ComfortInputs) -> Option<f64>,
+/// The `predict` option that gives an extra input: its name with dashes.
+fn flag(input: &ExtraInput) -> String {
+    input.name.replace('_', "-")
 }
-
-const OPTIONAL_INPUTS: [OptionalInput; 2] = [
-    OptionalInput {
-        name: T_OUT_INPUT_NAME,
-        what: "outdoor air temperature",
-        flag: "t-out",
-        value: |inputs| inputs.t_out_c,
-    },
-    OptionalInput {
-        name: RH_OUT_INPUT_NAME,
-        what: "outdoor relative humidity",
-        flag: "rh-out",
-        value: |inputs| inputs.rh_out_pct,
-    },
-];
 
 /// Loads a data file for a network with these inputs: one that takes the outdoor temperature
 /// or humidity needs a file with values of them.
@@ -300,14 +278,14 @@ fn load_data(path: &std::path::Path, input_names: &[String]) -> anyhow::Result<D
         data.n_rows_read,
         data.n_rows_skipped_missing
     );
-    for input in OPTIONAL_INPUTS
+    for input in KNOWN_EXTRA_INPUTS
         .iter()
         .filter(|input| input_names.iter().any(|name| name == input.name))
     {
         let known = data
             .records
             .iter()
-            .filter(|r| (input.value)(&r.inputs).is_some())
+            .filter(|r| !feature(&r.inputs, input.name).is_nan())
             .count();
         if known == 0 {
             return Err(InvalidInput {
@@ -485,17 +463,14 @@ fn run_predict(args: &PredictArgs) -> anyhow::Result<()> {
     }
     let net =
         BayesNet::load(&args.model).with_context(|| format!("while loading {}", args.model.display()))?;
-    if let Some(input) = OPTIONAL_INPUTS
-        .iter()
-        .find(|input| net.takes_input(input.name) && (input.value)(&inputs).is_none())
-    {
+    if let Some(input) = net.missing_input(&inputs) {
         return Err(InvalidInput {
-            input: input.flag.to_owned(),
+            input: flag(input),
             reason: format!(
                 "{} takes the {} as an input; give it with --{}",
                 args.model.display(),
                 input.what,
-                input.flag
+                flag(input)
             ),
         }
         .into());

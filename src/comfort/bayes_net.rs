@@ -32,8 +32,30 @@ pub const PMV_INPUT_NAME: &str = "pmv";
 pub const T_OUT_INPUT_NAME: &str = "t_out";
 /// The optional input outdoor relative humidity ([`ComfortInputs::rh_out_pct`]).
 pub const RH_OUT_INPUT_NAME: &str = "rh_out";
-/// The extra inputs a saved network may take: [`features`] supplies them from [`ComfortInputs`].
-pub const KNOWN_EXTRA_INPUTS: [&str; 2] = [T_OUT_INPUT_NAME, RH_OUT_INPUT_NAME];
+/// An input beyond the six that a saved network may take and a record may lack.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ExtraInput {
+    /// The input's name in a model file, which is also its data column and request field.
+    pub name: &'static str,
+    /// What it is, for messages.
+    pub what: &'static str,
+    /// Its unit, for messages.
+    pub unit: &'static str,
+}
+
+/// The extra inputs a saved network may take: [`feature`] supplies them from [`ComfortInputs`].
+pub const KNOWN_EXTRA_INPUTS: [ExtraInput; 2] = [
+    ExtraInput {
+        name: T_OUT_INPUT_NAME,
+        what: "outdoor air temperature",
+        unit: "°C",
+    },
+    ExtraInput {
+        name: RH_OUT_INPUT_NAME,
+        what: "outdoor relative humidity",
+        unit: "%",
+    },
+];
 /// Members of the committee by default (chosen by measurement, see `docs/comfort.md`).
 pub const DEFAULT_COMMITTEE_SIZE: usize = 5;
 /// Rows per block when the Jacobian is accumulated into JᵀJ.
@@ -779,6 +801,13 @@ impl BayesNet {
         self.input_names.iter().any(|input| input == name)
     }
 
+    /// The first of [`KNOWN_EXTRA_INPUTS`] that the network takes and the observation lacks.
+    pub fn missing_input(&self, inputs: &ComfortInputs) -> Option<&'static ExtraInput> {
+        KNOWN_EXTRA_INPUTS
+            .iter()
+            .find(|input| self.takes_input(input.name) && feature(inputs, input.name).is_nan())
+    }
+
     /// Checks that the file's parts fit together, so a loaded network can always be evaluated.
     pub fn validate(&self) -> Result<(), BayesNetError> {
         let invalid = |message: String| Err(BayesNetError::InvalidModel(message));
@@ -800,11 +829,12 @@ impl BayesNet {
             .config
             .extra_inputs
             .iter()
-            .find(|name| !KNOWN_EXTRA_INPUTS.contains(&name.as_str()))
+            .find(|name| !KNOWN_EXTRA_INPUTS.iter().any(|known| known.name == name.as_str()))
         {
+            let known: Vec<_> = KNOWN_EXTRA_INPUTS.iter().map(|known| known.name).collect();
             return invalid(format!(
                 "extra input {unknown:?} is not one this build can supply (known: {})",
-                KNOWN_EXTRA_INPUTS.join(", ")
+                known.join(", ")
             ));
         }
         let d = self.input_names.len();
@@ -1411,6 +1441,15 @@ mod tests {
         assert!(
             loaded.sensation(&office(None)).is_nan(),
             "no outdoor temperature, no answer"
+        );
+        assert_eq!(
+            loaded.missing_input(&office(None)).map(|i| i.name),
+            Some(T_OUT_INPUT_NAME)
+        );
+        assert_eq!(
+            loaded.missing_input(&office_indoors(Some(30.0))),
+            None,
+            "rh_out is not taken"
         );
 
         let mut value = serde_json::to_value(&net).unwrap();

@@ -162,30 +162,9 @@ fn parse_csv(path: &Path, reader: impl Read) -> Result<Dataset, DatasetError> {
         n_rows_read += 1;
         let line = row.position().map_or(0, |position| position.line());
         let building_id = row.get(building_index).unwrap_or("").trim();
-        let mut missing = building_id.is_empty();
-        for (slot, (column, index)) in values.iter_mut().zip(&numeric_columns) {
-            let cell = row.get(*index).unwrap_or("").trim();
-            if cell.is_empty() {
-                missing = true;
-                continue;
-            }
-            *slot = match cell.parse::<f64>() {
-                Ok(value) if value.is_finite() => value,
-                _ => {
-                    return Err(DatasetError::MalformedValue {
-                        path: path.to_owned(),
-                        line,
-                        column,
-                        value: cell.to_owned(),
-                    })
-                }
-            };
-        }
-        if missing {
-            n_rows_skipped_missing += 1;
-            continue;
-        }
-        let optional = |index: Option<usize>, column: &'static str| match index
+        // A cell's number: none when the cell is empty (or the column absent), an error naming
+        // the line and column when it is not a finite number.
+        let number = |index: Option<usize>, column: &'static str| match index
             .map_or("", |index| row.get(index).unwrap_or("").trim())
         {
             "" => Ok(None),
@@ -199,8 +178,19 @@ fn parse_csv(path: &Path, reader: impl Read) -> Result<Dataset, DatasetError> {
                 }),
             },
         };
-        let t_out_c = optional(t_out_index, T_OUT_COLUMN)?;
-        let rh_out_pct = optional(rh_out_index, RH_OUT_COLUMN)?;
+        let mut missing = building_id.is_empty();
+        for (slot, (column, index)) in values.iter_mut().zip(&numeric_columns) {
+            match number(Some(*index), column)? {
+                Some(value) => *slot = value,
+                None => missing = true,
+            }
+        }
+        if missing {
+            n_rows_skipped_missing += 1;
+            continue;
+        }
+        let t_out_c = number(t_out_index, T_OUT_COLUMN)?;
+        let rh_out_pct = number(rh_out_index, RH_OUT_COLUMN)?;
         let [ta_c, tr_c, rh_pct, vel_m_s, met, clo, sensation] = values;
         records.push(ComfortRecord {
             inputs: ComfortInputs {
