@@ -210,6 +210,89 @@ fn cli_evaluate_reports_every_method_and_draws_the_figures() {
 }
 
 #[test]
+fn cli_cross_validation_scores_every_row_once_and_pools_the_folds() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(subset) = rp884_subset(dir.path(), 24) else {
+        return;
+    };
+    let plots = dir.path().join("plots");
+    let evaluate = |folds: &str| {
+        setpoint()
+            .args(["comfort", "evaluate", "--data"])
+            .arg(&subset)
+            .args(["--split", "building", "--folds", folds, "--json", "--plots"])
+            .arg(&plots)
+            .args(QUICK_NETWORK)
+            .args(QUICK_BASELINES)
+            .output()
+            .unwrap()
+    };
+    let report = stdout_json(&evaluate("3"));
+    let n_rows = 18_445_u64.div_ceil(24);
+    assert_eq!(
+        (report["split"].as_str(), report["folds"].as_u64()),
+        (Some("building"), Some(3))
+    );
+    assert_eq!(report["n_rows"].as_u64(), Some(n_rows));
+    let folds = report["fold_reports"].as_array().unwrap();
+    let n_test: Vec<f64> = folds.iter().map(|f| f["n_test"].as_f64().unwrap()).collect();
+    assert_eq!(
+        n_test.iter().sum::<f64>(),
+        n_rows as f64,
+        "every row is tested once"
+    );
+    for fold in folds {
+        assert_eq!(
+            fold["n_train"].as_u64().unwrap() + fold["n_test"].as_u64().unwrap(),
+            n_rows
+        );
+    }
+    let methods = report["methods"].as_array().unwrap();
+    let names: Vec<&str> = methods.iter().map(|m| m["method"].as_str().unwrap()).collect();
+    assert_eq!(names, ["bayesian_net", "linear", "svr", "gpr", "ensemble", "pmv"]);
+    let mut best = 0;
+    for (i, method) in methods.iter().enumerate() {
+        let fold_mse: Vec<f64> = folds
+            .iter()
+            .map(|f| f["methods"][i]["mse"].as_f64().unwrap())
+            .collect();
+        let listed: Vec<f64> = method["fold_mse"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        assert_eq!(listed, fold_mse, "{method}");
+        if names[i] != "pmv" {
+            // Each fold's MSE weighted by its rows is the pooled MSE.
+            let pooled: f64 = fold_mse.iter().zip(&n_test).map(|(m, n)| m * n).sum::<f64>() / n_rows as f64;
+            let mse = method["mse"].as_f64().unwrap();
+            assert!((mse - pooled).abs() < 1e-9, "{method}: {mse} against {pooled}");
+        }
+        let mean = fold_mse.iter().sum::<f64>() / 3.0;
+        let sd = (fold_mse.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / 2.0).sqrt();
+        assert!(
+            (method["mse_std"].as_f64().unwrap() - sd).abs() < 1e-9,
+            "{method}"
+        );
+        best += method["folds_best"].as_u64().unwrap();
+    }
+    assert_eq!(best, 3, "one method is the best of each fold");
+    let bytes = std::fs::read(plots.join("mse_by_method.png")).unwrap();
+    assert!(bytes.len() > 5_000 && bytes.starts_with(b"\x89PNG"));
+
+    for folds in ["1", "100000"] {
+        let output = evaluate(folds);
+        assert_eq!(output.status.code(), Some(2), "--folds {folds}");
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert!(
+            stderr.contains("folds") && stderr.contains("buildings"),
+            "{stderr}"
+        );
+    }
+}
+
+#[test]
 fn cli_train_predict_and_score_a_saved_model() {
     let dir = tempfile::tempdir().unwrap();
     let Some(subset) = rp884_subset(dir.path(), 10) else {

@@ -12,7 +12,7 @@ use crate::comfort::bayes_net::{
     KNOWN_EXTRA_INPUTS, RH_OUT_INPUT_NAME, T_OUT_INPUT_NAME,
 };
 use crate::comfort::dataset::{self, Dataset, SplitKind};
-use crate::comfort::evaluate::{evaluate_model, evaluate_split, Evaluation};
+use crate::comfort::evaluate::{evaluate_folds, evaluate_model, evaluate_split, Evaluation};
 use crate::comfort::pmv::{pmv_ppd, RangePolicy};
 use crate::comfort::{BayesNet, ComfortInputs, ComfortModel, ControlComfortConfig, InvalidInput};
 
@@ -141,6 +141,10 @@ pub struct EvaluateArgs {
     /// Seed of the split, the network and the baselines.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Cross-validate instead: deal the records (random) or buildings (building) into this many
+    /// folds, train every method once per fold on the others, and pool the folds' scores.
+    #[arg(long, conflicts_with = "model")]
+    pub folds: Option<usize>,
     /// Print the report as JSON.
     #[arg(long)]
     pub json: bool,
@@ -312,7 +316,7 @@ fn load_data(path: &std::path::Path, input_names: &[String]) -> anyhow::Result<D
 fn progress(max_iterations: usize) -> ProgressBar {
     let bar = ProgressBar::new(max_iterations as u64);
     bar.set_style(
-        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} LM iterations {msg}")
+        ProgressStyle::with_template("{prefix}{elapsed_precise} [{bar:30}] {pos}/{len} LM iterations {msg}")
             .unwrap_or_else(|_| ProgressStyle::default_bar())
             .progress_chars("=> "),
     );
@@ -375,19 +379,11 @@ fn run_evaluate(args: &EvaluateArgs) -> anyhow::Result<()> {
             evaluate_model(net, &data)
         }
         None => {
-            let kind = match args.split.unwrap_or(SplitArg::Random) {
-                SplitArg::Random => SplitKind::Random,
-                SplitArg::Building => SplitKind::Building,
-            };
-            let config = args.network.config(args.seed);
+            let (kind, config, baselines) = split_settings(args);
             let data = load_data(&args.data, &config.input_names())?;
-            let baselines = BaselineConfig {
-                svr_max_train_rows: args.svr_rows,
-                gpr_max_train_rows: args.gpr_rows,
-                forest_n_trees: args.forest_trees,
-                seed: args.seed,
-                ..BaselineConfig::default()
-            };
+            if let Some(k) = args.folds {
+                return run_cross_validation(args, &data, kind, k, &config, &baselines);
+            }
             let bar = progress(config.max_iterations);
             let evaluation = evaluate_split(&data, kind, args.seed, &config, &baselines, &mut |point| {
                 update(&bar, point)
@@ -426,6 +422,90 @@ fn run_evaluate(args: &EvaluateArgs) -> anyhow::Result<()> {
         println!(
             "network {:?}, committee of {}: mean γ {:.2} of {} weights, α {:.4e}, β {:.4}, {} iterations, {:.1} s",
             n.layer_sizes, n.committee_size, n.gamma, n.n_weights, n.alpha, n.beta, n.iterations, n.train_seconds
+        );
+    }
+    Ok(())
+}
+
+/// The split, network and baseline settings of an evaluation that trains.
+fn split_settings(args: &EvaluateArgs) -> (SplitKind, BayesNetConfig, BaselineConfig) {
+    let kind = match args.split.unwrap_or(SplitArg::Random) {
+        SplitArg::Random => SplitKind::Random,
+        SplitArg::Building => SplitKind::Building,
+    };
+    let baselines = BaselineConfig {
+        svr_max_train_rows: args.svr_rows,
+        gpr_max_train_rows: args.gpr_rows,
+        forest_n_trees: args.forest_trees,
+        seed: args.seed,
+        ..BaselineConfig::default()
+    };
+    (kind, args.network.config(args.seed), baselines)
+}
+
+/// `setpoint comfort evaluate --folds K`.
+fn run_cross_validation(
+    args: &EvaluateArgs,
+    data: &Dataset,
+    kind: SplitKind,
+    k: usize,
+    config: &BayesNetConfig,
+    baselines: &BaselineConfig,
+) -> anyhow::Result<()> {
+    let units = dataset::n_units(&data.records, kind);
+    if !(2..=units).contains(&k) {
+        return Err(InvalidInput {
+            input: "folds".to_owned(),
+            reason: format!(
+                "{k} folds: the {units} {} can be dealt into 2 to {units} folds",
+                kind.unit_name()
+            ),
+        }
+        .into());
+    }
+    let bar = progress(config.max_iterations);
+    let mut current = usize::MAX;
+    let report = evaluate_folds(data, kind, k, args.seed, config, baselines, &mut |fold, point| {
+        if fold != current {
+            current = fold;
+            bar.reset();
+            bar.set_prefix(format!("fold {}/{k} ", fold + 1));
+        }
+        update(&bar, point)
+    })
+    .context("while cross-validating")?;
+    bar.finish_and_clear();
+    if let Some(dir) = &args.plots {
+        let path = crate::comfort::plots::write_fold_plot(&report, dir)
+            .with_context(|| format!("while drawing the figure into {}", dir.display()))?;
+        eprintln!("wrote {}", path.display());
+    }
+    if args.json {
+        println!("{}", serde_json::to_string(&report)?);
+        return Ok(());
+    }
+    println!(
+        "{} split, {k} folds: {} rows, each scored once",
+        report.split, report.n_rows
+    );
+    let fold_headers: String = (1..=k)
+        .map(|fold| format!("{:>8}", format!("fold {fold}")))
+        .collect();
+    println!(
+        "{:<14}{:>8}{:>8}{:>8}{:>10}{:>9}{fold_headers}{:>6}",
+        "method", "mse", "mae", "r2", "accuracy", "mse sd", "best"
+    );
+    for m in &report.methods {
+        let folds: String = m.fold_mse.iter().map(|mse| format!("{mse:>8.4}")).collect();
+        println!(
+            "{:<14}{:>8.4}{:>8.4}{:>8.4}{:>10.4}{:>9.4}{folds}{:>6}",
+            m.pooled.method,
+            m.pooled.mse,
+            m.pooled.mae,
+            m.pooled.r2,
+            m.pooled.accuracy,
+            m.mse_std,
+            m.folds_best
         );
     }
     Ok(())

@@ -238,6 +238,14 @@ impl SplitKind {
             SplitKind::Building => "building",
         }
     }
+
+    /// What a split of this kind deals out: `records` or `buildings`.
+    pub fn unit_name(self) -> &'static str {
+        match self {
+            SplitKind::Random => "records",
+            SplitKind::Building => "buildings",
+        }
+    }
 }
 
 /// Share of records (random split) or buildings (building split) held out for testing.
@@ -283,6 +291,55 @@ pub fn split(records: &[ComfortRecord], kind: SplitKind, seed: u64) -> Split {
     }
     let (test, train): (Vec<usize>, Vec<usize>) = (0..records.len()).partition(|&i| is_test[i]);
     Split { train, test }
+}
+
+/// The units a split of this kind keeps together (one per record, or one per building, numbered
+/// in sorted order): each record's unit, and the number of units.
+fn units(records: &[ComfortRecord], kind: SplitKind) -> (Vec<usize>, usize) {
+    match kind {
+        SplitKind::Random => ((0..records.len()).collect(), records.len()),
+        SplitKind::Building => {
+            let buildings: BTreeSet<&str> =
+                records.iter().map(|record| record.building_id.as_str()).collect();
+            let number: HashMap<&str, usize> = buildings.into_iter().zip(0..).collect();
+            let unit_of = records
+                .iter()
+                .map(|record| number[record.building_id.as_str()])
+                .collect();
+            (unit_of, number.len())
+        }
+    }
+}
+
+/// Divides the records into `k` folds for cross-validation, each the test set of one split
+/// whose training set is the other folds: records (random) or buildings (building) are
+/// shuffled with the seed and dealt out in turn, so every record is tested exactly once and
+/// no building is on both sides of any split. `None` when `k` is below 2 or above the number
+/// of records or buildings.
+pub fn folds(records: &[ComfortRecord], kind: SplitKind, k: usize, seed: u64) -> Option<Vec<Split>> {
+    let (unit_of, n_units) = units(records, kind);
+    if k < 2 || k > n_units {
+        return None;
+    }
+    let mut order: Vec<usize> = (0..n_units).collect();
+    order.shuffle(&mut ChaCha8Rng::seed_from_u64(seed));
+    let mut fold_of_unit = vec![0; n_units];
+    for (position, &unit) in order.iter().enumerate() {
+        fold_of_unit[unit] = position % k;
+    }
+    Some(
+        (0..k)
+            .map(|fold| {
+                let (test, train) = (0..records.len()).partition(|&i| fold_of_unit[unit_of[i]] == fold);
+                Split { train, test }
+            })
+            .collect(),
+    )
+}
+
+/// The number of records (random) or buildings (building) a split of this kind deals out.
+pub fn n_units(records: &[ComfortRecord], kind: SplitKind) -> usize {
+    units(records, kind).1
 }
 
 #[cfg(test)]
@@ -406,5 +463,42 @@ mod tests {
             .iter()
             .all(|&i| !test_buildings.contains(records[i].building_id.as_str())));
         assert_eq!(result.train.len() + result.test.len(), records.len());
+    }
+
+    #[test]
+    fn folds_test_every_record_once_and_keep_buildings_together() {
+        let records = synthetic(10, 7);
+        for kind in [SplitKind::Random, SplitKind::Building] {
+            let folds = folds(&records, kind, 3, 5).unwrap();
+            assert_eq!(folds.len(), 3);
+            let mut tested: Vec<usize> = folds.iter().flat_map(|f| f.test.clone()).collect();
+            tested.sort_unstable();
+            assert_eq!(tested, (0..records.len()).collect::<Vec<_>>(), "{kind:?}");
+            for fold in &folds {
+                assert_eq!(fold.train.len() + fold.test.len(), records.len());
+                assert!(fold.train.iter().all(|i| !fold.test.contains(i)));
+            }
+            assert_eq!(super::folds(&records, kind, 3, 5), Some(folds), "seeded");
+        }
+        let by_building = folds(&records, SplitKind::Building, 3, 5).unwrap();
+        let sizes: Vec<usize> = by_building
+            .iter()
+            .map(|fold| {
+                let buildings: BTreeSet<&str> = fold
+                    .test
+                    .iter()
+                    .map(|&i| records[i].building_id.as_str())
+                    .collect();
+                assert!(fold
+                    .train
+                    .iter()
+                    .all(|&i| !buildings.contains(records[i].building_id.as_str())));
+                buildings.len()
+            })
+            .collect();
+        assert_eq!(sizes, [4, 3, 3], "10 buildings dealt out in turn");
+        assert_eq!(n_units(&records, SplitKind::Building), 10);
+        assert_eq!(folds(&records, SplitKind::Building, 11, 5), None);
+        assert_eq!(folds(&records, SplitKind::Random, 1, 5), None);
     }
 }

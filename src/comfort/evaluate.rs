@@ -9,7 +9,7 @@ use super::baselines::{fit_predict, Baseline, BaselineConfig, BaselineError};
 use super::bayes_net::{
     feature_rows, BayesNet, BayesNetConfig, BayesNetError, CurvePoint, Provenance, TrainingData,
 };
-use super::dataset::{split, ComfortRecord, Dataset, SplitKind};
+use super::dataset::{folds, n_units, split, ComfortRecord, Dataset, Split, SplitKind};
 use super::pmv::{pmv_ppd, RangePolicy};
 
 /// The four scores of one method.
@@ -110,6 +110,16 @@ pub enum EvaluateError {
     /// The split left one side empty.
     #[error("the {0} split leaves no training or no test rows")]
     EmptySplit(&'static str),
+    /// The folds asked for cannot be made.
+    #[error("cannot deal {units} {what} into {folds} folds: give between 2 and {units} folds")]
+    Folds {
+        /// Folds asked for.
+        folds: usize,
+        /// Records (random) or buildings (building) to deal out.
+        units: usize,
+        /// What the units are.
+        what: &'static str,
+    },
 }
 
 /// Mean squared error, mean absolute error, R² and rounded accuracy of predictions.
@@ -134,9 +144,23 @@ pub fn score(method: &str, predicted: &[f64], actual: &[f64], seconds: f64) -> M
     }
 }
 
-/// Scores PMV, computed outside the standard's ranges too, on the records; rows where the
-/// formula fails are left out and counted.
-fn score_pmv(records: &[&ComfortRecord]) -> (MethodScore, usize) {
+/// A method's predictions and the votes they are scored against.
+struct Predictions {
+    method: String,
+    predicted: Vec<f64>,
+    actual: Vec<f64>,
+    seconds: f64,
+}
+
+impl Predictions {
+    fn score(&self) -> MethodScore {
+        score(&self.method, &self.predicted, &self.actual, self.seconds)
+    }
+}
+
+/// PMV, computed outside the standard's ranges too, on the records; rows where the formula
+/// fails are left out and counted.
+fn pmv_predictions(records: &[&ComfortRecord]) -> (Predictions, usize) {
     let started = Instant::now();
     let mut predicted = Vec::with_capacity(records.len());
     let mut actual = Vec::with_capacity(records.len());
@@ -147,8 +171,15 @@ fn score_pmv(records: &[&ComfortRecord]) -> (MethodScore, usize) {
         }
     }
     let failed = records.len() - predicted.len();
+    let seconds = started.elapsed().as_secs_f64();
+    let method = "pmv".to_owned();
     (
-        score("pmv", &predicted, &actual, started.elapsed().as_secs_f64()),
+        Predictions {
+            method,
+            predicted,
+            actual,
+            seconds,
+        },
         failed,
     )
 }
@@ -174,6 +205,15 @@ fn residuals(net: &BayesNet, rows: &[Vec<f64>], targets: &[f64]) -> Vec<f64> {
         .collect()
 }
 
+/// What every split of one evaluation shares.
+struct Setup<'a> {
+    dataset: &'a Dataset,
+    kind: SplitKind,
+    seed: u64,
+    net_config: &'a BayesNetConfig,
+    baseline_config: &'a BaselineConfig,
+}
+
 /// Trains the network and fits the baselines on one split, then scores all methods and PMV on
 /// the split's test rows. The baselines see the same inputs as the network.
 pub fn evaluate_split(
@@ -184,7 +224,32 @@ pub fn evaluate_split(
     baseline_config: &BaselineConfig,
     on_iteration: &mut dyn FnMut(&CurvePoint),
 ) -> Result<Evaluation, EvaluateError> {
+    let setup = Setup {
+        dataset,
+        kind,
+        seed,
+        net_config,
+        baseline_config,
+    };
     let indices = split(&dataset.records, kind, seed);
+    let command = format!("evaluate --split {} --seed {seed}", kind.as_str());
+    evaluate_on(&setup, &indices, command, on_iteration).map(|(evaluation, _)| evaluation)
+}
+
+/// Trains and scores every method on the split's rows; also returns each method's predictions.
+fn evaluate_on(
+    setup: &Setup,
+    indices: &Split,
+    command: String,
+    on_iteration: &mut dyn FnMut(&CurvePoint),
+) -> Result<(Evaluation, Vec<Predictions>), EvaluateError> {
+    let Setup {
+        dataset,
+        kind,
+        seed,
+        net_config,
+        baseline_config,
+    } = *setup;
     if indices.train.is_empty() || indices.test.is_empty() {
         return Err(EvaluateError::EmptySplit(kind.as_str()));
     }
@@ -208,7 +273,7 @@ pub fn evaluate_split(
     let provenance = Provenance {
         data_file: String::new(),
         data_sha256: dataset.file_sha256.clone(),
-        command: format!("evaluate --split {} --seed {seed}", kind.as_str()),
+        command,
     };
     let data = TrainingData {
         rows: &train_rows,
@@ -218,13 +283,12 @@ pub fn evaluate_split(
     let net = BayesNet::train(net_config, &data, provenance, on_iteration)?;
     let started = Instant::now();
     let test_residuals = residuals(&net, &test_rows, &test_y);
-    let predicted: Vec<f64> = test_residuals.iter().zip(&test_y).map(|(r, y)| r + y).collect();
-    let mut methods = vec![score(
-        "bayesian_net",
-        &predicted,
-        &test_y,
-        net.training.duration_s + started.elapsed().as_secs_f64(),
-    )];
+    let mut predictions = vec![Predictions {
+        method: "bayesian_net".to_owned(),
+        predicted: test_residuals.iter().zip(&test_y).map(|(r, y)| r + y).collect(),
+        actual: test_y.clone(),
+        seconds: net.training.duration_s + started.elapsed().as_secs_f64(),
+    }];
 
     let baseline_config = BaselineConfig {
         seed,
@@ -233,23 +297,23 @@ pub fn evaluate_split(
     for method in Baseline::ALL {
         let started = Instant::now();
         let predicted = fit_predict(method, &baseline_config, &train_rows, &train_y, &test_rows)?;
-        methods.push(score(
-            method.name(),
-            &predicted,
-            &test_y,
-            started.elapsed().as_secs_f64(),
-        ));
+        predictions.push(Predictions {
+            method: method.name().to_owned(),
+            predicted,
+            actual: test_y.clone(),
+            seconds: started.elapsed().as_secs_f64(),
+        });
     }
     let test_records: Vec<&ComfortRecord> = indices.test.iter().map(|&i| &dataset.records[i]).collect();
-    let (pmv_score, n_pmv_failed) = score_pmv(&test_records);
-    methods.push(pmv_score);
+    let (pmv, n_pmv_failed) = pmv_predictions(&test_records);
+    predictions.push(pmv);
 
-    Ok(Evaluation {
+    let evaluation = Evaluation {
         report: EvaluationReport {
             split: kind.as_str().to_owned(),
             n_train: train_rows.len(),
             n_test: test_rows.len(),
-            methods,
+            methods: predictions.iter().map(Predictions::score).collect(),
             seed: Some(seed),
             n_pmv_failed,
             n_filled_inputs,
@@ -259,7 +323,129 @@ pub fn evaluate_split(
         test_residuals,
         curve: net.training.curve.clone(),
         network: net,
+    };
+    Ok((evaluation, predictions))
+}
+
+/// A method's scores over the folds of a cross-validation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FoldedScore {
+    /// The scores of all folds' predictions together, every record scored once (`seconds`: the
+    /// folds' sum).
+    #[serde(flatten)]
+    pub pooled: MethodScore,
+    /// The test MSE of each fold.
+    pub fold_mse: Vec<f64>,
+    /// Sample standard deviation of the folds' MSE.
+    pub mse_std: f64,
+    /// Folds on which this method's MSE was the lowest of all methods.
+    pub folds_best: usize,
+}
+
+/// The report of `setpoint comfort evaluate --folds K`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CrossValidationReport {
+    /// `random` (records dealt out) or `building` (buildings dealt out).
+    pub split: String,
+    /// Number of folds.
+    pub folds: usize,
+    /// The seed of the folds, the network and the baselines.
+    pub seed: u64,
+    /// Records scored, each once.
+    pub n_rows: usize,
+    /// One entry per method, in the order of a single split's report.
+    pub methods: Vec<FoldedScore>,
+    /// Each fold's own report, fold 1 first.
+    pub fold_reports: Vec<EvaluationReport>,
+}
+
+/// K-fold cross-validation: every method is trained on K − 1 folds and scored on the last, once
+/// per fold (see [`folds`]), and the scores are pooled over all records. `on_iteration` gets
+/// the fold's index with each training step of its network.
+pub fn evaluate_folds(
+    dataset: &Dataset,
+    kind: SplitKind,
+    k: usize,
+    seed: u64,
+    net_config: &BayesNetConfig,
+    baseline_config: &BaselineConfig,
+    on_iteration: &mut dyn FnMut(usize, &CurvePoint),
+) -> Result<CrossValidationReport, EvaluateError> {
+    let setup = Setup {
+        dataset,
+        kind,
+        seed,
+        net_config,
+        baseline_config,
+    };
+    let splits = folds(&dataset.records, kind, k, seed).ok_or(EvaluateError::Folds {
+        folds: k,
+        units: n_units(&dataset.records, kind),
+        what: kind.unit_name(),
+    })?;
+    let mut fold_reports = Vec::with_capacity(k);
+    let mut pooled: Vec<Predictions> = Vec::new();
+    for (fold, indices) in splits.iter().enumerate() {
+        let command = format!(
+            "evaluate --split {} --folds {k} --seed {seed} (fold {})",
+            kind.as_str(),
+            fold + 1
+        );
+        let (evaluation, predictions) =
+            evaluate_on(&setup, indices, command, &mut |point| on_iteration(fold, point))?;
+        fold_reports.push(evaluation.report);
+        if pooled.is_empty() {
+            pooled = predictions;
+        } else {
+            for (all, more) in pooled.iter_mut().zip(predictions) {
+                all.predicted.extend(more.predicted);
+                all.actual.extend(more.actual);
+                all.seconds += more.seconds;
+            }
+        }
+    }
+    let fold_mse = |method: usize| -> Vec<f64> {
+        fold_reports
+            .iter()
+            .map(|report| report.methods[method].mse)
+            .collect()
+    };
+    let best = |fold: &EvaluationReport| {
+        (0..fold.methods.len())
+            .min_by(|&a, &b| fold.methods[a].mse.total_cmp(&fold.methods[b].mse))
+            .unwrap_or(0)
+    };
+    let methods = pooled
+        .iter()
+        .enumerate()
+        .map(|(method, predictions)| {
+            let fold_mse = fold_mse(method);
+            FoldedScore {
+                pooled: predictions.score(),
+                mse_std: sample_std(&fold_mse),
+                folds_best: fold_reports.iter().filter(|fold| best(fold) == method).count(),
+                fold_mse,
+            }
+        })
+        .collect();
+    Ok(CrossValidationReport {
+        split: kind.as_str().to_owned(),
+        folds: k,
+        seed,
+        n_rows: fold_reports.iter().map(|report| report.n_test).sum(),
+        methods,
+        fold_reports,
     })
+}
+
+/// Sample standard deviation (n − 1 in the denominator); 0 for fewer than two values.
+fn sample_std(values: &[f64]) -> f64 {
+    if values.len() < 2 {
+        return 0.0;
+    }
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
 }
 
 /// Scores a saved network, and PMV, on every record of a data set.
@@ -282,13 +468,13 @@ pub fn evaluate_model(net: BayesNet, dataset: &Dataset) -> Evaluation {
         started.elapsed().as_secs_f64(),
     );
     let records: Vec<&ComfortRecord> = dataset.records.iter().collect();
-    let (pmv_score, n_pmv_failed) = score_pmv(&records);
+    let (pmv, n_pmv_failed) = pmv_predictions(&records);
     Evaluation {
         report: EvaluationReport {
             split: "model".to_owned(),
             n_train: net.training.n_train,
             n_test: rows.len(),
-            methods: vec![net_score, pmv_score],
+            methods: vec![net_score, pmv.score()],
             seed: None,
             n_pmv_failed,
             n_filled_inputs,
@@ -317,6 +503,12 @@ mod tests {
             .map(|a| (a - mean).powi(2))
             .sum::<f64>();
         assert!((s.r2 - (1.0 - 1.2 / sst)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn sample_std_uses_n_minus_one() {
+        assert_eq!(sample_std(&[1.0]), 0.0);
+        assert!((sample_std(&[1.0, 2.0, 3.0]) - 1.0).abs() < 1e-12);
     }
 
     #[test]

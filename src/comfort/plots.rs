@@ -10,7 +10,7 @@ use std::sync::OnceLock;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
-use super::evaluate::Evaluation;
+use super::evaluate::{CrossValidationReport, Evaluation};
 
 /// The font family name the figures ask for.
 const FAMILY: &str = "sans-serif";
@@ -193,37 +193,56 @@ fn error_distribution(evaluation: &Evaluation, path: &Path) -> Result<(), String
 }
 
 fn mse_by_method(evaluation: &Evaluation, path: &Path) -> Result<(), String> {
+    let report = &evaluation.report;
+    let bars: Vec<Bar> = report
+        .methods
+        .iter()
+        .map(|m| Bar {
+            method: &m.method,
+            mse: m.mse,
+            folds: &[],
+        })
+        .collect();
+    let caption = format!(
+        "Test MSE by method ({} split, {} test rows)",
+        report.split, report.n_test
+    );
+    bar_chart(&bars, &caption, path)
+}
+
+/// One method's bar: its MSE, and the folds' MSE drawn as points over it.
+struct Bar<'a> {
+    method: &'a str,
+    mse: f64,
+    folds: &'a [f64],
+}
+
+fn bar_chart(bars: &[Bar], caption: &str, path: &Path) -> Result<(), String> {
     let root = BitMapBackend::new(path, SIZE).into_drawing_area();
     root.fill(&WHITE).map_err(|e| e.to_string())?;
-    let methods = &evaluation.report.methods;
-    let y_max = methods
+    let y_max = bars
         .iter()
-        .map(|m| m.mse)
+        .flat_map(|bar| std::iter::once(&bar.mse).chain(bar.folds))
+        .copied()
         .filter(|v| v.is_finite())
         .fold(0.1, f64::max)
         * 1.15;
-    let names: Vec<String> = methods.iter().map(|m| m.method.clone()).collect();
+    let names: Vec<&str> = bars.iter().map(|bar| bar.method).collect();
     let mut chart = ChartBuilder::on(&root)
-        .caption(
-            format!(
-                "Test MSE by method ({} split, {} test rows)",
-                evaluation.report.split, evaluation.report.n_test
-            ),
-            (FAMILY, 24),
-        )
+        .caption(caption, (FAMILY, 24))
         .margin(15)
         .x_label_area_size(45)
         .y_label_area_size(60)
-        .build_cartesian_2d(0.0..methods.len() as f64, 0.0..y_max)
+        .build_cartesian_2d(0.0..bars.len() as f64, 0.0..y_max)
         .map_err(|e| e.to_string())?;
     chart
         .configure_mesh()
         .disable_x_mesh()
-        .x_labels(methods.len() * 2 + 1)
+        .x_labels(bars.len() * 2 + 1)
         .x_label_formatter(&|x| {
             let index = x.floor() as usize;
             if (x - index as f64 - 0.5).abs() < 1e-6 {
-                names.get(index).cloned().unwrap_or_default()
+                names.get(index).map(|name| name.to_string()).unwrap_or_default()
             } else {
                 String::new()
             }
@@ -233,24 +252,61 @@ fn mse_by_method(evaluation: &Evaluation, path: &Path) -> Result<(), String> {
         .draw()
         .map_err(|e| e.to_string())?;
     chart
-        .draw_series(methods.iter().enumerate().map(|(i, m)| {
-            let color = if m.method == "bayesian_net" { RED } else { BLUE };
+        .draw_series(bars.iter().enumerate().map(|(i, bar)| {
+            let color = if bar.method == "bayesian_net" { RED } else { BLUE };
             Rectangle::new(
-                [(i as f64 + 0.15, 0.0), (i as f64 + 0.85, m.mse)],
+                [(i as f64 + 0.15, 0.0), (i as f64 + 0.85, bar.mse)],
                 color.mix(0.75).filled(),
             )
         }))
         .map_err(|e| e.to_string())?;
     chart
-        .draw_series(methods.iter().enumerate().map(|(i, m)| {
+        .draw_series(bars.iter().enumerate().flat_map(|(i, bar)| {
+            let n = bar.folds.len().max(1) as f64;
+            bar.folds.iter().enumerate().map(move |(fold, mse)| {
+                let x = i as f64 + 0.25 + 0.5 * (fold as f64 + 0.5) / n;
+                Circle::new((x, *mse), 4, BLACK.filled())
+            })
+        }))
+        .map_err(|e| e.to_string())?;
+    chart
+        .draw_series(bars.iter().enumerate().map(|(i, bar)| {
+            // Above the bar and its points.
+            let top = bar.folds.iter().copied().fold(bar.mse, f64::max);
             Text::new(
-                format!("{:.3}", m.mse),
-                (i as f64 + 0.3, m.mse + y_max * 0.02),
+                format!("{:.3}", bar.mse),
+                (i as f64 + 0.3, top + y_max * 0.05),
                 (FAMILY, 15),
             )
         }))
         .map_err(|e| e.to_string())?;
     root.present().map_err(|e| e.to_string())
+}
+
+/// Writes `mse_by_method.png` of a cross-validation into `dir`: each method's pooled MSE as a
+/// bar, each fold's MSE as a point, left to right from fold 1.
+pub fn write_fold_plot(report: &CrossValidationReport, dir: &Path) -> Result<PathBuf, PlotError> {
+    ensure_font()?;
+    std::fs::create_dir_all(dir).map_err(|source| PlotError::Io {
+        path: dir.to_owned(),
+        source,
+    })?;
+    let path = dir.join("mse_by_method.png");
+    let bars: Vec<Bar> = report
+        .methods
+        .iter()
+        .map(|m| Bar {
+            method: &m.pooled.method,
+            mse: m.pooled.mse,
+            folds: &m.fold_mse,
+        })
+        .collect();
+    let caption = format!(
+        "Test MSE by method ({} split, {} folds; points: folds)",
+        report.split, report.folds
+    );
+    bar_chart(&bars, &caption, &path).map_err(draw_error(&path))?;
+    Ok(path)
 }
 
 fn training_curve(evaluation: &Evaluation, path: &Path) -> Result<(), String> {
