@@ -12,7 +12,7 @@ use crate::comfort::bayes_net::{
     KNOWN_EXTRA_INPUTS, RH_OUT_INPUT_NAME, T_OUT_INPUT_NAME,
 };
 use crate::comfort::dataset::{self, Dataset, SplitKind};
-use crate::comfort::evaluate::{evaluate_folds, evaluate_model, evaluate_split, Evaluation};
+use crate::comfort::evaluate::{evaluate_folds, evaluate_model, evaluate_split, Evaluation, EvaluationSetup};
 use crate::comfort::pmv::{pmv_ppd, RangePolicy};
 use crate::comfort::{BayesNet, ComfortInputs, ComfortModel, ControlComfortConfig, InvalidInput};
 
@@ -381,14 +381,19 @@ fn run_evaluate(args: &EvaluateArgs) -> anyhow::Result<()> {
         None => {
             let (kind, config, baselines) = split_settings(args);
             let data = load_data(&args.data, &config.input_names())?;
+            let setup = EvaluationSetup {
+                dataset: &data,
+                kind,
+                seed: args.seed,
+                net_config: &config,
+                baseline_config: &baselines,
+            };
             if let Some(k) = args.folds {
-                return run_cross_validation(args, &data, kind, k, &config, &baselines);
+                return run_cross_validation(args, &setup, k);
             }
             let bar = progress(config.max_iterations);
-            let evaluation = evaluate_split(&data, kind, args.seed, &config, &baselines, &mut |point| {
-                update(&bar, point)
-            })
-            .context("while evaluating")?;
+            let evaluation =
+                evaluate_split(&setup, &mut |point| update(&bar, point)).context("while evaluating")?;
             bar.finish_and_clear();
             evaluation
         }
@@ -444,15 +449,9 @@ fn split_settings(args: &EvaluateArgs) -> (SplitKind, BayesNetConfig, BaselineCo
 }
 
 /// `setpoint comfort evaluate --folds K`.
-fn run_cross_validation(
-    args: &EvaluateArgs,
-    data: &Dataset,
-    kind: SplitKind,
-    k: usize,
-    config: &BayesNetConfig,
-    baselines: &BaselineConfig,
-) -> anyhow::Result<()> {
-    let units = dataset::n_units(&data.records, kind);
+fn run_cross_validation(args: &EvaluateArgs, setup: &EvaluationSetup, k: usize) -> anyhow::Result<()> {
+    let kind = setup.kind;
+    let units = dataset::n_units(&setup.dataset.records, kind);
     if !(2..=units).contains(&k) {
         return Err(InvalidInput {
             input: "folds".to_owned(),
@@ -463,9 +462,9 @@ fn run_cross_validation(
         }
         .into());
     }
-    let bar = progress(config.max_iterations);
+    let bar = progress(setup.net_config.max_iterations);
     let mut current = usize::MAX;
-    let report = evaluate_folds(data, kind, k, args.seed, config, baselines, &mut |fold, point| {
+    let report = evaluate_folds(setup, k, &mut |fold, point| {
         if fold != current {
             current = fold;
             bar.reset();

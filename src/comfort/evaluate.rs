@@ -205,45 +205,42 @@ fn residuals(net: &BayesNet, rows: &[Vec<f64>], targets: &[f64]) -> Vec<f64> {
         .collect()
 }
 
-/// What every split of one evaluation shares.
-struct Setup<'a> {
-    dataset: &'a Dataset,
-    kind: SplitKind,
-    seed: u64,
-    net_config: &'a BayesNetConfig,
-    baseline_config: &'a BaselineConfig,
+/// What an evaluation trains and scores on: the data, how it is split, and the settings of the
+/// network and the baselines.
+#[derive(Debug, Clone, Copy)]
+pub struct EvaluationSetup<'a> {
+    /// The records.
+    pub dataset: &'a Dataset,
+    /// Random rows or whole buildings.
+    pub kind: SplitKind,
+    /// Seed of the split (or folds) and of the baselines; the network has its own.
+    pub seed: u64,
+    /// The network's settings.
+    pub net_config: &'a BayesNetConfig,
+    /// The baselines' settings (their seed is replaced by `seed`).
+    pub baseline_config: &'a BaselineConfig,
 }
 
 /// Trains the network and fits the baselines on one split, then scores all methods and PMV on
 /// the split's test rows. The baselines see the same inputs as the network.
 pub fn evaluate_split(
-    dataset: &Dataset,
-    kind: SplitKind,
-    seed: u64,
-    net_config: &BayesNetConfig,
-    baseline_config: &BaselineConfig,
+    setup: &EvaluationSetup,
     on_iteration: &mut dyn FnMut(&CurvePoint),
 ) -> Result<Evaluation, EvaluateError> {
-    let setup = Setup {
-        dataset,
-        kind,
-        seed,
-        net_config,
-        baseline_config,
-    };
-    let indices = split(&dataset.records, kind, seed);
+    let (kind, seed) = (setup.kind, setup.seed);
+    let indices = split(&setup.dataset.records, kind, seed);
     let command = format!("evaluate --split {} --seed {seed}", kind.as_str());
-    evaluate_on(&setup, &indices, command, on_iteration).map(|(evaluation, _)| evaluation)
+    evaluate_on(setup, &indices, command, on_iteration).map(|(evaluation, _)| evaluation)
 }
 
 /// Trains and scores every method on the split's rows; also returns each method's predictions.
 fn evaluate_on(
-    setup: &Setup,
+    setup: &EvaluationSetup,
     indices: &Split,
     command: String,
     on_iteration: &mut dyn FnMut(&CurvePoint),
 ) -> Result<(Evaluation, Vec<Predictions>), EvaluateError> {
-    let Setup {
+    let EvaluationSetup {
         dataset,
         kind,
         seed,
@@ -363,21 +360,13 @@ pub struct CrossValidationReport {
 /// per fold (see [`folds`]), and the scores are pooled over all records. `on_iteration` gets
 /// the fold's index with each training step of its network.
 pub fn evaluate_folds(
-    dataset: &Dataset,
-    kind: SplitKind,
+    setup: &EvaluationSetup,
     k: usize,
-    seed: u64,
-    net_config: &BayesNetConfig,
-    baseline_config: &BaselineConfig,
     on_iteration: &mut dyn FnMut(usize, &CurvePoint),
 ) -> Result<CrossValidationReport, EvaluateError> {
-    let setup = Setup {
-        dataset,
-        kind,
-        seed,
-        net_config,
-        baseline_config,
-    };
+    let EvaluationSetup {
+        dataset, kind, seed, ..
+    } = *setup;
     let splits = folds(&dataset.records, kind, k, seed).ok_or(EvaluateError::Folds {
         folds: k,
         units: n_units(&dataset.records, kind),
@@ -392,7 +381,7 @@ pub fn evaluate_folds(
             fold + 1
         );
         let (evaluation, predictions) =
-            evaluate_on(&setup, indices, command, &mut |point| on_iteration(fold, point))?;
+            evaluate_on(setup, indices, command, &mut |point| on_iteration(fold, point))?;
         fold_reports.push(evaluation.report);
         if pooled.is_empty() {
             pooled = predictions;

@@ -14,7 +14,7 @@ use super::{Findings, Settings};
 use crate::comfort::baselines::BaselineConfig;
 use crate::comfort::bayes_net::BayesNetConfig;
 use crate::comfort::dataset::{self, Dataset, SplitKind};
-use crate::comfort::evaluate::{evaluate_split, EvaluationReport};
+use crate::comfort::evaluate::{evaluate_split, EvaluationReport, EvaluationSetup};
 
 /// The paper's test MSE per method (Gao, Li & Wen 2019, table 2).
 pub const PAPER_MSE: [(&str, f64); 5] = [
@@ -103,7 +103,14 @@ pub fn run(settings: &Settings, dir: &Path) -> anyhow::Result<(String, String, F
     for kind in [SplitKind::Random, SplitKind::Building] {
         let split = kind.as_str();
         tracing::info!(split, "comfort: training the network and fitting the baselines");
-        let evaluation = evaluate_split(&data, kind, settings.seed, &net_config, &baselines, &mut |_| {})
+        let setup = EvaluationSetup {
+            dataset: &data,
+            kind,
+            seed: settings.seed,
+            net_config: &net_config,
+            baseline_config: &baselines,
+        };
+        let evaluation = evaluate_split(&setup, &mut |_| {})
             .with_context(|| format!("while evaluating the {split} split"))?;
         let plots = dir.join(split);
         crate::comfort::plots::write_plots(&evaluation, &plots)
