@@ -468,3 +468,49 @@ fn committed_model_loads_and_drives_the_control_comfort() {
     assert!(cool < neutral && neutral < warm, "{cool} {neutral} {warm}");
     assert!((-3.5..3.5).contains(&cool) && (-3.5..3.5).contains(&warm));
 }
+
+#[test]
+fn committed_outdoor_models_take_the_outdoor_air_and_need_it() {
+    use setpoint::comfort::bayes_net::{RH_OUT_INPUT_NAME, T_OUT_INPUT_NAME};
+    use setpoint::comfort::{BayesNet, ComfortModel};
+    let models = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
+    let office = ComfortInputs {
+        ta_c: 25.0,
+        tr_c: 25.0,
+        rh_pct: 60.0,
+        vel_m_s: 0.1,
+        met: 1.1,
+        clo: 0.5,
+        t_out_c: Some(31.0),
+        rh_out_pct: Some(75.0),
+    };
+    for (file, takes) in [
+        ("comfort_bayes_net_t_out.json", &[T_OUT_INPUT_NAME][..]),
+        (
+            "comfort_bayes_net_outdoor.json",
+            &[T_OUT_INPUT_NAME, RH_OUT_INPUT_NAME][..],
+        ),
+    ] {
+        let net = BayesNet::load(&models.join(file)).unwrap();
+        assert_eq!(net.training.n_train, 18_445, "{file}");
+        assert_eq!(&net.input_names[6..], takes, "{file}");
+        assert_eq!(net.missing_input(&office), None, "{file}");
+        let sensation = net.sensation(&office);
+        assert!((-3.0..3.0).contains(&sensation), "{file}: {sensation}");
+        let indoors_only = ComfortInputs {
+            t_out_c: None,
+            rh_out_pct: None,
+            ..office
+        };
+        assert_eq!(
+            net.missing_input(&indoors_only).map(|input| input.name),
+            Some(T_OUT_INPUT_NAME)
+        );
+        let no_rh_out = ComfortInputs {
+            rh_out_pct: None,
+            ..office
+        };
+        let needs_rh_out = takes.contains(&RH_OUT_INPUT_NAME);
+        assert_eq!(net.missing_input(&no_rh_out).is_some(), needs_rh_out, "{file}");
+    }
+}
