@@ -12,7 +12,9 @@ use crate::comfort::bayes_net::{
     KNOWN_EXTRA_INPUTS, RH_OUT_INPUT_NAME, T_OUT_INPUT_NAME,
 };
 use crate::comfort::dataset::{self, Dataset, SplitKind};
-use crate::comfort::evaluate::{evaluate_folds, evaluate_model, evaluate_split, Evaluation, EvaluationSetup};
+use crate::comfort::evaluate::{
+    evaluate_folds, evaluate_model, evaluate_split, EvaluateError, Evaluation, EvaluationSetup,
+};
 use crate::comfort::pmv::{pmv_ppd, RangePolicy};
 use crate::comfort::{BayesNet, ComfortInputs, ComfortModel, ControlComfortConfig, InvalidInput};
 
@@ -450,18 +452,6 @@ fn split_settings(args: &EvaluateArgs) -> (SplitKind, BayesNetConfig, BaselineCo
 
 /// `setpoint comfort evaluate --folds K`.
 fn run_cross_validation(args: &EvaluateArgs, setup: &EvaluationSetup, k: usize) -> anyhow::Result<()> {
-    let kind = setup.kind;
-    let units = dataset::n_units(&setup.dataset.records, kind);
-    if !(2..=units).contains(&k) {
-        return Err(InvalidInput {
-            input: "folds".to_owned(),
-            reason: format!(
-                "{k} folds: the {units} {} can be dealt into 2 to {units} folds",
-                kind.unit_name()
-            ),
-        }
-        .into());
-    }
     let bar = progress(setup.net_config.max_iterations);
     let mut current = usize::MAX;
     let report = evaluate_folds(setup, k, &mut |fold, point| {
@@ -472,7 +462,14 @@ fn run_cross_validation(args: &EvaluateArgs, setup: &EvaluationSetup, k: usize) 
         }
         update(&bar, point)
     })
-    .context("while cross-validating")?;
+    .map_err(|error| match error {
+        // A fold count that cannot be dealt is the caller's input (exit status 2).
+        EvaluateError::Folds { .. } => anyhow::Error::new(InvalidInput {
+            input: "folds".to_owned(),
+            reason: error.to_string(),
+        }),
+        other => anyhow::Error::new(other).context("while cross-validating"),
+    })?;
     bar.finish_and_clear();
     if let Some(dir) = &args.plots {
         let path = crate::comfort::plots::write_fold_plot(&report, dir)

@@ -262,34 +262,20 @@ pub struct Split {
 
 /// Splits the records with a seeded generator, so the same seed gives the same split.
 pub fn split(records: &[ComfortRecord], kind: SplitKind, seed: u64) -> Split {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut is_test = vec![false; records.len()];
-    match kind {
-        SplitKind::Random => {
-            let mut order: Vec<usize> = (0..records.len()).collect();
-            order.shuffle(&mut rng);
-            let n_test = (records.len() as f64 * TEST_FRACTION).round() as usize;
-            for &index in &order[..n_test] {
-                is_test[index] = true;
-            }
-        }
-        SplitKind::Building => {
-            // Sorting first makes the draw independent of the file's row order.
-            let buildings: BTreeSet<&str> =
-                records.iter().map(|record| record.building_id.as_str()).collect();
-            let mut buildings: Vec<&str> = buildings.into_iter().collect();
-            buildings.shuffle(&mut rng);
-            let n_test = ((buildings.len() as f64 * TEST_FRACTION).round() as usize).max(1);
-            let held_out: HashMap<&str, ()> = buildings[..n_test.min(buildings.len())]
-                .iter()
-                .map(|b| (*b, ()))
-                .collect();
-            for (flag, record) in is_test.iter_mut().zip(records) {
-                *flag = held_out.contains_key(record.building_id.as_str());
-            }
-        }
+    // Buildings are numbered in sorted order, so the draw is independent of the file's row order.
+    let (unit_of, n_units) = units(records, kind);
+    let mut order: Vec<usize> = (0..n_units).collect();
+    order.shuffle(&mut ChaCha8Rng::seed_from_u64(seed));
+    let n_test = (n_units as f64 * TEST_FRACTION).round() as usize;
+    let n_test = match kind {
+        SplitKind::Random => n_test,
+        SplitKind::Building => n_test.clamp(1, n_units.max(1)),
+    };
+    let mut held_out = vec![false; n_units];
+    for &unit in &order[..n_test.min(n_units)] {
+        held_out[unit] = true;
     }
-    let (test, train): (Vec<usize>, Vec<usize>) = (0..records.len()).partition(|&i| is_test[i]);
+    let (test, train) = (0..records.len()).partition(|&i| held_out[unit_of[i]]);
     Split { train, test }
 }
 
