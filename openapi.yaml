@@ -6,7 +6,8 @@ info:
     Policy inference, comfort predictions, training jobs and the bridge's zones. Endpoints that
     change anything (training, policy swap) need `Authorization: Bearer <token>` (the service's
     `api_token`, or `SETPOINT_API_TOKEN`). Invalid input is answered with 422 and an `Error` body
-    that names the field.
+    that names the field. Response objects carry exactly the properties documented here (a test
+    checks every answer it can provoke against these schemas).
 servers:
   - url: http://127.0.0.1:8080
 components:
@@ -65,12 +66,25 @@ components:
         allow_out_of_range: {type: boolean, default: false, description: "Compute PMV outside the ISO 7730 ranges"}
     ComfortResponse:
       type: object
-      required: [pmv, ppd, inputs]
+      required: [sensation, pmv, ppd, inputs]
       properties:
         sensation: {type: [number, "null"], description: "The comfort network's prediction; null without a network"}
         pmv: {type: number}
         ppd: {type: number}
-        inputs: {type: object}
+        inputs: {$ref: "#/components/schemas/ComfortInputs"}
+    ComfortInputs:
+      type: object
+      description: The inputs the prediction used, defaults filled in
+      required: [ta_c, tr_c, rh_pct, vel_m_s, met, clo]
+      properties:
+        ta_c: {type: number, description: "Air temperature, °C"}
+        tr_c: {type: number, description: "Mean radiant temperature, °C"}
+        rh_pct: {type: number, description: "Relative humidity, %"}
+        vel_m_s: {type: number, description: "Relative air speed, m/s"}
+        met: {type: number, description: "Metabolic rate, met"}
+        clo: {type: number, description: "Clothing, clo"}
+        t_out_c: {type: number, description: "Outdoor air temperature, °C; only when the request gave it"}
+        rh_out_pct: {type: number, description: "Outdoor relative humidity, %; only when the request gave it"}
     PolicyInfo:
       type: object
       required: [name, version, kind, features]
@@ -79,6 +93,20 @@ components:
         version: {type: string}
         kind: {type: string, enum: [fixed, ddpg, dqn, qlearning, sarsa]}
         features: {type: array, items: {type: string}}
+    PolicyList:
+      type: object
+      required: [active, available]
+      properties:
+        active: {$ref: "#/components/schemas/PolicyInfo"}
+        available:
+          type: array
+          items:
+            type: object
+            required: [name, kind]
+            properties:
+              name: {type: string, description: "The name to pass to PUT /policies/active"}
+              kind: {type: string}
+              path: {type: string, description: "Where it is stored; absent for the built-in rule"}
     TrainingRequest:
       type: object
       additionalProperties: false
@@ -90,13 +118,24 @@ components:
         threshold: {type: number, minimum: 0, default: 0.5}
         seed: {type: integer, minimum: 0, default: 0}
         comfort: {type: string, default: bayesian_net, description: "`bayesian_net`, `pmv` or a model file"}
+    TrainingJobRequest:
+      type: object
+      description: What a job trains, every default filled in
+      required: [agent, hours, beta, threshold, seed, comfort]
+      properties:
+        agent: {type: string, enum: [ddpg, dqn, qlearning, sarsa]}
+        hours: {type: number}
+        beta: {type: number}
+        threshold: {type: number}
+        seed: {type: integer, minimum: 0}
+        comfort: {type: string}
     TrainingJob:
       type: object
-      required: [id, state, request, episode, slots, total_slots, created_at_ms, policy_dir]
+      required: [id, state, request, episode, slots, total_slots, last_return, moving_avg_return, best_moving_avg_return, created_at_ms, started_at_ms, finished_at_ms, error, policy_dir]
       properties:
         id: {type: integer}
         state: {type: string, enum: [queued, running, succeeded, failed, cancelled]}
-        request: {type: object}
+        request: {$ref: "#/components/schemas/TrainingJobRequest"}
         episode: {type: integer}
         slots: {type: integer}
         total_slots: {type: integer}
@@ -108,6 +147,59 @@ components:
         finished_at_ms: {type: [integer, "null"]}
         error: {type: [string, "null"]}
         policy_dir: {type: string}
+    Health:
+      type: object
+      required: [status, uptime_s, database, policy, comfort_model, version]
+      properties:
+        status: {type: string, enum: [ok, degraded]}
+        uptime_s: {type: number, description: "Seconds since start-up"}
+        database:
+          type: object
+          required: [backend, reachable]
+          properties:
+            backend: {type: string, enum: [mysql, sqlite]}
+            reachable: {type: boolean, description: "Whether SELECT 1 succeeded"}
+        policy: {type: string, description: "The active policy as name@version"}
+        comfort_model: {type: string, description: "The comfort model answering predictions"}
+        version: {type: string, description: "The service's version"}
+    Zone:
+      type: object
+      required: [zone_id, name, floor_area_m2, source]
+      properties:
+        zone_id: {type: string}
+        name: {type: string}
+        floor_area_m2: {type: number, description: "Conditioned floor area, m²"}
+        source: {type: string, description: "Who writes the zone's state (setpoint-sim or a building system)"}
+    ZoneState:
+      type: object
+      description: The sensors of a zone at the start of a slot
+      required: [zone_id, slot_idx, slot_start_unix_s, t_in_c, rh_in_pct, t_out_c, rh_out_pct, t_mrt_c, occupants, hvac_kwh, cooling_load_kwh, heating_kwh, created_at_ms]
+      properties:
+        zone_id: {type: string}
+        slot_idx: {type: integer, description: "30-minute slots since the run's origin"}
+        slot_start_unix_s: {type: integer, description: "Start of the slot, seconds since the Unix epoch (UTC)"}
+        t_in_c: {type: number, description: "Indoor air temperature, °C"}
+        rh_in_pct: {type: number, description: "Indoor relative humidity, %"}
+        t_out_c: {type: number, description: "Outdoor temperature, °C"}
+        rh_out_pct: {type: number, description: "Outdoor relative humidity, %"}
+        t_mrt_c: {type: number, description: "Mean radiant temperature, °C"}
+        occupants: {type: integer, description: "People present"}
+        hvac_kwh: {type: number, description: "HVAC electricity of the previous slot, kWh"}
+        cooling_load_kwh: {type: number, description: "Cooling-coil load of the previous slot, kWh thermal"}
+        heating_kwh: {type: number, description: "Heating of the previous slot, kWh thermal"}
+        created_at_ms: {type: integer, description: "When the row was written, ms since the Unix epoch"}
+    ZoneSetpoint:
+      type: object
+      description: The set-points of a zone for a slot
+      required: [zone_id, slot_idx, t_set_c, rh_set_pct, decided_by, is_fallback, created_at_ms]
+      properties:
+        zone_id: {type: string}
+        slot_idx: {type: integer, description: "The slot the set-points apply to"}
+        t_set_c: {type: number, description: "Temperature set-point, °C"}
+        rh_set_pct: {type: number, description: "Relative-humidity set-point, %"}
+        decided_by: {type: string, description: "A policy's name@version, fallback, or simulator-hold"}
+        is_fallback: {type: boolean}
+        created_at_ms: {type: integer, description: "When the row was written, ms since the Unix epoch"}
   responses:
     Invalid:
       description: Invalid input; the body names the field
@@ -117,6 +209,12 @@ components:
       content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
     NotFound:
       description: No such resource
+      content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
+    Conflict:
+      description: The request conflicts with the resource's state
+      content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
+    Unavailable:
+      description: The database is unavailable
       content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
 paths:
   /setpoint:
@@ -150,6 +248,7 @@ paths:
             application/json:
               schema:
                 type: object
+                required: [results]
                 properties:
                   results: {type: array, items: {$ref: "#/components/schemas/SetpointResponse"}}
         "413": {description: Body too large}
@@ -175,6 +274,7 @@ paths:
             application/json:
               schema:
                 type: object
+                required: [jobs]
                 properties:
                   jobs: {type: array, items: {$ref: "#/components/schemas/TrainingJob"}}
     post:
@@ -203,6 +303,7 @@ paths:
           description: The job
           content: {application/json: {schema: {$ref: "#/components/schemas/TrainingJob"}}}
         "404": {$ref: "#/components/responses/NotFound"}
+        "422": {$ref: "#/components/responses/Invalid"}
     delete:
       summary: Cancel a job; it stops within an episode and saves a checkpoint
       security: [{bearer: []}]
@@ -212,26 +313,14 @@ paths:
           content: {application/json: {schema: {$ref: "#/components/schemas/TrainingJob"}}}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
+        "422": {$ref: "#/components/responses/Invalid"}
   /policies:
     get:
       summary: The active policy and those that can be activated
       responses:
         "200":
           description: Policies
-          content:
-            application/json:
-              schema:
-                type: object
-                properties:
-                  active: {$ref: "#/components/schemas/PolicyInfo"}
-                  available:
-                    type: array
-                    items:
-                      type: object
-                      properties:
-                        name: {type: string}
-                        kind: {type: string}
-                        path: {type: string}
+          content: {application/json: {schema: {$ref: "#/components/schemas/PolicyList"}}}
   /policies/active:
     put:
       summary: Swap the active policy without dropping a request
@@ -252,12 +341,22 @@ paths:
           content: {application/json: {schema: {$ref: "#/components/schemas/PolicyInfo"}}}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
-        "409": {description: The policy cannot be loaded}
+        "409": {$ref: "#/components/responses/Conflict"}
+        "422": {$ref: "#/components/responses/Invalid"}
   /zones:
     get:
       summary: The bridge's zones
       responses:
-        "200": {description: Zones}
+        "200":
+          description: Zones
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [zones]
+                properties:
+                  zones: {type: array, items: {$ref: "#/components/schemas/Zone"}}
+        "503": {$ref: "#/components/responses/Unavailable"}
   /zones/{id}/history:
     parameters:
       - {name: id, in: path, required: true, schema: {type: string}}
@@ -265,15 +364,30 @@ paths:
     get:
       summary: A zone's newest state and set-point rows
       responses:
-        "200": {description: "Rows, newest first"}
+        "200":
+          description: Rows, newest first
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [zone_id, states, setpoints]
+                properties:
+                  zone_id: {type: string}
+                  states: {type: array, items: {$ref: "#/components/schemas/ZoneState"}}
+                  setpoints: {type: array, items: {$ref: "#/components/schemas/ZoneSetpoint"}}
         "404": {$ref: "#/components/responses/NotFound"}
         "422": {$ref: "#/components/responses/Invalid"}
+        "503": {$ref: "#/components/responses/Unavailable"}
   /health:
     get:
       summary: Process and database health
       responses:
-        "200": {description: Healthy}
-        "503": {description: The database is unreachable}
+        "200":
+          description: Healthy
+          content: {application/json: {schema: {$ref: "#/components/schemas/Health"}}}
+        "503":
+          description: The database is unreachable (status degraded)
+          content: {application/json: {schema: {$ref: "#/components/schemas/Health"}}}
   /metrics:
     get:
       summary: Prometheus metrics (requests, latency, bridge lag, fallbacks, training progress)

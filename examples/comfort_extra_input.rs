@@ -324,11 +324,7 @@ fn main() {
         seed: 0,
         ..Default::default()
     };
-    let data = TrainingData {
-        rows: &xr,
-        targets: &yr,
-        monitor: None,
-    };
+    let data = TrainingData::new(&xr, &yr);
     let net = BayesNet::train(&config, &data, Provenance::default(), &mut |_| {}).unwrap();
     println!(
         "{} split, six inputs + {extras}, committee of {k}: test MSE {:.4}, train MSE {:.4}, {:.1} s",

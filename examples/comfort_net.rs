@@ -43,11 +43,7 @@ fn main() {
         committee_size: k,
         ..Default::default()
     };
-    let data = TrainingData {
-        rows: &xr,
-        targets: &yr,
-        monitor: None,
-    };
+    let data = TrainingData::new(&xr, &yr);
     let net = BayesNet::train(&config, &data, Provenance::default(), &mut |_| {}).unwrap();
     let mse = |p: &dyn Fn(&[f64]) -> f64| {
         xt.iter().zip(&yt).map(|(x, y)| (p(x) - y).powi(2)).sum::<f64>() / yt.len() as f64

@@ -1,20 +1,37 @@
 #!/usr/bin/env bash
-# One-time set-up on a fresh machine: a project-local Python environment with PyTorch's libtorch
-# (which the `tch` bindings link against), then a release build of both binaries.
+# Set-up, idempotent and quick when already done: a project-local Python environment with
+# PyTorch's libtorch (which the `tch` bindings link against) and, unless `--no-build`, a release
+# build of both binaries. `scripts/demo.sh` and `scripts/test.sh` call it, so a fresh machine
+# needs no other step.
+#
+#   scripts/setup.sh              venv + release build
+#   scripts/setup.sh --no-build   venv only (what the tests need)
+#   scripts/setup.sh --with-bench also the Stable-Baselines3 reference of `setpoint bench`
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
+build=1
+bench=0
+for arg in "$@"; do
+    case "$arg" in
+        --no-build) build=0 ;;
+        --with-bench) bench=1 ;;
+        *) echo "setup: unknown option $arg (use --no-build or --with-bench)" >&2; exit 2 ;;
+    esac
+done
+
 TORCH_VERSION=2.15.0
 if ! .venv/bin/python -c "import torch, sys; sys.exit(torch.__version__.split('+')[0] != '$TORCH_VERSION')" 2>/dev/null; then
-    echo "setup: installing torch==$TORCH_VERSION into .venv (about 5 GB)"
+    echo "setup: installing torch==$TORCH_VERSION into .venv (about 5 GB, once)"
     python3 -m venv .venv
     .venv/bin/pip install --quiet --disable-pip-version-check "torch==$TORCH_VERSION"
 fi
-# `scripts/setup.sh --with-bench` also installs the Stable-Baselines3 reference of `setpoint bench`.
-if [ "${1:-}" = "--with-bench" ] && ! .venv/bin/python -c "import stable_baselines3, gymnasium" 2>/dev/null; then
+if [ "$bench" = 1 ] && ! .venv/bin/python -c "import stable_baselines3, gymnasium" 2>/dev/null; then
     .venv/bin/pip install --quiet --disable-pip-version-check "stable-baselines3==2.9.2" gymnasium
 fi
-# shellcheck source=scripts/env.sh
-source scripts/env.sh
-cargo build --release --workspace --bins
-echo "setup: done; binaries in target/release (setpoint, setpoint-sim)"
+if [ "$build" = 1 ]; then
+    # shellcheck source=scripts/env.sh
+    source scripts/env.sh
+    cargo build --release --workspace --bins --locked
+    echo "setup: done; binaries in target/release (setpoint, setpoint-sim)"
+fi

@@ -6,9 +6,9 @@ use std::time::{Duration, Instant};
 use serde::{Deserialize, Serialize};
 use tokio::sync::watch;
 
-use crate::bridge::{self, now_ms, BridgeError, Database, SetpointRow};
+use crate::bridge::{self, now_ms, retry, BridgeError, Database, PollInterval, SetpointRow};
 use crate::env::{Environment, SetPoint};
-use crate::run::{self, PollInterval, RunConfig};
+use crate::run::{self, RunConfig};
 
 /// The benchmark's report.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -67,7 +67,7 @@ pub async fn echo_controller(
     let mut written = 0u64;
     let mut poll = PollInterval::new();
     while !*stop.borrow() {
-        let pending = run::retry("read pending states", || {
+        let pending = retry("read pending states", || {
             bridge::pending_states(&db, cursor, 10_000)
         })
         .await?;
@@ -92,7 +92,7 @@ pub async fn echo_controller(
                 created_at_ms: now_ms(),
             })
             .collect();
-        run::retry("write set-points", || bridge::write_setpoints(&db, &rows)).await?;
+        retry("write set-points", || bridge::write_setpoints(&db, &rows)).await?;
         written += rows.len() as u64;
     }
     Ok(written)

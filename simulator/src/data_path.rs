@@ -1,8 +1,8 @@
 //! Finding the reference data sets (weather files, comfort records) that live beside the project.
 //!
 //! The data are never part of the repository. They are looked up in `$SETPOINT_DATA_DIR`, then in
-//! `./data`, then in `../shared/data`, trying each directory from the current one upwards so that
-//! tests run from a crate directory find them too.
+//! `./data`, trying `data` in each directory from the current one upwards so that tests run from
+//! a crate directory find them too.
 
 use std::path::{Path, PathBuf};
 
@@ -32,8 +32,22 @@ fn candidates() -> Vec<PathBuf> {
     if let Ok(cwd) = std::env::current_dir() {
         for ancestor in cwd.ancestors() {
             dirs.push(ancestor.join("data"));
-            dirs.push(ancestor.join("../shared/data"));
         }
     }
     dirs
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn looks_only_in_the_variable_and_in_data_from_here_upwards() {
+        let cwd = std::env::current_dir().unwrap();
+        let upwards: Vec<PathBuf> = cwd.ancestors().map(|dir| dir.join("data")).collect();
+        let dirs = candidates();
+        assert!(dirs.ends_with(&upwards), "{dirs:?}");
+        let from_variable = usize::from(std::env::var_os(DATA_DIR_ENV).is_some());
+        assert_eq!(dirs.len(), upwards.len() + from_variable, "{dirs:?}");
+    }
 }

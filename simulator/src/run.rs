@@ -6,13 +6,13 @@
 //! `simulator-hold` row. Restarted, it resumes from its last committed slot; when the database is
 //! unreachable it retries with backoff.
 
-use std::future::Future;
 use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
 
 use crate::bridge::{
-    self, now_ms, BridgeError, CheckpointRow, Database, SetpointRow, ZoneRow, ZoneStateRow, SIMULATOR_HOLD,
+    self, now_ms, retry, BridgeError, CheckpointRow, Database, PollInterval, SetpointRow, ZoneRow,
+    ZoneStateRow, SIMULATOR_HOLD,
 };
 use crate::env::{Environment, Observation, SetPoint, SlotReport, ZoneState, SLOT_SECONDS};
 use crate::simulate::RunSummary;
@@ -320,95 +320,5 @@ async fn await_setpoints(
                 .min(deadline.saturating_duration_since(Instant::now())),
         )
         .await;
-    }
-}
-
-/// Runs `op` until it succeeds or fails with an error that retrying cannot mend, waiting with
-/// exponential backoff (0.1 s doubling to 10 s) between tries and saying so in the log.
-pub async fn retry<T, F, Fut>(what: &str, mut op: F) -> Result<T, BridgeError>
-where
-    F: FnMut() -> Fut,
-    Fut: Future<Output = Result<T, BridgeError>>,
-{
-    let mut wait = Duration::from_millis(100);
-    let mut attempt = 1u32;
-    loop {
-        match op().await {
-            Ok(v) => {
-                if attempt > 1 {
-                    tracing::info!(what, attempt, "database reachable again");
-                }
-                return Ok(v);
-            }
-            Err(e) if e.is_transient() => {
-                tracing::warn!(what, attempt, retry_in_s = wait.as_secs_f64(), error = %e, "database unreachable; retrying");
-                tokio::time::sleep(wait).await;
-                wait = (wait * 2).min(Duration::from_secs(10));
-                attempt += 1;
-            }
-            Err(e) => return Err(e),
-        }
-    }
-}
-
-/// Connects to the bridge database, retrying while it is unreachable.
-pub async fn connect_with_retry(url: &str) -> Result<Database, BridgeError> {
-    retry("connect", || Database::connect(url)).await
-}
-
-/// Resolves on ctrl-c or SIGTERM.
-pub async fn shutdown_signal() {
-    let ctrl_c = async {
-        let _ = tokio::signal::ctrl_c().await;
-    };
-    #[cfg(unix)]
-    let terminate = async {
-        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
-            Ok(mut s) => {
-                s.recv().await;
-            }
-            Err(_) => std::future::pending::<()>().await,
-        }
-    };
-    #[cfg(not(unix))]
-    let terminate = std::future::pending::<()>();
-    tokio::select! {
-        _ = ctrl_c => {}
-        _ = terminate => {}
-    }
-}
-
-/// The wait between two polls of a table: short at first, since the other side usually answers
-/// within milliseconds, then growing so that an idle poller costs the database little.
-#[derive(Debug, Clone)]
-pub struct PollInterval {
-    current: Duration,
-}
-
-impl PollInterval {
-    const FIRST: Duration = Duration::from_micros(250);
-    const LONGEST: Duration = Duration::from_millis(10);
-
-    /// Starts at the shortest wait.
-    pub fn new() -> Self {
-        Self { current: Self::FIRST }
-    }
-
-    /// The next wait; each is a quarter longer than the one before, up to 10 ms.
-    pub fn next_wait(&mut self) -> Duration {
-        let wait = self.current;
-        self.current = self.current.mul_f64(1.25).min(Self::LONGEST);
-        wait
-    }
-
-    /// Back to the shortest wait, after progress.
-    pub fn reset(&mut self) {
-        self.current = Self::FIRST;
-    }
-}
-
-impl Default for PollInterval {
-    fn default() -> Self {
-        Self::new()
     }
 }

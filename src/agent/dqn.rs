@@ -5,7 +5,9 @@
 //! optimizer is Adam (Mnih et al. used RMSProp).
 
 use super::grid::ActionGrid;
+use super::network;
 use super::replay::{Batch, ReplayBuffer};
+use super::schedule::LinearSchedule;
 use super::{Agent, AgentError, DeviceConfig, RngState, Transition, UpdateTimings};
 use crate::env::Bounds;
 use rand::{Rng, SeedableRng};
@@ -85,12 +87,10 @@ impl DqnConfig {
         Ok(())
     }
 
-    fn epsilon_at(&self, episode: usize) -> f64 {
-        if self.epsilon_decay_episodes == 0 || episode >= self.epsilon_decay_episodes {
-            return self.epsilon_end;
-        }
-        let f = episode as f64 / self.epsilon_decay_episodes as f64;
-        self.epsilon_start + (self.epsilon_end - self.epsilon_start) * f
+    /// The schedule of ε over (zero-based) episodes: `epsilon_start` → `epsilon_end` over
+    /// `epsilon_decay_episodes`.
+    pub fn epsilon_schedule(&self) -> LinearSchedule {
+        LinearSchedule::new(self.epsilon_start, self.epsilon_end, self.epsilon_decay_episodes)
     }
 }
 
@@ -100,7 +100,7 @@ fn q_network(path: &nn::Path, input: usize, output: usize, hidden: &[usize]) -> 
     for (k, &h) in hidden.iter().enumerate() {
         net = net
             .add(nn::linear(
-                path / format!("fc{k}"),
+                path / network::hidden_layer(k),
                 width,
                 h as i64,
                 Default::default(),
@@ -108,7 +108,12 @@ fn q_network(path: &nn::Path, input: usize, output: usize, hidden: &[usize]) -> 
             .add_fn(|x| x.relu());
         width = h as i64;
     }
-    net.add(nn::linear(path / "out", width, output as i64, Default::default()))
+    net.add(nn::linear(
+        path / network::OUTPUT_LAYER,
+        width,
+        output as i64,
+        Default::default(),
+    ))
 }
 
 #[derive(serde::Serialize, serde::Deserialize)]
@@ -247,7 +252,8 @@ impl Agent for Dqn {
     }
 
     fn act(&mut self, observation: &[f32], explore: bool) -> Vec<f32> {
-        let index = if explore && self.rng.random::<f64>() < self.config.epsilon_at(self.episodes) {
+        let epsilon = self.config.epsilon_schedule().at(self.episodes);
+        let index = if explore && self.rng.random::<f64>() < epsilon {
             self.rng.random_range(0..self.grid.len())
         } else {
             self.greedy(observation)
@@ -286,7 +292,7 @@ impl Agent for Dqn {
     }
 
     fn exploration(&self) -> f64 {
-        self.config.epsilon_at(self.episodes)
+        self.config.epsilon_schedule().at(self.episodes)
     }
 
     fn save(&self, dir: &Path) -> Result<(), AgentError> {

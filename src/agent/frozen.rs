@@ -5,11 +5,12 @@
 //!
 //! `γ·(Wx + b − μ)/√(σ² + ε) + β  =  (s ⊙ W)x + s ⊙ (b − μ) + β`, with `s = γ/√(σ² + ε)`.
 //!
-//! The result is checked against libtorch's own forward pass in the tests of each agent.
+//! The layer names and the activation come from [`super::network`], which the trained networks are
+//! built with. The result is checked against libtorch's own forward pass in the tests.
 
 use nalgebra::{DMatrix, DVector};
 
-use super::ddpg::Activation;
+use super::network::{self, Activation};
 use super::AgentError;
 use crate::env::Bounds;
 
@@ -69,8 +70,9 @@ fn dense(
 }
 
 impl FrozenMlp {
-    /// Copies a network out of a `VarStore` whose layers are named `fc{k}` (hidden), `bn{k}`
-    /// (batch normalization, when `batch_norm`) and `out`, with the given widths.
+    /// Copies a network out of a `VarStore` laid out as [`super::network`] names the layers:
+    /// `fc{k}` (hidden), `bn{k}` (batch normalization, when `batch_norm`) and `out`, with the
+    /// given widths.
     pub fn from_var_store(
         vs: &tch::nn::VarStore,
         input: usize,
@@ -86,9 +88,9 @@ impl FrozenMlp {
         let mut layers = Vec::with_capacity(hidden.len());
         let mut width = input;
         for (k, &h) in hidden.iter().enumerate() {
-            let mut layer = dense(&vars, &format!("fc{k}"), h, width)?;
+            let mut layer = dense(&vars, &network::hidden_layer(k), h, width)?;
             if batch_norm {
-                let bn = format!("bn{k}");
+                let bn = network::batch_norm(k);
                 let gamma = tensor(&vars, &format!("{bn}.weight"))?;
                 let beta = tensor(&vars, &format!("{bn}.bias"))?;
                 let mean = tensor(&vars, &format!("{bn}.running_mean"))?;
@@ -109,7 +111,7 @@ impl FrozenMlp {
         }
         Ok(Self {
             hidden: layers,
-            out: dense(&vars, "out", output, width)?,
+            out: dense(&vars, network::OUTPUT_LAYER, output, width)?,
             activation,
             squash,
         })

@@ -8,9 +8,11 @@ pub mod dqn;
 pub mod fixed;
 pub mod frozen;
 pub mod grid;
+pub mod network;
 pub mod noise;
 pub mod oracle;
 pub mod replay;
+pub mod schedule;
 pub mod selection;
 pub mod tabular;
 
@@ -248,6 +250,47 @@ pub struct EpisodeOutcome {
     pub steps: usize,
 }
 
+/// One timed environment step: the agent acts (exploring when it learns), the environment steps,
+/// and with `learn` the agent observes the transition and trains. `budget_ends` marks the last
+/// step a budget allows, which ends the episode like a terminal or truncated step. Returns the
+/// step and whether the episode ended.
+pub fn timed_step(
+    env: &mut dyn Environment,
+    agent: &mut dyn Agent,
+    observation: &[f32],
+    learn: bool,
+    budget_ends: bool,
+    timings: &mut LoopTimings,
+) -> (Step, bool) {
+    let t0 = Instant::now();
+    let action = agent.act(observation, learn);
+    let t1 = Instant::now();
+    let step = env.step(&action);
+    let t2 = Instant::now();
+    let episode_end = step.done() || budget_ends;
+    if learn {
+        agent.observe(Transition {
+            observation,
+            action: &action,
+            reward: step.reward,
+            next_observation: &step.observation,
+            terminal: step.terminal,
+            episode_end,
+        });
+    }
+    let t3 = Instant::now();
+    if learn {
+        agent.train();
+    }
+    let t4 = Instant::now();
+    timings.steps += 1;
+    timings.act += t1 - t0;
+    timings.env_step += t2 - t1;
+    timings.observe += t3 - t2;
+    timings.train += t4 - t3;
+    (step, episode_end)
+}
+
 /// Runs one episode; with `learn` the agent observes and trains after every step.
 /// `max_steps` cuts the episode short (a training budget that ends mid-episode).
 pub fn run_episode(
@@ -263,41 +306,13 @@ pub fn run_episode(
         steps: 0,
     };
     while outcome.steps < max_steps {
-        let t0 = Instant::now();
-        let action = agent.act(&observation, learn);
-        let t1 = Instant::now();
-        let Step {
-            observation: next,
-            reward,
-            terminal,
-            truncated,
-        } = env.step(&action);
-        let t2 = Instant::now();
-        let episode_end = terminal || truncated || outcome.steps + 1 >= max_steps;
-        if learn {
-            agent.observe(Transition {
-                observation: &observation,
-                action: &action,
-                reward,
-                next_observation: &next,
-                terminal,
-                episode_end,
-            });
-        }
-        let t3 = Instant::now();
-        if learn {
-            agent.train();
-        }
-        let t4 = Instant::now();
-        timings.steps += 1;
-        timings.act += t1 - t0;
-        timings.env_step += t2 - t1;
-        timings.observe += t3 - t2;
-        timings.train += t4 - t3;
-        outcome.episode_return += f64::from(reward);
+        let budget_ends = outcome.steps + 1 >= max_steps;
+        let (step, _) = timed_step(env, agent, &observation, learn, budget_ends, timings);
+        outcome.episode_return += f64::from(step.reward);
         outcome.steps += 1;
-        observation = next;
-        if terminal || truncated {
+        let done = step.done();
+        observation = step.observation;
+        if done {
             break;
         }
     }

@@ -1,7 +1,9 @@
 //! Exploration noise for deterministic policies: the Ornstein-Uhlenbeck process (Uhlenbeck &
 //! Ornstein 1930) that Lillicrap et al. 2015 add to DDPG's actions, and the linear decay of its
-//! scale over episodes used by Gao, Li & Wen 2019 (0.7 → 0.1 over 300 episodes).
+//! scale over episodes used by Gao, Li & Wen 2019 (0.7 → 0.1 over 300 episodes), a
+//! [`LinearSchedule`].
 
+use super::schedule::LinearSchedule;
 use rand::Rng;
 use rand_distr::StandardNormal;
 
@@ -32,13 +34,10 @@ impl Default for NoiseConfig {
 }
 
 impl NoiseConfig {
-    /// σ at a given (zero-based) episode.
-    pub fn sigma_at(&self, episode: usize) -> f64 {
-        if self.decay_episodes == 0 || episode >= self.decay_episodes {
-            return self.sigma_end;
-        }
-        let frac = episode as f64 / self.decay_episodes as f64;
-        self.sigma_start + (self.sigma_end - self.sigma_start) * frac
+    /// The schedule of σ over (zero-based) episodes: `sigma_start` → `sigma_end` over
+    /// `decay_episodes`.
+    pub fn sigma_schedule(&self) -> LinearSchedule {
+        LinearSchedule::new(self.sigma_start, self.sigma_end, self.decay_episodes)
     }
 }
 
@@ -92,11 +91,11 @@ mod tests {
 
     #[test]
     fn schedule_is_linear_then_flat() {
-        let config = NoiseConfig::default();
-        assert!((config.sigma_at(0) - 0.7).abs() < 1e-12);
-        assert!((config.sigma_at(150) - 0.4).abs() < 1e-12);
-        assert!((config.sigma_at(300) - 0.1).abs() < 1e-12);
-        assert!((config.sigma_at(1000) - 0.1).abs() < 1e-12);
+        let sigma = NoiseConfig::default().sigma_schedule();
+        assert!((sigma.at(0) - 0.7).abs() < 1e-12);
+        assert!((sigma.at(150) - 0.4).abs() < 1e-12);
+        assert!((sigma.at(300) - 0.1).abs() < 1e-12);
+        assert!((sigma.at(1000) - 0.1).abs() < 1e-12);
     }
 
     #[test]

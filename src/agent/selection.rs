@@ -181,7 +181,7 @@ impl PolicySelector {
 
     /// Mean greedy return per validation day. The days run side by side, so the policy chooses
     /// the set-points of every day's slot in one batch.
-    fn score(&self, agent: &mut dyn Agent) -> f64 {
+    pub fn score(&self, agent: &mut dyn Agent) -> f64 {
         let mut problems: Vec<BuildingProblem> = self.days.iter().map(|_| self.problem.clone()).collect();
         let mut observations: Vec<Vec<f32>> = problems
             .iter_mut()
@@ -214,30 +214,10 @@ impl PolicySelector {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::agent::grid::ActionGrid;
-    use crate::agent::tabular::{Tabular, TabularConfig, TabularRule};
-    use crate::comfort::pmv::Pmv;
-    use crate::env::building::BuildingProblemConfig;
-    use crate::sim::building::BuildingConfig;
-    use crate::sim::weather::Weather;
+    use crate::env::building::{test_problem, BuildingProblemConfig};
 
     fn problem() -> BuildingProblem {
-        let sim =
-            crate::sim::Environment::new(&BuildingConfig::paper_lab(), Weather::synthetic(0), 0).unwrap();
-        BuildingProblem::new(sim, std::sync::Arc::new(Pmv), BuildingProblemConfig::default(), 0).unwrap()
-    }
-
-    /// Trains a tabular learner for whole episodes with the training loop of `setpoint train`,
-    /// letting `selector` check after each.
-    fn train(
-        problem: &mut BuildingProblem,
-        agent: &mut Tabular,
-        episodes: usize,
-        selector: &mut PolicySelector,
-    ) {
-        let slots = (episodes * problem.config().episode_slots) as u64;
-        let mut timings = crate::agent::LoopTimings::default();
-        crate::cli::train::train_on_building(problem, agent, slots, 0, &mut timings, Some(selector), |_| {});
+        test_problem(BuildingProblemConfig::default())
     }
 
     #[test]
@@ -249,50 +229,6 @@ mod tests {
         assert!(selector.days().iter().all(|&d| layout.is_train_day(d)));
         assert!(selector.days().windows(2).all(|w| w[0] < w[1]));
         assert!(*selector.days().last().unwrap() > 300);
-    }
-
-    #[test]
-    fn the_deployed_policy_is_the_best_checked_one() {
-        let mut problem = problem();
-        let config = SelectionConfig {
-            every_episodes: 1,
-            from_episode: 1,
-            days: 3,
-        };
-        let mut selector = PolicySelector::new(config, &problem);
-        let tabular = TabularConfig {
-            epsilon_decay_episodes: 6,
-            ..TabularConfig::building(TabularRule::QLearning)
-        };
-        let mut agent = Tabular::new(tabular, problem.observation_bounds(), ActionGrid::paper()).unwrap();
-        train(&mut problem, &mut agent, 8, &mut selector);
-        let chosen = selector.finish(&mut agent).unwrap();
-        let checks = selector.checks();
-        assert_eq!(checks.len(), 8);
-        let best = checks
-            .iter()
-            .map(|p| p.mean_return)
-            .fold(f64::NEG_INFINITY, f64::max);
-        assert_eq!(chosen.mean_return, best);
-        // The checks differ, so going back to the best is not a no-op here.
-        assert!(checks.iter().any(|p| p.mean_return < best));
-        // Scored again on the same days, the agent's greedy policy now earns the chosen score.
-        assert_eq!(selector.score(&mut agent), chosen.mean_return);
-    }
-
-    #[test]
-    fn selection_off_checks_nothing() {
-        let mut problem = problem();
-        let mut selector = PolicySelector::new(SelectionConfig::default(), &problem);
-        let mut agent = Tabular::new(
-            TabularConfig::building(TabularRule::Sarsa),
-            problem.observation_bounds(),
-            ActionGrid::paper(),
-        )
-        .unwrap();
-        train(&mut problem, &mut agent, 2, &mut selector);
-        assert_eq!(selector.finish(&mut agent), None);
-        assert!(selector.checks().is_empty());
     }
 
     #[test]

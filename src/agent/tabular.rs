@@ -7,6 +7,7 @@
 //! episode ends). ε decays linearly over episodes.
 
 use super::grid::{ActionGrid, StateBins};
+use super::schedule::LinearSchedule;
 use super::{Agent, AgentError, RngState, Transition};
 use crate::env::Bounds;
 use rand::{Rng, SeedableRng};
@@ -78,12 +79,10 @@ impl TabularConfig {
         Ok(())
     }
 
-    fn epsilon_at(&self, episode: usize) -> f64 {
-        if self.epsilon_decay_episodes == 0 || episode >= self.epsilon_decay_episodes {
-            return self.epsilon_end;
-        }
-        let f = episode as f64 / self.epsilon_decay_episodes as f64;
-        self.epsilon_start + (self.epsilon_end - self.epsilon_start) * f
+    /// The schedule of ε over (zero-based) episodes: `epsilon_start` → `epsilon_end` over
+    /// `epsilon_decay_episodes`.
+    pub fn epsilon_schedule(&self) -> LinearSchedule {
+        LinearSchedule::new(self.epsilon_start, self.epsilon_end, self.epsilon_decay_episodes)
     }
 }
 
@@ -221,7 +220,7 @@ impl Tabular {
     }
 
     fn choose(&mut self, state: usize, explore: bool) -> usize {
-        if explore && self.rng.random::<f64>() < self.config.epsilon_at(self.episodes) {
+        if explore && self.rng.random::<f64>() < self.config.epsilon_schedule().at(self.episodes) {
             self.rng.random_range(0..self.grid.len())
         } else {
             self.greedy(state)
@@ -303,7 +302,7 @@ impl Agent for Tabular {
     }
 
     fn exploration(&self) -> f64 {
-        self.config.epsilon_at(self.episodes)
+        self.config.epsilon_schedule().at(self.episodes)
     }
 
     fn policy_snapshot(&self) -> Option<super::PolicySnapshot> {

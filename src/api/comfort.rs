@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use super::error::{check_range, ApiError, ValidJson};
 use crate::comfort::pmv::{self, PmvError, RangePolicy};
-use crate::comfort::{ComfortInputs, ComfortModel};
+use crate::comfort::{self, ComfortModel};
 use crate::service::AppState;
 
 /// Conditions to assess; the optional ones default to the service's comfort defaults.
@@ -50,6 +50,44 @@ pub struct ComfortResponse {
     pub inputs: ComfortInputs,
 }
 
+/// The inputs a prediction used (`ComfortInputs` in `openapi.yaml`).
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct ComfortInputs {
+    /// Air temperature, °C.
+    pub ta_c: f64,
+    /// Mean radiant temperature, °C.
+    pub tr_c: f64,
+    /// Relative humidity, %.
+    pub rh_pct: f64,
+    /// Relative air speed, m/s.
+    pub vel_m_s: f64,
+    /// Metabolic rate, met.
+    pub met: f64,
+    /// Clothing insulation, clo.
+    pub clo: f64,
+    /// Outdoor air temperature, °C, when the request gave it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub t_out_c: Option<f64>,
+    /// Outdoor relative humidity, %, when the request gave it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rh_out_pct: Option<f64>,
+}
+
+impl From<&comfort::ComfortInputs> for ComfortInputs {
+    fn from(inputs: &comfort::ComfortInputs) -> Self {
+        Self {
+            ta_c: inputs.ta_c,
+            tr_c: inputs.tr_c,
+            rh_pct: inputs.rh_pct,
+            vel_m_s: inputs.vel_m_s,
+            met: inputs.met,
+            clo: inputs.clo,
+            t_out_c: inputs.t_out_c,
+            rh_out_pct: inputs.rh_out_pct,
+        }
+    }
+}
+
 /// The routes of this resource.
 pub fn router() -> Router<Arc<AppState>> {
     Router::new().route("/comfort/predict", post(predict))
@@ -61,7 +99,7 @@ async fn predict(
 ) -> Result<Json<ComfortResponse>, ApiError> {
     let defaults = state.comfort.config();
     let ta = check_range("ta", r.ta, -20.0, 60.0, "°C")?;
-    let inputs = ComfortInputs {
+    let inputs = comfort::ComfortInputs {
         ta_c: ta,
         tr_c: check_range("tr", r.tr.unwrap_or(ta), -20.0, 80.0, "°C")?,
         rh_pct: check_range("rh", r.rh, 0.0, 100.0, "%")?,
@@ -123,6 +161,6 @@ async fn predict(
         sensation,
         pmv: indices.pmv,
         ppd: indices.ppd,
-        inputs,
+        inputs: ComfortInputs::from(&inputs),
     }))
 }

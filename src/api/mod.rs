@@ -1,11 +1,13 @@
 //! The REST API (described in `openapi.yaml`). Each resource module returns its own router;
 //! [`app`] merges them with the shared layers: body limit, timeout, metrics, and bearer-token
-//! authentication on the routes that change anything. This is the only module that knows HTTP.
+//! authentication on the routes that change anything; [`server`] runs it (`setpoint serve`). This
+//! is the only module that knows HTTP: its bodies are its own types, mapped from the service's.
 
 pub mod comfort;
 pub mod error;
 pub mod health;
 pub mod policies;
+pub mod server;
 pub mod setpoint;
 pub mod training;
 pub mod zones;
@@ -24,6 +26,7 @@ use tower_http::timeout::TimeoutLayer;
 use crate::service::metrics::{RequestLabels, RouteLabels};
 use crate::service::AppState;
 pub use error::ApiError;
+pub use server::{serve, start, Running};
 
 /// Every (method, path) operation the router serves; `openapi.yaml` describes exactly these (a
 /// test checks both against each other and against the router).

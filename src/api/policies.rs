@@ -9,7 +9,7 @@ use axum::{Json, Router};
 use serde::{Deserialize, Serialize};
 
 use super::error::{ApiError, ValidJson};
-use crate::service::policy::{self, FixedPolicy, PolicyInfo};
+use crate::service::policy::{self, FixedPolicy};
 use crate::service::AppState;
 
 /// The policies.
@@ -19,6 +19,30 @@ pub struct PolicyList {
     pub active: PolicyInfo,
     /// Every policy that can be activated by name.
     pub available: Vec<AvailablePolicy>,
+}
+
+/// A policy's identity (`PolicyInfo` in `openapi.yaml`).
+#[derive(Debug, Clone, Serialize)]
+pub struct PolicyInfo {
+    /// Name (`fixed`, or the trained policy's directory name).
+    pub name: String,
+    /// Version (the trained policy's checksum or training time; the rule's set-points).
+    pub version: String,
+    /// Kind of agent (`fixed`, `ddpg`, `dqn`, `qlearning`, `sarsa`).
+    pub kind: String,
+    /// Optional features the policy needs beyond the four of the paper.
+    pub features: Vec<String>,
+}
+
+impl From<&policy::PolicyInfo> for PolicyInfo {
+    fn from(info: &policy::PolicyInfo) -> Self {
+        Self {
+            name: info.name.clone(),
+            version: info.version.clone(),
+            kind: info.kind.clone(),
+            features: info.features.clone(),
+        }
+    }
 }
 
 /// A policy that can be activated.
@@ -65,7 +89,7 @@ async fn list(State(state): State<Arc<AppState>>) -> Json<PolicyList> {
         });
     }
     Json(PolicyList {
-        active: state.policy.get().info().clone(),
+        active: PolicyInfo::from(state.policy.get().info()),
         available,
     })
 }
@@ -89,8 +113,8 @@ async fn activate(
             .map_err(|e| ApiError::Internal(e.into()))?
             .map_err(|e| ApiError::Conflict(format!("policy {:?} cannot be loaded: {e:#}", request.name)))?
     };
-    let info = new.info().clone();
+    let (info, label) = (PolicyInfo::from(new.info()), new.info().label());
     let old = state.policy.swap(new);
-    tracing::info!(from = %old.info().label(), to = %info.label(), "active policy swapped");
+    tracing::info!(from = %old.info().label(), to = %label, "active policy swapped");
     Ok(Json(info))
 }

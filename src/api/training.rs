@@ -9,7 +9,7 @@ use axum::{Json, Router};
 use serde::{Deserialize, Serialize};
 
 use super::error::{ApiError, ValidJson};
-use crate::service::jobs::{JobError, JobRequest, JobStatus};
+use crate::service::jobs::{JobError, JobRequest, JobState, JobStatus};
 use crate::service::AppState;
 
 /// A training job to start; everything but the agent has a default.
@@ -34,7 +34,119 @@ pub struct StartTraining {
 #[derive(Debug, Serialize)]
 pub struct JobList {
     /// Oldest first.
-    pub jobs: Vec<JobStatus>,
+    pub jobs: Vec<TrainingJob>,
+}
+
+/// A job's status (`TrainingJob` in `openapi.yaml`).
+#[derive(Debug, Clone, Serialize)]
+pub struct TrainingJob {
+    /// Identifier.
+    pub id: u64,
+    /// State.
+    pub state: TrainingState,
+    /// What was asked, defaults filled in.
+    pub request: TrainingJobRequest,
+    /// Episodes completed.
+    pub episode: u64,
+    /// Slots trained.
+    pub slots: u64,
+    /// Slots to train in all.
+    pub total_slots: u64,
+    /// Return of the last episode.
+    pub last_return: Option<f64>,
+    /// Moving average of the last 20 returns.
+    pub moving_avg_return: Option<f64>,
+    /// Best moving average so far.
+    pub best_moving_avg_return: Option<f64>,
+    /// When the job was submitted, ms since the Unix epoch.
+    pub created_at_ms: i64,
+    /// When training started.
+    pub started_at_ms: Option<i64>,
+    /// When it ended.
+    pub finished_at_ms: Option<i64>,
+    /// Why it failed.
+    pub error: Option<String>,
+    /// Where the policy is (or will be) saved; its directory name is the policy's name.
+    pub policy_dir: String,
+}
+
+/// Where a job is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TrainingState {
+    /// Waiting for the job before it.
+    Queued,
+    /// Training.
+    Running,
+    /// Finished; the policy is saved.
+    Succeeded,
+    /// Stopped by an error.
+    Failed,
+    /// Stopped on request or at shutdown; a checkpoint is saved.
+    Cancelled,
+}
+
+/// What a job trains, every default filled in (`TrainingJobRequest` in `openapi.yaml`).
+#[derive(Debug, Clone, Serialize)]
+pub struct TrainingJobRequest {
+    /// `ddpg`, `dqn`, `qlearning` or `sarsa`.
+    pub agent: String,
+    /// Simulated training hours.
+    pub hours: f64,
+    /// Weight of electricity in the reward, per kWh.
+    pub beta: f64,
+    /// Comfort threshold D.
+    pub threshold: f64,
+    /// Seed.
+    pub seed: u64,
+    /// Comfort model of the reward.
+    pub comfort: String,
+}
+
+impl From<JobState> for TrainingState {
+    fn from(state: JobState) -> Self {
+        match state {
+            JobState::Queued => Self::Queued,
+            JobState::Running => Self::Running,
+            JobState::Succeeded => Self::Succeeded,
+            JobState::Failed => Self::Failed,
+            JobState::Cancelled => Self::Cancelled,
+        }
+    }
+}
+
+impl From<&JobRequest> for TrainingJobRequest {
+    fn from(request: &JobRequest) -> Self {
+        Self {
+            agent: request.agent.clone(),
+            hours: request.hours,
+            beta: request.beta,
+            threshold: request.threshold,
+            seed: request.seed,
+            comfort: request.comfort.clone(),
+        }
+    }
+}
+
+impl From<&JobStatus> for TrainingJob {
+    fn from(status: &JobStatus) -> Self {
+        Self {
+            id: status.id,
+            state: status.state.into(),
+            request: TrainingJobRequest::from(&status.request),
+            episode: status.episode as u64,
+            slots: status.slots,
+            total_slots: status.total_slots,
+            last_return: status.last_return,
+            moving_avg_return: status.moving_avg_return,
+            best_moving_avg_return: status.best_moving_avg_return,
+            created_at_ms: status.created_at_ms,
+            started_at_ms: status.started_at_ms,
+            finished_at_ms: status.finished_at_ms,
+            error: status.error.clone(),
+            policy_dir: status.policy_dir.clone(),
+        }
+    }
 }
 
 /// The open routes of this resource.
@@ -53,7 +165,7 @@ pub fn protected_router() -> Router<Arc<AppState>> {
 
 async fn list(State(state): State<Arc<AppState>>) -> Json<JobList> {
     Json(JobList {
-        jobs: state.jobs.list(),
+        jobs: state.jobs.list().iter().map(TrainingJob::from).collect(),
     })
 }
 
@@ -65,19 +177,19 @@ fn parse_id(raw: &str) -> Result<u64, ApiError> {
 async fn show(
     State(state): State<Arc<AppState>>,
     Path(id): Path<String>,
-) -> Result<Json<JobStatus>, ApiError> {
+) -> Result<Json<TrainingJob>, ApiError> {
     let id = parse_id(&id)?;
     state
         .jobs
         .get(id)
-        .map(Json)
+        .map(|status| Json(TrainingJob::from(&status)))
         .ok_or_else(|| ApiError::NotFound(format!("no training job {id}")))
 }
 
 async fn start(
     State(state): State<Arc<AppState>>,
     ValidJson(r): ValidJson<StartTraining>,
-) -> Result<(StatusCode, Json<JobStatus>), ApiError> {
+) -> Result<(StatusCode, Json<TrainingJob>), ApiError> {
     let request = JobRequest {
         agent: r.agent,
         hours: r.hours.unwrap_or(10_000.0),
@@ -93,17 +205,17 @@ async fn start(
             JobError::Invalid { field, reason } => ApiError::invalid(field, reason),
         })?;
     tracing::info!(job = status.id, agent = %status.request.agent, "training job queued");
-    Ok((StatusCode::ACCEPTED, Json(status)))
+    Ok((StatusCode::ACCEPTED, Json(TrainingJob::from(&status))))
 }
 
 async fn cancel(
     State(state): State<Arc<AppState>>,
     Path(id): Path<String>,
-) -> Result<(StatusCode, Json<JobStatus>), ApiError> {
+) -> Result<(StatusCode, Json<TrainingJob>), ApiError> {
     let id = parse_id(&id)?;
     if !state.jobs.cancel(id) {
         return Err(ApiError::NotFound(format!("no training job {id}")));
     }
     let status = state.jobs.get(id).expect("the job exists");
-    Ok((StatusCode::ACCEPTED, Json(status)))
+    Ok((StatusCode::ACCEPTED, Json(TrainingJob::from(&status))))
 }

@@ -47,9 +47,10 @@ pub struct DdpgBenchArgs {
     /// Seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// The Stable-Baselines3 reference script, run right after ours ("none" skips it).
-    #[arg(long, default_value = "shared/bench/sb3_ddpg_pendulum.py")]
-    pub sb3_script: String,
+    /// A Stable-Baselines3 DDPG reference script on Pendulum-v1 (it prints a line with its wall
+    /// time), run right after ours with the same thread count; without it the comparison is skipped.
+    #[arg(long)]
+    pub sb3_script: Option<PathBuf>,
     /// Python interpreter for the SB3 script (default: .venv/bin/python, else python3).
     #[arg(long)]
     pub python: Option<PathBuf>,
@@ -172,13 +173,12 @@ pub fn bench_pendulum(steps: usize, seed: u64, threads: i32) -> anyhow::Result<R
 }
 
 fn run_sb3(args: &DdpgBenchArgs) -> anyhow::Result<Option<Sb3Timing>> {
-    if args.sb3_script == "none" {
+    let Some(script) = args.sb3_script.clone() else {
+        tracing::info!("no --sb3-script given; skipping the Stable-Baselines3 comparison");
         return Ok(None);
-    }
-    let script = PathBuf::from(&args.sb3_script);
-    if !script.exists() {
-        tracing::warn!(script = %script.display(), "SB3 script not found; skipping the comparison");
-        return Ok(None);
+    };
+    if !script.is_file() {
+        anyhow::bail!("--sb3-script {}: no such file", script.display());
     }
     let python = args.python.clone().unwrap_or_else(|| {
         let venv = PathBuf::from(".venv/bin/python");
@@ -227,6 +227,50 @@ fn run_sb3(args: &DdpgBenchArgs) -> anyhow::Result<Option<Sb3Timing>> {
     }))
 }
 
+/// Times DDPG with the paper's settings on `slots` building slots, with the comfort model named
+/// "pmv"; `None` (with a warning) where this build has no comfort model.
+pub fn bench_building(slots: usize, seed: u64, threads: i32) -> anyhow::Result<Option<RunTiming>> {
+    match crate::comfort::by_name("pmv") {
+        Ok(model) => bench_building_with(slots, seed, threads, model).map(Some),
+        Err(e) => {
+            tracing::warn!("skipping the building benchmark: {e:#}");
+            Ok(None)
+        }
+    }
+}
+
+/// Times DDPG with the paper's settings on `slots` building slots with a given comfort model,
+/// through the training loop of `setpoint train` (without policy selection).
+pub fn bench_building_with(
+    slots: usize,
+    seed: u64,
+    threads: i32,
+    comfort: std::sync::Arc<dyn crate::comfort::ComfortModel>,
+) -> anyhow::Result<RunTiming> {
+    let problem = crate::train::ProblemSpec::paper(seed, comfort.name()).build(comfort)?;
+    let config = DdpgConfig {
+        seed,
+        num_threads: threads,
+        ..DdpgConfig::default()
+    };
+    let agent = Ddpg::new(config, problem.observation_bounds(), problem.action_bounds())?;
+    let mut trainer = crate::train::Trainer::new(
+        problem,
+        Box::new(agent),
+        slots as u64,
+        crate::agent::selection::SelectionConfig::default(),
+    );
+    let started = Instant::now();
+    trainer.run(|_| {})?;
+    let wall_s = started.elapsed().as_secs_f64();
+    Ok(run_timing(
+        wall_s,
+        trainer.timings(),
+        &trainer.agent().timings(),
+        None,
+    ))
+}
+
 impl DdpgBenchArgs {
     /// Runs the benchmark and prints its report.
     pub fn run(self) -> anyhow::Result<()> {
@@ -234,7 +278,7 @@ impl DdpgBenchArgs {
         let pendulum = bench_pendulum(self.pendulum_steps, self.seed, self.threads)?;
         let building = if self.building_slots > 0 {
             tracing::info!(slots = self.building_slots, "timing DDPG on the building");
-            super::train::bench_building(self.building_slots, self.seed, self.threads)?
+            bench_building(self.building_slots, self.seed, self.threads)?
         } else {
             None
         };

@@ -16,7 +16,7 @@ use axum::routing::post;
 use axum::{Json, Router};
 use serde::Serialize;
 
-use super::train::{LearnerKind, TrainArgs};
+use super::train::TrainArgs;
 use crate::api::setpoint::{PolicyRef, SetpointRequest, SetpointResponse};
 use crate::config::ServiceConfig;
 use crate::service::{self, policy::Policy, AppState};
@@ -158,7 +158,7 @@ impl HttpBenchArgs {
         };
         let comfort = Arc::new(crate::comfort::embedded_model()?);
         let state = Arc::new(AppState::new(config, db, Some(policy), Some(comfort)));
-        let running = service::start(Arc::clone(&state)).await?;
+        let running = crate::api::start(Arc::clone(&state)).await?;
         let service_url = format!("http://{}/setpoint", running.addr);
 
         let bare_listener = tokio::net::TcpListener::bind(("127.0.0.1", 0)).await?;
@@ -408,18 +408,8 @@ fn served_policy(dir: Option<&Path>, train_hours: f64, tmp: &Path) -> anyhow::Re
         None => {
             let dir = tmp.join("policy-ddpg");
             eprintln!("bench: training a DDPG policy for {train_hours} simulated hours to serve…");
-            TrainArgs {
-                agent: LearnerKind::Ddpg,
-                hours: train_hours,
-                problem: super::demo::problem_args(0),
-                agent_config: None,
-                selection: crate::agent::selection::SelectionConfig::on().into(),
-                device: super::train::DeviceArg::Cpu,
-                threads: 1,
-                resume: false,
-                out: dir.clone(),
-            }
-            .run_with(Arc::new(crate::comfort::embedded_model()?))?;
+            TrainArgs::demo_ddpg(train_hours, 0, dir.clone())
+                .run_with(Arc::new(crate::comfort::embedded_model()?))?;
             dir
         }
     };
@@ -591,7 +581,7 @@ async fn service_lockstep(
         Some(policy),
         Some(Arc::new(crate::comfort::embedded_model()?)),
     ));
-    let running = service::start(Arc::clone(&state)).await?;
+    let running = crate::api::start(Arc::clone(&state)).await?;
     let run_config = crate::sim::run::RunConfig {
         zones,
         zone_prefix: format!("bench-{zones}-"),

@@ -244,16 +244,7 @@ impl ComfortArgs {
 }
 
 fn run_pmv(args: &PmvArgs) -> anyhow::Result<()> {
-    let inputs = ComfortInputs {
-        ta_c: args.ta,
-        tr_c: args.tr,
-        rh_pct: args.rh,
-        vel_m_s: args.vel,
-        met: args.met,
-        clo: args.clo,
-        t_out_c: None,
-        rh_out_pct: None,
-    };
+    let inputs = ComfortInputs::indoors(args.ta, args.tr, args.rh, args.vel, args.met, args.clo);
     let policy = if args.allow_out_of_range {
         RangePolicy::AllowOutOfRange
     } else {
@@ -518,17 +509,11 @@ fn run_predict(args: &PredictArgs) -> anyhow::Result<()> {
         t_out_c: args.t_out,
         rh_out_pct: args.rh_out,
     };
-    let named = [
-        ("ta", inputs.ta_c),
-        ("tr", inputs.tr_c),
-        ("rh", inputs.rh_pct),
-        ("vel", inputs.vel_m_s),
-        ("met", inputs.met),
-        ("clo", inputs.clo),
+    let outdoor = [
         ("t-out", args.t_out.unwrap_or(0.0)),
         ("rh-out", args.rh_out.unwrap_or(0.0)),
     ];
-    for (input, value) in named {
+    for (input, value) in inputs.named().into_iter().chain(outdoor) {
         if !value.is_finite() {
             return Err(InvalidInput {
                 input: input.to_owned(),

@@ -12,7 +12,7 @@ use anyhow::{bail, Context};
 use plotters::style::RGBColor;
 
 use super::serve::generate_token;
-use super::train::{LearnerKind, ProblemArgs, TrainArgs};
+use super::train::TrainArgs;
 use crate::comfort::ComfortModel;
 use crate::plot::{line_chart, Series};
 use crate::sim::bridge::{self, ZoneStateRow};
@@ -92,9 +92,7 @@ impl DemoArgs {
             Some(dir) => dir.clone(),
             None => {
                 let dir = out.join("policy-ddpg");
-                if dir.join(crate::agent::CHECKPOINT_FILE).is_file()
-                    && dir.join(super::train::PROBLEM_FILE).is_file()
-                {
+                if crate::train::PolicyDir::new(&dir).trained_kind().is_some() {
                     println!("demo: using the DDPG policy trained earlier in {}", dir.display());
                 } else {
                     println!(
@@ -102,18 +100,8 @@ impl DemoArgs {
                         self.train_hours
                     );
                     let started = Instant::now();
-                    TrainArgs {
-                        agent: LearnerKind::Ddpg,
-                        hours: self.train_hours,
-                        problem: problem_args(self.seed),
-                        agent_config: None,
-                        selection: crate::agent::selection::SelectionConfig::on().into(),
-                        device: super::train::DeviceArg::Cpu,
-                        threads: 1,
-                        resume: false,
-                        out: dir.clone(),
-                    }
-                    .run_with(Arc::clone(&comfort))?;
+                    TrainArgs::demo_ddpg(self.train_hours, self.seed, dir.clone())
+                        .run_with(Arc::clone(&comfort))?;
                     println!("demo: trained in {:.0} s", started.elapsed().as_secs_f64());
                 }
                 dir
@@ -268,11 +256,6 @@ impl DemoArgs {
     }
 }
 
-/// The demo's decision problem: the paper's defaults on the synthetic year, the comfort network.
-pub(crate) fn problem_args(seed: u64) -> ProblemArgs {
-    ProblemArgs::paper(None, seed, None, None, "bayesian_net")
-}
-
 fn wait_healthy(base: &str, child: &mut Child) -> anyhow::Result<()> {
     let client = reqwest::blocking::Client::builder()
         .timeout(Duration::from_secs(2))
@@ -307,37 +290,77 @@ fn sensation(comfort: &dyn ComfortModel, t: f64, rh: f64, tr: f64, t_out: f64, r
     })
 }
 
-/// KPIs from the state rows of each zone (slot 0 onwards; row k + 1 carries slot k's energy).
-fn kpis_from_rows(zones: &[Vec<ZoneStateRow>], comfort: &dyn ComfortModel, area: f64) -> Kpis {
-    let mut k = Kpis::default();
-    let (mut n, mut occupied, mut violations) = (0.0, 0.0, 0.0);
-    for rows in zones {
-        for r in rows.iter().skip(1) {
-            let m = sensation(comfort, r.t_in_c, r.rh_in_pct, r.t_mrt_c, r.t_out_c, r.rh_out_pct);
-            k.hvac_kwh += r.hvac_kwh;
-            k.mean_comfort += m;
-            k.mean_abs_comfort += m.abs();
-            k.mean_t_in += r.t_in_c;
-            k.mean_rh_in += r.rh_in_pct;
-            n += 1.0;
-            if r.occupants > 0 {
-                occupied += 1.0;
-                violations += f64::from(u8::from(m.abs() > 0.5));
-            }
-        }
-    }
-    finish(k, n, occupied, violations, area)
+/// Sums one controller's slots into [`Kpis`].
+#[derive(Default)]
+struct KpiSum {
+    kpis: Kpis,
+    slots: f64,
+    occupied: f64,
+    violations: f64,
 }
 
-fn finish(mut k: Kpis, n: f64, occupied: f64, violations: f64, area: f64) -> Kpis {
-    let n = n.max(1.0);
-    k.mean_comfort /= n;
-    k.mean_abs_comfort /= n;
-    k.mean_t_in /= n;
-    k.mean_rh_in /= n;
-    k.occupied_violation_share = violations / occupied.max(1.0);
-    k.hvac_kwh_per_m2 = k.hvac_kwh / area;
-    k
+impl KpiSum {
+    /// One slot: the room at its end, whether someone was present, its HVAC electricity.
+    fn add(&mut self, comfort: &dyn ComfortModel, room: &Room, occupied: bool, hvac_kwh: f64) {
+        let m = sensation(
+            comfort,
+            room.t_in_c,
+            room.rh_in_pct,
+            room.t_mrt_c,
+            room.t_out_c,
+            room.rh_out_pct,
+        );
+        let k = &mut self.kpis;
+        k.hvac_kwh += hvac_kwh;
+        k.mean_comfort += m;
+        k.mean_abs_comfort += m.abs();
+        k.mean_t_in += room.t_in_c;
+        k.mean_rh_in += room.rh_in_pct;
+        self.slots += 1.0;
+        if occupied {
+            self.occupied += 1.0;
+            self.violations += f64::from(u8::from(m.abs() > 0.5));
+        }
+    }
+
+    fn finish(self, area: f64) -> Kpis {
+        let mut k = self.kpis;
+        let n = self.slots.max(1.0);
+        k.mean_comfort /= n;
+        k.mean_abs_comfort /= n;
+        k.mean_t_in /= n;
+        k.mean_rh_in /= n;
+        k.occupied_violation_share = self.violations / self.occupied.max(1.0);
+        k.hvac_kwh_per_m2 = k.hvac_kwh / area;
+        k
+    }
+}
+
+/// The room state a slot ends in, as the comfort model and the KPIs read it.
+struct Room {
+    t_in_c: f64,
+    rh_in_pct: f64,
+    t_mrt_c: f64,
+    t_out_c: f64,
+    rh_out_pct: f64,
+}
+
+/// KPIs from the state rows of each zone (slot 0 onwards; row k + 1 carries slot k's energy).
+fn kpis_from_rows(zones: &[Vec<ZoneStateRow>], comfort: &dyn ComfortModel, area: f64) -> Kpis {
+    let mut sum = KpiSum::default();
+    for rows in zones {
+        for r in rows.iter().skip(1) {
+            let room = Room {
+                t_in_c: r.t_in_c,
+                rh_in_pct: r.rh_in_pct,
+                t_mrt_c: r.t_mrt_c,
+                t_out_c: r.t_out_c,
+                rh_out_pct: r.rh_out_pct,
+            };
+            sum.add(comfort, &room, r.occupants > 0, r.hvac_kwh);
+        }
+    }
+    sum.finish(area)
 }
 
 /// The fixed rule in-process over the same zones and slots; the first zone's per-slot energy.
@@ -353,8 +376,7 @@ fn fixed_rule_kpis(
         t_set_c: 24.0,
         rh_set_pct: 60.0,
     };
-    let mut k = Kpis::default();
-    let (mut n, mut occupied, mut violations) = (0.0, 0.0, 0.0);
+    let mut sum = KpiSum::default();
     let mut energy = Vec::new();
     for i in 0..zones {
         let mut env = template.with_seed(seed + i as u64);
@@ -362,23 +384,20 @@ fn fixed_rule_kpis(
         for slot in 0..slots {
             let r = env.step(sp);
             let o = r.next;
-            let m = sensation(comfort, o.t_in_c, o.rh_in_pct, o.t_mrt_c, o.t_out_c, o.rh_out_pct);
-            k.hvac_kwh += r.hvac_kwh;
-            k.mean_comfort += m;
-            k.mean_abs_comfort += m.abs();
-            k.mean_t_in += o.t_in_c;
-            k.mean_rh_in += o.rh_in_pct;
-            n += 1.0;
-            if o.occupants > 0 {
-                occupied += 1.0;
-                violations += f64::from(u8::from(m.abs() > 0.5));
-            }
+            let room = Room {
+                t_in_c: o.t_in_c,
+                rh_in_pct: o.rh_in_pct,
+                t_mrt_c: o.t_mrt_c,
+                t_out_c: o.t_out_c,
+                rh_out_pct: o.rh_out_pct,
+            };
+            sum.add(comfort, &room, o.occupants > 0, r.hvac_kwh);
             if i == 0 {
                 energy.push((slot as f64 / 2.0, r.hvac_kwh));
             }
         }
     }
-    (finish(k, n, occupied, violations, area), energy)
+    (sum.finish(area), energy)
 }
 
 fn write_plots(

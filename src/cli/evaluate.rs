@@ -1,12 +1,13 @@
 //! `setpoint evaluate`: runs a controller (the fixed rule, the CEM-MPC oracle or a trained policy)
 //! on the test days and prints its electricity and comfort figures.
 
-use super::train::{comfort_model, ProblemArgs, ProblemRecord, PROBLEM_FILE};
+use super::train::ProblemArgs;
 use crate::agent::fixed::FixedRule;
 use crate::agent::oracle::{Oracle, OracleConfig};
 use crate::agent::Agent;
 use crate::comfort::ComfortModel;
 use crate::env::metrics::{evaluate_building, BuildingMetrics};
+use crate::train::{PolicyDir, ProblemSpec};
 use anyhow::{bail, Context};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -67,7 +68,7 @@ impl EvaluateArgs {
             Some(record) => record.comfort,
             None => self.problem.comfort.clone(),
         };
-        let comfort = comfort_model(&name)?;
+        let comfort = crate::comfort::by_name(&name)?;
         let metrics = self.run_with(comfort)?;
         if self.json {
             println!("{}", serde_json::to_string(&metrics)?);
@@ -77,17 +78,11 @@ impl EvaluateArgs {
         Ok(())
     }
 
-    fn record(&self) -> anyhow::Result<Option<ProblemRecord>> {
-        let Some(dir) = &self.policy else { return Ok(None) };
-        let path = dir.join(PROBLEM_FILE);
-        if !path.exists() {
-            return Ok(None);
+    fn record(&self) -> anyhow::Result<Option<ProblemSpec>> {
+        match &self.policy {
+            Some(dir) => PolicyDir::new(dir).read_problem_if_present(),
+            None => Ok(None),
         }
-        let text =
-            std::fs::read_to_string(&path).with_context(|| format!("while reading {}", path.display()))?;
-        Ok(Some(
-            serde_json::from_str(&text).with_context(|| format!("while parsing {}", path.display()))?,
-        ))
     }
 
     /// Evaluates with a given comfort model and returns the metrics.
@@ -104,7 +99,8 @@ impl EvaluateArgs {
                     self.agent
                 )
             };
-            let loaded = crate::agent::load_agent(dir)
+            let loaded = PolicyDir::new(dir)
+                .load_agent()
                 .with_context(|| format!("while loading the policy in {}", dir.display()))?;
             let expected = format!("{:?}", self.agent).to_lowercase();
             if loaded.name() != expected {
@@ -118,7 +114,7 @@ impl EvaluateArgs {
         }
         let record = self.record()?;
         let config = self.problem.problem_config(record.as_ref().map(|r| &r.problem));
-        let mut problem = self.problem.build(config, comfort)?;
+        let mut problem = self.problem.spec(config).build(comfort)?;
         let episodes = ((self.hours / 24.0).floor() as usize).min(problem.test_episodes());
         if let Some(a) = &agent {
             tracing::debug!(agent = a.name(), episodes, "evaluating");

@@ -88,7 +88,7 @@ impl ExperimentArgs {
             scale: if self.quick { Scale::quick() } else { Scale::full() },
             weather,
             comfort_data,
-            comfort: super::train::comfort_model(&self.comfort)?,
+            comfort: crate::comfort::by_name(&self.comfort)?,
             seed: self.seed,
         })
     }
@@ -108,7 +108,7 @@ impl ExperimentArgs {
                 settings.scale = run.scale;
                 settings.weather = run.weather;
                 settings.seed = run.seed;
-                settings.comfort = super::train::comfort_model(&run.comfort)?;
+                settings.comfort = crate::comfort::by_name(&run.comfort)?;
             }
             for name in ExperimentName::ALL {
                 if let Some((mut section, found)) = experiment::load(&settings.out, name)? {

@@ -78,7 +78,7 @@ impl ServeArgs {
             .enable_all()
             .build()
             .context("while starting the async runtime")?
-            .block_on(service::serve(config, policy, comfort_net))
+            .block_on(crate::api::serve(config, policy, comfort_net))
     }
 }
 

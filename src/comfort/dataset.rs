@@ -97,7 +97,7 @@ pub struct Dataset {
 }
 
 /// The RP-884 records of the ASHRAE Global Thermal Comfort Database II, when present in a data
-/// directory (see [`crate::sim::data_path`]: `$SETPOINT_DATA_DIR`, `./data`, `../shared/data`).
+/// directory (see [`crate::sim::data_path`]: `$SETPOINT_DATA_DIR`, then `./data`).
 pub fn rp884_measurements_path() -> Option<PathBuf> {
     crate::sim::data_path::find("ashrae-db2/rp884_measurements.csv.gz").filter(|path| path.is_file())
 }
@@ -194,14 +194,9 @@ fn parse_csv(path: &Path, reader: impl Read) -> Result<Dataset, DatasetError> {
         let [ta_c, tr_c, rh_pct, vel_m_s, met, clo, sensation] = values;
         records.push(ComfortRecord {
             inputs: ComfortInputs {
-                ta_c,
-                tr_c,
-                rh_pct,
-                vel_m_s,
-                met,
-                clo,
                 t_out_c,
                 rh_out_pct,
+                ..ComfortInputs::indoors(ta_c, tr_c, rh_pct, vel_m_s, met, clo)
             },
             sensation,
             building_id: building_id.to_owned(),
@@ -405,16 +400,7 @@ mod tests {
     }
 
     fn synthetic(n_buildings: usize, per_building: usize) -> Vec<ComfortRecord> {
-        let inputs = ComfortInputs {
-            ta_c: 22.0,
-            tr_c: 22.0,
-            rh_pct: 50.0,
-            vel_m_s: 0.1,
-            met: 1.1,
-            clo: 0.5,
-            t_out_c: None,
-            rh_out_pct: None,
-        };
+        let inputs = ComfortInputs::indoors(22.0, 22.0, 50.0, 0.1, 1.1, 0.5);
         (0..n_buildings * per_building)
             .map(|i| ComfortRecord {
                 inputs,

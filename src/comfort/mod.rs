@@ -55,6 +55,35 @@ pub struct ComfortInputs {
     pub rh_out_pct: Option<f64>,
 }
 
+impl ComfortInputs {
+    /// The six indoor inputs, with the outdoor air unknown.
+    pub fn indoors(ta_c: f64, tr_c: f64, rh_pct: f64, vel_m_s: f64, met: f64, clo: f64) -> ComfortInputs {
+        ComfortInputs {
+            ta_c,
+            tr_c,
+            rh_pct,
+            vel_m_s,
+            met,
+            clo,
+            t_out_c: None,
+            rh_out_pct: None,
+        }
+    }
+
+    /// The six indoor inputs by the names the command line and the data files use (`ta`, `tr`,
+    /// `rh`, `vel`, `met`, `clo`), in that order.
+    pub fn named(&self) -> [(&'static str, f64); 6] {
+        [
+            ("ta", self.ta_c),
+            ("tr", self.tr_c),
+            ("rh", self.rh_pct),
+            ("vel", self.vel_m_s),
+            ("met", self.met),
+            ("clo", self.clo),
+        ]
+    }
+}
+
 /// Anything that predicts a thermal sensation from the six comfort inputs.
 pub trait ComfortModel: Send + Sync {
     /// A short, stable name for reports and API answers (`"bayesian_net"`, `"pmv"`, ...).
@@ -74,4 +103,22 @@ pub fn embedded_model() -> Result<bayes_net::BayesNet, bayes_net::BayesNetError>
         EMBEDDED_MODEL_JSON,
         std::path::Path::new("models/comfort_bayes_net.json"),
     )
+}
+
+/// The comfort models this build offers, by name: `pmv` (ISO 7730), `bayesian_net` (the network
+/// committed under `models/`, embedded in the binary), or the path of a trained model file
+/// (`.json`).
+pub fn by_name(name: &str) -> anyhow::Result<std::sync::Arc<dyn ComfortModel>> {
+    use anyhow::Context;
+    match name {
+        "pmv" => Ok(std::sync::Arc::new(Pmv)),
+        "bayesian_net" => Ok(std::sync::Arc::new(embedded_model()?)),
+        path if path.ends_with(".json") => Ok(std::sync::Arc::new(
+            BayesNet::load(std::path::Path::new(path))
+                .with_context(|| format!("while loading the comfort model {path}"))?,
+        )),
+        other => anyhow::bail!(
+            "unknown comfort model {other:?}: use pmv, bayesian_net, or the path of a model file (.json)"
+        ),
+    }
 }

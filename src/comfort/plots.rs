@@ -1,21 +1,26 @@
 //! PNG figures of an evaluation: the network's error distribution on the training and test rows,
-//! the mean squared error of each method, and the network's training curve.
-//!
-//! Text is drawn with a TrueType font found on the system (`$SETPOINT_FONT`, else DejaVu Sans or
-//! Liberation Sans in the usual places), since the bitmap backend has no built-in font.
+//! the mean squared error of each method, and the network's training curve. They are drawn with
+//! the primitives of [`crate::plot`], which also finds the font.
 
 use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
 
 use plotters::prelude::*;
-use plotters::style::FontStyle;
 
 use super::evaluate::{CrossValidationReport, Evaluation};
+use crate::plot::{bars_on, chart, draw_error, ensure_font, figure, finish, Bar, Layout, FAMILY};
+pub use crate::plot::{PlotError, FONT_ENV};
 
-/// The font family name the figures ask for.
-const FAMILY: &str = "sans-serif";
-/// Figure size in pixels.
-const SIZE: (u32, u32) = (900, 600);
+/// The layout of every figure: 900×600 pixels.
+const LAYOUT: Layout = Layout {
+    size: (900, 600),
+    margin: 15,
+    x_label_area: 45,
+    y_label_area: 60,
+    caption_font: 24,
+    label_font: 15,
+    legend_font: 16,
+    legend_background: 0.8,
+};
 /// Width of a histogram bin, in sensation units.
 const BIN_WIDTH: f64 = 0.25;
 /// Residuals beyond ±this are counted in the outermost bins.
@@ -24,77 +29,18 @@ const RESIDUAL_LIMIT: f64 = 4.0;
 /// One histogram to draw: its label, its bins (centre, share) and its colour.
 type Histogram<'a> = (&'a str, Vec<(f64, f64)>, RGBColor);
 
-/// Environment variable naming a TrueType font file for the figures.
-pub const FONT_ENV: &str = "SETPOINT_FONT";
-const FONT_CANDIDATES: [&str; 4] = [
-    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/TTF/DejaVuSans.ttf",
-    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
-];
-
-/// Why the figures could not be drawn.
-#[derive(Debug, thiserror::Error)]
-pub enum PlotError {
-    /// No font file was found or it could not be used.
-    #[error("no usable TrueType font for the figures ({0}); set {FONT_ENV} to a .ttf file")]
-    Font(String),
-    /// The output directory could not be created.
-    #[error("cannot create {path}: {source}")]
-    Io {
-        /// The directory.
-        path: PathBuf,
-        /// The underlying error.
-        source: std::io::Error,
-    },
-    /// Drawing failed.
-    #[error("drawing {path} failed: {message}")]
-    Draw {
-        /// The figure.
-        path: PathBuf,
-        /// The backend's message.
-        message: String,
-    },
-}
-
-/// Registers the font once per process; later calls return the first outcome.
-pub(crate) fn ensure_font() -> Result<(), PlotError> {
-    static REGISTERED: OnceLock<Result<(), String>> = OnceLock::new();
-    REGISTERED
-        .get_or_init(|| {
-            let candidates: Vec<PathBuf> = std::env::var_os(FONT_ENV)
-                .map(PathBuf::from)
-                .into_iter()
-                .chain(FONT_CANDIDATES.iter().map(PathBuf::from))
-                .collect();
-            let path = candidates
-                .iter()
-                .find(|path| path.is_file())
-                .ok_or_else(|| format!("looked in {candidates:?}"))?;
-            let bytes = std::fs::read(path).map_err(|error| format!("{}: {error}", path.display()))?;
-            // The font registry keeps a reference for the life of the process.
-            let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-            plotters::style::register_font(FAMILY, FontStyle::Normal, bytes)
-                .map_err(|_| format!("{} is not a TrueType font", path.display()))
-        })
-        .clone()
-        .map_err(PlotError::Font)
-}
-
-pub(crate) fn draw_error(path: &Path) -> impl Fn(String) -> PlotError + '_ {
-    move |message| PlotError::Draw {
-        path: path.to_owned(),
-        message,
-    }
+/// Creates the directory the figures go into.
+fn create_dir(dir: &Path) -> Result<(), PlotError> {
+    std::fs::create_dir_all(dir).map_err(|source| PlotError::Io {
+        path: dir.to_owned(),
+        source,
+    })
 }
 
 /// Writes the three figures into `dir` and returns their paths.
 pub fn write_plots(evaluation: &Evaluation, dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
     ensure_font()?;
-    std::fs::create_dir_all(dir).map_err(|source| PlotError::Io {
-        path: dir.to_owned(),
-        source,
-    })?;
+    create_dir(dir)?;
     let error_path = dir.join("error_distribution.png");
     let mse_path = dir.join("mse_by_method.png");
     let curve_path = dir.join("training_curve.png");
@@ -122,8 +68,7 @@ fn histogram(residuals: &[f64]) -> Vec<(f64, f64)> {
 }
 
 fn error_distribution(evaluation: &Evaluation, path: &Path) -> Result<(), String> {
-    let root = BitMapBackend::new(path, SIZE).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let root = figure(path, &LAYOUT)?;
     let sets = [
         ("train", &evaluation.train_residuals, BLUE),
         ("test", &evaluation.test_residuals, RED),
@@ -138,21 +83,18 @@ fn error_distribution(evaluation: &Evaluation, path: &Path) -> Result<(), String
         .flat_map(|(_, h, _)| h.iter().map(|(_, v)| *v))
         .fold(0.01, f64::max)
         * 1.1;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            "Comfort network: error distribution (prediction − vote)",
-            (FAMILY, 24),
-        )
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(60)
-        .build_cartesian_2d(-RESIDUAL_LIMIT..RESIDUAL_LIMIT, 0.0..y_max)
-        .map_err(|e| e.to_string())?;
+    let mut chart = chart(
+        &root,
+        &LAYOUT,
+        "Comfort network: error distribution (prediction − vote)",
+        -RESIDUAL_LIMIT..RESIDUAL_LIMIT,
+        0.0..y_max,
+    )?;
     chart
         .configure_mesh()
         .x_desc("error (sensation units)")
         .y_desc("share of rows")
-        .label_style((FAMILY, 15))
+        .label_style((FAMILY, LAYOUT.label_font))
         .draw()
         .map_err(|e| e.to_string())?;
     let half = BIN_WIDTH / 2.0;
@@ -182,22 +124,15 @@ fn error_distribution(evaluation: &Evaluation, path: &Path) -> Result<(), String
             ))
             .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], color.filled()));
     }
-    chart
-        .configure_series_labels()
-        .label_font((FAMILY, 16))
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()
-        .map_err(|e| e.to_string())?;
-    root.present().map_err(|e| e.to_string())
+    finish(&mut chart, &root, &LAYOUT)
 }
 
 fn mse_by_method(evaluation: &Evaluation, path: &Path) -> Result<(), String> {
     let report = &evaluation.report;
-    let bars: Vec<Bar> = report
+    let bars: Vec<MethodBar> = report
         .methods
         .iter()
-        .map(|m| Bar {
+        .map(|m| MethodBar {
             method: &m.method,
             mse: m.mse,
             folds: &[],
@@ -207,19 +142,20 @@ fn mse_by_method(evaluation: &Evaluation, path: &Path) -> Result<(), String> {
         "Test MSE by method ({} split, {} test rows)",
         report.split, report.n_test
     );
-    bar_chart(&bars, &caption, path)
+    mse_chart(&bars, &caption, path)
 }
 
 /// One method's bar: its MSE, and the folds' MSE drawn as points over it.
-struct Bar<'a> {
+struct MethodBar<'a> {
     method: &'a str,
     mse: f64,
     folds: &'a [f64],
 }
 
-fn bar_chart(bars: &[Bar], caption: &str, path: &Path) -> Result<(), String> {
-    let root = BitMapBackend::new(path, SIZE).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| e.to_string())?;
+/// Each method's MSE as a bar, the network's red and the others blue, its folds' MSE as points
+/// over it and its MSE printed above.
+fn mse_chart(bars: &[MethodBar], caption: &str, path: &Path) -> Result<(), String> {
+    let root = figure(path, &LAYOUT)?;
     let y_max = bars
         .iter()
         .flat_map(|bar| std::iter::once(&bar.mse).chain(bar.folds))
@@ -227,39 +163,16 @@ fn bar_chart(bars: &[Bar], caption: &str, path: &Path) -> Result<(), String> {
         .filter(|v| v.is_finite())
         .fold(0.1, f64::max)
         * 1.15;
-    let names: Vec<&str> = bars.iter().map(|bar| bar.method).collect();
-    let mut chart = ChartBuilder::on(&root)
-        .caption(caption, (FAMILY, 24))
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0.0..bars.len() as f64, 0.0..y_max)
-        .map_err(|e| e.to_string())?;
-    chart
-        .configure_mesh()
-        .disable_x_mesh()
-        .x_labels(bars.len() * 2 + 1)
-        .x_label_formatter(&|x| {
-            let index = x.floor() as usize;
-            if (x - index as f64 - 0.5).abs() < 1e-6 {
-                names.get(index).map(|name| name.to_string()).unwrap_or_default()
-            } else {
-                String::new()
-            }
+    let plain: Vec<Bar> = bars
+        .iter()
+        .map(|bar| Bar {
+            label: bar.method.to_owned(),
+            value: bar.mse,
+            error: None,
+            color: if bar.method == "bayesian_net" { RED } else { BLUE },
         })
-        .y_desc("mean squared error")
-        .label_style((FAMILY, 15))
-        .draw()
-        .map_err(|e| e.to_string())?;
-    chart
-        .draw_series(bars.iter().enumerate().map(|(i, bar)| {
-            let color = if bar.method == "bayesian_net" { RED } else { BLUE };
-            Rectangle::new(
-                [(i as f64 + 0.15, 0.0), (i as f64 + 0.85, bar.mse)],
-                color.mix(0.75).filled(),
-            )
-        }))
-        .map_err(|e| e.to_string())?;
+        .collect();
+    let mut chart = bars_on(&root, &LAYOUT, caption, "mean squared error", &plain, 0.0..y_max)?;
     chart
         .draw_series(bars.iter().enumerate().flat_map(|(i, bar)| {
             let n = bar.folds.len().max(1) as f64;
@@ -276,7 +189,7 @@ fn bar_chart(bars: &[Bar], caption: &str, path: &Path) -> Result<(), String> {
             Text::new(
                 format!("{:.3}", bar.mse),
                 (i as f64 + 0.3, top + y_max * 0.05),
-                (FAMILY, 15),
+                (FAMILY, LAYOUT.label_font),
             )
         }))
         .map_err(|e| e.to_string())?;
@@ -287,15 +200,12 @@ fn bar_chart(bars: &[Bar], caption: &str, path: &Path) -> Result<(), String> {
 /// bar, each fold's MSE as a point, left to right from fold 1.
 pub fn write_fold_plot(report: &CrossValidationReport, dir: &Path) -> Result<PathBuf, PlotError> {
     ensure_font()?;
-    std::fs::create_dir_all(dir).map_err(|source| PlotError::Io {
-        path: dir.to_owned(),
-        source,
-    })?;
+    create_dir(dir)?;
     let path = dir.join("mse_by_method.png");
-    let bars: Vec<Bar> = report
+    let bars: Vec<MethodBar> = report
         .methods
         .iter()
-        .map(|m| Bar {
+        .map(|m| MethodBar {
             method: &m.pooled.method,
             mse: m.pooled.mse,
             folds: &m.fold_mse,
@@ -305,13 +215,12 @@ pub fn write_fold_plot(report: &CrossValidationReport, dir: &Path) -> Result<Pat
         "Test MSE by method ({} split, {} folds; points: folds)",
         report.split, report.folds
     );
-    bar_chart(&bars, &caption, &path).map_err(draw_error(&path))?;
+    mse_chart(&bars, &caption, &path).map_err(draw_error(&path))?;
     Ok(path)
 }
 
 fn training_curve(evaluation: &Evaluation, path: &Path) -> Result<(), String> {
-    let root = BitMapBackend::new(path, SIZE).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let root = figure(path, &LAYOUT)?;
     let curve = &evaluation.curve;
     let last = curve.len().max(2) as f64;
     let values = curve
@@ -325,22 +234,19 @@ fn training_curve(evaluation: &Evaluation, path: &Path) -> Result<(), String> {
     } else {
         (0.0, 1.0)
     };
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            "Comfort network: Levenberg-Marquardt training curve",
-            (FAMILY, 24),
-        )
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(60)
-        .build_cartesian_2d(1.0..last, lo..hi.max(lo + 1e-6))
-        .map_err(|e| e.to_string())?;
+    let mut chart = chart(
+        &root,
+        &LAYOUT,
+        "Comfort network: Levenberg-Marquardt training curve",
+        1.0..last,
+        lo..hi.max(lo + 1e-6),
+    )?;
     chart
         .configure_mesh()
         .x_desc("iteration")
         .x_label_formatter(&|x| format!("{x:.0}"))
         .y_desc("mean squared error")
-        .label_style((FAMILY, 15))
+        .label_style((FAMILY, LAYOUT.label_font))
         .draw()
         .map_err(|e| e.to_string())?;
     chart
@@ -363,14 +269,7 @@ fn training_curve(evaluation: &Evaluation, path: &Path) -> Result<(), String> {
             .label("test rows (watched, not used)")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
     }
-    chart
-        .configure_series_labels()
-        .label_font((FAMILY, 16))
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()
-        .map_err(|e| e.to_string())?;
-    root.present().map_err(|e| e.to_string())
+    finish(&mut chart, &root, &LAYOUT)
 }
 
 #[cfg(test)]

@@ -17,56 +17,33 @@ pub struct InputRange {
     pub unit: &'static str,
 }
 
+impl InputRange {
+    const fn new(input: &'static str, min: f64, max: f64, unit: &'static str) -> InputRange {
+        InputRange {
+            input,
+            min,
+            max,
+            unit,
+        }
+    }
+}
+
 /// Air temperature range of ISO 7730:2005, section 4.
-pub const TA_RANGE: InputRange = InputRange {
-    input: "ta",
-    min: 10.0,
-    max: 30.0,
-    unit: "°C",
-};
+pub const TA_RANGE: InputRange = InputRange::new("ta", 10.0, 30.0, "°C");
 /// Mean radiant temperature range of ISO 7730:2005, section 4.
-pub const TR_RANGE: InputRange = InputRange {
-    input: "tr",
-    min: 10.0,
-    max: 40.0,
-    unit: "°C",
-};
+pub const TR_RANGE: InputRange = InputRange::new("tr", 10.0, 40.0, "°C");
 /// Relative air speed range of ISO 7730:2005, section 4.
-pub const VEL_RANGE: InputRange = InputRange {
-    input: "vel",
-    min: 0.0,
-    max: 1.0,
-    unit: "m/s",
-};
+pub const VEL_RANGE: InputRange = InputRange::new("vel", 0.0, 1.0, "m/s");
 /// Metabolic rate range of ISO 7730:2005, section 4 (46 to 232 W/m²).
-pub const MET_RANGE: InputRange = InputRange {
-    input: "met",
-    min: 0.8,
-    max: 4.0,
-    unit: "met",
-};
+pub const MET_RANGE: InputRange = InputRange::new("met", 0.8, 4.0, "met");
 /// Clothing insulation range of ISO 7730:2005, section 4 (0 to 0.310 m²·K/W).
-pub const CLO_RANGE: InputRange = InputRange {
-    input: "clo",
-    min: 0.0,
-    max: 2.0,
-    unit: "clo",
-};
+pub const CLO_RANGE: InputRange = InputRange::new("clo", 0.0, 2.0, "clo");
 /// Relative humidity must be a physical value before the vapour-pressure range is checked.
-pub const RH_RANGE: InputRange = InputRange {
-    input: "rh",
-    min: 0.0,
-    max: 100.0,
-    unit: "%",
-};
+pub const RH_RANGE: InputRange = InputRange::new("rh", 0.0, 100.0, "%");
 /// Partial water-vapour pressure range of ISO 7730:2005, section 4. The standard states humidity
 /// as this pressure, so the relative-humidity limit it implies depends on the air temperature.
-pub const VAPOUR_PRESSURE_RANGE_PA: InputRange = InputRange {
-    input: "rh (as water-vapour pressure)",
-    min: 0.0,
-    max: 2700.0,
-    unit: "Pa",
-};
+pub const VAPOUR_PRESSURE_RANGE_PA: InputRange =
+    InputRange::new("rh (as water-vapour pressure)", 0.0, 2700.0, "Pa");
 
 /// Why PMV could not be computed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -180,14 +157,7 @@ pub fn check_iso7730_ranges(inputs: &ComfortInputs) -> Result<(), PmvError> {
 
 /// Rejects values the formula cannot take at all, whatever the range policy.
 fn check_physical(inputs: &ComfortInputs) -> Result<(), PmvError> {
-    let all = [
-        ("ta", inputs.ta_c),
-        ("tr", inputs.tr_c),
-        ("rh", inputs.rh_pct),
-        ("vel", inputs.vel_m_s),
-        ("met", inputs.met),
-        ("clo", inputs.clo),
-    ];
+    let all = inputs.named();
     for (input, value) in all {
         if !value.is_finite() {
             return Err(PmvError::InvalidValue { input, value });
@@ -303,16 +273,7 @@ mod tests {
     use super::*;
 
     fn inputs(ta_c: f64, tr_c: f64, rh_pct: f64, vel_m_s: f64, met: f64, clo: f64) -> ComfortInputs {
-        ComfortInputs {
-            ta_c,
-            tr_c,
-            rh_pct,
-            vel_m_s,
-            met,
-            clo,
-            t_out_c: None,
-            rh_out_pct: None,
-        }
+        ComfortInputs::indoors(ta_c, tr_c, rh_pct, vel_m_s, met, clo)
     }
 
     #[test]

@@ -16,6 +16,8 @@
 //!   (3,504 h, sampled at random with repetition up to the training budget, 10,000 h by default)
 //!   and 219 test days (5,256 h, of which evaluation takes the first 5,000 h in calendar order).
 
+pub use super::observation::Features;
+use super::observation::{action_setpoint, observation_vector, PolicyInput};
 use super::{Bounds, Environment, Step};
 use crate::comfort::{ComfortInputs, ComfortModel};
 use crate::sim::env::{SetPoint, SlotReport, SLOTS_PER_DAY};
@@ -38,18 +40,6 @@ pub enum ComfortSlots {
     All,
     /// Only slots with someone present.
     Occupied,
-}
-
-/// Optional observation features beyond (T_in, H_in, T_out, H_out).
-#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Features {
-    /// Append the hour of day (0..24).
-    pub hour_of_day: bool,
-    /// Append the number of occupants present.
-    pub occupancy: bool,
-    /// Append the outdoor temperature and humidity of this many following slots.
-    pub forecast_slots: usize,
 }
 
 /// The train/test layout of days on the weather year.
@@ -354,39 +344,31 @@ impl BuildingProblem {
         }
     }
 
-    /// The observation vector of a simulator observation.
-    pub fn features(&self, obs: &Observation) -> Vec<f32> {
-        let mut v = vec![
-            obs.t_in_c as f32,
-            obs.rh_in_pct as f32,
-            obs.t_out_c as f32,
-            obs.rh_out_pct as f32,
-        ];
-        let f = &self.config.features;
-        if f.hour_of_day {
-            v.push(obs.hour_of_day as f32);
+    /// What a policy sees of a simulator observation, as the service sees it of a zone.
+    pub fn policy_input(obs: &Observation) -> PolicyInput {
+        PolicyInput {
+            t_in_c: obs.t_in_c,
+            rh_in_pct: obs.rh_in_pct,
+            t_out_c: obs.t_out_c,
+            rh_out_pct: obs.rh_out_pct,
+            hour_of_day: Some(obs.hour_of_day),
+            occupants: Some(f64::from(obs.occupants)),
         }
-        if f.occupancy {
-            v.push(obs.occupants as f32);
-        }
-        for k in 1..=f.forecast_slots as u64 {
-            let (t, rh) = self.sim.outdoor(obs.slot_idx + k);
-            v.push(t as f32);
-            v.push(rh as f32);
-        }
-        v
     }
 
-    /// Maps an action vector to a set-point within the configured bounds.
+    /// The observation vector of a simulator observation ([`observation_vector`], with the
+    /// simulator's weather as the perfect forecast).
+    pub fn features(&self, obs: &Observation) -> Vec<f32> {
+        let forecast: Vec<(f64, f64)> = (1..=self.config.features.forecast_slots as u64)
+            .map(|k| self.sim.outdoor(obs.slot_idx + k))
+            .collect();
+        observation_vector(&self.config.features, &Self::policy_input(obs), &forecast)
+            .expect("a simulator observation has every feature")
+    }
+
+    /// Maps an action vector to a set-point within the configured bounds ([`action_setpoint`]).
     pub fn setpoint(&self, action: &[f32]) -> SetPoint {
-        let (tl, th) = self.config.t_set_bounds_c;
-        let (hl, hh) = self.config.rh_set_bounds_pct;
-        let t = f64::from(action[0]);
-        let h = f64::from(action[1]);
-        SetPoint {
-            t_set_c: if t.is_finite() { t.clamp(tl, th) } else { tl },
-            rh_set_pct: if h.is_finite() { h.clamp(hl, hh) } else { hh },
-        }
+        action_setpoint(self.config.t_set_bounds_c, self.config.rh_set_bounds_pct, action)
     }
 
     /// Starts an episode at a given day of the year.
@@ -450,6 +432,15 @@ impl Environment for BuildingProblem {
             truncated: self.slots_in_episode >= self.config.episode_slots,
         }
     }
+}
+
+/// The paper's lab on the synthetic year of seed 0 with ISO 7730 PMV as Φ: the problem the
+/// crate's unit tests train and score on.
+#[cfg(test)]
+pub(crate) fn test_problem(config: BuildingProblemConfig) -> BuildingProblem {
+    let building = crate::sim::building::BuildingConfig::paper_lab();
+    let sim = Simulator::new(&building, crate::sim::weather::Weather::synthetic(0), 0).unwrap();
+    BuildingProblem::new(sim, Arc::new(crate::comfort::Pmv), config, 0).unwrap()
 }
 
 #[cfg(test)]

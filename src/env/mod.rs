@@ -4,6 +4,7 @@
 
 pub mod building;
 pub mod metrics;
+pub mod observation;
 pub mod pendulum;
 
 /// Lower and upper bounds of every component of a vector space (observations or actions), in the

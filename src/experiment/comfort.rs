@@ -53,7 +53,7 @@ impl ComfortFindings {
 pub fn run(settings: &Settings, dir: &Path) -> anyhow::Result<(String, String, Findings)> {
     let title = "Comfort prediction: the network against the baselines and PMV".to_owned();
     let Some(path) = settings.comfort_data.clone() else {
-        let reason = "the RP-884 records were not found ($SETPOINT_DATA_DIR, ./data or ../shared/data, \
+        let reason = "the RP-884 records were not found ($SETPOINT_DATA_DIR or ./data, \
                       ashrae-db2/rp884_measurements.csv.gz); see `setpoint data fetch`"
             .to_owned();
         tracing::warn!("skipping the comfort experiment: {reason}");

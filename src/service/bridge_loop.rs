@@ -8,8 +8,7 @@ use tokio::sync::watch;
 
 use super::policy::{constrain, PolicyInput};
 use super::AppState;
-use crate::sim::bridge::{self, now_ms, SetpointRow, ZoneStateRow};
-use crate::sim::run::{retry, PollInterval};
+use crate::sim::bridge::{self, now_ms, retry, PollInterval, SetpointRow, ZoneStateRow};
 use crate::sim::SetPoint;
 
 /// `decided_by` of fallback rows.

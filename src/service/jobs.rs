@@ -7,14 +7,12 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 
-use anyhow::Context;
 use serde::{Deserialize, Serialize};
 
-use crate::agent::selection::{PolicySelector, SelectionConfig};
-use crate::cli::train::{
-    comfort_model, new_learner, train_on_building, LearnerKind, ProblemArgs, ProblemRecord, PROBLEM_FILE,
-};
+use crate::agent::selection::SelectionConfig;
+use crate::agent::DeviceConfig;
 use crate::sim::bridge::now_ms;
+use crate::train::{AgentConfig, LearnerKind, PolicyDir, ProblemSpec, Trainer};
 
 /// What to train.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -155,15 +153,14 @@ impl Jobs {
                 reason: format!("{} is outside 1..100000", request.hours),
             });
         }
-        let problem = problem_args(&request);
-        problem
-            .problem_config(None)
+        problem_spec(&request)
+            .problem
             .validate()
             .map_err(|e| JobError::Invalid {
                 field: "beta",
                 reason: e.to_string(),
             })?;
-        comfort_model(&request.comfort).map_err(|e| JobError::Invalid {
+        crate::comfort::by_name(&request.comfort).map_err(|e| JobError::Invalid {
             field: "comfort",
             reason: e.to_string(),
         })?;
@@ -241,30 +238,23 @@ pub enum JobError {
 }
 
 fn learner_kind(name: &str) -> Result<LearnerKind, JobError> {
-    match name {
-        "ddpg" => Ok(LearnerKind::Ddpg),
-        "dqn" => Ok(LearnerKind::Dqn),
-        "qlearning" => Ok(LearnerKind::Qlearning),
-        "sarsa" => Ok(LearnerKind::Sarsa),
-        other => Err(JobError::Invalid {
-            field: "agent",
-            reason: format!("unknown agent {other:?}; use ddpg, dqn, qlearning or sarsa"),
-        }),
-    }
+    LearnerKind::from_name(name).ok_or_else(|| JobError::Invalid {
+        field: "agent",
+        reason: format!("unknown agent {name:?}; use ddpg, dqn, qlearning or sarsa"),
+    })
 }
 
-fn problem_args(request: &JobRequest) -> ProblemArgs {
-    ProblemArgs::paper(
-        None,
-        request.seed,
-        Some(request.beta),
-        Some(request.threshold),
-        &request.comfort,
-    )
+/// The paper's problem with the request's seed, energy weight, threshold and comfort model.
+fn problem_spec(request: &JobRequest) -> ProblemSpec {
+    let mut spec = ProblemSpec::paper(request.seed, &request.comfort);
+    spec.problem.beta = request.beta;
+    spec.problem.threshold = request.threshold;
+    spec
 }
 
 /// Trains episode by episode so that a cancellation is seen within one episode; returns whether
-/// the job was cancelled (its checkpoint saved either way).
+/// the job was cancelled (its checkpoint saved either way). The policy directory is the one
+/// `setpoint train` writes for the same problem and learner.
 fn train(
     job: &Job,
     kind: LearnerKind,
@@ -277,72 +267,33 @@ fn train(
         status.state = JobState::Running;
         status.started_at_ms = Some(now_ms());
     }
-    let args = problem_args(&request);
-    let config = args.problem_config(None);
-    let comfort = comfort_model(&request.comfort)?;
-    let mut problem = args.build(config.clone(), comfort)?;
-    let mut agent = new_learner(
-        kind,
-        &problem,
-        None,
-        request.seed,
-        crate::agent::DeviceConfig::Cpu,
-        1,
-    )?;
-    std::fs::create_dir_all(dir).with_context(|| format!("while creating {}", dir.display()))?;
-    let record = ProblemRecord {
-        problem: config,
-        weather: None,
-        seed: request.seed,
-        comfort: request.comfort.clone(),
-    };
-    std::fs::write(dir.join(PROBLEM_FILE), serde_json::to_string_pretty(&record)?)?;
+    let spec = problem_spec(&request);
+    let problem = spec.build_named()?;
+    let agent = AgentConfig::defaults(kind)
+        .for_run(request.seed, DeviceConfig::Cpu, 1)
+        .build(&problem)?;
     let total = (request.hours * 2.0).round() as u64;
-    let episode_slots = problem.config().episode_slots as u64;
-    let mut done = 0;
-    let mut timings = crate::agent::LoopTimings::default();
-    let mut cancelled = false;
-    let mut recent = std::collections::VecDeque::with_capacity(20);
-    let mut selector = PolicySelector::new(SelectionConfig::on(), &problem);
-    while done < total {
-        if job.cancel.load(Ordering::SeqCst) {
-            cancelled = true;
-            break;
-        }
-        let target = (done + episode_slots).min(total);
-        train_on_building(
-            &mut problem,
-            agent.as_mut(),
-            target,
-            done,
-            &mut timings,
-            Some(&mut selector),
-            |r| {
-                let mut status = job.status.lock().expect("never poisoned");
-                status.episode = r.episode;
-                status.slots = r.slots;
-                status.last_return = Some(r.episode_return);
-                if recent.len() == 20 {
-                    recent.pop_front();
-                }
-                recent.push_back(r.episode_return);
-                let moving = recent.iter().sum::<f64>() / recent.len() as f64;
-                status.moving_avg_return = Some(moving);
-                let best = status
-                    .best_moving_avg_return
-                    .map_or(moving, |b: f64| b.max(moving));
-                status.best_moving_avg_return = Some(best);
-                metrics.training_episodes.set(r.episode as i64);
-            },
-        );
-        done = target;
+    let mut trainer =
+        Trainer::new(problem, agent, total, SelectionConfig::on()).writing_to(PolicyDir::new(dir), &spec)?;
+    while !job.cancel.load(Ordering::SeqCst) {
+        let Some(r) = trainer.train_episode()? else { break };
+        let mut status = job.status.lock().expect("never poisoned");
+        status.episode = r.episode;
+        status.slots = r.slots;
+        status.last_return = Some(r.episode_return);
+        status.moving_avg_return = Some(r.moving_avg_return);
+        let best = status
+            .best_moving_avg_return
+            .map_or(r.moving_avg_return, |b: f64| b.max(r.moving_avg_return));
+        status.best_moving_avg_return = Some(best);
+        metrics.training_episodes.set(r.episode as i64);
     }
     // A cancelled job keeps its last policy, so that training can resume from where it stopped.
-    if !cancelled {
-        selector.finish(agent.as_mut());
+    if trainer.is_done() {
+        trainer.finish()?;
+        Ok(false)
+    } else {
+        trainer.stop()?;
+        Ok(true)
     }
-    agent
-        .save(dir)
-        .with_context(|| format!("while saving the policy into {}", dir.display()))?;
-    Ok(cancelled)
 }

@@ -1,5 +1,6 @@
-//! `setpoint serve`: one process hosting the REST API, the bridge loop and training jobs over
-//! one configuration and one database pool.
+//! The controller service: the state the REST API, the bridge loop and the training jobs share
+//! over one configuration and one database pool, and the background work beside the API. The
+//! HTTP server itself (`setpoint serve`) lives in the API module, `api::server`.
 
 pub mod bridge_loop;
 pub mod jobs;
@@ -11,7 +12,6 @@ use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use anyhow::Context;
-use tokio::net::TcpListener;
 use tokio::sync::watch;
 
 use crate::comfort::bayes_net::BayesNet;
@@ -19,7 +19,7 @@ use crate::comfort::control::ControlComfort;
 use crate::comfort::pmv::Pmv;
 use crate::comfort::ComfortModel;
 use crate::config::ServiceConfig;
-use crate::sim::bridge::{redact, Database};
+use crate::sim::bridge::Database;
 use crate::sim::SetPoint;
 use metrics::Metrics;
 use policy::{ActivePolicy, FixedPolicy, Policy};
@@ -76,81 +76,52 @@ impl AppState {
     }
 }
 
-/// A running service: its address and the handle that stops it.
-pub struct Running {
-    /// The address the API listens on (with the real port when configured as 0).
-    pub addr: std::net::SocketAddr,
-    /// Shared state, for tests.
-    pub state: Arc<AppState>,
-    stop: watch::Sender<bool>,
-    task: tokio::task::JoinHandle<anyhow::Result<()>>,
+/// The work the service runs beside its API: the bridge loop (when enabled) and the training
+/// jobs. The API's server (`api::server`) starts it with its listener and finishes it once the
+/// last request is answered.
+pub struct Background {
+    state: Arc<AppState>,
+    bridge: Option<tokio::task::JoinHandle<()>>,
+    cancel_jobs: tokio::task::JoinHandle<()>,
 }
 
-impl Running {
-    /// Asks the service to stop, as SIGTERM does, and waits for it.
-    pub async fn shutdown(self) -> anyhow::Result<()> {
-        let _ = self.stop.send(true);
-        self.task.await.context("the service task panicked")?
+impl Background {
+    /// Starts the bridge loop when the configuration enables it. When `stop` turns true, the
+    /// bridge loop finishes its batch and running training jobs stop at the end of their episode
+    /// and save a checkpoint.
+    pub fn start(state: &Arc<AppState>, stop: watch::Receiver<bool>) -> Self {
+        let bridge = state
+            .config
+            .bridge
+            .enabled
+            .then(|| tokio::spawn(bridge_loop::run(Arc::clone(state), stop.clone())));
+        let jobs_state = Arc::clone(state);
+        let mut jobs_stop = stop;
+        let cancel_jobs = tokio::spawn(async move {
+            let _ = jobs_stop.wait_for(|stopped| *stopped).await;
+            jobs_state.jobs.cancel_all();
+        });
+        Self {
+            state: Arc::clone(state),
+            bridge,
+            cancel_jobs,
+        }
     }
-}
 
-/// Starts the API (and the bridge loop when enabled) on an already-built state.
-pub async fn start(state: Arc<AppState>) -> anyhow::Result<Running> {
-    let listener = TcpListener::bind(state.config.listen)
-        .await
-        .with_context(|| format!("while binding {}", state.config.listen))?;
-    let addr = listener.local_addr()?;
-    let (stop, stop_rx) = watch::channel(false);
-    let bridge = state
-        .config
-        .bridge
-        .enabled
-        .then(|| tokio::spawn(bridge_loop::run(Arc::clone(&state), stop_rx.clone())));
-    let app = crate::api::app(Arc::clone(&state));
-    let mut server_stop = stop_rx.clone();
-    let task_state = Arc::clone(&state);
-    let task = tokio::spawn(async move {
-        let jobs_state = Arc::clone(&task_state);
-        axum::serve(listener, app)
-            .with_graceful_shutdown(async move {
-                let _ = server_stop.wait_for(|stopped| *stopped).await;
-                // Running training jobs stop at the end of their episode and save a checkpoint.
-                jobs_state.jobs.cancel_all();
-            })
+    /// After the stop: waits for the bridge loop and for the jobs to stop, then closes the
+    /// database.
+    pub async fn finish(self) -> anyhow::Result<()> {
+        self.cancel_jobs
             .await
-            .context("while serving HTTP")?;
-        if let Some(bridge) = bridge {
+            .context("cancelling the training jobs panicked")?;
+        if let Some(bridge) = self.bridge {
             bridge.await.context("the bridge loop panicked")?;
         }
-        while task_state.jobs.any_active() {
+        while self.state.jobs.any_active() {
             tokio::time::sleep(std::time::Duration::from_millis(50)).await;
         }
-        task_state.db.close().await;
+        self.state.db.close().await;
         tracing::info!("service stopped");
         Ok(())
-    });
-    tracing::info!(%addr, "API listening");
-    Ok(Running {
-        addr,
-        state,
-        stop,
-        task,
-    })
-}
-
-/// `setpoint serve`: connects, migrates, starts everything, and runs until ctrl-c or SIGTERM.
-pub async fn serve(
-    config: ServiceConfig,
-    policy: Option<Box<dyn Policy>>,
-    comfort_net: Option<Arc<BayesNet>>,
-) -> anyhow::Result<()> {
-    tracing::info!(url = %redact(&config.database_url), "connecting to the bridge database");
-    let db = crate::sim::run::connect_with_retry(&config.database_url)
-        .await
-        .with_context(|| format!("while connecting to {}", redact(&config.database_url)))?;
-    let state = Arc::new(AppState::new(config, db, policy, comfort_net));
-    let running = start(state).await?;
-    crate::sim::run::shutdown_signal().await;
-    tracing::info!("shutting down: finishing in-flight requests and the bridge batch");
-    running.shutdown().await
+    }
 }

@@ -6,35 +6,11 @@ use std::sync::Arc;
 use arc_swap::ArcSwap;
 use serde::{Deserialize, Serialize};
 
-use crate::comfort::OutdoorAir;
+use crate::env::observation::{action_setpoint, feature_names, observation_vector};
 use crate::sim::SetPoint;
+use crate::train::PolicyDir;
 
-/// What a policy sees of one zone at the start of a slot.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct PolicyInput {
-    /// Indoor air temperature, °C.
-    pub t_in_c: f64,
-    /// Indoor relative humidity, %.
-    pub rh_in_pct: f64,
-    /// Outdoor temperature, °C.
-    pub t_out_c: f64,
-    /// Outdoor relative humidity, %.
-    pub rh_out_pct: f64,
-    /// Local hour of day, 0..24, for policies that use it.
-    pub hour_of_day: Option<f64>,
-    /// People present, for policies that use it.
-    pub occupants: Option<f64>,
-}
-
-impl PolicyInput {
-    /// The outdoor air of the request, for the comfort model.
-    pub fn outdoor(&self) -> OutdoorAir {
-        OutdoorAir {
-            t_c: self.t_out_c,
-            rh_pct: self.rh_out_pct,
-        }
-    }
-}
+pub use crate::env::observation::PolicyInput;
 
 /// How a policy is named in answers, rows and `GET /policies`.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -174,6 +150,128 @@ pub fn constrain(
     }
 }
 
+/// A trained policy found on disk.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FoundPolicy {
+    /// Its directory name.
+    pub name: String,
+    /// Kind of agent.
+    pub kind: String,
+    /// Its directory.
+    pub dir: std::path::PathBuf,
+}
+
+/// Trained policies in `dirs`: each directory (or sub-directory) that holds a policy checkpoint.
+pub fn discover(dirs: &[std::path::PathBuf]) -> Vec<FoundPolicy> {
+    let mut found = Vec::new();
+    for dir in dirs {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            continue;
+        };
+        let mut candidates: Vec<std::path::PathBuf> = std::iter::once(dir.clone())
+            .chain(entries.flatten().map(|e| e.path()))
+            .collect();
+        candidates.sort();
+        for candidate in candidates {
+            let policy = PolicyDir::new(&candidate);
+            if let Some(kind) = policy.trained_kind() {
+                found.push(FoundPolicy {
+                    name: policy.name_or(""),
+                    kind,
+                    dir: candidate,
+                });
+            }
+        }
+    }
+    found
+}
+
+/// How a served agent computes its actions.
+enum Inference {
+    /// A lock-free copy of the greedy policy (DDPG's actor, outside libtorch).
+    Frozen(Box<dyn crate::agent::frozen::GreedyPolicy>),
+    /// The agent itself, one caller at a time.
+    Locked(std::sync::Mutex<Box<dyn crate::agent::Agent>>),
+}
+
+/// A trained agent served as a policy: its checkpoint and the problem it was trained on (which
+/// features it observes, which set-point bounds its actions map to).
+pub struct AgentPolicy {
+    inference: Inference,
+    problem: crate::env::building::BuildingProblemConfig,
+    info: PolicyInfo,
+}
+
+impl AgentPolicy {
+    /// The observation vector, built as in training.
+    fn features(&self, input: &PolicyInput) -> Result<Vec<f32>, PolicyError> {
+        observation_vector(&self.problem.features, input, &[]).map_err(|e| PolicyError::MissingFeature {
+            policy: self.info.name.clone(),
+            feature: e.0,
+        })
+    }
+}
+
+impl Policy for AgentPolicy {
+    fn info(&self) -> &PolicyInfo {
+        &self.info
+    }
+
+    fn decide(&self, inputs: &[PolicyInput]) -> Result<Vec<SetPoint>, PolicyError> {
+        let observations = inputs
+            .iter()
+            .map(|i| self.features(i))
+            .collect::<Result<Vec<_>, _>>()?;
+        let actions = match &self.inference {
+            Inference::Frozen(policy) => policy.act_batch(&observations),
+            Inference::Locked(agent) => {
+                let mut agent = agent.lock().map_err(|_| PolicyError::Inference {
+                    policy: self.info.name.clone(),
+                    reason: "an earlier inference panicked".into(),
+                })?;
+                observations.iter().map(|obs| agent.act(obs, false)).collect()
+            }
+        };
+        Ok(actions
+            .iter()
+            .map(|action| {
+                action_setpoint(
+                    self.problem.t_set_bounds_c,
+                    self.problem.rh_set_bounds_pct,
+                    action,
+                )
+            })
+            .collect())
+    }
+}
+
+/// Loads the trained policy stored in `dir` (a [`PolicyDir`] written by training).
+pub fn load_trained(dir: &std::path::Path) -> anyhow::Result<Box<dyn Policy>> {
+    let policy_dir = PolicyDir::new(dir);
+    let spec = policy_dir.read_problem()?;
+    if spec.problem.features.forecast_slots > 0 {
+        anyhow::bail!(
+            "{} observes a weather forecast, which the service does not receive; serve a policy trained without --forecast-slots",
+            dir.display()
+        );
+    }
+    let agent = policy_dir.load_agent()?;
+    let kind = agent.name().to_owned();
+    Ok(Box::new(AgentPolicy {
+        inference: match agent.freeze() {
+            Some(frozen) => Inference::Frozen(frozen),
+            None => Inference::Locked(std::sync::Mutex::new(agent)),
+        },
+        info: PolicyInfo {
+            name: policy_dir.name_or(&kind),
+            version: policy_dir.version(),
+            kind,
+            features: feature_names(&spec.problem.features),
+        },
+        problem: spec.problem,
+    }))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -217,6 +315,80 @@ mod tests {
         assert_eq!(nan.t_set_c, control.fallback.t_set_c);
     }
 
+    /// The served path (a state row's fields, the served policy's observation and action
+    /// mapping) gives what the training path (the simulator's observation, the problem's
+    /// features and set-points) gives, for every optional feature and for non-finite actions.
+    #[test]
+    fn serving_sees_and_acts_as_training_does() {
+        use crate::env::building::{test_problem, BuildingProblemConfig, Features};
+        let config = BuildingProblemConfig {
+            features: Features {
+                hour_of_day: true,
+                occupancy: true,
+                forecast_slots: 0,
+            },
+            ..BuildingProblemConfig::default()
+        };
+        let mut problem = test_problem(config.clone());
+        problem.reset_to_day(3);
+        for _ in 0..20 {
+            // Step into the working day, so that occupants are present.
+            crate::env::Environment::step(&mut problem, &[23.0, 55.0]);
+        }
+        let obs = *problem.current();
+        assert!(obs.occupants > 0);
+        // The state as the bridge loop reads it from a `zone_state` row.
+        let served_input = PolicyInput {
+            t_in_c: obs.t_in_c,
+            rh_in_pct: obs.rh_in_pct,
+            t_out_c: obs.t_out_c,
+            rh_out_pct: obs.rh_out_pct,
+            hour_of_day: Some(obs.hour_of_day),
+            occupants: Some(obs.occupants as f64),
+        };
+        for action in [
+            vec![f32::NAN, 55.0],
+            vec![24.0, f32::NAN],
+            vec![f32::INFINITY, f32::NEG_INFINITY],
+            vec![99.0, -5.0],
+            vec![25.5, 62.5],
+        ] {
+            let policy = AgentPolicy {
+                inference: Inference::Locked(std::sync::Mutex::new(Box::new(
+                    crate::agent::fixed::FixedRule::new(action.clone()),
+                ))),
+                problem: config.clone(),
+                info: FixedPolicy::new(crate::config::ControlConfig::default().fallback).info,
+            };
+            assert_eq!(policy.features(&served_input).unwrap(), problem.features(&obs));
+            let served = policy.decide(&[served_input]).unwrap()[0];
+            let trained = problem.setpoint(&action);
+            assert_eq!(
+                (served.t_set_c, served.rh_set_pct),
+                (trained.t_set_c, trained.rh_set_pct),
+                "{action:?}"
+            );
+        }
+        let no_hour = PolicyInput {
+            hour_of_day: None,
+            ..served_input
+        };
+        let policy = AgentPolicy {
+            inference: Inference::Locked(std::sync::Mutex::new(Box::new(
+                crate::agent::fixed::FixedRule::new(vec![24.0, 60.0]),
+            ))),
+            problem: config,
+            info: FixedPolicy::new(crate::config::ControlConfig::default().fallback).info,
+        };
+        assert!(matches!(
+            policy.decide(&[no_hour]),
+            Err(PolicyError::MissingFeature {
+                feature: "hour_of_day",
+                ..
+            })
+        ));
+    }
+
     #[test]
     fn swapping_keeps_the_old_policy_alive_for_its_holders() {
         let active = ActivePolicy::new(Box::new(FixedPolicy::new(SetPoint {
@@ -239,180 +411,4 @@ mod tests {
         assert_eq!(held.decide(&[input]).unwrap()[0].t_set_c, 24.0);
         assert_eq!(active.get().decide(&[input]).unwrap()[0].t_set_c, 26.0);
     }
-}
-
-/// A trained policy found on disk.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct FoundPolicy {
-    /// Its directory name.
-    pub name: String,
-    /// Kind of agent.
-    pub kind: String,
-    /// Its directory.
-    pub dir: std::path::PathBuf,
-}
-
-/// Trained policies in `dirs`: each directory (or sub-directory) that holds a policy checkpoint.
-pub fn discover(dirs: &[std::path::PathBuf]) -> Vec<FoundPolicy> {
-    let mut found = Vec::new();
-    for dir in dirs {
-        let Ok(entries) = std::fs::read_dir(dir) else {
-            continue;
-        };
-        let mut candidates: Vec<std::path::PathBuf> = std::iter::once(dir.clone())
-            .chain(entries.flatten().map(|e| e.path()))
-            .collect();
-        candidates.sort();
-        for candidate in candidates {
-            if let Some(kind) = trained_kind(&candidate) {
-                let name = candidate
-                    .file_name()
-                    .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-                found.push(FoundPolicy {
-                    name,
-                    kind,
-                    dir: candidate,
-                });
-            }
-        }
-    }
-    found
-}
-
-/// The kind of trained policy a directory holds, if any.
-fn trained_kind(dir: &std::path::Path) -> Option<String> {
-    if !dir.join(crate::cli::train::PROBLEM_FILE).is_file() {
-        return None;
-    }
-    crate::agent::checkpoint_kind(dir).ok()
-}
-
-/// How a served agent computes its actions.
-enum Inference {
-    /// A lock-free copy of the greedy policy (DDPG's actor, outside libtorch).
-    Frozen(Box<dyn crate::agent::frozen::GreedyPolicy>),
-    /// The agent itself, one caller at a time.
-    Locked(std::sync::Mutex<Box<dyn crate::agent::Agent>>),
-}
-
-/// A trained agent served as a policy: its checkpoint and the problem it was trained on (which
-/// features it observes, which set-point bounds its actions map to).
-pub struct AgentPolicy {
-    inference: Inference,
-    problem: crate::env::building::BuildingProblemConfig,
-    info: PolicyInfo,
-}
-
-impl AgentPolicy {
-    fn features(&self, input: &PolicyInput) -> Result<Vec<f32>, PolicyError> {
-        let missing = |feature| PolicyError::MissingFeature {
-            policy: self.info.name.clone(),
-            feature,
-        };
-        let mut v = vec![
-            input.t_in_c as f32,
-            input.rh_in_pct as f32,
-            input.t_out_c as f32,
-            input.rh_out_pct as f32,
-        ];
-        if self.problem.features.hour_of_day {
-            v.push(input.hour_of_day.ok_or_else(|| missing("hour_of_day"))? as f32);
-        }
-        if self.problem.features.occupancy {
-            v.push(input.occupants.ok_or_else(|| missing("occupants"))? as f32);
-        }
-        Ok(v)
-    }
-}
-
-impl Policy for AgentPolicy {
-    fn info(&self) -> &PolicyInfo {
-        &self.info
-    }
-
-    fn decide(&self, inputs: &[PolicyInput]) -> Result<Vec<SetPoint>, PolicyError> {
-        let observations = inputs
-            .iter()
-            .map(|i| self.features(i))
-            .collect::<Result<Vec<_>, _>>()?;
-        let actions = match &self.inference {
-            Inference::Frozen(policy) => policy.act_batch(&observations),
-            Inference::Locked(agent) => {
-                let mut agent = agent.lock().map_err(|_| PolicyError::Inference {
-                    policy: self.info.name.clone(),
-                    reason: "an earlier inference panicked".into(),
-                })?;
-                observations.iter().map(|obs| agent.act(obs, false)).collect()
-            }
-        };
-        let (t_lo, t_hi) = self.problem.t_set_bounds_c;
-        let (h_lo, h_hi) = self.problem.rh_set_bounds_pct;
-        actions
-            .iter()
-            .map(|action| {
-                let (t, h) = (f64::from(action[0]), f64::from(action[1]));
-                if !(t.is_finite() && h.is_finite()) {
-                    return Err(PolicyError::Inference {
-                        policy: self.info.name.clone(),
-                        reason: format!("non-finite action {action:?}"),
-                    });
-                }
-                Ok(SetPoint {
-                    t_set_c: t.clamp(t_lo, t_hi),
-                    rh_set_pct: h.clamp(h_lo, h_hi),
-                })
-            })
-            .collect()
-    }
-}
-
-/// Loads the trained policy stored in `dir` (written by `setpoint train`).
-pub fn load_trained(dir: &std::path::Path) -> anyhow::Result<Box<dyn Policy>> {
-    use anyhow::Context;
-    let problem_path = dir.join(crate::cli::train::PROBLEM_FILE);
-    let text = std::fs::read_to_string(&problem_path).with_context(|| {
-        format!(
-            "{} is not a trained policy: cannot read {}",
-            dir.display(),
-            problem_path.display()
-        )
-    })?;
-    let record: crate::cli::train::ProblemRecord =
-        serde_json::from_str(&text).with_context(|| format!("while parsing {}", problem_path.display()))?;
-    if record.problem.features.forecast_slots > 0 {
-        anyhow::bail!(
-            "{} observes a weather forecast, which the service does not receive; serve a policy trained without --forecast-slots",
-            dir.display()
-        );
-    }
-    let agent = crate::agent::load_agent(dir)?;
-    let kind = agent.name().to_owned();
-    let checkpoint = std::fs::read(dir.join(crate::agent::CHECKPOINT_FILE)).unwrap_or_default();
-    let digest = {
-        use sha2::Digest;
-        hex::encode(&sha2::Sha256::digest(&checkpoint)[..6])
-    };
-    let mut features = Vec::new();
-    if record.problem.features.hour_of_day {
-        features.push("hour_of_day".to_owned());
-    }
-    if record.problem.features.occupancy {
-        features.push("occupants".to_owned());
-    }
-    let name = dir
-        .file_name()
-        .map_or_else(|| kind.clone(), |n| n.to_string_lossy().into_owned());
-    Ok(Box::new(AgentPolicy {
-        inference: match agent.freeze() {
-            Some(frozen) => Inference::Frozen(frozen),
-            None => Inference::Locked(std::sync::Mutex::new(agent)),
-        },
-        problem: record.problem,
-        info: PolicyInfo {
-            name,
-            version: digest,
-            kind,
-            features,
-        },
-    }))
 }

@@ -11,7 +11,7 @@ use clap::{Parser, Subcommand};
 use setpoint_sim::bridge::{self, redact};
 use setpoint_sim::env::SLOTS_PER_YEAR;
 use setpoint_sim::run::{self, RunConfig};
-use setpoint_sim::{bench, simulate, BuildingConfig, Environment, SetPoint, Weather};
+use setpoint_sim::{bench, lifecycle, simulate, BuildingConfig, Environment, SetPoint, Weather};
 
 /// The building thermal simulator.
 #[derive(Debug, Parser)]
@@ -195,7 +195,7 @@ async fn run_command(args: RunArgs) -> anyhow::Result<()> {
     );
     let template = args.source.environment()?;
     tracing::info!(url = %redact(&args.database_url), "connecting to the bridge database");
-    let db = run::connect_with_retry(&args.database_url)
+    let db = bridge::connect_with_retry(&args.database_url)
         .await
         .with_context(|| format!("while connecting to {}", redact(&args.database_url)))?;
     let config = RunConfig {
@@ -211,7 +211,7 @@ async fn run_command(args: RunArgs) -> anyhow::Result<()> {
     tracing::info!(zones = config.zones, slots = config.slots, "simulating");
     let outcome = tokio::select! {
         outcome = run::run(&db, &template, &config) => outcome.context("while running the lockstep loop")?,
-        _ = run::shutdown_signal() => {
+        _ = lifecycle::shutdown_signal() => {
             tracing::info!("stopping: every committed slot is kept and a restart resumes after it");
             db.close().await;
             return Ok(());

@@ -3,11 +3,14 @@
 //!
 //! The contract (documented for integrators in `docs/tables.md`; the schema itself in
 //! `migrations/`): a `zone` registry, `zone_state` rows written by the building each slot,
-//! `setpoint` rows written by the controller, all keyed by `(zone_id, slot_idx)` so that a retried
-//! write never duplicates a row. MySQL/MariaDB and SQLite are supported through one code path
+//! `setpoint` rows written by the controller, both keyed by `(zone_id, slot_idx)` so that a
+//! retried write never duplicates a row, and the simulator's private `sim_checkpoint`, one row per
+//! zone that only moves forward. MySQL/MariaDB and SQLite are supported through one code path
 //! (sqlx's `Any` driver); the few statements whose syntax differs are picked per [`Backend`].
+//! Both sides ride out an unreachable database with [`retry`] and poll with [`PollInterval`].
 
 mod queries;
+mod retry;
 mod rows;
 
 use std::str::FromStr;
@@ -17,6 +20,7 @@ use sqlx::any::{AnyConnectOptions, AnyPoolOptions};
 use sqlx::{AnyPool, ConnectOptions, Executor};
 
 pub use queries::*;
+pub use retry::{connect_with_retry, retry, PollInterval};
 pub use rows::*;
 
 /// The database systems the bridge speaks.

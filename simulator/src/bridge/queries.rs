@@ -1,10 +1,20 @@
-//! The statements of the bridge, as free functions over a [`Database`]. Every write is keyed by
-//! `(zone_id, slot_idx)` and ignores a row that already exists, so retrying it is safe.
+//! The statements of the bridge, as free functions over a [`Database`]. Every write is safe to
+//! retry: the exchange rows (`zone_state`, `setpoint`) are keyed by `(zone_id, slot_idx)` and a
+//! row whose key exists is skipped, a `zone` that exists is kept, and a zone's one
+//! `sim_checkpoint` row only moves forward (a write for its slot or an earlier one leaves it).
 
 use sqlx::any::AnyRow;
 use sqlx::{Any, QueryBuilder, Row};
 
 use super::{now_ms, Backend, BridgeError, CheckpointRow, Database, SetpointRow, ZoneRow, ZoneStateRow};
+
+/// The columns of `zone_state`, in the order [`write_states`] binds them.
+const STATE_COLUMNS: &str = "zone_id, slot_idx, slot_start_unix_s, t_in_c, rh_in_pct, t_out_c, rh_out_pct, \
+     t_mrt_c, occupants, hvac_kwh, cooling_load_kwh, heating_kwh, created_at_ms";
+
+/// The columns of `setpoint`, in the order [`write_setpoints`] binds them.
+const SETPOINT_COLUMNS: &str =
+    "zone_id, slot_idx, t_set_c, rh_set_pct, decided_by, is_fallback, created_at_ms";
 
 /// Rows per multi-row INSERT: well under SQLite's 32,766 bound parameters with 13 columns.
 const INSERT_CHUNK: usize = 500;
@@ -16,6 +26,27 @@ fn on_duplicate_do_nothing(backend: Backend) -> &'static str {
     match backend {
         Backend::MySql => " ON DUPLICATE KEY UPDATE zone_id = zone_id",
         Backend::Sqlite => " ON CONFLICT DO NOTHING",
+    }
+}
+
+/// The end of the checkpoint INSERT, in the backend's dialect: a zone keeps one restart point,
+/// which a row for a later slot replaces and a row for the same or an earlier slot (a retried or
+/// stale write) leaves as it is, so the checkpoint never moves backwards.
+fn checkpoint_moves_forward_only(backend: Backend) -> &'static str {
+    match backend {
+        // MySQL assigns left to right and each assignment sees the ones before it: the
+        // comparisons read the old slot_idx, which is therefore assigned last.
+        Backend::MySql => {
+            " ON DUPLICATE KEY UPDATE \
+             state_json = IF(VALUES(slot_idx) > slot_idx, VALUES(state_json), state_json), \
+             created_at_ms = IF(VALUES(slot_idx) > slot_idx, VALUES(created_at_ms), created_at_ms), \
+             slot_idx = GREATEST(slot_idx, VALUES(slot_idx))"
+        }
+        Backend::Sqlite => {
+            " ON CONFLICT (zone_id) DO UPDATE SET slot_idx = excluded.slot_idx, \
+             state_json = excluded.state_json, created_at_ms = excluded.created_at_ms \
+             WHERE excluded.slot_idx > sim_checkpoint.slot_idx"
+        }
     }
 }
 
@@ -60,7 +91,8 @@ pub async fn list_zones(db: &Database) -> Result<Vec<ZoneRow>, BridgeError> {
 }
 
 /// Writes state rows and, in the same transaction, the simulator's checkpoints (the restart point
-/// of the slot whose state is written). Rows already present are kept unchanged.
+/// of the slot whose state is written). State rows already present are kept unchanged; a
+/// checkpoint advances only to a later slot.
 #[tracing::instrument(skip_all, fields(n = states.len()))]
 pub async fn write_states(
     db: &Database,
@@ -69,11 +101,7 @@ pub async fn write_states(
 ) -> Result<(), BridgeError> {
     let mut tx = db.pool().begin().await?;
     for chunk in states.chunks(INSERT_CHUNK) {
-        let mut q = QueryBuilder::<Any>::new("INSERT INTO ");
-        q.push(
-            "zone_state (zone_id, slot_idx, slot_start_unix_s, t_in_c, rh_in_pct, t_out_c, rh_out_pct, \
-             t_mrt_c, occupants, hvac_kwh, cooling_load_kwh, heating_kwh, created_at_ms) ",
-        );
+        let mut q = QueryBuilder::<Any>::new(format!("INSERT INTO zone_state ({STATE_COLUMNS}) "));
         q.push_values(chunk, |mut b, s| {
             b.push_bind(s.zone_id.clone())
                 .push_bind(s.slot_idx)
@@ -93,10 +121,8 @@ pub async fn write_states(
         q.build().execute(&mut *tx).await?;
     }
     for chunk in checkpoints.chunks(INSERT_CHUNK) {
-        // One restart point per zone: the newest replaces the previous (REPLACE is the same
-        // statement in both dialects).
         let mut q = QueryBuilder::<Any>::new(
-            "REPLACE INTO sim_checkpoint (zone_id, slot_idx, state_json, created_at_ms) ",
+            "INSERT INTO sim_checkpoint (zone_id, slot_idx, state_json, created_at_ms) ",
         );
         let now = now_ms();
         q.push_values(chunk, |mut b, c| {
@@ -105,6 +131,7 @@ pub async fn write_states(
                 .push_bind(c.state_json.clone())
                 .push_bind(now);
         });
+        q.push(checkpoint_moves_forward_only(db.backend()));
         q.build().execute(&mut *tx).await?;
     }
     tx.commit().await?;
@@ -117,8 +144,7 @@ pub async fn write_states(
 pub async fn write_setpoints(db: &Database, setpoints: &[SetpointRow]) -> Result<(), BridgeError> {
     let mut tx = db.pool().begin().await?;
     for chunk in setpoints.chunks(INSERT_CHUNK) {
-        let mut q = QueryBuilder::<Any>::new("INSERT INTO ");
-        q.push("setpoint (zone_id, slot_idx, t_set_c, rh_set_pct, decided_by, is_fallback, created_at_ms) ");
+        let mut q = QueryBuilder::<Any>::new(format!("INSERT INTO setpoint ({SETPOINT_COLUMNS}) "));
         q.push_values(chunk, |mut b, s| {
             b.push_bind(s.zone_id.clone())
                 .push_bind(s.slot_idx)
@@ -144,10 +170,9 @@ pub async fn setpoints_for_slot(
 ) -> Result<Vec<SetpointRow>, BridgeError> {
     let mut out = Vec::with_capacity(zone_ids.len());
     for chunk in zone_ids.chunks(INSERT_CHUNK) {
-        let mut q = QueryBuilder::<Any>::new(
-            "SELECT zone_id, slot_idx, t_set_c, rh_set_pct, decided_by, is_fallback, created_at_ms \
-             FROM setpoint WHERE slot_idx = ",
-        );
+        let mut q = QueryBuilder::<Any>::new(format!(
+            "SELECT {SETPOINT_COLUMNS} FROM setpoint WHERE slot_idx = "
+        ));
         q.push_bind(slot_idx).push(" AND zone_id IN (");
         let mut sep = q.separated(", ");
         for id in chunk {
@@ -189,30 +214,37 @@ pub async fn zone_history(
     zone_id: &str,
     limit: i64,
 ) -> Result<(Vec<ZoneStateRow>, Vec<SetpointRow>), BridgeError> {
-    let states = sqlx::query(
-        "SELECT zone_id, slot_idx, slot_start_unix_s, t_in_c, rh_in_pct, t_out_c, rh_out_pct, t_mrt_c, \
-         occupants, hvac_kwh, cooling_load_kwh, heating_kwh, created_at_ms \
-         FROM zone_state WHERE zone_id = ? ORDER BY slot_idx DESC LIMIT ?",
+    let states = newest_rows_of_zone(db, "zone_state", STATE_COLUMNS, zone_id, limit, state_from_row).await?;
+    let setpoints = newest_rows_of_zone(
+        db,
+        "setpoint",
+        SETPOINT_COLUMNS,
+        zone_id,
+        limit,
+        setpoint_from_row,
     )
-    .bind(zone_id)
-    .bind(limit)
-    .fetch_all(db.pool())
-    .await?
-    .iter()
-    .map(state_from_row)
-    .collect::<Result<Vec<_>, _>>()?;
-    let setpoints = sqlx::query(
-        "SELECT zone_id, slot_idx, t_set_c, rh_set_pct, decided_by, is_fallback, created_at_ms \
-         FROM setpoint WHERE zone_id = ? ORDER BY slot_idx DESC LIMIT ?",
-    )
-    .bind(zone_id)
-    .bind(limit)
-    .fetch_all(db.pool())
-    .await?
-    .iter()
-    .map(setpoint_from_row)
-    .collect::<Result<Vec<_>, _>>()?;
+    .await?;
     Ok((states, setpoints))
+}
+
+/// The newest `limit` rows of `table` for a zone, newest first, read by `from_row`.
+async fn newest_rows_of_zone<T>(
+    db: &Database,
+    table: &str,
+    columns: &str,
+    zone_id: &str,
+    limit: i64,
+    from_row: fn(&AnyRow) -> Result<T, BridgeError>,
+) -> Result<Vec<T>, BridgeError> {
+    let sql = format!("SELECT {columns} FROM {table} WHERE zone_id = ? ORDER BY slot_idx DESC LIMIT ?");
+    sqlx::query(&sql)
+        .bind(zone_id)
+        .bind(limit)
+        .fetch_all(db.pool())
+        .await?
+        .iter()
+        .map(from_row)
+        .collect()
 }
 
 /// The simulator's restart points of the given zones.

@@ -20,54 +20,40 @@ struct Field {
     range: (f64, f64),
 }
 
-const DRY_BULB: Field = Field {
-    index: 6,
-    name: "dry bulb temperature",
-    missing: 99.9,
-    range: (-70.0, 70.0),
-};
-const DEW_POINT: Field = Field {
-    index: 7,
-    name: "dew point temperature",
-    missing: 99.9,
-    range: (-70.0, 70.0),
-};
-const RELATIVE_HUMIDITY: Field = Field {
-    index: 8,
-    name: "relative humidity",
-    missing: 999.0,
-    range: (0.0, 110.0),
-};
-const PRESSURE: Field = Field {
-    index: 9,
-    name: "atmospheric station pressure",
-    missing: 999_999.0,
-    range: (31_000.0, 120_000.0),
-};
-const GHI: Field = Field {
-    index: 13,
-    name: "global horizontal radiation",
-    missing: 9_999.0,
-    range: (0.0, 1_600.0),
-};
-const DNI: Field = Field {
-    index: 14,
-    name: "direct normal radiation",
-    missing: 9_999.0,
-    range: (0.0, 1_600.0),
-};
-const DHI: Field = Field {
-    index: 15,
-    name: "diffuse horizontal radiation",
-    missing: 9_999.0,
-    range: (0.0, 1_600.0),
-};
-const WIND_SPEED: Field = Field {
-    index: 21,
-    name: "wind speed",
-    missing: 999.0,
-    range: (0.0, 40.0),
-};
+impl Field {
+    const fn new(index: usize, name: &'static str, missing: f64, range: (f64, f64)) -> Self {
+        Self {
+            index,
+            name,
+            missing,
+            range,
+        }
+    }
+
+    /// A temperature field: the data dictionary marks it missing with 99.9 and allows -70..70 °C.
+    const fn temperature(index: usize, name: &'static str) -> Self {
+        Self::new(index, name, 99.9, (-70.0, 70.0))
+    }
+
+    /// A solar radiation field: missing is 9999 and the range 0..1600 W/m², above the solar constant.
+    const fn radiation(index: usize, name: &'static str) -> Self {
+        Self::new(index, name, 9_999.0, (0.0, 1_600.0))
+    }
+}
+
+const DRY_BULB: Field = Field::temperature(6, "dry bulb temperature");
+const DEW_POINT: Field = Field::temperature(7, "dew point temperature");
+const RELATIVE_HUMIDITY: Field = Field::new(8, "relative humidity", 999.0, (0.0, 110.0));
+const PRESSURE: Field = Field::new(
+    9,
+    "atmospheric station pressure",
+    999_999.0,
+    (31_000.0, 120_000.0),
+);
+const GHI: Field = Field::radiation(13, "global horizontal radiation");
+const DNI: Field = Field::radiation(14, "direct normal radiation");
+const DHI: Field = Field::radiation(15, "diffuse horizontal radiation");
+const WIND_SPEED: Field = Field::new(21, "wind speed", 999.0, (0.0, 40.0));
 
 /// Reads an EPW file from disk.
 pub fn read_file(path: &Path) -> Result<Weather, WeatherError> {

@@ -3,7 +3,7 @@
 //! Tests that need the public data sets find them through [`setpoint::sim::data_path::find`] and
 //! skip, saying so on stderr, when they are absent.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use setpoint::comfort::dataset;
@@ -24,6 +24,28 @@ fn setpoint() -> Command {
     Command::new(env!("CARGO_BIN_EXE_setpoint"))
 }
 
+/// `setpoint comfort SUBCOMMAND FLAG PATH` (a data or model file), for the test to add to.
+fn comfort(subcommand: &str, flag: &str, path: &Path) -> Command {
+    let mut command = setpoint();
+    command.args(["comfort", subcommand, flag]).arg(path);
+    command
+}
+
+/// The JSON file at `path`.
+fn read_json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// The method names of an evaluation report, in order.
+fn method_names(report: &serde_json::Value) -> Vec<&str> {
+    report["methods"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["method"].as_str().unwrap())
+        .collect()
+}
+
 /// The standard error of a command that must have succeeded (the assertion shows it otherwise).
 fn succeeded(output: &Output) -> String {
     let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
@@ -42,23 +64,21 @@ fn pmv_matches_the_iso_7730_validation_table() {
     let Some(path) = data_file("comfort-validation/pmv_ppd_iso7730.json") else {
         return;
     };
-    let table: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let table = read_json(&path);
     let pmv_tolerance = table["tolerance"]["pmv"].as_f64().unwrap();
     let ppd_tolerance = table["tolerance"]["ppd"].as_f64().unwrap();
     let rows = table["data"].as_array().unwrap();
     assert!(rows.len() >= 10);
     for row in rows {
         let input = |name: &str| row["inputs"][name].as_f64().unwrap();
-        let inputs = ComfortInputs {
-            ta_c: input("tdb"),
-            tr_c: input("tr"),
-            rh_pct: input("rh"),
-            vel_m_s: input("vr"),
-            met: input("met"),
-            clo: input("clo"),
-            t_out_c: None,
-            rh_out_pct: None,
-        };
+        let inputs = ComfortInputs::indoors(
+            input("tdb"),
+            input("tr"),
+            input("rh"),
+            input("vr"),
+            input("met"),
+            input("clo"),
+        );
         let result = pmv_ppd(&inputs, RangePolicy::Enforce).unwrap();
         let expected_pmv = row["outputs"]["pmv"].as_f64().unwrap();
         let expected_ppd = row["outputs"]["ppd"].as_f64().unwrap();
@@ -138,10 +158,11 @@ fn cli_pmv_out_of_range_exits_with_status_2() {
     succeeded(&output);
 }
 
-/// Every `step`-th complete RP-884 row written as a small plain CSV, so the command-line tests
-/// train quickly in the debug profile.
-fn rp884_subset(dir: &std::path::Path, step: usize) -> Option<PathBuf> {
+/// Every `step`-th complete RP-884 row written as a small plain CSV in a new temporary directory,
+/// so the command-line tests train quickly in the debug profile.
+fn rp884_subset(step: usize) -> Option<(tempfile::TempDir, PathBuf)> {
     let path = data_file("ashrae-db2/rp884_measurements.csv.gz")?;
+    let dir = tempfile::tempdir().unwrap();
     let data = dataset::load(&path).unwrap();
     let mut text = String::from("building_id,ta,tr,rh,vel,met,clo,thermal_sensation,t_out,rh_out\n");
     let cell = |value: Option<f64>| value.map(|v| v.to_string()).unwrap_or_default();
@@ -153,9 +174,9 @@ fn rp884_subset(dir: &std::path::Path, step: usize) -> Option<PathBuf> {
             record.building_id, i.ta_c, i.tr_c, i.rh_pct, i.vel_m_s, i.met, i.clo, record.sensation
         ));
     }
-    let subset = dir.join("subset.csv");
+    let subset = dir.path().join("subset.csv");
     std::fs::write(&subset, text).unwrap();
-    Some(subset)
+    Some((dir, subset))
 }
 
 const QUICK_NETWORK: [&str; 4] = ["--hidden", "5,5", "--max-iterations", "15"];
@@ -163,14 +184,11 @@ const QUICK_BASELINES: [&str; 6] = ["--svr-rows", "300", "--gpr-rows", "200", "-
 
 #[test]
 fn cli_evaluate_reports_every_method_and_draws_the_figures() {
-    let dir = tempfile::tempdir().unwrap();
-    let Some(subset) = rp884_subset(dir.path(), 12) else {
+    let Some((dir, subset)) = rp884_subset(12) else {
         return;
     };
     let plots = dir.path().join("plots");
-    let output = setpoint()
-        .args(["comfort", "evaluate", "--data"])
-        .arg(&subset)
+    let output = comfort("evaluate", "--data", &subset)
         .args(["--split", "building", "--seed", "0", "--json", "--plots"])
         .arg(&plots)
         .args(QUICK_NETWORK)
@@ -182,14 +200,8 @@ fn cli_evaluate_reports_every_method_and_draws_the_figures() {
     let n_train = report["n_train"].as_u64().unwrap();
     let n_test = report["n_test"].as_u64().unwrap();
     assert_eq!(n_train + n_test, 18_445_u64.div_ceil(12));
-    let methods: Vec<&str> = report["methods"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|m| m["method"].as_str().unwrap())
-        .collect();
     assert_eq!(
-        methods,
+        method_names(&report),
         ["bayesian_net", "linear", "svr", "gpr", "ensemble", "pmv"]
     );
     for method in report["methods"].as_array().unwrap() {
@@ -211,15 +223,12 @@ fn cli_evaluate_reports_every_method_and_draws_the_figures() {
 
 #[test]
 fn cli_cross_validation_scores_every_row_once_and_pools_the_folds() {
-    let dir = tempfile::tempdir().unwrap();
-    let Some(subset) = rp884_subset(dir.path(), 24) else {
+    let Some((dir, subset)) = rp884_subset(24) else {
         return;
     };
     let plots = dir.path().join("plots");
     let evaluate = |folds: &str| {
-        setpoint()
-            .args(["comfort", "evaluate", "--data"])
-            .arg(&subset)
+        comfort("evaluate", "--data", &subset)
             .args(["--split", "building", "--folds", folds, "--json", "--plots"])
             .arg(&plots)
             .args(QUICK_NETWORK)
@@ -248,7 +257,7 @@ fn cli_cross_validation_scores_every_row_once_and_pools_the_folds() {
         );
     }
     let methods = report["methods"].as_array().unwrap();
-    let names: Vec<&str> = methods.iter().map(|m| m["method"].as_str().unwrap()).collect();
+    let names = method_names(&report);
     assert_eq!(names, ["bayesian_net", "linear", "svr", "gpr", "ensemble", "pmv"]);
     let mut best = 0;
     for (i, method) in methods.iter().enumerate() {
@@ -292,23 +301,25 @@ fn cli_cross_validation_scores_every_row_once_and_pools_the_folds() {
     }
 }
 
+/// `setpoint comfort train` of the quick network on `data` into `model`, with `args` besides.
+fn train_quickly(data: &Path, model: &Path, args: &[&str]) -> Output {
+    comfort("train", "--data", data)
+        .args(args)
+        .arg("--out")
+        .arg(model)
+        .args(QUICK_NETWORK)
+        .output()
+        .unwrap()
+}
+
 #[test]
 fn cli_train_predict_and_score_a_saved_model() {
-    let dir = tempfile::tempdir().unwrap();
-    let Some(subset) = rp884_subset(dir.path(), 10) else {
+    let Some((dir, subset)) = rp884_subset(10) else {
         return;
     };
     let model = dir.path().join("model.json");
-    let output = setpoint()
-        .args(["comfort", "train", "--data"])
-        .arg(&subset)
-        .args(["--seed", "3", "--out"])
-        .arg(&model)
-        .args(QUICK_NETWORK)
-        .output()
-        .unwrap();
-    succeeded(&output);
-    let saved: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&model).unwrap()).unwrap();
+    succeeded(&train_quickly(&subset, &model, &["--seed", "3"]));
+    let saved = read_json(&model);
     assert_eq!(saved["format_version"], 2);
     assert_eq!(saved["config"]["seed"], 3);
     let members = saved["members"].as_array().unwrap();
@@ -320,9 +331,7 @@ fn cli_train_predict_and_score_a_saved_model() {
     assert_eq!(saved["provenance"]["data_sha256"].as_str().unwrap().len(), 64);
 
     let predict = |ta: &str| -> f64 {
-        let output = setpoint()
-            .args(["comfort", "predict", "--model"])
-            .arg(&model)
+        let output = comfort("predict", "--model", &model)
             .args(["--ta", ta, "--rh", "50", "--json"])
             .output()
             .unwrap();
@@ -332,52 +341,34 @@ fn cli_train_predict_and_score_a_saved_model() {
     };
     assert!(predict("28") > predict("20") + 0.5);
 
-    let output = setpoint()
-        .args(["comfort", "evaluate", "--model"])
-        .arg(&model)
+    let output = comfort("evaluate", "--model", &model)
         .arg("--data")
         .arg(&subset)
         .arg("--json")
         .output()
         .unwrap();
     let report = stdout_json(&output);
-    let methods: Vec<&str> = report["methods"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|m| m["method"].as_str().unwrap())
-        .collect();
-    assert_eq!(methods, ["bayesian_net", "pmv"]);
+    assert_eq!(method_names(&report), ["bayesian_net", "pmv"]);
     assert_eq!(report["n_test"].as_u64().unwrap(), 18_445_u64.div_ceil(10));
 }
 
 #[test]
 fn cli_network_with_the_outdoor_air_needs_it() {
-    let dir = tempfile::tempdir().unwrap();
-    let Some(subset) = rp884_subset(dir.path(), 10) else {
+    let Some((dir, subset)) = rp884_subset(10) else {
         return;
     };
     let model = dir.path().join("t_out.json");
-    let output = setpoint()
-        .args(["comfort", "train", "--t-out-input", "--rh-out-input", "--data"])
-        .arg(&subset)
-        .arg("--out")
-        .arg(&model)
-        .args(QUICK_NETWORK)
-        .output()
-        .unwrap();
+    let output = train_quickly(&subset, &model, &["--t-out-input", "--rh-out-input"]);
     let stderr = succeeded(&output);
     assert!(stderr.contains("have an outdoor air temperature"), "{stderr}");
     assert!(stderr.contains("have an outdoor relative humidity"), "{stderr}");
-    let saved: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&model).unwrap()).unwrap();
+    let saved = read_json(&model);
     let names = saved["input_names"].as_array().unwrap();
     assert_eq!(names[names.len() - 2..], ["t_out", "rh_out"]);
     assert_eq!(saved["layer_sizes"][0], 8);
 
     let predict = |outdoor: &[&str]| {
-        setpoint()
-            .args(["comfort", "predict", "--model"])
-            .arg(&model)
+        comfort("predict", "--model", &model)
             .args(["--ta", "25", "--rh", "60", "--json"])
             .args(outdoor)
             .output()
@@ -399,9 +390,8 @@ fn cli_network_with_the_outdoor_air_needs_it() {
     );
     assert!(cool.is_finite() && hot.is_finite() && cool != hot, "{cool} {hot}");
 
-    let output = setpoint()
-        .args(["comfort", "evaluate", "--json", "--model"])
-        .arg(&model)
+    let output = comfort("evaluate", "--model", &model)
+        .arg("--json")
         .arg("--data")
         .arg(&subset)
         .output()
@@ -418,10 +408,8 @@ fn cli_network_with_the_outdoor_air_needs_it() {
     )
     .unwrap();
     let refused = dir.path().join("refused.json");
-    let output = setpoint()
-        .args(["comfort", "train", "--t-out-input", "--data"])
-        .arg(&plain)
-        .arg("--out")
+    let output = comfort("train", "--data", &plain)
+        .args(["--t-out-input", "--out"])
         .arg(&refused)
         .output()
         .unwrap();
@@ -435,9 +423,7 @@ fn cli_refuses_a_corrupt_model_file() {
     let dir = tempfile::tempdir().unwrap();
     let model = dir.path().join("broken.json");
     std::fs::write(&model, r#"{"format_version": 1}"#).unwrap();
-    let output = setpoint()
-        .args(["comfort", "predict", "--model"])
-        .arg(&model)
+    let output = comfort("predict", "--model", &model)
         .args(["--ta", "22", "--rh", "50"])
         .output()
         .unwrap();
@@ -475,14 +461,9 @@ fn committed_outdoor_models_take_the_outdoor_air_and_need_it() {
     use setpoint::comfort::{BayesNet, ComfortModel};
     let models = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
     let office = ComfortInputs {
-        ta_c: 25.0,
-        tr_c: 25.0,
-        rh_pct: 60.0,
-        vel_m_s: 0.1,
-        met: 1.1,
-        clo: 0.5,
         t_out_c: Some(31.0),
         rh_out_pct: Some(75.0),
+        ..ComfortInputs::indoors(25.0, 25.0, 60.0, 0.1, 1.1, 0.5)
     };
     for (file, takes) in [
         ("comfort_bayes_net_t_out.json", &[T_OUT_INPUT_NAME][..]),

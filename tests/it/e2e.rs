@@ -1,7 +1,7 @@
 //! End to end, as deployed: `setpoint serve` and `setpoint-sim run` as two processes exchanging
 //! rows through MariaDB and through SQLite for two simulated days.
 
-mod common;
+use crate::common;
 
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
@@ -125,14 +125,7 @@ async fn serve_and_simulator_processes_exchange_two_days_of_rows() {
             assert!((states[0].t_in_c - 24.0).abs() < 0.05, "{:?}", states[0]);
         }
         let client = reqwest::Client::new();
-        let zones_json: serde_json::Value = client
-            .get(format!("http://127.0.0.1:{port}/zones"))
-            .send()
-            .await
-            .unwrap()
-            .json()
-            .await
-            .unwrap();
+        let zones_json = common::get_json(&client, &format!("http://127.0.0.1:{port}/zones")).await;
         assert_eq!(zones_json["zones"].as_array().unwrap().len(), zones);
         drop(service);
         db.drop_db().await;

@@ -1,33 +1,26 @@
 //! The REST API through `tower::ServiceExt::oneshot`, and a real server on port 0 with its bridge
 //! loop, over a fresh SQLite database per test.
 
-mod common;
+use crate::common;
 
 use std::sync::Arc;
 use std::time::Duration;
 
-use axum::body::Body;
-use axum::http::{Request, StatusCode};
-use common::TestDb;
-use http_body_util::BodyExt;
+use axum::http::StatusCode;
+use common::{get_json, state_row, TestDb, TOKEN};
 use serde_json::{json, Value};
-use setpoint::config::{ApiToken, ServiceConfig};
-use setpoint::service::{self, AppState};
-use setpoint::sim::bridge::{self, ZoneRow, ZoneStateRow};
-use tower::ServiceExt;
-
-const TOKEN: &str = "test-token-0123456789abcdef";
+use setpoint::config::ServiceConfig;
+use setpoint::service::AppState;
+use setpoint::sim::bridge::{self, ZoneRow};
 
 async fn state(db: &TestDb) -> Arc<AppState> {
-    let mut config = ServiceConfig {
-        database_url: db.url.clone(),
-        ..ServiceConfig::default()
-    };
-    config.api_token = Some(ApiToken::new(TOKEN));
-    config.listen = "127.0.0.1:0".parse().unwrap();
-    config.policy_dirs = vec![];
     let net = Arc::new(setpoint::comfort::embedded_model().unwrap());
-    Arc::new(AppState::new(config, db.db.clone(), None, Some(net)))
+    Arc::new(AppState::new(
+        common::service_config(db),
+        db.db.clone(),
+        None,
+        Some(net),
+    ))
 }
 
 async fn call(
@@ -37,28 +30,18 @@ async fn call(
     body: Option<Value>,
     token: Option<&str>,
 ) -> (StatusCode, Value) {
-    let mut req = Request::builder().method(method).uri(uri);
-    if let Some(t) = token {
-        req = req.header("authorization", format!("Bearer {t}"));
-    }
-    let req = match body {
-        Some(b) => req
-            .header("content-type", "application/json")
-            .body(Body::from(b.to_string()))
-            .unwrap(),
-        None => req.body(Body::empty()).unwrap(),
-    };
-    let response = setpoint::api::app(Arc::clone(state)).oneshot(req).await.unwrap();
-    let status = response.status();
-    let bytes = response.into_body().collect().await.unwrap().to_bytes();
-    let value = serde_json::from_slice(&bytes)
-        .unwrap_or_else(|_| Value::String(String::from_utf8_lossy(&bytes).into()));
-    (status, value)
+    let reply = common::call(state, method, uri, body.as_ref(), token).await;
+    (reply.status, reply.body)
 }
 
 /// An unauthenticated POST of a JSON body.
 async fn post(state: &Arc<AppState>, uri: &str, body: Value) -> (StatusCode, Value) {
     call(state, "POST", uri, Some(body), None).await
+}
+
+/// A request with a JSON body and the right token.
+async fn with_token(state: &Arc<AppState>, method: &str, uri: &str, body: Value) -> (StatusCode, Value) {
+    call(state, method, uri, Some(body), Some(TOKEN)).await
 }
 
 #[tokio::test]
@@ -271,14 +254,7 @@ async fn changing_the_policy_needs_the_token() {
     let (status, answer) = call(&s, "PUT", "/policies/active", body, Some(TOKEN)).await;
     assert_eq!(status, StatusCode::OK, "{answer}");
     assert_eq!(answer["name"], "fixed");
-    let (status, answer) = call(
-        &s,
-        "PUT",
-        "/policies/active",
-        Some(json!({"name": "nope"})),
-        Some(TOKEN),
-    )
-    .await;
+    let (status, answer) = with_token(&s, "PUT", "/policies/active", json!({"name": "nope"})).await;
     assert_eq!(status, StatusCode::NOT_FOUND, "{answer}");
     let (status, answer) = call(&s, "GET", "/policies", None, None).await;
     assert_eq!(status, StatusCode::OK);
@@ -313,39 +289,14 @@ async fn health_metrics_and_unknown_routes() {
     assert_eq!(status, StatusCode::NOT_FOUND);
 }
 
-fn state_row(zone: &str, slot: i64) -> ZoneStateRow {
-    ZoneStateRow {
-        zone_id: zone.into(),
-        slot_idx: slot,
-        slot_start_unix_s: 1_767_196_800 + slot * 1800,
-        t_in_c: 26.0,
-        rh_in_pct: 62.0,
-        t_out_c: 31.0,
-        rh_out_pct: 78.0,
-        t_mrt_c: 26.5,
-        occupants: 20,
-        hvac_kwh: 2.0,
-        cooling_load_kwh: 7.0,
-        heating_kwh: 0.0,
-        created_at_ms: bridge::now_ms(),
-    }
-}
-
 #[tokio::test]
 async fn a_real_server_answers_http_and_the_bridge_loop_answers_rows() {
     for db in TestDb::all("api_server").await {
         let s = state(&db).await;
-        let running = service::start(Arc::clone(&s)).await.unwrap();
+        let running = setpoint::api::start(Arc::clone(&s)).await.unwrap();
         let base = format!("http://{}", running.addr);
         let client = reqwest::Client::new();
-        let health: Value = client
-            .get(format!("{base}/health"))
-            .send()
-            .await
-            .unwrap()
-            .json()
-            .await
-            .unwrap();
+        let health = get_json(&client, &format!("{base}/health")).await;
         assert_eq!(health["status"], "ok");
 
         let zones = ["a", "b"].map(|z| ZoneRow {
@@ -381,14 +332,7 @@ async fn a_real_server_answers_http_and_the_bridge_loop_answers_rows() {
             "{fresh:?}"
         );
 
-        let history: Value = client
-            .get(format!("{base}/zones/a/history?limit=5"))
-            .send()
-            .await
-            .unwrap()
-            .json()
-            .await
-            .unwrap();
+        let history = get_json(&client, &format!("{base}/zones/a/history?limit=5")).await;
         assert_eq!(history["setpoints"].as_array().unwrap().len(), 1, "{history}");
         let metrics = client
             .get(format!("{base}/metrics"))
@@ -408,11 +352,7 @@ async fn a_real_server_answers_http_and_the_bridge_loop_answers_rows() {
 async fn a_training_job_runs_and_its_policy_can_be_activated() {
     let db = TestDb::sqlite().await;
     let dir = tempfile::tempdir().unwrap();
-    let mut config = ServiceConfig {
-        database_url: db.url.clone(),
-        ..ServiceConfig::default()
-    };
-    config.api_token = Some(ApiToken::new(TOKEN));
+    let mut config = common::service_config(&db);
     config.jobs_dir = dir.path().join("jobs");
     config.policy_dirs = vec![config.jobs_dir.clone()];
     let s = Arc::new(AppState::new(config, db.db.clone(), None, None));
@@ -420,30 +360,16 @@ async fn a_training_job_runs_and_its_policy_can_be_activated() {
     let request = json!({"agent": "qlearning", "hours": 48, "comfort": "pmv", "seed": 1});
     let (status, _) = post(&s, "/training", request.clone()).await;
     assert_eq!(status, StatusCode::UNAUTHORIZED);
-    let (status, body) = call(
-        &s,
-        "POST",
-        "/training",
-        Some(json!({"agent": "ppo"})),
-        Some(TOKEN),
-    )
-    .await;
+    let (status, body) = with_token(&s, "POST", "/training", json!({"agent": "ppo"})).await;
     assert_eq!(
         (status, body["field"].as_str()),
         (StatusCode::UNPROCESSABLE_ENTITY, Some("agent")),
         "{body}"
     );
-    let (status, body) = call(
-        &s,
-        "POST",
-        "/training",
-        Some(json!({"agent": "dqn", "beta": -1.0})),
-        Some(TOKEN),
-    )
-    .await;
+    let (status, body) = with_token(&s, "POST", "/training", json!({"agent": "dqn", "beta": -1.0})).await;
     assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{body}");
 
-    let (status, body) = call(&s, "POST", "/training", Some(request), Some(TOKEN)).await;
+    let (status, body) = with_token(&s, "POST", "/training", request).await;
     assert_eq!(status, StatusCode::ACCEPTED, "{body}");
     let id = body["id"].as_u64().unwrap();
     let mut job = Value::Null;
@@ -470,14 +396,7 @@ async fn a_training_job_runs_and_its_policy_can_be_activated() {
             .any(|p| p["name"] == name.as_str()),
         "{policies}"
     );
-    let (status, body) = call(
-        &s,
-        "PUT",
-        "/policies/active",
-        Some(json!({"name": name})),
-        Some(TOKEN),
-    )
-    .await;
+    let (status, body) = with_token(&s, "PUT", "/policies/active", json!({"name": name})).await;
     assert_eq!(status, StatusCode::OK, "{body}");
     assert_eq!(body["kind"], "qlearning");
     let (_, answer) = post(

@@ -1,12 +1,12 @@
 //! The SQL bridge against real databases: SQLite always, MariaDB when it runs (CI requires it).
 
-mod common;
+use crate::common;
 
 use std::time::Duration;
 
 use common::TestDb;
 use setpoint::sim::bench::echo_controller;
-use setpoint::sim::bridge::{self, SetpointRow, ZoneRow, ZoneStateRow, SIMULATOR_HOLD};
+use setpoint::sim::bridge::{self, CheckpointRow, SetpointRow, ZoneRow, ZoneStateRow, SIMULATOR_HOLD};
 use setpoint::sim::run::{self, RunConfig};
 use setpoint::sim::{BuildingConfig, Environment, SetPoint, Weather};
 use tokio::sync::watch;
@@ -101,6 +101,52 @@ async fn migrations_run_twice_and_writes_are_idempotent() {
         // Slot 1 has no set-point yet: it is the controller's pending work.
         let pending = bridge::pending_states(&db.db, 0, 100).await.unwrap();
         assert_eq!(pending.iter().map(|s| s.slot_idx).collect::<Vec<_>>(), vec![1]);
+        db.drop_db().await;
+    }
+}
+
+#[tokio::test]
+async fn a_checkpoint_only_moves_forward_and_a_retried_slot_write_duplicates_nothing() {
+    let checkpoint = |zone: &str, slot: i64, state_json: &str| CheckpointRow {
+        zone_id: zone.into(),
+        slot_idx: slot,
+        state_json: state_json.into(),
+    };
+    for db in TestDb::all("checkpoint").await {
+        zone(&db, "a").await;
+        zone(&db, "b").await;
+        let slot_5 = [state("a", 5, 25.0), state("b", 5, 25.0)];
+        let checkpoints_5 = [checkpoint("a", 5, "a@5"), checkpoint("b", 5, "b@5")];
+        bridge::write_states(&db.db, &slot_5, &checkpoints_5)
+            .await
+            .unwrap();
+        // The same slot written again, as a retry after a lost acknowledgement would, with other
+        // values: no row is duplicated and neither the state nor the checkpoint changes.
+        bridge::write_states(&db.db, &[state("a", 5, 99.0)], &[checkpoint("a", 5, "a@5 again")])
+            .await
+            .unwrap();
+        // A stale writer's earlier slot: its state row is new and kept, the checkpoint stays.
+        bridge::write_states(&db.db, &[state("a", 3, 26.0)], &[checkpoint("a", 3, "a@3")])
+            .await
+            .unwrap();
+        // A later slot advances the checkpoint.
+        bridge::write_states(&db.db, &[state("b", 6, 24.5)], &[checkpoint("b", 6, "b@6")])
+            .await
+            .unwrap();
+        let mut rows = bridge::checkpoints(&db.db, &["a".into(), "b".into()])
+            .await
+            .unwrap();
+        rows.sort_by(|x, y| x.zone_id.cmp(&y.zone_id));
+        assert_eq!(
+            rows,
+            [checkpoint("a", 5, "a@5"), checkpoint("b", 6, "b@6")],
+            "{}: one checkpoint per zone, never moved backwards",
+            db.url
+        );
+        let (_, states, _) = bridge::row_counts(&db.db).await.unwrap();
+        assert_eq!(states, 4, "{}: a5, b5, a3, b6 and no duplicate", db.url);
+        let (history, _) = bridge::zone_history(&db.db, "a", 10).await.unwrap();
+        assert_eq!(history[0], state("a", 5, 25.0), "the first write of a slot wins");
         db.drop_db().await;
     }
 }
@@ -264,12 +310,12 @@ async fn an_unreachable_database_is_retried_not_fatal() {
     // Nothing listens on port 1: connecting keeps retrying with backoff instead of failing.
     let attempt = tokio::time::timeout(
         Duration::from_millis(700),
-        run::connect_with_retry("mysql://root@127.0.0.1:1/test"),
+        bridge::connect_with_retry("mysql://root@127.0.0.1:1/test"),
     )
     .await;
     assert!(attempt.is_err(), "still retrying after 0.7 s");
     // A URL that can never work fails at once with a clear message.
-    let err = run::connect_with_retry("postgres://x@h/db")
+    let err = bridge::connect_with_retry("postgres://x@h/db")
         .await
         .unwrap_err()
         .to_string();

@@ -1,8 +1,8 @@
 //! Integration tests of the building decision problem and the `train`/`evaluate` commands, with a
 //! test PMV as comfort model. The ignored tests measure the goals and the building benchmark:
-//! `cargo test --release --test building -- --ignored --nocapture`.
+//! `cargo test --release --test it building:: -- --ignored --nocapture`.
 
-mod support;
+use crate::support;
 
 use clap::Parser;
 use setpoint::cli::evaluate::EvaluateArgs;
@@ -304,6 +304,90 @@ fn measure_building_goals() {
 fn bench_building_20k_slots() {
     let slots: usize = env_or("SETPOINT_BENCH_SLOTS", 20_000);
     let threads: i32 = env_or("SETPOINT_BENCH_THREADS", 1);
-    let timing = setpoint::cli::train::bench_building_with(slots, 0, threads, support::comfort()).unwrap();
+    let timing = setpoint::cli::bench::bench_building_with(slots, 0, threads, support::comfort()).unwrap();
     println!("{}", serde_json::to_string_pretty(&timing).unwrap());
+}
+
+/// Every file of a directory, by name, with its bytes.
+fn files_of(dir: &std::path::Path) -> std::collections::BTreeMap<String, Vec<u8>> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .map(|e| {
+            (
+                e.file_name().to_string_lossy().into_owned(),
+                std::fs::read(e.path()).unwrap(),
+            )
+        })
+        .collect()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_training_job_writes_the_policy_directory_that_train_writes() {
+    use setpoint::service::jobs::{JobRequest, JobState, Jobs};
+    let root = tempfile::tempdir().unwrap();
+    let jobs = Jobs::new(root.path().join("jobs"));
+    let request = JobRequest {
+        agent: "qlearning".into(),
+        hours: 48.0,
+        beta: 0.05,
+        threshold: 0.5,
+        seed: 2,
+        comfort: "pmv".into(),
+    };
+    let metrics = std::sync::Arc::new(setpoint::service::metrics::Metrics::new());
+    let id = jobs.submit(request, metrics).unwrap().id;
+    let status = loop {
+        let status = jobs.get(id).unwrap();
+        if !matches!(status.state, JobState::Queued | JobState::Running) {
+            break status;
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+    };
+    assert_eq!(status.state, JobState::Succeeded, "{status:?}");
+    let cli_dir = root.path().join("cli");
+    let out = cli_dir.to_str().unwrap().to_owned();
+    tokio::task::spawn_blocking(move || {
+        train_args(&[
+            "--agent",
+            "qlearning",
+            "--hours",
+            "48",
+            "--seed",
+            "2",
+            "--beta",
+            "0.05",
+            "--threshold",
+            "0.5",
+            "--comfort",
+            "pmv",
+            "--out",
+            &out,
+        ])
+        .run()
+    })
+    .await
+    .unwrap()
+    .unwrap();
+    let from_job = files_of(std::path::Path::new(&status.policy_dir));
+    let from_cli = files_of(&cli_dir);
+    assert_eq!(
+        from_job.keys().collect::<Vec<_>>(),
+        from_cli.keys().collect::<Vec<_>>(),
+        "the same files"
+    );
+    for name in [
+        "problem.json",
+        "selection.json",
+        "training_curve.csv",
+        "agent.json",
+    ] {
+        assert!(from_cli.contains_key(name), "{name} is written");
+    }
+    for (name, bytes) in &from_cli {
+        assert!(
+            from_job[name] == *bytes,
+            "{name} differs between the job and `setpoint train`"
+        );
+    }
 }

@@ -1,0 +1,398 @@
+//! The committee: [`BayesNet`], several networks trained from their own initial weights on the
+//! same standardized rows (MacKay 1992), whose prediction is the mean of theirs. Training checks
+//! the configuration and the rows, trains the members in parallel and sums up their reports.
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::config::BayesNetConfig;
+use super::file::{Provenance, FORMAT_VERSION};
+use super::inputs::{
+    column_stats, feature, features, standardize, standardize_row, ExtraInput, KNOWN_EXTRA_INPUTS,
+};
+use super::network::{n_weights, Activation, Network};
+use super::training::{train_member, CurvePoint, StopReason, TrainingReport};
+use super::BayesNetError;
+use crate::comfort::{ComfortInputs, ComfortModel};
+
+/// A trained network, as the model file stores it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BayesNet {
+    /// Model file format version, [`FORMAT_VERSION`].
+    pub format_version: u32,
+    /// Input names in order: the six of [`BASE_INPUT_NAMES`], then optionally `pmv`.
+    pub input_names: Vec<String>,
+    /// Means used to standardize each input.
+    pub input_means: Vec<f64>,
+    /// Standard deviations used to standardize each input.
+    pub input_stds: Vec<f64>,
+    /// Layer sizes from the inputs to the single output.
+    pub layer_sizes: Vec<usize>,
+    /// Transfer function of the hidden layers.
+    pub activation: Activation,
+    /// The committee's networks, in seed order; the prediction is the mean of their outputs.
+    pub members: Vec<Member>,
+    /// The configuration the network was trained with.
+    pub config: BayesNetConfig,
+    /// The committee's training: γ, α and β are the members' means, `train_mse` is the
+    /// committee's, `iterations` the most any member ran, `duration_s` the whole training's
+    /// wall-clock time and `curve` the first member's curve.
+    pub training: TrainingReport,
+    /// Provenance: the data the network learnt from.
+    pub provenance: Provenance,
+    /// Scores measured when the file was written, by name (for example `train_mse`).
+    #[serde(default)]
+    pub metrics: std::collections::BTreeMap<String, f64>,
+}
+
+/// One network of the committee.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Member {
+    /// Seed of this network's initial weights.
+    pub seed: u64,
+    /// All weights: per layer, the weight matrix row by row (one row per unit), then the biases.
+    pub weights: Vec<f64>,
+    /// This network's training run.
+    pub training: TrainingReport,
+}
+
+/// Rows to train on and, optionally, rows to watch (never to steer) during training.
+pub struct TrainingData<'a> {
+    /// Feature rows in the order of the configuration's input names.
+    pub rows: &'a [Vec<f64>],
+    /// Targets (voted sensations).
+    pub targets: &'a [f64],
+    /// Optional monitoring rows and targets, scored after every iteration for the curve.
+    pub monitor: Option<(&'a [Vec<f64>], &'a [f64])>,
+}
+
+impl<'a> TrainingData<'a> {
+    /// Rows and targets to train on, with none to watch.
+    pub fn new(rows: &'a [Vec<f64>], targets: &'a [f64]) -> TrainingData<'a> {
+        TrainingData {
+            rows,
+            targets,
+            monitor: None,
+        }
+    }
+}
+
+impl BayesNet {
+    /// Trains a network. `on_iteration` sees every curve point as it is made (for a progress bar).
+    pub fn train(
+        config: &BayesNetConfig,
+        data: &TrainingData,
+        provenance: Provenance,
+        on_iteration: &mut dyn FnMut(&CurvePoint),
+    ) -> Result<BayesNet, BayesNetError> {
+        let started = Instant::now();
+        let input_names = config.input_names();
+        let d = input_names.len();
+        if config.hidden_sizes.is_empty() || config.hidden_sizes.contains(&0) {
+            return Err(BayesNetError::InvalidConfig(format!(
+                "hidden_sizes must be non-empty and positive, got {:?}",
+                config.hidden_sizes
+            )));
+        }
+        if !(config.mu_decrease > 0.0 && config.mu_decrease < 1.0 && config.mu_increase > 1.0) {
+            return Err(BayesNetError::InvalidConfig(
+                "mu_decrease must lie in (0, 1) and mu_increase above 1".to_owned(),
+            ));
+        }
+        let n = data.targets.len();
+        if data.rows.len() != n {
+            return Err(BayesNetError::InvalidData(format!(
+                "{} rows but {n} targets",
+                data.rows.len()
+            )));
+        }
+        let layer_sizes = config.layer_sizes(d);
+        let nw = n_weights(&layer_sizes);
+        if n <= nw {
+            return Err(BayesNetError::InvalidData(format!(
+                "{n} training rows are too few for {nw} weights"
+            )));
+        }
+        for (i, row) in data.rows.iter().enumerate() {
+            if row.len() != d || row.iter().any(|v| !v.is_finite()) || !data.targets[i].is_finite() {
+                return Err(BayesNetError::InvalidData(format!(
+                    "row {i} does not have {d} finite inputs and a finite target"
+                )));
+            }
+        }
+
+        let flat: Vec<f64> = data.rows.iter().flatten().copied().collect();
+        let (input_means, input_stds) = column_stats(&flat, d);
+        let x = standardize(data.rows, &input_means, &input_stds);
+        let y = data.targets;
+        let monitor = data
+            .monitor
+            .map(|(rows, targets)| (standardize(rows, &input_means, &input_stds), targets));
+
+        if config.committee_size == 0 {
+            return Err(BayesNetError::InvalidConfig(
+                "committee_size must be at least 1".to_owned(),
+            ));
+        }
+        let net = Network {
+            layer_sizes: &layer_sizes,
+            activation: config.activation,
+        };
+        let monitor = monitor
+            .as_ref()
+            .map(|(rows, targets)| (rows.as_slice(), *targets));
+        // The members train in parallel; the first one's curve points reach `on_iteration` live
+        // through a channel, since the callback cannot leave this thread.
+        let (sender, receiver) = std::sync::mpsc::channel::<CurvePoint>();
+        let members: Vec<Member> = std::thread::scope(|scope| {
+            let (net, x) = (&net, &x);
+            let worker = scope.spawn(move || {
+                (0..config.committee_size)
+                    .into_par_iter()
+                    .map(|i| {
+                        let seed = config.seed.wrapping_add(i as u64);
+                        let sender = (i == 0).then(|| sender.clone());
+                        let mut report = |point: &CurvePoint| {
+                            if let Some(sender) = &sender {
+                                let _ = sender.send(*point);
+                            }
+                        };
+                        let watched = if i == 0 { monitor } else { None };
+                        train_member(net, config, seed, x, y, watched, &mut report)
+                    })
+                    .collect()
+            });
+            for point in receiver {
+                on_iteration(&point);
+            }
+            worker.join().expect("a committee member's training panicked")
+        });
+        let committee_sse = sum_squared_errors_committee(&net, &members, &x, y);
+        let k = members.len() as f64;
+        let mean = |f: fn(&TrainingReport) -> f64| members.iter().map(|m| f(&m.training)).sum::<f64>() / k;
+        let stop_reason = members
+            .iter()
+            .map(|m| m.training.stop_reason)
+            .find(|reason| *reason != StopReason::Converged)
+            .unwrap_or(StopReason::Converged);
+        let training = TrainingReport {
+            n_train: n,
+            n_weights: nw,
+            gamma: mean(|t| t.gamma),
+            alpha: mean(|t| t.alpha),
+            beta: mean(|t| t.beta),
+            train_mse: committee_sse / n as f64,
+            iterations: members.iter().map(|m| m.training.iterations).max().unwrap_or(0),
+            stop_reason,
+            duration_s: started.elapsed().as_secs_f64(),
+            curve: members[0].training.curve.clone(),
+        };
+        let mut metrics = std::collections::BTreeMap::new();
+        metrics.insert("train_mse".to_owned(), training.train_mse);
+        Ok(BayesNet {
+            format_version: FORMAT_VERSION,
+            input_names,
+            input_means,
+            input_stds,
+            layer_sizes,
+            activation: config.activation,
+            members,
+            config: config.clone(),
+            training,
+            provenance,
+            metrics,
+        })
+    }
+
+    /// Prediction for one feature row in the order of `input_names` (not standardized).
+    pub fn predict_row(&self, row: &[f64]) -> f64 {
+        self.member_outputs(row).sum::<f64>() / self.members.len() as f64
+    }
+
+    /// Each member's prediction for one feature row (the committee's spread).
+    pub fn member_predictions(&self, row: &[f64]) -> Vec<f64> {
+        self.member_outputs(row).collect()
+    }
+
+    /// The members' outputs for one feature row (not standardized), in member order.
+    fn member_outputs(&self, row: &[f64]) -> impl Iterator<Item = f64> + '_ {
+        let standardized: Vec<f64> = standardize_row(row, &self.input_means, &self.input_stds).collect();
+        let net = self.network();
+        let mut scratch = net.scratch();
+        self.members
+            .iter()
+            .map(move |member| net.forward(&member.weights, &standardized, &mut scratch))
+    }
+
+    /// The members' shared structure.
+    fn network(&self) -> Network<'_> {
+        Network {
+            layer_sizes: &self.layer_sizes,
+            activation: self.activation,
+        }
+    }
+
+    /// Whether the network takes the named input (for example [`T_OUT_INPUT_NAME`]).
+    pub fn takes_input(&self, name: &str) -> bool {
+        self.input_names.iter().any(|input| input == name)
+    }
+
+    /// The first of [`KNOWN_EXTRA_INPUTS`] that the network takes and the observation lacks.
+    pub fn missing_input(&self, inputs: &ComfortInputs) -> Option<&'static ExtraInput> {
+        KNOWN_EXTRA_INPUTS
+            .iter()
+            .find(|input| self.takes_input(input.name) && feature(inputs, input.name).is_nan())
+    }
+}
+
+/// Sum of squared errors of the committee's mean prediction on standardized rows.
+fn sum_squared_errors_committee(net: &Network, members: &[Member], x: &[f64], y: &[f64]) -> f64 {
+    let d = net.n_inputs();
+    let mut scratch = net.scratch();
+    x.chunks(d)
+        .zip(y)
+        .map(|(row, target)| {
+            let mean = members
+                .iter()
+                .map(|m| net.forward(&m.weights, row, &mut scratch))
+                .sum::<f64>()
+                / members.len() as f64;
+            (mean - target).powi(2)
+        })
+        .sum()
+}
+
+impl ComfortModel for BayesNet {
+    fn name(&self) -> &str {
+        "bayesian_net"
+    }
+
+    fn sensation(&self, inputs: &ComfortInputs) -> f64 {
+        self.predict_row(&features(inputs, &self.input_names))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::comfort::bayes_net::testing::{
+        office, office_indoors, save_and_load, small_config, toy_data, train_on,
+    };
+    use crate::comfort::bayes_net::{PMV_INPUT_NAME, T_OUT_INPUT_NAME};
+
+    #[test]
+    fn training_is_deterministic_for_a_seed() {
+        let (rows, targets) = toy_data(300, 2);
+        let config = BayesNetConfig {
+            max_iterations: 10,
+            committee_size: 3,
+            ..small_config()
+        };
+        let a = train_on(&config, &rows, &targets);
+        let b = train_on(&config, &rows, &targets);
+        let weights =
+            |net: &BayesNet| -> Vec<Vec<f64>> { net.members.iter().map(|m| m.weights.clone()).collect() };
+        // Everything but the wall-clock durations is reproduced.
+        assert_eq!(weights(&a), weights(&b));
+        assert_eq!(a.training.curve, b.training.curve);
+        let other = train_on(&BayesNetConfig { seed: 1, ..config }, &rows, &targets);
+        assert_ne!(a.members[0].weights, other.members[0].weights);
+        // Member i starts from seed + i, so seed 1's first member is seed 0's second.
+        assert_eq!(a.members[1].weights, other.members[0].weights);
+    }
+
+    #[test]
+    fn committee_predicts_the_mean_of_its_members() {
+        let (rows, targets) = toy_data(300, 4);
+        let data = TrainingData {
+            rows: &rows,
+            targets: &targets,
+            monitor: Some((&rows[..50], &targets[..50])),
+        };
+        let config = BayesNetConfig {
+            max_iterations: 8,
+            committee_size: 3,
+            ..small_config()
+        };
+        let mut points = 0;
+        let committee = BayesNet::train(&config, &data, Provenance::default(), &mut |_| points += 1).unwrap();
+        assert_eq!(committee.members.len(), 3);
+        assert_eq!(points, committee.members[0].training.curve.len());
+        assert!(committee.training.curve.iter().all(|p| p.monitor_mse.is_some()));
+        let single = BayesNet::train(
+            &BayesNetConfig {
+                committee_size: 1,
+                ..config.clone()
+            },
+            &data,
+            Provenance::default(),
+            &mut |_| {},
+        )
+        .unwrap();
+        assert_eq!(single.members[0].weights, committee.members[0].weights);
+        let row = &rows[7];
+        let each = committee.member_predictions(row);
+        let mean = each.iter().sum::<f64>() / 3.0;
+        assert!((committee.predict_row(row) - mean).abs() < 1e-12);
+        assert!(each[0] != each[1]);
+        let mse = rows
+            .iter()
+            .zip(&targets)
+            .map(|(r, y)| (committee.predict_row(r) - y).powi(2))
+            .sum::<f64>()
+            / rows.len() as f64;
+        assert!((committee.training.train_mse - mse).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_network_can_take_the_outdoor_temperature() {
+        let (mut rows, targets) = toy_data(200, 4);
+        for (row, y) in rows.iter_mut().zip(&targets) {
+            row.push(10.0 * y + 20.0);
+        }
+        let config = BayesNetConfig {
+            max_iterations: 5,
+            extra_inputs: vec![T_OUT_INPUT_NAME.to_owned()],
+            ..small_config()
+        };
+        let net = train_on(&config, &rows, &targets);
+        assert_eq!(net.layer_sizes[0], 7);
+        assert!(net.takes_input(T_OUT_INPUT_NAME) && !net.takes_input(PMV_INPUT_NAME));
+        let loaded = save_and_load(&net);
+        assert_eq!(loaded, net);
+        let (hot, mild) = (
+            loaded.sensation(&office(Some(35.0))),
+            loaded.sensation(&office(Some(15.0))),
+        );
+        assert!(hot.is_finite() && mild.is_finite() && hot != mild, "{hot} {mild}");
+        assert!(
+            loaded.sensation(&office(None)).is_nan(),
+            "no outdoor temperature, no answer"
+        );
+        assert_eq!(
+            loaded.missing_input(&office(None)).map(|i| i.name),
+            Some(T_OUT_INPUT_NAME)
+        );
+        assert_eq!(
+            loaded.missing_input(&office_indoors(Some(30.0))),
+            None,
+            "rh_out is not taken"
+        );
+
+        let mut value = serde_json::to_value(&net).unwrap();
+        value["config"]["extra_inputs"][0] = "wind".into();
+        value["input_names"][6] = "wind".into();
+        let path = std::path::Path::new("model.json");
+        let error = BayesNet::from_json(&value.to_string(), path).unwrap_err();
+        assert!(
+            error
+                .to_string()
+                .contains("\"wind\" is not one this build can supply"),
+            "{error}"
+        );
+    }
+}

@@ -1,0 +1,178 @@
+//! One network: its transfer function, its weights' layout in a flat vector, the seeded initial
+//! weights, and the forward pass with the backward pass that gives the output's gradient with
+//! respect to every weight (one row of the Jacobian).
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+/// The hidden layers' transfer function.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Activation {
+    /// Hyperbolic tangent sigmoid, MATLAB's `tansig`.
+    #[default]
+    Tansig,
+    /// Logistic sigmoid, MATLAB's `logsig`.
+    Logistic,
+}
+
+impl Activation {
+    fn apply(self, z: f64) -> f64 {
+        match self {
+            Activation::Tansig => z.tanh(),
+            Activation::Logistic => 1.0 / (1.0 + (-z).exp()),
+        }
+    }
+
+    /// The derivative expressed through the activation's output, which the backward pass has.
+    fn derivative_from_output(self, a: f64) -> f64 {
+        match self {
+            Activation::Tansig => 1.0 - a * a,
+            Activation::Logistic => a * (1.0 - a),
+        }
+    }
+}
+
+/// Number of weights and biases of a network with these layer sizes.
+pub fn n_weights(layer_sizes: &[usize]) -> usize {
+    layer_sizes.windows(2).map(|pair| pair[1] * (pair[0] + 1)).sum()
+}
+
+/// Glorot-uniform weights and zero biases, from a seeded generator.
+pub(super) fn initial_weights(layer_sizes: &[usize], seed: u64) -> Vec<f64> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut weights = Vec::with_capacity(n_weights(layer_sizes));
+    for pair in layer_sizes.windows(2) {
+        let (n_in, n_out) = (pair[0], pair[1]);
+        let limit = (6.0 / (n_in + n_out) as f64).sqrt();
+        weights.extend((0..n_in * n_out).map(|_| rng.random_range(-limit..limit)));
+        weights.extend(std::iter::repeat_n(0.0, n_out));
+    }
+    weights
+}
+
+/// The network's structure and a forward/backward pass over a flat weight vector.
+pub(super) struct Network<'a> {
+    /// Layer sizes from the inputs to the single output.
+    pub(super) layer_sizes: &'a [usize],
+    /// Transfer function of the hidden layers.
+    pub(super) activation: Activation,
+}
+
+/// Per-thread buffers of the passes, reused across rows.
+pub(super) struct Scratch {
+    activations: Vec<Vec<f64>>,
+    deltas: Vec<Vec<f64>>,
+}
+
+impl Network<'_> {
+    /// Inputs per row.
+    pub(super) fn n_inputs(&self) -> usize {
+        self.layer_sizes[0]
+    }
+
+    pub(super) fn scratch(&self) -> Scratch {
+        Scratch {
+            activations: self.layer_sizes.iter().map(|&n| vec![0.0; n]).collect(),
+            deltas: self.layer_sizes.iter().map(|&n| vec![0.0; n]).collect(),
+        }
+    }
+
+    /// Output for one standardized row; the activations stay in `scratch` for `backward`.
+    pub(super) fn forward(&self, weights: &[f64], row: &[f64], scratch: &mut Scratch) -> f64 {
+        scratch.activations[0].copy_from_slice(row);
+        let n_layers = self.layer_sizes.len();
+        let mut offset = 0;
+        for layer in 1..n_layers {
+            let (n_in, n_out) = (self.layer_sizes[layer - 1], self.layer_sizes[layer]);
+            let (before, after) = scratch.activations.split_at_mut(layer);
+            let input = &before[layer - 1];
+            let output = &mut after[0];
+            let matrix = &weights[offset..offset + n_in * n_out];
+            let biases = &weights[offset + n_in * n_out..offset + (n_in + 1) * n_out];
+            for (unit, out) in output.iter_mut().enumerate() {
+                let w_row = &matrix[unit * n_in..(unit + 1) * n_in];
+                let z = biases[unit] + w_row.iter().zip(input).map(|(w, a)| w * a).sum::<f64>();
+                *out = if layer + 1 == n_layers {
+                    z
+                } else {
+                    self.activation.apply(z)
+                };
+            }
+            offset += (n_in + 1) * n_out;
+        }
+        scratch.activations[n_layers - 1][0]
+    }
+
+    /// Gradient of the output with respect to every weight, after `forward` on the same row.
+    pub(super) fn backward(&self, weights: &[f64], scratch: &mut Scratch, gradient: &mut [f64]) {
+        let n_layers = self.layer_sizes.len();
+        scratch.deltas[n_layers - 1][0] = 1.0;
+        let mut end = weights.len();
+        for layer in (1..n_layers).rev() {
+            let (n_in, n_out) = (self.layer_sizes[layer - 1], self.layer_sizes[layer]);
+            let start = end - (n_in + 1) * n_out;
+            let bias_start = start + n_in * n_out;
+            let (deltas_before, deltas_after) = scratch.deltas.split_at_mut(layer);
+            let delta = &deltas_after[0];
+            let input = &scratch.activations[layer - 1];
+            for unit in 0..n_out {
+                let g_row = &mut gradient[start + unit * n_in..start + (unit + 1) * n_in];
+                for (g, a) in g_row.iter_mut().zip(input) {
+                    *g = delta[unit] * a;
+                }
+                gradient[bias_start + unit] = delta[unit];
+            }
+            if layer > 1 {
+                let previous = &mut deltas_before[layer - 1];
+                for (j, d) in previous.iter_mut().enumerate() {
+                    let back: f64 = (0..n_out)
+                        .map(|unit| weights[start + unit * n_in + j] * delta[unit])
+                        .sum();
+                    *d = back * self.activation.derivative_from_output(input[j]);
+                }
+            }
+            end = start;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn analytic_jacobian_matches_finite_differences() {
+        for activation in [Activation::Tansig, Activation::Logistic] {
+            let sizes = [3, 4, 3, 1];
+            let net = Network {
+                layer_sizes: &sizes,
+                activation,
+            };
+            let weights = initial_weights(&sizes, 7)
+                .iter()
+                .enumerate()
+                .map(|(i, w)| w + 0.01 * i as f64)
+                .collect::<Vec<_>>();
+            let row = [0.3, -0.7, 1.1];
+            let mut scratch = net.scratch();
+            net.forward(&weights, &row, &mut scratch);
+            let mut gradient = vec![0.0; weights.len()];
+            net.backward(&weights, &mut scratch, &mut gradient);
+            for k in 0..weights.len() {
+                let mut plus = weights.clone();
+                plus[k] += 1e-6;
+                let mut minus = weights.clone();
+                minus[k] -= 1e-6;
+                let numeric =
+                    (net.forward(&plus, &row, &mut scratch) - net.forward(&minus, &row, &mut scratch)) / 2e-6;
+                assert!(
+                    (numeric - gradient[k]).abs() < 1e-6,
+                    "{activation:?} weight {k}: {numeric} vs {}",
+                    gradient[k]
+                );
+            }
+        }
+    }
+}

@@ -1,0 +1,163 @@
+//! What a policy sees and what its actions mean, in one place for training and serving: the
+//! observation vector built from a zone's state ([`observation_vector`]) and the set-points an
+//! action vector stands for ([`action_setpoint`]). The building problem calls both while it
+//! trains; the service calls both while it serves; so a served policy gets exactly the inputs
+//! it was trained on, and a non-finite action means the same set-point in either.
+
+use crate::comfort::OutdoorAir;
+use crate::sim::SetPoint;
+
+/// Optional observation features beyond (T_in, H_in, T_out, H_out).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Features {
+    /// Append the hour of day (0..24).
+    pub hour_of_day: bool,
+    /// Append the number of occupants present.
+    pub occupancy: bool,
+    /// Append the outdoor temperature and humidity of this many following slots.
+    pub forecast_slots: usize,
+}
+
+/// What a policy sees of one zone at the start of a slot.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PolicyInput {
+    /// Indoor air temperature, °C.
+    pub t_in_c: f64,
+    /// Indoor relative humidity, %.
+    pub rh_in_pct: f64,
+    /// Outdoor temperature, °C.
+    pub t_out_c: f64,
+    /// Outdoor relative humidity, %.
+    pub rh_out_pct: f64,
+    /// Local hour of day, 0..24, for policies that use it.
+    pub hour_of_day: Option<f64>,
+    /// People present, for policies that use it.
+    pub occupants: Option<f64>,
+}
+
+impl PolicyInput {
+    /// The outdoor air of the state, for the comfort model.
+    pub fn outdoor(&self) -> OutdoorAir {
+        OutdoorAir {
+            t_c: self.t_out_c,
+            rh_pct: self.rh_out_pct,
+        }
+    }
+}
+
+/// An observation feature the state lacks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("the observation needs {0}, which the state does not give")]
+pub struct MissingFeature(pub &'static str);
+
+/// The names of the optional features a problem observes, as `GET /policies` lists them.
+pub fn feature_names(features: &Features) -> Vec<String> {
+    let mut names = Vec::new();
+    if features.hour_of_day {
+        names.push("hour_of_day".to_owned());
+    }
+    if features.occupancy {
+        names.push("occupants".to_owned());
+    }
+    if features.forecast_slots > 0 {
+        names.push(format!("forecast_{}_slots", features.forecast_slots));
+    }
+    names
+}
+
+/// The observation vector: (T_in, H_in, T_out, H_out), then the hour of day and the occupants
+/// when the problem observes them, then the outdoor (temperature, humidity) of each forecast slot.
+pub fn observation_vector(
+    features: &Features,
+    input: &PolicyInput,
+    forecast: &[(f64, f64)],
+) -> Result<Vec<f32>, MissingFeature> {
+    let mut v = Vec::with_capacity(4 + 2 + 2 * features.forecast_slots);
+    v.extend([
+        input.t_in_c as f32,
+        input.rh_in_pct as f32,
+        input.t_out_c as f32,
+        input.rh_out_pct as f32,
+    ]);
+    if features.hour_of_day {
+        v.push(input.hour_of_day.ok_or(MissingFeature("hour_of_day"))? as f32);
+    }
+    if features.occupancy {
+        v.push(input.occupants.ok_or(MissingFeature("occupants"))? as f32);
+    }
+    if forecast.len() < features.forecast_slots {
+        return Err(MissingFeature("the outdoor forecast"));
+    }
+    for &(t, rh) in &forecast[..features.forecast_slots] {
+        v.push(t as f32);
+        v.push(rh as f32);
+    }
+    Ok(v)
+}
+
+/// The set-points an action vector (T_set, H_set) stands for, clamped to the bounds. A
+/// non-finite temperature takes the lower bound and a non-finite humidity the upper one: the
+/// most cooling and the least dehumidification the problem allows.
+pub fn action_setpoint(
+    t_set_bounds_c: (f64, f64),
+    rh_set_bounds_pct: (f64, f64),
+    action: &[f32],
+) -> SetPoint {
+    let (tl, th) = t_set_bounds_c;
+    let (hl, hh) = rh_set_bounds_pct;
+    let t = f64::from(action[0]);
+    let h = f64::from(action[1]);
+    SetPoint {
+        t_set_c: if t.is_finite() { t.clamp(tl, th) } else { tl },
+        rh_set_pct: if h.is_finite() { h.clamp(hl, hh) } else { hh },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn input() -> PolicyInput {
+        PolicyInput {
+            t_in_c: 25.5,
+            rh_in_pct: 61.0,
+            t_out_c: 31.0,
+            rh_out_pct: 79.0,
+            hour_of_day: Some(13.5),
+            occupants: Some(12.0),
+        }
+    }
+
+    #[test]
+    fn features_come_in_order_and_missing_ones_are_named() {
+        let all = Features {
+            hour_of_day: true,
+            occupancy: true,
+            forecast_slots: 1,
+        };
+        let v = observation_vector(&all, &input(), &[(32.0, 70.0)]).unwrap();
+        assert_eq!(v, [25.5, 61.0, 31.0, 79.0, 13.5, 12.0, 32.0, 70.0]);
+        let no_hour = PolicyInput {
+            hour_of_day: None,
+            ..input()
+        };
+        assert_eq!(
+            observation_vector(&all, &no_hour, &[(32.0, 70.0)]),
+            Err(MissingFeature("hour_of_day"))
+        );
+        assert!(observation_vector(&all, &input(), &[]).is_err());
+        assert_eq!(
+            feature_names(&all),
+            ["hour_of_day", "occupants", "forecast_1_slots"]
+        );
+    }
+
+    #[test]
+    fn actions_are_clamped_and_non_finite_ones_take_a_bound() {
+        let sp = action_setpoint((18.0, 30.0), (40.0, 80.0), &[35.0, 10.0]);
+        assert_eq!((sp.t_set_c, sp.rh_set_pct), (30.0, 40.0));
+        let sp = action_setpoint((18.0, 30.0), (40.0, 80.0), &[f32::NAN, f32::INFINITY]);
+        assert_eq!((sp.t_set_c, sp.rh_set_pct), (18.0, 80.0));
+    }
+}

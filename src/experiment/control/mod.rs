@@ -1,0 +1,297 @@
+//! Experiments 2 to 5: the controllers trained on the training days and scored on the test days
+//! of the same weather year. Training runs go in parallel, one per core; each is deterministic
+//! given its seed, so the results do not depend on how the runs are scheduled.
+
+mod convergence;
+mod methods;
+mod sweep;
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::Settings;
+use crate::agent::fixed::FixedRule;
+use crate::agent::oracle::{Oracle, OracleConfig};
+use crate::agent::{Agent, DeviceConfig};
+use crate::env::building::{BuildingProblem, SlotOutcome};
+use crate::env::metrics::{evaluate_building_traced, BuildingMetrics};
+use crate::train::{AgentConfig, EpisodeRecord, LearnerKind, PolicyDir, ProblemSpec, Trainer};
+
+pub use convergence::{convergence, ConvergenceFindings};
+pub use methods::{methods, MethodRow, MethodsFindings};
+pub use sweep::{threshold, weight, SweepFindings, SweepPoint};
+
+/// The methods row of DDPG with the timetable features, final exploration noise σ 0.05 and three
+/// updates per slot.
+pub const TUNED_DDPG: &str = "ddpg_tuned";
+/// The methods row of DDPG with the hour-of-day and occupancy features.
+pub const TIMETABLE_DDPG: &str = "ddpg_timetable";
+/// The paper's energy weight and comfort threshold, where an experiment does not vary them.
+const PAPER_BETA: f64 = 0.05;
+const PAPER_THRESHOLD: f64 = 0.5;
+/// The thresholds D of the threshold experiment.
+pub const THRESHOLDS: [f64; 5] = [0.0, 0.25, 0.5, 0.75, 1.0];
+/// The energy weights β of the weight experiment.
+pub const WEIGHTS: [f64; 4] = [0.01, 0.05, 0.1, 0.2];
+/// Window of the moving average of the convergence curves, episodes.
+pub const MOVING_AVERAGE: usize = 100;
+/// Test days drawn in the time-series figures.
+const TIME_SERIES_DAYS: usize = 3;
+
+/// One training run.
+#[derive(Debug, Clone)]
+struct Job {
+    agent: LearnerKind,
+    seed: u64,
+    beta: f64,
+    threshold: f64,
+    /// The hour-of-day and occupancy features beside the paper's four state variables.
+    timetable: bool,
+    /// DDPG's tuned settings ([`tune`]) instead of the paper's.
+    tuned: bool,
+    dir: PathBuf,
+}
+
+/// A trained agent and its training curve.
+struct Trained {
+    job: Job,
+    agent: Box<dyn Agent>,
+    curve: Vec<EpisodeRecord>,
+    seconds: f64,
+}
+
+/// One slot of an evaluation, as the distributions and time series need it.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+pub struct SlotTrace {
+    /// Predicted sensation M.
+    pub sensation: f64,
+    /// Coil cooling load, kWh thermal.
+    pub cooling_load_kwh: f64,
+    /// HVAC electricity, kWh.
+    pub hvac_kwh: f64,
+    /// Someone present.
+    pub occupied: bool,
+}
+
+impl From<&SlotOutcome> for SlotTrace {
+    fn from(o: &SlotOutcome) -> Self {
+        Self {
+            sensation: o.sensation,
+            cooling_load_kwh: o.report.cooling_load_kwh(),
+            hvac_kwh: o.report.hvac_kwh,
+            occupied: o.occupied,
+        }
+    }
+}
+
+/// The problem of a run: the paper's, on the settings' weather and comfort model, with the
+/// timetable features when asked.
+fn problem_spec(settings: &Settings, seed: u64, beta: f64, threshold: f64, timetable: bool) -> ProblemSpec {
+    let mut spec = ProblemSpec::paper(seed, settings.comfort.name());
+    spec.weather = settings.weather.clone();
+    spec.problem.beta = beta;
+    spec.problem.threshold = threshold;
+    spec.problem.features.hour_of_day = timetable;
+    spec.problem.features.occupancy = timetable;
+    spec
+}
+
+fn build_problem(
+    settings: &Settings,
+    seed: u64,
+    beta: f64,
+    threshold: f64,
+    timetable: bool,
+) -> anyhow::Result<BuildingProblem> {
+    problem_spec(settings, seed, beta, threshold, timetable).build(std::sync::Arc::clone(&settings.comfort))
+}
+
+/// The agent's hyper-parameters at this scale: the paper's, with DDPG's noise schedule fitted to
+/// the training length.
+fn agent_config(settings: &Settings, job: &Job) -> AgentConfig {
+    let mut config = AgentConfig::defaults(job.agent);
+    if let AgentConfig::Ddpg(ddpg) = &mut config {
+        ddpg.noise.decay_episodes = settings.scale.noise_decay_episodes;
+        if job.tuned {
+            tune(ddpg);
+        }
+    }
+    config.for_run(job.seed, DeviceConfig::Cpu, 1)
+}
+
+/// The settings of the `ddpg_tuned` row, measured in docs/agents.md ("What moves DDPG's score"):
+/// the exploration noise falls to σ 0.05 instead of 0.1, and each slot makes three updates.
+pub fn tune(config: &mut crate::agent::ddpg::DdpgConfig) {
+    config.noise.sigma_end = 0.05;
+    config.updates_per_step = 3;
+}
+
+/// Trains every job, in parallel, counting slots on one progress bar.
+fn train_all(settings: &Settings, jobs: Vec<Job>, what: &str) -> anyhow::Result<Vec<Trained>> {
+    let slots = (settings.scale.train_hours * 2.0).round() as u64;
+    let bar = indicatif::ProgressBar::new(slots * jobs.len() as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{msg} {bar:30} {pos}/{len} slots, {elapsed} (eta {eta})")
+            .expect("static template"),
+    );
+    bar.set_message(format!("{what}: {} training runs", jobs.len()));
+    let trained = jobs
+        .into_par_iter()
+        .map(|job| {
+            let started = Instant::now();
+            let spec = problem_spec(settings, job.seed, job.beta, job.threshold, job.timetable);
+            let problem = spec.build(std::sync::Arc::clone(&settings.comfort))?;
+            let agent = agent_config(settings, &job).build(&problem)?;
+            // Written as `setpoint train` writes it, so `setpoint evaluate --policy` and
+            // `setpoint serve --policy` take it as it is.
+            let mut trainer = Trainer::new(problem, agent, slots, settings.scale.selection)
+                .writing_to(PolicyDir::new(&job.dir), &spec)?;
+            let mut curve = Vec::new();
+            let mut last = 0;
+            trainer.run(|r| {
+                curve.push(*r);
+                bar.inc(r.slots - last);
+                last = r.slots;
+            })?;
+            let agent = trainer.finish()?.agent;
+            Ok(Trained {
+                job,
+                agent,
+                curve,
+                seconds: started.elapsed().as_secs_f64(),
+            })
+        })
+        .collect::<anyhow::Result<Vec<_>>>();
+    bar.finish_and_clear();
+    trained
+}
+
+/// A controller to evaluate.
+enum Controller<'a> {
+    Learned(&'a mut dyn Agent),
+    Fixed,
+    Oracle,
+}
+
+/// Scores a controller on the test days of the evaluation problem (the settings' seed); a learner
+/// trained with the timetable features sees them here too.
+fn evaluate(
+    settings: &Settings,
+    beta: f64,
+    threshold: f64,
+    timetable: bool,
+    controller: Controller<'_>,
+) -> anyhow::Result<(BuildingMetrics, Vec<SlotTrace>)> {
+    let mut problem = build_problem(settings, settings.seed, beta, threshold, timetable)?;
+    let episodes = ((settings.scale.test_hours / 24.0).floor() as usize).min(problem.test_episodes());
+    let mut trace = Vec::with_capacity(episodes * 48);
+    let metrics = match controller {
+        Controller::Learned(agent) => {
+            let name = agent.name();
+            evaluate_building_traced(
+                &mut problem,
+                name,
+                episodes,
+                |_, obs, _| agent.act(obs, false),
+                |o| trace.push(o.into()),
+            )
+        }
+        Controller::Fixed => {
+            let mut rule = FixedRule::building_default();
+            evaluate_building_traced(
+                &mut problem,
+                "fixed",
+                episodes,
+                |_, obs, _| rule.act(obs, false),
+                |o| trace.push(o.into()),
+            )
+        }
+        Controller::Oracle => {
+            let (horizon, population, iterations) = settings.scale.oracle;
+            let mut oracle = Oracle::new(OracleConfig {
+                horizon,
+                population,
+                iterations,
+                seed: settings.seed,
+                ..OracleConfig::default()
+            });
+            evaluate_building_traced(
+                &mut problem,
+                "oracle",
+                episodes,
+                |p, _, first| {
+                    if first {
+                        oracle.reset();
+                    }
+                    oracle.act(p)
+                },
+                |o| trace.push(o.into()),
+            )
+        }
+    };
+    Ok((metrics, trace))
+}
+
+/// Moving average of the last `window` values at each index.
+pub fn moving_average(values: &[f64], window: usize) -> Vec<f64> {
+    let mut out = Vec::with_capacity(values.len());
+    let mut sum = 0.0;
+    for (i, v) in values.iter().enumerate() {
+        sum += v;
+        if i >= window {
+            sum -= values[i - window];
+        }
+        out.push(sum / (i + 1).min(window) as f64);
+    }
+    out
+}
+
+/// The first episode from which the moving average stays within 5 % of the range of the moving
+/// average of its final value (1-based; the last episode when it never settles).
+pub fn settling_episode(moving: &[f64]) -> usize {
+    let Some(&last) = moving.last() else { return 0 };
+    let (lo, hi) = moving
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+    let band = 0.05 * (hi - lo).max(1e-12);
+    let mut settled = moving.len();
+    for (i, v) in moving.iter().enumerate().rev() {
+        if (v - last).abs() > band {
+            break;
+        }
+        settled = i + 1;
+    }
+    settled
+}
+
+/// Points (1-based index, value) of a series.
+fn enumerate(values: &[f64]) -> Vec<(f64, f64)> {
+    values
+        .iter()
+        .enumerate()
+        .map(|(i, v)| ((i + 1) as f64, *v))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn moving_averages_use_the_available_prefix() {
+        let ma = moving_average(&[1.0, 3.0, 5.0, 7.0], 2);
+        assert_eq!(ma, vec![1.0, 2.0, 4.0, 6.0]);
+    }
+
+    #[test]
+    fn settling_is_where_the_curve_enters_the_final_band() {
+        let mut curve: Vec<f64> = (0..50).map(|i| -100.0 + 2.0 * i as f64).collect();
+        curve.extend(std::iter::repeat_n(0.0, 50));
+        assert_eq!(settling_episode(&curve), 49);
+        assert_eq!(settling_episode(&[]), 0);
+        assert_eq!(settling_episode(&[3.0]), 1);
+    }
+}

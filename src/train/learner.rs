@@ -1,0 +1,160 @@
+//! The learners that can be trained on the building problem, and the typed configuration a fresh
+//! one is built from.
+
+use std::path::Path;
+
+use anyhow::Context;
+
+use crate::agent::ddpg::{Ddpg, DdpgConfig};
+use crate::agent::dqn::{Dqn, DqnConfig};
+use crate::agent::grid::ActionGrid;
+use crate::agent::tabular::{Tabular, TabularConfig, TabularRule};
+use crate::agent::{Agent, AgentError, DeviceConfig};
+use crate::env::building::BuildingProblem;
+use crate::env::Environment;
+
+/// The learners `setpoint train`, the service's jobs and the experiments know.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum LearnerKind {
+    /// Deep deterministic policy gradient (continuous set-points).
+    Ddpg,
+    /// Deep Q-network on the set-point grid.
+    Dqn,
+    /// Tabular Q-learning.
+    Qlearning,
+    /// Tabular SARSA.
+    Sarsa,
+}
+
+impl LearnerKind {
+    /// Every learner, in the order the docs list them.
+    pub const ALL: [LearnerKind; 4] = [Self::Ddpg, Self::Dqn, Self::Qlearning, Self::Sarsa];
+
+    /// The learner's stable name, as checkpoints and the API write it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Ddpg => "ddpg",
+            Self::Dqn => "dqn",
+            Self::Qlearning => "qlearning",
+            Self::Sarsa => "sarsa",
+        }
+    }
+
+    /// The learner of a stable name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|k| k.name() == name)
+    }
+}
+
+/// The hyper-parameters of a fresh learner, typed by kind.
+#[derive(Debug, Clone, PartialEq)]
+pub enum AgentConfig {
+    /// DDPG's.
+    Ddpg(DdpgConfig),
+    /// DQN's.
+    Dqn(DqnConfig),
+    /// Tabular Q-learning or SARSA (the rule is part of the config).
+    Tabular(TabularConfig),
+}
+
+impl AgentConfig {
+    /// The defaults of a learner on the building problem.
+    pub fn defaults(kind: LearnerKind) -> Self {
+        match kind {
+            LearnerKind::Ddpg => Self::Ddpg(DdpgConfig::default()),
+            LearnerKind::Dqn => Self::Dqn(DqnConfig::default()),
+            LearnerKind::Qlearning => Self::Tabular(TabularConfig::building(TabularRule::QLearning)),
+            LearnerKind::Sarsa => Self::Tabular(TabularConfig::building(TabularRule::Sarsa)),
+        }
+    }
+
+    /// A learner's hyper-parameters from a JSON file; fields left out keep the type's defaults.
+    pub fn from_json_file(kind: LearnerKind, path: &Path) -> anyhow::Result<Self> {
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("while reading {}", path.display()))?;
+        let parse = || format!("while parsing {}", path.display());
+        Ok(match kind {
+            LearnerKind::Ddpg => Self::Ddpg(serde_json::from_str(&text).with_context(parse)?),
+            LearnerKind::Dqn => Self::Dqn(serde_json::from_str(&text).with_context(parse)?),
+            LearnerKind::Qlearning | LearnerKind::Sarsa => {
+                let mut c: TabularConfig = serde_json::from_str(&text).with_context(parse)?;
+                c.rule = tabular_rule(kind);
+                Self::Tabular(c)
+            }
+        })
+    }
+
+    /// The defaults, or the file's values when a file is given.
+    pub fn load(kind: LearnerKind, path: Option<&Path>) -> anyhow::Result<Self> {
+        match path {
+            Some(path) => Self::from_json_file(kind, path),
+            None => Ok(Self::defaults(kind)),
+        }
+    }
+
+    /// The same hyper-parameters with a run's seed, device and libtorch threads (the tabular
+    /// learners have no device).
+    pub fn for_run(mut self, seed: u64, device: DeviceConfig, threads: i32) -> Self {
+        match &mut self {
+            Self::Ddpg(c) => {
+                c.seed = seed;
+                c.device = device;
+                c.num_threads = threads;
+            }
+            Self::Dqn(c) => {
+                c.seed = seed;
+                c.device = device;
+                c.num_threads = threads;
+            }
+            Self::Tabular(c) => c.seed = seed,
+        }
+        self
+    }
+
+    /// Builds a fresh learner for a problem: DDPG acts on the problem's continuous set-point
+    /// bounds, the others on the paper's set-point grid.
+    pub fn build(&self, problem: &BuildingProblem) -> Result<Box<dyn Agent>, AgentError> {
+        let obs = problem.observation_bounds();
+        Ok(match self {
+            Self::Ddpg(c) => Box::new(Ddpg::new(c.clone(), obs, problem.action_bounds())?),
+            Self::Dqn(c) => Box::new(Dqn::new(c.clone(), obs, ActionGrid::paper())?),
+            Self::Tabular(c) => Box::new(Tabular::new(c.clone(), obs, ActionGrid::paper())?),
+        })
+    }
+}
+
+fn tabular_rule(kind: LearnerKind) -> TabularRule {
+    if kind == LearnerKind::Sarsa {
+        TabularRule::Sarsa
+    } else {
+        TabularRule::QLearning
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip() {
+        for kind in LearnerKind::ALL {
+            assert_eq!(LearnerKind::from_name(kind.name()), Some(kind));
+        }
+        assert_eq!(LearnerKind::from_name("fixed"), None);
+    }
+
+    #[test]
+    fn a_file_sets_the_tabular_rule_of_the_kind_asked_for() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("tabular.json");
+        let written = TabularConfig::building(TabularRule::QLearning);
+        std::fs::write(&path, serde_json::to_string(&written).unwrap()).unwrap();
+        let AgentConfig::Tabular(c) = AgentConfig::from_json_file(LearnerKind::Sarsa, &path).unwrap() else {
+            panic!("tabular kind gives a tabular config");
+        };
+        assert_eq!(c.rule, TabularRule::Sarsa);
+        let err =
+            AgentConfig::from_json_file(LearnerKind::Ddpg, &dir.path().join("missing.json")).unwrap_err();
+        assert!(format!("{err:#}").contains("missing.json"), "{err:#}");
+    }
+}

@@ -1,0 +1,22 @@
+//! Training: the one place that turns a problem specification and an agent configuration into a
+//! trained policy directory. The CLI (`setpoint train`), the service's training jobs and the
+//! experiments all go through it, so a policy trained anywhere looks the same on disk.
+//!
+//! * [`problem`]: [`ProblemSpec`], the building problem as written to `problem.json`, and how
+//!   it is built into a [`crate::env::building::BuildingProblem`].
+//! * [`learner`]: [`LearnerKind`] and the typed [`AgentConfig`] a fresh learner is built from.
+//! * [`trainer`]: the resumable [`Trainer`] loop, with one moving average and one timing path;
+//!   [`curve`]: the training curve it writes.
+//! * [`policy_dir`]: [`PolicyDir`], the only code that reads or writes a policy directory.
+
+pub mod curve;
+pub mod learner;
+pub mod policy_dir;
+pub mod problem;
+pub mod trainer;
+
+pub use curve::EpisodeRecord;
+pub use learner::{AgentConfig, LearnerKind};
+pub use policy_dir::PolicyDir;
+pub use problem::ProblemSpec;
+pub use trainer::Trainer;

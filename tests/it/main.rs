@@ -1,0 +1,15 @@
+//! The integration tests, one binary with a module per area, against real SQLite and MariaDB (a
+//! fresh database per test, `common`) and the reference data sets where present
+//! (`$SETPOINT_DATA_DIR` or `./data`; tests that need them print `SKIPPED: …` without them).
+
+mod agents;
+mod api;
+mod architecture;
+mod bridge;
+mod building;
+mod comfort;
+mod common;
+mod e2e;
+mod experiments;
+mod openapi;
+mod support;
