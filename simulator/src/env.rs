@@ -252,6 +252,11 @@ impl Environment {
         &self.model.building
     }
 
+    /// Atmospheric pressure at the site's elevation, Pa.
+    pub fn pressure_pa(&self) -> f64 {
+        self.model.pressure_pa
+    }
+
     /// Conditioned floor area, m².
     pub fn floor_area_m2(&self) -> f64 {
         self.model.building.geometry.floor_area_m2

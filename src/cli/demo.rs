@@ -3,6 +3,8 @@
 //! through the database for a simulated week, prints KPIs against the fixed rule, draws plots, and
 //! leaves the API up.
 
+use crate::env::building::HumidityLimit;
+use crate::sim::psychro::humidity_ratio;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
@@ -64,6 +66,11 @@ pub struct Kpis {
     pub mean_t_in: f64,
     /// Mean indoor RH, %.
     pub mean_rh_in: f64,
+    /// Highest indoor RH, %.
+    pub max_rh_in: f64,
+    /// Share of occupied slots beyond the humidity limit (0.012 kg/kg or 65 % RH, see
+    /// [`HumidityLimit`]).
+    pub occupied_humidity_violation_share: f64,
 }
 
 struct KillOnDrop(Child);
@@ -192,8 +199,8 @@ impl DemoArgs {
             setpoints.push(sps);
         }
         runtime.block_on(db.close());
-        let ddpg = kpis_from_rows(&ddpg_rows, comfort.as_ref(), area);
         let template = Environment::new(&building, Weather::synthetic(self.seed), self.seed)?;
+        let ddpg = kpis_from_rows(&ddpg_rows, comfort.as_ref(), area, template.pressure_pa());
         let (fixed, fixed_series) = fixed_rule_kpis(
             &template,
             self.zones,
@@ -218,6 +225,12 @@ impl DemoArgs {
         );
         row("mean indoor T, °C", ddpg.mean_t_in, fixed.mean_t_in);
         row("mean indoor RH, %", ddpg.mean_rh_in, fixed.mean_rh_in);
+        row("max indoor RH, %", ddpg.max_rh_in, fixed.max_rh_in);
+        row(
+            "occupied humidity-limit share",
+            ddpg.occupied_humidity_violation_share,
+            fixed.occupied_humidity_violation_share,
+        );
         if fixed.hvac_kwh > 0.0 {
             println!(
                 "DDPG uses {:.1} % less HVAC electricity than the fixed rule",
@@ -291,15 +304,27 @@ fn sensation(comfort: &dyn ComfortModel, t: f64, rh: f64, tr: f64, t_out: f64, r
 }
 
 /// Sums one controller's slots into [`Kpis`].
-#[derive(Default)]
 struct KpiSum {
     kpis: Kpis,
     slots: f64,
     occupied: f64,
     violations: f64,
+    humidity_violations: f64,
+    pressure_pa: f64,
 }
 
 impl KpiSum {
+    fn new(pressure_pa: f64) -> Self {
+        Self {
+            kpis: Kpis::default(),
+            slots: 0.0,
+            occupied: 0.0,
+            violations: 0.0,
+            humidity_violations: 0.0,
+            pressure_pa,
+        }
+    }
+
     /// One slot: the room at its end, whether someone was present, its HVAC electricity.
     fn add(&mut self, comfort: &dyn ComfortModel, room: &Room, occupied: bool, hvac_kwh: f64) {
         let m = sensation(
@@ -316,10 +341,14 @@ impl KpiSum {
         k.mean_abs_comfort += m.abs();
         k.mean_t_in += room.t_in_c;
         k.mean_rh_in += room.rh_in_pct;
+        k.max_rh_in = k.max_rh_in.max(room.rh_in_pct);
         self.slots += 1.0;
         if occupied {
+            let w = humidity_ratio(room.t_in_c, room.rh_in_pct / 100.0, self.pressure_pa);
             self.occupied += 1.0;
             self.violations += f64::from(u8::from(m.abs() > 0.5));
+            self.humidity_violations +=
+                f64::from(u8::from(HumidityLimit::default().is_exceeded(w, room.rh_in_pct)));
         }
     }
 
@@ -331,6 +360,7 @@ impl KpiSum {
         k.mean_t_in /= n;
         k.mean_rh_in /= n;
         k.occupied_violation_share = self.violations / self.occupied.max(1.0);
+        k.occupied_humidity_violation_share = self.humidity_violations / self.occupied.max(1.0);
         k.hvac_kwh_per_m2 = k.hvac_kwh / area;
         k
     }
@@ -346,8 +376,13 @@ struct Room {
 }
 
 /// KPIs from the state rows of each zone (slot 0 onwards; row k + 1 carries slot k's energy).
-fn kpis_from_rows(zones: &[Vec<ZoneStateRow>], comfort: &dyn ComfortModel, area: f64) -> Kpis {
-    let mut sum = KpiSum::default();
+fn kpis_from_rows(
+    zones: &[Vec<ZoneStateRow>],
+    comfort: &dyn ComfortModel,
+    area: f64,
+    pressure_pa: f64,
+) -> Kpis {
+    let mut sum = KpiSum::new(pressure_pa);
     for rows in zones {
         for r in rows.iter().skip(1) {
             let room = Room {
@@ -376,7 +411,7 @@ fn fixed_rule_kpis(
         t_set_c: 24.0,
         rh_set_pct: 60.0,
     };
-    let mut sum = KpiSum::default();
+    let mut sum = KpiSum::new(template.pressure_pa());
     let mut energy = Vec::new();
     for i in 0..zones {
         let mut env = template.with_seed(seed + i as u64);

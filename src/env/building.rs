@@ -105,6 +105,38 @@ pub struct BuildingProblemConfig {
     pub tdis_band_c: (f64, f64),
     /// Train/test day layout.
     pub layout: DayLayout,
+    /// Indoor humidity limit of occupied slots, reported by every evaluation.
+    #[serde(default)]
+    pub humidity_limit: HumidityLimit,
+}
+
+/// The indoor humidity a building may reach in occupied slots. ASHRAE 55-2020 (§5.3.1) bounds
+/// its comfort zone at a humidity ratio of 0.012 kg/kg; ASHRAE 62.1-2022 (§5.10) asks
+/// mechanically dehumidified systems to keep indoor relative humidity at or below 65 % (mould,
+/// condensation on cold surfaces). A slot violates the limit when the room ends it beyond either.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HumidityLimit {
+    /// Largest humidity ratio, kg of water per kg of dry air.
+    pub max_humidity_ratio: f64,
+    /// Largest relative humidity, %.
+    pub max_rh_pct: f64,
+}
+
+impl Default for HumidityLimit {
+    fn default() -> Self {
+        Self {
+            max_humidity_ratio: 0.012,
+            max_rh_pct: 65.0,
+        }
+    }
+}
+
+impl HumidityLimit {
+    /// Whether air at this humidity ratio and relative humidity is beyond the limit.
+    pub fn is_exceeded(&self, humidity_ratio: f64, rh_pct: f64) -> bool {
+        humidity_ratio > self.max_humidity_ratio || rh_pct > self.max_rh_pct
+    }
 }
 
 impl Default for BuildingProblemConfig {
@@ -122,6 +154,7 @@ impl Default for BuildingProblemConfig {
             clo: 0.5,
             tdis_band_c: (23.0, 26.0),
             layout: DayLayout::default(),
+            humidity_limit: HumidityLimit::default(),
         }
     }
 }
@@ -173,6 +206,19 @@ impl BuildingProblemConfig {
         {
             return bad("the day layout must leave both training and test days".into());
         }
+        let limit = &self.humidity_limit;
+        if !(limit.max_humidity_ratio > 0.0 && limit.max_humidity_ratio < 0.05) {
+            return bad(format!(
+                "humidity_limit.max_humidity_ratio must lie in (0, 0.05) kg/kg, got {}",
+                limit.max_humidity_ratio
+            ));
+        }
+        if !(limit.max_rh_pct > 0.0 && limit.max_rh_pct <= 100.0) {
+            return bad(format!(
+                "humidity_limit.max_rh_pct must lie in (0, 100] %, got {}",
+                limit.max_rh_pct
+            ));
+        }
         Ok(())
     }
 }
@@ -197,6 +243,10 @@ pub struct SlotOutcome {
     pub occupied: bool,
     /// Whether the comfort term counted in this slot.
     pub comfort_counted: bool,
+    /// Humidity ratio of the room air at the end of the slot, kg/kg.
+    pub humidity_ratio: f64,
+    /// Whether the room ended the slot beyond the humidity limit.
+    pub humidity_exceeded: bool,
     /// The reward.
     pub reward: f64,
 }
@@ -335,11 +385,19 @@ impl BuildingProblem {
         } else {
             0.0
         };
+        let room = &report.next;
+        let humidity_ratio =
+            crate::sim::psychro::humidity_ratio(room.t_in_c, room.rh_in_pct / 100.0, self.sim.pressure_pa());
         SlotOutcome {
             report: *report,
             sensation,
             occupied,
             comfort_counted,
+            humidity_ratio,
+            humidity_exceeded: self
+                .config
+                .humidity_limit
+                .is_exceeded(humidity_ratio, room.rh_in_pct),
             reward: -self.config.beta * report.hvac_kwh - discomfort,
         }
     }
@@ -446,6 +504,36 @@ pub(crate) fn test_problem(config: BuildingProblemConfig) -> BuildingProblem {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn humidity_beyond_either_bound_is_a_violation_and_bad_limits_are_named() {
+        let limit = HumidityLimit::default();
+        // 25 °C at 80 % is about 0.016 kg/kg: beyond both bounds.
+        let humid = crate::sim::psychro::humidity_ratio(25.0, 0.80, 101_325.0);
+        assert!(humid > 0.015 && limit.is_exceeded(humid, 80.0));
+        // 24 °C at 55 %: within both.
+        let dry = crate::sim::psychro::humidity_ratio(24.0, 0.55, 101_325.0);
+        assert!(!limit.is_exceeded(dry, 55.0));
+        // 27 °C at 60 % is within 65 % RH but above 0.012 kg/kg.
+        let warm = crate::sim::psychro::humidity_ratio(27.0, 0.60, 101_325.0);
+        assert!(warm > 0.012 && limit.is_exceeded(warm, 60.0));
+        let config = BuildingProblemConfig {
+            humidity_limit: HumidityLimit {
+                max_rh_pct: 120.0,
+                ..limit
+            },
+            ..BuildingProblemConfig::default()
+        };
+        assert!(config.validate().unwrap_err().to_string().contains("max_rh_pct"));
+    }
+
+    #[test]
+    fn a_problem_file_without_a_humidity_limit_takes_the_default() {
+        let mut value = serde_json::to_value(BuildingProblemConfig::default()).unwrap();
+        value.as_object_mut().unwrap().remove("humidity_limit");
+        let config: BuildingProblemConfig = serde_json::from_value(value).unwrap();
+        assert_eq!(config.humidity_limit, HumidityLimit::default());
+    }
 
     #[test]
     fn layout_is_disjoint_and_sized() {

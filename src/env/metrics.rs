@@ -1,5 +1,6 @@
 //! What an evaluation of a building controller reports: electricity, cooling load, comfort
-//! statistics, PPD and the BOPTEST thermal-discomfort integral, accumulated slot by slot.
+//! statistics, PPD, the BOPTEST thermal-discomfort integral and the indoor humidity against the
+//! problem's limit, accumulated slot by slot.
 
 use super::building::{BuildingProblem, SlotOutcome, Split};
 use super::Environment;
@@ -43,6 +44,21 @@ pub struct BuildingMetrics {
     pub mean_t_set_c: f64,
     /// Mean humidity set-point applied, %.
     pub mean_rh_set_pct: f64,
+    /// Share of all slots that end beyond the problem's humidity limit.
+    #[serde(default)]
+    pub humidity_violation_share: f64,
+    /// Share of the occupied slots that end beyond the humidity limit.
+    #[serde(default)]
+    pub occupied_humidity_violation_share: f64,
+    /// Mean indoor relative humidity at the end of the slots, %.
+    #[serde(default)]
+    pub mean_rh_in_pct: f64,
+    /// Highest indoor relative humidity at the end of a slot, %.
+    #[serde(default)]
+    pub max_rh_in_pct: f64,
+    /// Mean humidity ratio of the room air at the end of the slots, kg/kg.
+    #[serde(default)]
+    pub mean_humidity_ratio: f64,
 }
 
 /// Accumulates [`SlotOutcome`]s into [`BuildingMetrics`].
@@ -64,6 +80,11 @@ pub struct MetricsAccumulator {
     sum_t_set: f64,
     sum_rh_set: f64,
     applied: usize,
+    humidity_violations: usize,
+    occupied_humidity_violations: usize,
+    sum_rh_in: f64,
+    max_rh_in: f64,
+    sum_humidity_ratio: f64,
 }
 
 impl MetricsAccumulator {
@@ -89,6 +110,14 @@ impl MetricsAccumulator {
             let t = outcome.report.next.t_in_c;
             let (lo, hi) = c.tdis_band_c;
             self.tdis_kh += ((t - hi).max(0.0) + (lo - t).max(0.0)) * 0.5;
+        }
+        let rh_in = outcome.report.next.rh_in_pct;
+        self.sum_rh_in += rh_in;
+        self.max_rh_in = self.max_rh_in.max(rh_in);
+        self.sum_humidity_ratio += outcome.humidity_ratio;
+        self.humidity_violations += usize::from(outcome.humidity_exceeded);
+        if outcome.occupied {
+            self.occupied_humidity_violations += usize::from(outcome.humidity_exceeded);
         }
         if let Some(sp) = outcome.report.applied {
             self.applied += 1;
@@ -121,6 +150,11 @@ impl MetricsAccumulator {
             tdis_kh: self.tdis_kh,
             mean_t_set_c: ratio(self.sum_t_set, self.applied),
             mean_rh_set_pct: ratio(self.sum_rh_set, self.applied),
+            humidity_violation_share: ratio(self.humidity_violations as f64, self.slots),
+            occupied_humidity_violation_share: ratio(self.occupied_humidity_violations as f64, self.occupied),
+            mean_rh_in_pct: ratio(self.sum_rh_in, self.slots),
+            max_rh_in_pct: self.max_rh_in,
+            mean_humidity_ratio: ratio(self.sum_humidity_ratio, self.slots),
         }
     }
 }

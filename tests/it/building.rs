@@ -61,6 +61,22 @@ fn fixed_rule_evaluates_with_sane_figures() {
     assert!((metrics.mean_t_set_c - 24.0).abs() < 1e-9);
     assert!((0.0..=1.0).contains(&metrics.violation_share));
     assert!(metrics.mean_ppd >= 5.0);
+    assert!((0.0..=1.0).contains(&metrics.humidity_violation_share));
+    assert!(metrics.mean_rh_in_pct > 30.0 && metrics.max_rh_in_pct >= metrics.mean_rh_in_pct);
+    assert!(
+        (0.005..0.02).contains(&metrics.mean_humidity_ratio),
+        "{metrics:?}"
+    );
+}
+
+#[test]
+fn a_humid_set_point_breaks_the_humidity_limit_and_a_dry_one_keeps_it() {
+    let humid = evaluate(&["--agent", "fixed", "--fixed-setpoint", "25,80", "--hours", "48"]);
+    let dry = evaluate(&["--agent", "fixed", "--fixed-setpoint", "24,50", "--hours", "48"]);
+    assert!(humid.occupied_humidity_violation_share > 0.5, "{humid:?}");
+    assert!(humid.mean_humidity_ratio > 0.012, "{humid:?}");
+    assert!(dry.occupied_humidity_violation_share < 0.05, "{dry:?}");
+    assert!(dry.max_rh_in_pct < humid.max_rh_in_pct);
 }
 
 #[test]
