@@ -3,6 +3,7 @@
 //! they share: the replay buffer, exploration noise, device selection, checkpoint errors, and a
 //! generic episode runner that also times where a training step goes.
 
+pub mod best_fixed;
 pub mod ddpg;
 pub mod dqn;
 pub mod fixed;

@@ -1,7 +1,9 @@
-//! `setpoint evaluate`: runs a controller (the fixed rule, the CEM-MPC oracle or a trained policy)
-//! on the test days and prints its electricity and comfort figures.
+//! `setpoint evaluate`: runs a controller (the fixed rule, the best constant rule tuned on the
+//! training days, the CEM-MPC oracle or a trained policy) on the test days and prints its
+//! electricity and comfort figures.
 
 use super::train::ProblemArgs;
+use crate::agent::best_fixed::{self, BestFixedConfig};
 use crate::agent::fixed::FixedRule;
 use crate::agent::oracle::{Oracle, OracleConfig};
 use crate::agent::Agent;
@@ -17,6 +19,8 @@ use std::sync::Arc;
 pub enum ControllerKind {
     /// Constant 24 °C / 60 % (or --fixed-setpoint).
     Fixed,
+    /// The constant pair with the best reward on training days within the humidity limit.
+    BestFixed,
     /// CEM model-predictive control on simulator clones with perfect knowledge.
     Oracle,
     /// A trained DDPG policy.
@@ -90,7 +94,10 @@ impl EvaluateArgs {
         if !(self.hours >= 24.0 && self.hours.is_finite()) {
             bail!("--hours must be at least 24 (one test day), got {}", self.hours);
         }
-        let learned = !matches!(self.agent, ControllerKind::Fixed | ControllerKind::Oracle);
+        let learned = !matches!(
+            self.agent,
+            ControllerKind::Fixed | ControllerKind::BestFixed | ControllerKind::Oracle
+        );
         let mut agent: Option<Box<dyn Agent>> = None;
         if learned {
             let Some(dir) = &self.policy else {
@@ -128,6 +135,22 @@ impl EvaluateArgs {
                     .context("--fixed-setpoint must look like 24,60")?;
                 let mut rule = FixedRule::new(vec![t, rh]);
                 evaluate_building(&mut problem, "fixed", episodes, |_, obs, _| rule.act(obs, false))
+            }
+            ControllerKind::BestFixed => {
+                let found = best_fixed::search(&problem, &BestFixedConfig::default())
+                    .context("while tuning the best constant set-points on the training days")?;
+                let c = found.chosen;
+                tracing::info!(
+                    t_set_c = c.t_set_c,
+                    rh_set_pct = c.rh_set_pct,
+                    training_reward = c.mean_reward,
+                    candidates = found.candidates.len(),
+                    "best constant set-points on the training days"
+                );
+                let mut rule = FixedRule::new(vec![c.t_set_c as f32, c.rh_set_pct as f32]);
+                evaluate_building(&mut problem, "best-fixed", episodes, |_, obs, _| {
+                    rule.act(obs, false)
+                })
             }
             ControllerKind::Oracle => {
                 let mut oracle = Oracle::new(OracleConfig {

@@ -407,3 +407,30 @@ async fn a_training_job_writes_the_policy_directory_that_train_writes() {
         );
     }
 }
+
+#[test]
+fn best_fixed_is_tuned_on_training_days_within_the_humidity_limit() {
+    let bounds = [
+        "--t-set-bounds",
+        "23..27",
+        "--rh-set-bounds",
+        "50..65",
+        "--hours",
+        "48",
+    ];
+    let mut args = vec!["--agent", "best-fixed"];
+    args.extend(bounds);
+    let best = evaluate(&args);
+    assert_eq!(best.agent, "best-fixed");
+    // A pair of the 0.5 K × 5 % grid, held all day.
+    assert_eq!((best.mean_t_set_c * 2.0).fract(), 0.0, "{best:?}");
+    assert_eq!(best.mean_rh_set_pct % 5.0, 0.0, "{best:?}");
+    assert!(best.occupied_humidity_violation_share <= 0.05, "{best:?}");
+    let mut args = vec!["--agent", "fixed"];
+    args.extend(bounds);
+    let fixed = evaluate(&args);
+    assert!(
+        best.mean_reward >= fixed.mean_reward - 0.5,
+        "{best:?} against {fixed:?}"
+    );
+}
