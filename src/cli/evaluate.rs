@@ -8,7 +8,7 @@ use crate::agent::fixed::FixedRule;
 use crate::agent::oracle::{Oracle, OracleConfig};
 use crate::agent::Agent;
 use crate::comfort::ComfortModel;
-use crate::env::metrics::{evaluate_building, BuildingMetrics};
+use crate::env::metrics::{evaluate_building_judged, BuildingMetrics};
 use crate::train::{PolicyDir, ProblemSpec};
 use anyhow::{bail, Context};
 use std::path::PathBuf;
@@ -123,6 +123,12 @@ impl EvaluateArgs {
         let config = self.problem.problem_config(record.as_ref().map(|r| &r.problem));
         let mut problem = self.problem.spec(config).build(comfort)?;
         let episodes = ((self.hours / 24.0).floor() as usize).min(problem.test_episodes());
+        // Independent judges: ISO 7730 PMV and the committed network, whatever Φ the policy
+        // trained with.
+        let judges: Vec<Arc<dyn ComfortModel>> = vec![
+            Arc::new(crate::comfort::Pmv),
+            Arc::new(crate::comfort::embedded_model()?),
+        ];
         if let Some(a) = &agent {
             tracing::debug!(agent = a.name(), episodes, "evaluating");
         }
@@ -134,7 +140,9 @@ impl EvaluateArgs {
                     .and_then(|(a, b)| Some((a.trim().parse::<f32>().ok()?, b.trim().parse::<f32>().ok()?)))
                     .context("--fixed-setpoint must look like 24,60")?;
                 let mut rule = FixedRule::new(vec![t, rh]);
-                evaluate_building(&mut problem, "fixed", episodes, |_, obs, _| rule.act(obs, false))
+                evaluate_building_judged(&mut problem, "fixed", episodes, &judges, |_, obs, _| {
+                    rule.act(obs, false)
+                })
             }
             ControllerKind::BestFixed => {
                 let found = best_fixed::search(&problem, &BestFixedConfig::default())
@@ -148,7 +156,7 @@ impl EvaluateArgs {
                     "best constant set-points on the training days"
                 );
                 let mut rule = FixedRule::new(vec![c.t_set_c as f32, c.rh_set_pct as f32]);
-                evaluate_building(&mut problem, "best-fixed", episodes, |_, obs, _| {
+                evaluate_building_judged(&mut problem, "best-fixed", episodes, &judges, |_, obs, _| {
                     rule.act(obs, false)
                 })
             }
@@ -160,7 +168,7 @@ impl EvaluateArgs {
                     seed: self.problem.seed,
                     ..OracleConfig::default()
                 });
-                evaluate_building(&mut problem, "oracle", episodes, |p, _, first| {
+                evaluate_building_judged(&mut problem, "oracle", episodes, &judges, |p, _, first| {
                     if first {
                         oracle.reset();
                     }
@@ -170,7 +178,9 @@ impl EvaluateArgs {
             _ => {
                 let agent = agent.as_mut().expect("loaded above");
                 let name = agent.name();
-                evaluate_building(&mut problem, name, episodes, |_, obs, _| agent.act(obs, false))
+                evaluate_building_judged(&mut problem, name, episodes, &judges, |_, obs, _| {
+                    agent.act(obs, false)
+                })
             }
         };
         Ok(metrics)

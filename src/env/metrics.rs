@@ -2,8 +2,12 @@
 //! statistics, PPD, the BOPTEST thermal-discomfort integral and the indoor humidity against the
 //! problem's limit, accumulated slot by slot.
 
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
 use super::building::{BuildingProblem, SlotOutcome, Split};
 use super::Environment;
+use crate::comfort::ComfortModel;
 
 /// ISO 7730 predicted percentage dissatisfied for a sensation on the seven-point scale, %.
 pub fn ppd_from_sensation(m: f64) -> f64 {
@@ -59,11 +63,89 @@ pub struct BuildingMetrics {
     /// Mean humidity ratio of the room air at the end of the slots, kg/kg.
     #[serde(default)]
     pub mean_humidity_ratio: f64,
+    /// The comfort figures under each independent judge, by model name (`pmv`, `bayesian_net`, …),
+    /// whatever Φ the controller was trained with.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub judges: BTreeMap<String, JudgeKpis>,
+}
+
+/// The comfort figures of a controller under one comfort model, with the same meaning as the
+/// top-level keys of [`BuildingMetrics`]. Under `pmv` a slot is also uncomfortable when its
+/// humidity ratio is beyond the problem's limit (the ASHRAE 55 comfort zone is PMV within ±D and
+/// a humidity ratio of at most 0.012 kg/kg).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct JudgeKpis {
+    /// Mean predicted sensation over the slots whose comfort counts.
+    pub mean_comfort: f64,
+    /// Share of the comfort-counted slots judged uncomfortable.
+    pub violation_share: f64,
+    /// Share of the occupied slots judged uncomfortable.
+    pub occupied_violation_share: f64,
+    /// Mean PPD over occupied slots, %.
+    pub mean_ppd: f64,
+}
+
+/// Sums one judge's verdicts.
+struct Judge {
+    model: Arc<dyn ComfortModel>,
+    humidity_counts: bool,
+    counted: usize,
+    sum_m: f64,
+    violations: usize,
+    occupied: usize,
+    occupied_violations: usize,
+    sum_ppd: f64,
+}
+
+impl Judge {
+    fn new(model: Arc<dyn ComfortModel>) -> Self {
+        Self {
+            humidity_counts: model.name() == "pmv",
+            model,
+            counted: 0,
+            sum_m: 0.0,
+            violations: 0,
+            occupied: 0,
+            occupied_violations: 0,
+            sum_ppd: 0.0,
+        }
+    }
+
+    fn add(&mut self, problem: &BuildingProblem, outcome: &SlotOutcome) {
+        let inputs = problem.comfort_inputs(&outcome.report.next);
+        let m = self.model.sensation(&inputs);
+        // A model that cannot answer counts as the scale's extreme, as in the reward.
+        let m = if m.is_finite() { m.clamp(-3.0, 3.0) } else { 3.0 };
+        let too_humid = self.humidity_counts
+            && outcome.humidity_ratio > problem.config().humidity_limit.max_humidity_ratio;
+        let violated = m.abs() > problem.config().threshold || too_humid;
+        if outcome.comfort_counted {
+            self.counted += 1;
+            self.sum_m += m;
+            self.violations += usize::from(violated);
+        }
+        if outcome.occupied {
+            self.occupied += 1;
+            self.occupied_violations += usize::from(violated);
+            self.sum_ppd += ppd_from_sensation(m);
+        }
+    }
+
+    fn finish(&self) -> JudgeKpis {
+        let ratio = |a: f64, b: usize| if b == 0 { 0.0 } else { a / b as f64 };
+        JudgeKpis {
+            mean_comfort: ratio(self.sum_m, self.counted),
+            violation_share: ratio(self.violations as f64, self.counted),
+            occupied_violation_share: ratio(self.occupied_violations as f64, self.occupied),
+            mean_ppd: ratio(self.sum_ppd, self.occupied),
+        }
+    }
 }
 
 /// Accumulates [`SlotOutcome`]s into [`BuildingMetrics`].
-#[derive(Debug, Clone, Default)]
+#[derive(Default)]
 pub struct MetricsAccumulator {
+    judges: Vec<Judge>,
     episodes: usize,
     slots: usize,
     reward: f64,
@@ -88,8 +170,19 @@ pub struct MetricsAccumulator {
 }
 
 impl MetricsAccumulator {
+    /// An accumulator that also scores every slot under each of `judges`.
+    pub fn judged_by(judges: &[Arc<dyn ComfortModel>]) -> Self {
+        Self {
+            judges: judges.iter().cloned().map(Judge::new).collect(),
+            ..Self::default()
+        }
+    }
+
     /// Adds one slot.
     pub fn add(&mut self, problem: &BuildingProblem, outcome: &SlotOutcome) {
+        for judge in &mut self.judges {
+            judge.add(problem, outcome);
+        }
         let c = problem.config();
         let m = outcome.sensation;
         let violated = m.abs() > c.threshold;
@@ -155,6 +248,11 @@ impl MetricsAccumulator {
             mean_rh_in_pct: ratio(self.sum_rh_in, self.slots),
             max_rh_in_pct: self.max_rh_in,
             mean_humidity_ratio: ratio(self.sum_humidity_ratio, self.slots),
+            judges: self
+                .judges
+                .iter()
+                .map(|j| (j.model.name().to_owned(), j.finish()))
+                .collect(),
         }
     }
 }
@@ -175,11 +273,41 @@ pub fn evaluate_building_traced(
     problem: &mut BuildingProblem,
     agent_name: &str,
     episodes: usize,
+    controller: impl FnMut(&BuildingProblem, &[f32], bool) -> Vec<f32>,
+    on_slot: impl FnMut(&SlotOutcome),
+) -> BuildingMetrics {
+    run_test_days(
+        problem,
+        agent_name,
+        episodes,
+        MetricsAccumulator::default(),
+        controller,
+        on_slot,
+    )
+}
+
+/// [`evaluate_building`], with the comfort figures under each of `judges` as well
+/// ([`BuildingMetrics::judges`]).
+pub fn evaluate_building_judged(
+    problem: &mut BuildingProblem,
+    agent_name: &str,
+    episodes: usize,
+    judges: &[Arc<dyn ComfortModel>],
+    controller: impl FnMut(&BuildingProblem, &[f32], bool) -> Vec<f32>,
+) -> BuildingMetrics {
+    let acc = MetricsAccumulator::judged_by(judges);
+    run_test_days(problem, agent_name, episodes, acc, controller, |_| {})
+}
+
+fn run_test_days(
+    problem: &mut BuildingProblem,
+    agent_name: &str,
+    episodes: usize,
+    mut acc: MetricsAccumulator,
     mut controller: impl FnMut(&BuildingProblem, &[f32], bool) -> Vec<f32>,
     mut on_slot: impl FnMut(&SlotOutcome),
 ) -> BuildingMetrics {
     problem.set_split(Split::Test);
-    let mut acc = MetricsAccumulator::default();
     for _ in 0..episodes {
         let mut observation = problem.reset();
         let mut first = true;

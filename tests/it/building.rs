@@ -434,3 +434,26 @@ fn best_fixed_is_tuned_on_training_days_within_the_humidity_limit() {
         "{best:?} against {fixed:?}"
     );
 }
+
+#[test]
+fn evaluations_are_judged_by_pmv_with_the_humidity_limit_and_by_the_network() {
+    let humid = evaluate(&["--agent", "fixed", "--fixed-setpoint", "25,80", "--hours", "48"]);
+    let dry = evaluate(&["--agent", "fixed", "--fixed-setpoint", "24,55", "--hours", "48"]);
+    for m in [&humid, &dry] {
+        assert_eq!(
+            m.judges.keys().collect::<Vec<_>>(),
+            ["bayesian_net", "pmv"],
+            "{m:?}"
+        );
+        for kpis in m.judges.values() {
+            assert!((0.0..=1.0).contains(&kpis.occupied_violation_share));
+            assert!(kpis.mean_ppd >= 5.0 && kpis.mean_comfort.is_finite());
+        }
+    }
+    // 25 °C at 80 % is outside the ASHRAE 55 comfort zone (about 0.016 kg/kg) in every occupied
+    // slot, whatever PMV itself says; 24 °C at 55 % is inside it.
+    assert!(humid.judges["pmv"].occupied_violation_share > 0.99, "{humid:?}");
+    assert!(dry.judges["pmv"].occupied_violation_share < 0.2, "{dry:?}");
+    let json = serde_json::to_value(&humid).unwrap();
+    assert!(json["judges"]["pmv"]["violation_share"].is_number(), "{json}");
+}
