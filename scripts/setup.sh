@@ -24,7 +24,7 @@ TORCH_VERSION=2.15.0
 if ! .venv/bin/python -c "import torch, sys; sys.exit(torch.__version__.split('+')[0] != '$TORCH_VERSION')" 2>/dev/null; then
     echo "setup: installing torch==$TORCH_VERSION into .venv (about 5 GB, once)"
     python3 -m venv .venv
-    .venv/bin/pip install --quiet --disable-pip-version-check "torch==$TORCH_VERSION"
+    .venv/bin/pip install --quiet --disable-pip-version-check --no-compile "torch==$TORCH_VERSION"
 fi
 if [ "$bench" = 1 ] && ! .venv/bin/python -c "import stable_baselines3, gymnasium" 2>/dev/null; then
     .venv/bin/pip install --quiet --disable-pip-version-check "stable-baselines3==2.9.2" gymnasium
