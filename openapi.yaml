@@ -225,7 +225,7 @@ paths:
         content: {application/json: {schema: {$ref: "#/components/schemas/SetpointRequest"}}}
       responses:
         "200":
-          description: The set-points, clamped to the configured bounds
+          description: "The set-points, clamped to the configured bounds, the per-slot change limits and the humidity limit (control.humidity_limit: 0.012 kg/kg and 65 % RH at the temperature set-point)"
           content: {application/json: {schema: {$ref: "#/components/schemas/SetpointResponse"}}}
         "413": {description: Body too large}
         "422": {$ref: "#/components/responses/Invalid"}

@@ -9,6 +9,8 @@ use figment::providers::{Env, Format, Serialized, Toml};
 use figment::Figment;
 use serde::{Deserialize, Serialize};
 
+use crate::env::building::HumidityLimit;
+
 use crate::sim::SetPoint;
 
 /// Everything `setpoint serve` needs.
@@ -56,6 +58,10 @@ pub struct ControlConfig {
     pub max_rh_change_per_slot_pct: Option<f64>,
     /// The fixed rule's set-points, the active policy when no trained one is loaded.
     pub fixed_rule: SetPoint,
+    /// Clamp every humidity set-point to the humidity limit at its temperature set-point.
+    pub enforce_humidity_limit: bool,
+    /// The indoor humidity limit (ASHRAE 55-2020: 0.012 kg/kg; ASHRAE 62.1: 65 % RH).
+    pub humidity_limit: HumidityLimit,
 }
 
 /// The loop that answers `zone_state` rows with `setpoint` rows.
@@ -150,6 +156,8 @@ impl Default for ControlConfig {
                 t_set_c: 24.0,
                 rh_set_pct: 60.0,
             },
+            enforce_humidity_limit: true,
+            humidity_limit: HumidityLimit::default(),
         }
     }
 }
@@ -243,6 +251,14 @@ impl ServiceConfig {
                     field,
                     value: format!("{} °C / {} %", sp.t_set_c, sp.rh_set_pct),
                     expected: "set-points inside control.t_set_range_c and control.rh_set_range_pct",
+                });
+            }
+            if c.enforce_humidity_limit && sp.rh_set_pct > c.humidity_limit.max_rh_set_pct(sp.t_set_c) {
+                return Err(ConfigError::Invalid {
+                    field,
+                    value: format!("{} °C / {} %", sp.t_set_c, sp.rh_set_pct),
+                    expected:
+                        "set-points inside control.humidity_limit (or control.enforce_humidity_limit = false)",
                 });
             }
         }
@@ -351,6 +367,19 @@ mod tests {
         c.control.t_set_range_c = (28.0, 20.0);
         let err = c.validate().unwrap_err().to_string();
         assert!(err.contains("control.t_set_range_c"), "{err}");
+    }
+
+    #[test]
+    fn a_fallback_beyond_the_humidity_limit_is_rejected_unless_the_limit_is_off() {
+        let mut c = ServiceConfig::default();
+        c.control.fallback.rh_set_pct = 75.0;
+        let err = c.validate().unwrap_err().to_string();
+        assert!(
+            err.contains("control.fallback") && err.contains("humidity_limit"),
+            "{err}"
+        );
+        c.control.enforce_humidity_limit = false;
+        c.validate().unwrap();
     }
 
     #[test]

@@ -137,6 +137,15 @@ impl HumidityLimit {
     pub fn is_exceeded(&self, humidity_ratio: f64, rh_pct: f64) -> bool {
         humidity_ratio > self.max_humidity_ratio || rh_pct > self.max_rh_pct
     }
+
+    /// The highest humidity set-point, %, that keeps air at `t_c` within the limit (at sea-level
+    /// pressure): the lower of `max_rh_pct` and the relative humidity at which the humidity ratio
+    /// reaches `max_humidity_ratio`.
+    pub fn max_rh_set_pct(&self, t_c: f64) -> f64 {
+        let p = crate::sim::psychro::STANDARD_PRESSURE_PA;
+        let rh_at_ratio = 100.0 * crate::sim::psychro::relative_humidity(t_c, self.max_humidity_ratio, p);
+        self.max_rh_pct.min(rh_at_ratio)
+    }
 }
 
 impl Default for BuildingProblemConfig {
@@ -517,6 +526,13 @@ mod tests {
         // 27 °C at 60 % is within 65 % RH but above 0.012 kg/kg.
         let warm = crate::sim::psychro::humidity_ratio(27.0, 0.60, 101_325.0);
         assert!(warm > 0.012 && limit.is_exceeded(warm, 60.0));
+        // The highest set-point inside the limit: 65 % where that is the tighter bound, the
+        // humidity ratio's RH where it is.
+        assert_eq!(limit.max_rh_set_pct(22.0), 65.0);
+        let rh = limit.max_rh_set_pct(27.0);
+        assert!(rh < 60.0 && rh > 50.0, "{rh}");
+        let w = crate::sim::psychro::humidity_ratio(27.0, rh / 100.0, 101_325.0);
+        assert!((w - 0.012).abs() < 1e-9, "{w}");
         let config = BuildingProblemConfig {
             humidity_limit: HumidityLimit {
                 max_rh_pct: 120.0,

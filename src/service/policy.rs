@@ -118,7 +118,8 @@ impl ActivePolicy {
 }
 
 /// Clamps set-points to the configured bounds and, when `previous` is known, to the largest
-/// change per slot.
+/// change per slot; then, when the humidity limit is enforced, the humidity set-point to the
+/// highest one that keeps air at the temperature set-point within the limit (safety before rate).
 pub fn constrain(
     sp: SetPoint,
     previous: Option<SetPoint>,
@@ -143,6 +144,9 @@ pub fn constrain(
         if let Some(dh) = control.max_rh_change_per_slot_pct {
             h = h.clamp(prev.rh_set_pct - dh, prev.rh_set_pct + dh);
         }
+    }
+    if control.enforce_humidity_limit {
+        h = h.min(control.humidity_limit.max_rh_set_pct(t));
     }
     SetPoint {
         t_set_c: t,
@@ -387,6 +391,36 @@ mod tests {
                 ..
             })
         ));
+    }
+
+    #[test]
+    fn humidity_set_points_are_clamped_to_the_limit_unless_told_otherwise() {
+        let mut control = ControlConfig::default();
+        let humid = SetPoint {
+            t_set_c: 26.0,
+            rh_set_pct: 80.0,
+        };
+        let sp = constrain(humid, None, &control);
+        assert_eq!(sp.t_set_c, 26.0);
+        assert!(sp.rh_set_pct < 65.0, "{sp:?}");
+        let w = crate::sim::psychro::humidity_ratio(26.0, sp.rh_set_pct / 100.0, 101_325.0);
+        assert!(w <= 0.012 + 1e-9, "{w}");
+        // The clamp wins over the rate limit.
+        control.max_rh_change_per_slot_pct = Some(1.0);
+        let previous = SetPoint {
+            t_set_c: 26.0,
+            rh_set_pct: 79.0,
+        };
+        assert!(constrain(humid, Some(previous), &control).rh_set_pct < 65.0);
+        // Cool, dry set-points pass unchanged.
+        let dry = SetPoint {
+            t_set_c: 24.0,
+            rh_set_pct: 55.0,
+        };
+        assert_eq!(constrain(dry, None, &control), dry);
+        control.enforce_humidity_limit = false;
+        control.max_rh_change_per_slot_pct = None;
+        assert_eq!(constrain(humid, None, &control).rh_set_pct, 80.0);
     }
 
     #[test]
