@@ -232,10 +232,13 @@ impl DemoArgs {
             fixed.occupied_humidity_violation_share,
         );
         if fixed.hvac_kwh > 0.0 {
-            println!(
-                "DDPG uses {:.1} % less HVAC electricity than the fixed rule",
-                100.0 * (1.0 - ddpg.hvac_kwh / fixed.hvac_kwh)
-            );
+            let saving = 100.0 * (1.0 - ddpg.hvac_kwh / fixed.hvac_kwh);
+            let (amount, direction) = if saving >= 0.0 {
+                (saving, "less")
+            } else {
+                (-saving, "more")
+            };
+            println!("DDPG uses {amount:.1} % {direction} HVAC electricity than the fixed rule");
         }
         std::fs::write(
             out.join("kpis.json"),

@@ -133,9 +133,11 @@ impl Default for HumidityLimit {
 }
 
 impl HumidityLimit {
-    /// Whether air at this humidity ratio and relative humidity is beyond the limit.
+    /// Whether air at this humidity ratio and relative humidity is beyond the limit. A room held
+    /// exactly at the limit (a set-point of 65 %) is within it: the comparison allows 10⁻⁶ kg/kg
+    /// and 10⁻³ % of rounding.
     pub fn is_exceeded(&self, humidity_ratio: f64, rh_pct: f64) -> bool {
-        humidity_ratio > self.max_humidity_ratio || rh_pct > self.max_rh_pct
+        humidity_ratio > self.max_humidity_ratio + 1e-6 || rh_pct > self.max_rh_pct + 1e-3
     }
 
     /// The highest humidity set-point, %, that keeps air at `t_c` within the limit (at sea-level
@@ -523,6 +525,9 @@ mod tests {
         // 24 °C at 55 %: within both.
         let dry = crate::sim::psychro::humidity_ratio(24.0, 0.55, 101_325.0);
         assert!(!limit.is_exceeded(dry, 55.0));
+        // Held at the limit, with the rounding of a simulated room: within it.
+        assert!(!limit.is_exceeded(0.011, 65.0 + 1e-9));
+        assert!(limit.is_exceeded(0.011, 65.1));
         // 27 °C at 60 % is within 65 % RH but above 0.012 kg/kg.
         let warm = crate::sim::psychro::humidity_ratio(27.0, 0.60, 101_325.0);
         assert!(warm > 0.012 && limit.is_exceeded(warm, 60.0));
