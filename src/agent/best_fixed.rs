@@ -84,13 +84,6 @@ fn grid(lo: f64, hi: f64, step: f64) -> Vec<f64> {
     (0..=n).map(|i| lo + step * i as f64).collect()
 }
 
-/// Training days spread evenly over the year, as policy selection picks them.
-pub fn validation_days(problem: &BuildingProblem, days: usize) -> Vec<u64> {
-    let train = problem.config().layout.train_days();
-    let n = days.min(train.len()).max(1);
-    (0..n).map(|i| train[i * train.len() / n]).collect()
-}
-
 /// Runs a constant action on `days`: mean reward per day and the share of occupied slots beyond
 /// the humidity limit.
 fn score(problem: &BuildingProblem, action: [f32; 2], days: &[u64]) -> (f64, f64) {
@@ -133,7 +126,7 @@ pub fn search(problem: &BuildingProblem, config: &BestFixedConfig) -> Result<Bes
             "days must be positive and max_occupied_humidity_violation_share in [0, 1]".into(),
         ));
     }
-    let days = validation_days(problem, config.days);
+    let days = problem.config().layout.validation_days(config.days);
     let (t_lo, t_hi) = problem.config().t_set_bounds_c;
     let (rh_lo, rh_hi) = problem.config().rh_set_bounds_pct;
     let pairs: Vec<(f64, f64)> = grid(t_lo, t_hi, config.t_step_c)
@@ -190,6 +183,16 @@ mod tests {
     use crate::agent::Agent;
     use crate::env::building::{test_problem, BuildingProblemConfig};
 
+    /// A 1 K × 10 % grid on three days, the humidity limit not enforced.
+    fn small_grid() -> BestFixedConfig {
+        BestFixedConfig {
+            t_step_c: 1.0,
+            rh_step_pct: 10.0,
+            days: 3,
+            max_occupied_humidity_violation_share: 1.0,
+        }
+    }
+
     fn small_problem() -> BuildingProblem {
         test_problem(BuildingProblemConfig {
             t_set_bounds_c: (23.0, 26.0),
@@ -209,12 +212,7 @@ mod tests {
     #[test]
     fn the_search_finds_what_brute_force_finds() {
         let problem = small_problem();
-        let config = BestFixedConfig {
-            t_step_c: 1.0,
-            rh_step_pct: 10.0,
-            days: 3,
-            max_occupied_humidity_violation_share: 1.0,
-        };
+        let config = small_grid();
         let found = search(&problem, &config).unwrap();
         assert_eq!(found.candidates.len(), 4 * 3);
         let mut best: Option<(f64, f64, f64)> = None;
@@ -254,12 +252,7 @@ mod tests {
     #[test]
     fn pairs_beyond_the_humidity_limit_are_set_aside() {
         let problem = small_problem();
-        let loose = BestFixedConfig {
-            t_step_c: 1.0,
-            rh_step_pct: 10.0,
-            days: 3,
-            max_occupied_humidity_violation_share: 1.0,
-        };
+        let loose = small_grid();
         let strict = BestFixedConfig {
             max_occupied_humidity_violation_share: 0.01,
             ..loose

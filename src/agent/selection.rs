@@ -90,9 +90,7 @@ impl std::fmt::Debug for PolicySelector {
 impl PolicySelector {
     /// A selector for training on `problem` (cloned now, before any training episode).
     pub fn new(config: SelectionConfig, problem: &BuildingProblem) -> Self {
-        let train_days = problem.config().layout.train_days();
-        let n = config.days.min(train_days.len()).max(1);
-        let days = (0..n).map(|i| train_days[i * train_days.len() / n]).collect();
+        let days = problem.config().layout.validation_days(config.days);
         Self {
             config,
             problem: problem.clone(),

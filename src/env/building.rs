@@ -71,6 +71,14 @@ impl DayLayout {
         (0..DAYS_PER_YEAR).filter(|&d| self.is_train_day(d)).collect()
     }
 
+    /// `n` training days spread evenly over the year (at least one, at most every training
+    /// day): the validation days of policy selection and of the tuned constant rule.
+    pub fn validation_days(&self, n: usize) -> Vec<u64> {
+        let train = self.train_days();
+        let n = n.min(train.len()).max(1);
+        (0..n).map(|i| train[i * train.len() / n]).collect()
+    }
+
     /// Test days of the year, in order.
     pub fn test_days(&self) -> Vec<u64> {
         (0..DAYS_PER_YEAR).filter(|&d| !self.is_train_day(d)).collect()
