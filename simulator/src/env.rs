@@ -42,7 +42,7 @@ impl SetPoint {
     pub const RH_RANGE_PCT: (f64, f64) = (20.0, 95.0);
 
     /// Clamps to the plant's range; a non-finite component keeps `previous`'s.
-    fn sanitized(self, previous: SetPoint) -> SetPoint {
+    pub fn sanitized(self, previous: SetPoint) -> SetPoint {
         let pick =
             |v: f64, prev: f64, (lo, hi): (f64, f64)| if v.is_finite() { v.clamp(lo, hi) } else { prev };
         SetPoint {

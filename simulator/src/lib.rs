@@ -12,6 +12,8 @@ pub mod bench;
 pub mod bridge;
 pub mod building;
 pub mod data_path;
+pub mod energyplus;
+pub mod engine;
 pub mod env;
 pub mod hvac;
 #[cfg(feature = "bridge")]
@@ -25,5 +27,7 @@ pub mod thermal;
 pub mod weather;
 
 pub use building::BuildingConfig;
+pub use energyplus::{EnergyPlusConfig, EnergyPlusEngine, EnergyPlusError};
+pub use engine::Engine;
 pub use env::{Environment, Observation, SetPoint, SlotReport};
 pub use weather::Weather;

@@ -1,17 +1,20 @@
 //! `setpoint-sim`: the building simulator process.
 //!
 //! `run` steps zones in lockstep with a controller over the SQL bridge, `simulate` runs a fixed
-//! set-point rule in-process, `bench` measures both.
+//! set-point rule in-process (with the RC model or EnergyPlus), `bench` measures them.
 
+use std::io::Write;
 use std::path::PathBuf;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
 use setpoint_sim::bridge::{self, redact};
+use setpoint_sim::energyplus::{self as eplus, EnergyPlusConfig, EnergyPlusEngine, EnergyPlusError};
+use setpoint_sim::engine::{self, Engine, EngineError};
 use setpoint_sim::env::SLOTS_PER_YEAR;
 use setpoint_sim::run::{self, RunConfig};
-use setpoint_sim::{bench, lifecycle, simulate, BuildingConfig, Environment, SetPoint, Weather};
+use setpoint_sim::{bench, data_path, lifecycle, BuildingConfig, Environment, SetPoint, Weather};
 
 /// The building thermal simulator.
 #[derive(Debug, Parser)]
@@ -46,11 +49,15 @@ struct SourceArgs {
 }
 
 impl SourceArgs {
-    fn environment(&self) -> anyhow::Result<Environment> {
-        let building = match &self.building {
+    fn building(&self) -> anyhow::Result<BuildingConfig> {
+        Ok(match &self.building {
             Some(path) => BuildingConfig::from_file(path)?,
             None => BuildingConfig::paper_lab(),
-        };
+        })
+    }
+
+    fn environment(&self) -> anyhow::Result<Environment> {
+        let building = self.building()?;
         let weather = match &self.weather {
             Some(path) => Weather::from_epw_file(path)?,
             None => Weather::synthetic(self.seed),
@@ -89,10 +96,72 @@ struct RunArgs {
     json: bool,
 }
 
+/// The building engine of `simulate` and `bench`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum EngineKind {
+    /// The RC network of the building TOML.
+    Rc,
+    /// EnergyPlus, in-process through its API, on an IDF (`--idf`).
+    Energyplus,
+}
+
+/// The EnergyPlus model: the input file and what to do with it.
+#[derive(Debug, clap::Args)]
+struct EnergyPlusArgs {
+    /// EnergyPlus input file (IDF) of `--engine energyplus`; the paper's lab when absent. It needs a
+    /// ZoneControl:Thermostat with a dual set-point, a ZoneControl:Humidistat and Timestep 2.
+    #[arg(long)]
+    idf: Option<PathBuf>,
+    /// The zone to control (the only one with a thermostat when absent).
+    #[arg(long)]
+    zone: Option<String>,
+    /// Folder for EnergyPlus's own files (eplusout.err, ...); a temporary one when absent.
+    #[arg(long)]
+    eplus_out: Option<PathBuf>,
+}
+
+impl EnergyPlusArgs {
+    /// The engine for `weather` (the Singapore IWEC year of the data directory when absent), with
+    /// the plant of `building`; `scratch` holds the embedded paper lab IDF when no `--idf` is given.
+    fn engine(
+        &self,
+        weather: Option<&PathBuf>,
+        building: &BuildingConfig,
+        scratch: &std::path::Path,
+    ) -> anyhow::Result<EnergyPlusEngine> {
+        let weather = match weather.cloned().or_else(data_path::singapore_epw) {
+            Some(weather) => weather,
+            None => anyhow::bail!(EnergyPlusError::Input {
+                path: PathBuf::from("--weather"),
+                message: "EnergyPlus needs a weather file: pass --weather FILE.epw".into(),
+            }),
+        };
+        let idf = match &self.idf {
+            Some(idf) => idf.clone(),
+            None => eplus::write_paper_lab_idf(scratch).context("while writing the paper lab IDF")?,
+        };
+        Ok(EnergyPlusEngine::new(EnergyPlusConfig {
+            idf,
+            weather,
+            zone: self.zone.clone(),
+            plant: building.hvac.clone(),
+            out_dir: self.eplus_out.clone(),
+        })?)
+    }
+}
+
 #[derive(Debug, clap::Args)]
 struct SimulateArgs {
     #[command(flatten)]
     source: SourceArgs,
+    /// The building engine.
+    #[arg(long, value_enum, default_value_t = EngineKind::Rc)]
+    engine: EngineKind,
+    #[command(flatten)]
+    energyplus: EnergyPlusArgs,
+    /// Also write the per-slot time series to this CSV file (the bridge's zone_state columns).
+    #[arg(long)]
+    csv: Option<PathBuf>,
     /// Simulated hours.
     #[arg(long, default_value_t = 8760)]
     hours: u64,
@@ -115,6 +184,16 @@ struct SimulateArgs {
 
 #[derive(Debug, clap::Args)]
 struct BenchArgs {
+    /// `energyplus`: measure EnergyPlus lockstep against the RC model on the same year instead of
+    /// the database benchmarks.
+    #[arg(long, value_enum, default_value_t = EngineKind::Rc)]
+    engine: EngineKind,
+    #[command(flatten)]
+    energyplus: EnergyPlusArgs,
+    /// Weather file of `--engine energyplus` (the Singapore IWEC year of the data directory when
+    /// absent).
+    #[arg(long)]
+    weather: Option<PathBuf>,
     /// Databases to measure (repeatable); a fresh database is created on each server and dropped
     /// afterwards. Default: the local MariaDB `test` server and a temporary SQLite file.
     #[arg(long = "database-url")]
@@ -145,7 +224,10 @@ fn main() -> std::process::ExitCode {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(error) => {
             eprintln!("error: {error:#}");
-            std::process::ExitCode::FAILURE
+            // A model, file or installation to fix is bad input (status 2), like a bad flag.
+            let bad_input = error.downcast_ref::<EnergyPlusError>().is_some()
+                || error.downcast_ref::<EngineError>().is_some();
+            std::process::ExitCode::from(if bad_input { 2 } else { 1 })
         }
     }
 }
@@ -154,13 +236,51 @@ fn real_main() -> anyhow::Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Command::Simulate(args) => {
-            let mut env = args.source.environment()?;
             let setpoint = (!args.hvac_off).then_some(SetPoint {
                 t_set_c: args.t_set,
                 rh_set_pct: args.rh_set,
             });
             anyhow::ensure!(args.hours > 0, "--hours must be at least 1");
-            let summary = simulate::run_fixed(&mut env, args.start_hour * 2, args.hours * 2, setpoint);
+            let scratch = tempfile::tempdir().context("while creating a temporary directory")?;
+            let mut engine: Box<dyn Engine> = match args.engine {
+                EngineKind::Rc => Box::new(args.source.environment()?),
+                EngineKind::Energyplus => Box::new(args.energyplus.engine(
+                    args.source.weather.as_ref(),
+                    &args.source.building()?,
+                    scratch.path(),
+                )?),
+            };
+            let mut csv = match &args.csv {
+                Some(path) => {
+                    let file = std::fs::File::create(path)
+                        .with_context(|| format!("while creating {}", path.display()))?;
+                    let mut out = std::io::BufWriter::new(file);
+                    writeln!(out, "{}", engine::CSV_HEADER)?;
+                    Some(out)
+                }
+                None => None,
+            };
+            let mut csv_error = None;
+            let summary = engine::run_fixed(
+                engine.as_mut(),
+                args.start_hour * 2,
+                args.hours * 2,
+                setpoint,
+                |start, report| {
+                    if let Some(out) = csv.as_mut() {
+                        if let Err(e) = engine::write_csv_row(out, start, report) {
+                            csv_error.get_or_insert(e);
+                        }
+                    }
+                },
+            )
+            .with_context(|| format!("while simulating with the {} engine", engine.name()))?;
+            if let Some(mut out) = csv {
+                if let Some(e) = csv_error {
+                    return Err(e).context("while writing the CSV file");
+                }
+                out.flush().context("while writing the CSV file")?;
+            }
             if args.json {
                 println!("{}", serde_json::to_string(&summary)?);
             } else {
@@ -169,6 +289,10 @@ fn real_main() -> anyhow::Result<()> {
             Ok(())
         }
         Command::Run(args) => runtime()?.block_on(run_command(args)),
+        Command::Bench(args) if args.engine == EngineKind::Energyplus => {
+            println!("{}", serde_json::to_string(&bench_energyplus(&args)?)?);
+            Ok(())
+        }
         Command::Bench(args) => runtime()?.block_on(bench_command(args)),
     }
 }
@@ -224,6 +348,65 @@ async fn run_command(args: RunArgs) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&outcome)?);
     }
     Ok(())
+}
+
+/// `bench --engine energyplus`: a year of EnergyPlus lockstep at 24 °C / 60 % and the RC model on
+/// the same weather, in the same run.
+#[derive(Debug, serde::Serialize)]
+struct EnergyPlusBench {
+    /// Slots stepped.
+    slots: u64,
+    /// EnergyPlus lockstep speed, slots per second (the steps, after warm-up).
+    energyplus_slots_per_s: f64,
+    /// Seconds from the start of EnergyPlus to its first slot (input processing and warm-up).
+    energyplus_startup_s: f64,
+    /// The RC model's speed on the same slots, slots per second.
+    rc_slots_per_s: f64,
+    /// How many times faster the RC model steps.
+    rc_speedup: f64,
+}
+
+fn bench_energyplus(args: &BenchArgs) -> anyhow::Result<EnergyPlusBench> {
+    let scratch = tempfile::tempdir().context("while creating a temporary directory")?;
+    let building = BuildingConfig::paper_lab();
+    let mut eplus = args
+        .energyplus
+        .engine(args.weather.as_ref(), &building, scratch.path())?;
+    let sp = Some(SetPoint {
+        t_set_c: 24.0,
+        rh_set_pct: 60.0,
+    });
+    let started = Instant::now();
+    eplus.reset(0)?;
+    let energyplus_startup_s = started.elapsed().as_secs_f64();
+    let started = Instant::now();
+    let mut slots = 0;
+    while slots < SLOTS_PER_YEAR {
+        match eplus.step(sp) {
+            Ok(report) => std::hint::black_box(report),
+            Err(EnergyPlusError::Ended { .. }) => break,
+            Err(e) => return Err(e.into()),
+        };
+        slots += 1;
+    }
+    let energyplus_slots_per_s = slots as f64 / started.elapsed().as_secs_f64();
+    drop(eplus);
+    let weather = match &args.weather {
+        Some(path) => Weather::from_epw_file(path)?,
+        None => match data_path::singapore_epw() {
+            Some(path) => Weather::from_epw_file(&path)?,
+            None => Weather::synthetic(0),
+        },
+    };
+    let rc = Environment::new(&building, weather, 0)?;
+    let rc_slots_per_s = bench::sim_speed(&rc, slots.max(SLOTS_PER_YEAR));
+    Ok(EnergyPlusBench {
+        slots,
+        energyplus_slots_per_s,
+        energyplus_startup_s,
+        rc_slots_per_s,
+        rc_speedup: rc_slots_per_s / energyplus_slots_per_s,
+    })
 }
 
 async fn bench_command(args: BenchArgs) -> anyhow::Result<()> {

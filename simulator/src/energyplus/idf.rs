@@ -1,0 +1,223 @@
+//! Just enough of the IDF format to find the controls the engine drives: which zone has a
+//! thermostat, which schedule is its humidistat's dehumidifying set-point (and of what class, for
+//! the actuator), which ideal loads system serves it, and the number of time steps per hour.
+//!
+//! An IDF is a list of objects `Class, field, field, …;` with `!` comments to the end of a line;
+//! class names and object names are case-insensitive. The engine never edits the file.
+
+use std::path::Path;
+
+/// One object: its class and its fields (the class not included), trimmed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IdfObject {
+    /// The class, as written.
+    pub class: String,
+    /// The fields after the class.
+    pub fields: Vec<String>,
+}
+
+impl IdfObject {
+    /// Field `i` (0 is the first after the class), empty when absent.
+    pub fn field(&self, i: usize) -> &str {
+        self.fields.get(i).map_or("", String::as_str)
+    }
+
+    fn is(&self, class: &str) -> bool {
+        self.class.eq_ignore_ascii_case(class)
+    }
+}
+
+/// Splits IDF text into objects.
+pub fn parse(text: &str) -> Vec<IdfObject> {
+    let without_comments: String = text
+        .lines()
+        .map(|line| line.split('!').next().unwrap_or_default())
+        .collect::<Vec<_>>()
+        .join("\n");
+    without_comments
+        .split(';')
+        .filter_map(|object| {
+            let mut parts = object.split(',').map(|f| f.trim().to_owned());
+            let class = parts.next().filter(|c| !c.is_empty())?;
+            Some(IdfObject {
+                class,
+                fields: parts.collect(),
+            })
+        })
+        .collect()
+}
+
+/// What the engine needs to know about the controlled zone, found in the IDF.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ZoneControls {
+    /// The zone with the thermostat.
+    pub zone: String,
+    /// The humidistat's dehumidifying set-point schedule.
+    pub dehumidifying_schedule: String,
+    /// That schedule's class (`Schedule:Constant`, `Schedule:Compact`, …): the actuator's
+    /// component type.
+    pub dehumidifying_schedule_class: String,
+    /// The ideal loads air system serving the zone, when there is one.
+    pub ideal_loads: Option<String>,
+    /// `Timestep`'s number of time steps per hour (EnergyPlus's default, 6, when absent).
+    pub time_steps_per_hour: u32,
+}
+
+/// Finds the controls of `zone` (or of the only zone with a thermostat when `None`). The error
+/// says what is missing, naming the object class and the zone.
+pub fn zone_controls(objects: &[IdfObject], zone: Option<&str>) -> Result<ZoneControls, String> {
+    let thermostats: Vec<&IdfObject> = objects
+        .iter()
+        .filter(|o| o.is("ZoneControl:Thermostat"))
+        .collect();
+    let zone = match zone {
+        Some(zone) => {
+            if !thermostats.iter().any(|t| t.field(1).eq_ignore_ascii_case(zone)) {
+                return Err(format!(
+                    "zone {zone:?} has no ZoneControl:Thermostat: the engine sets its temperature set-points \
+                     through the thermostat's actuators"
+                ));
+            }
+            zone.to_owned()
+        }
+        None => match thermostats.as_slice() {
+            [] => {
+                return Err(
+                    "the input file has no ZoneControl:Thermostat: the engine sets the zone's \
+                            temperature set-points through a thermostat's actuators"
+                        .into(),
+                )
+            }
+            [one] => one.field(1).to_owned(),
+            many => {
+                let zones: Vec<&str> = many.iter().map(|t| t.field(1)).collect();
+                return Err(format!(
+                    "several zones have a ZoneControl:Thermostat ({}): name the one to control",
+                    zones.join(", ")
+                ));
+            }
+        },
+    };
+    let humidistat = objects
+        .iter()
+        .find(|o| o.is("ZoneControl:Humidistat") && o.field(1).eq_ignore_ascii_case(&zone))
+        .ok_or_else(|| {
+            format!(
+                "zone {zone:?} has no ZoneControl:Humidistat: the engine sets the humidity set-point \
+                 through the humidistat's dehumidifying set-point schedule"
+            )
+        })?;
+    // A blank dehumidifying schedule means the humidifying one serves both.
+    let schedule = Some(humidistat.field(3))
+        .filter(|s| !s.is_empty())
+        .unwrap_or(humidistat.field(2))
+        .to_owned();
+    let schedule_class = objects
+        .iter()
+        .find(|o| o.class.to_ascii_lowercase().starts_with("schedule:") && o.field(0).eq_ignore_ascii_case(&schedule))
+        .map(|o| o.class.clone())
+        .ok_or_else(|| {
+            format!(
+                "ZoneControl:Humidistat {:?} names the schedule {schedule:?}, which the input file does not define",
+                humidistat.field(0)
+            )
+        })?;
+    let time_steps_per_hour = match objects.iter().find(|o| o.is("Timestep")) {
+        None => 6,
+        Some(t) => t.field(0).parse().map_err(|_| {
+            format!(
+                "Timestep has {:?} time steps per hour, not a whole number",
+                t.field(0)
+            )
+        })?,
+    };
+    Ok(ZoneControls {
+        ideal_loads: ideal_loads_of(objects, &zone),
+        zone,
+        dehumidifying_schedule: schedule,
+        dehumidifying_schedule_class: schedule_class,
+        time_steps_per_hour,
+    })
+}
+
+/// The ideal loads air system in the zone's equipment list, when there is one.
+fn ideal_loads_of(objects: &[IdfObject], zone: &str) -> Option<String> {
+    let connections = objects
+        .iter()
+        .find(|o| o.is("ZoneHVAC:EquipmentConnections") && o.field(0).eq_ignore_ascii_case(zone))?;
+    let list = objects
+        .iter()
+        .find(|o| o.is("ZoneHVAC:EquipmentList") && o.field(0).eq_ignore_ascii_case(connections.field(1)))?;
+    // Equipment entries of six fields each start after the name and the load distribution scheme.
+    (2..list.fields.len())
+        .step_by(6)
+        .find(|&i| list.field(i).eq_ignore_ascii_case("ZoneHVAC:IdealLoadsAirSystem"))
+        .map(|i| list.field(i + 1).to_owned())
+}
+
+/// Reads and examines an IDF file.
+pub fn zone_controls_of_file(path: &Path, zone: Option<&str>) -> Result<ZoneControls, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read it: {e}"))?;
+    zone_controls(&parse(&text), zone)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const PAPER_LAB: &str = include_str!("../../buildings/paper_lab.idf");
+
+    #[test]
+    fn finds_the_paper_labs_controls() {
+        let controls = zone_controls(&parse(PAPER_LAB), None).unwrap();
+        assert_eq!(
+            controls,
+            ZoneControls {
+                zone: "Lab".into(),
+                dehumidifying_schedule: "Lab Dehumidifying RH Setpoint".into(),
+                dehumidifying_schedule_class: "Schedule:Constant".into(),
+                ideal_loads: Some("Lab Ideal Loads".into()),
+                time_steps_per_hour: 2,
+            }
+        );
+    }
+
+    #[test]
+    fn comments_and_case_do_not_matter() {
+        let objects = parse("zonecontrol:thermostat, T, lab ! the zone\n , ctl;\nTIMESTEP,4;");
+        assert_eq!(objects.len(), 2);
+        assert_eq!(objects[0].fields, ["T", "lab", "ctl"]);
+        assert_eq!(objects[1].field(0), "4");
+        assert_eq!(objects[1].field(5), "");
+    }
+
+    #[test]
+    fn missing_controls_are_named() {
+        let no_humidistat: String = PAPER_LAB.replace("ZoneControl:Humidistat,", "Output:Variable,");
+        let error = zone_controls(&parse(&no_humidistat), None).unwrap_err();
+        assert!(
+            error.contains("ZoneControl:Humidistat") && error.contains("Lab"),
+            "{error}"
+        );
+
+        let no_thermostat = PAPER_LAB.replace("ZoneControl:Thermostat,", "Output:Variable,");
+        let error = zone_controls(&parse(&no_thermostat), None).unwrap_err();
+        assert!(error.contains("ZoneControl:Thermostat"), "{error}");
+
+        let error = zone_controls(&parse(PAPER_LAB), Some("Office")).unwrap_err();
+        assert!(
+            error.contains("\"Office\"") && error.contains("ZoneControl:Thermostat"),
+            "{error}"
+        );
+    }
+
+    #[test]
+    fn a_blank_dehumidifying_schedule_falls_back_to_the_humidifying_one() {
+        let text = "ZoneControl:Thermostat,T,Z,C;ZoneControl:Humidistat,H,Z,RH;Schedule:Compact,RH,Any;";
+        let controls = zone_controls(&parse(text), None).unwrap();
+        assert_eq!(controls.dehumidifying_schedule, "RH");
+        assert_eq!(controls.dehumidifying_schedule_class, "Schedule:Compact");
+        assert_eq!(controls.ideal_loads, None);
+        assert_eq!(controls.time_steps_per_hour, 6);
+    }
+}

@@ -1,0 +1,383 @@
+//! One EnergyPlus run on its own thread, in lockstep with the engine through two channels.
+//!
+//! The API's callbacks take no user-data pointer, so what they need lives in one global
+//! [`RunContext`] behind a lock, and a process runs one simulation at a time ([`claim`]). Each
+//! zone time step of the weather-file run period (`kindOfSim` 3, after warm-up):
+//!
+//! 1. *Begin* (`BeginZoneTimestepBeforeSetCurrentWeather`, before schedules and weather are
+//!    updated): on the first step, fetch the handles (`apiDataFullyReady`) and send the initial
+//!    readings; then block until the engine sends the set-points for this step and set the
+//!    actuators. Set here, both the thermostat override and the humidistat's schedule value take
+//!    effect in this very step (a schedule actuator set after `SetCurrentWeather` would land a
+//!    step late).
+//! 2. *End of each system time step*: add the ideal loads' energies of the system step (the zone
+//!    step may be split into several).
+//! 3. *End of the zone time step* (after zone reporting): send the readings at the end of the
+//!    step with its energies and EnergyPlus's own clock, which the engine checks against its slot
+//!    count.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, Sender};
+use std::sync::{Mutex, MutexGuard, PoisonError};
+
+use super::ffi::StateRef;
+
+/// The weather-file run period's `kindOfSim`.
+const KIND_RUN_PERIOD: i32 = 3;
+
+/// What the engine tells the EnergyPlus thread at the start of a step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Command {
+    /// Set these values and simulate the step.
+    Apply(Actuation),
+    /// Stop the simulation.
+    Stop,
+}
+
+/// The actuator values for one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Actuation {
+    /// Thermostat heating set-point, °C.
+    pub heating_c: f64,
+    /// Thermostat cooling set-point, °C.
+    pub cooling_c: f64,
+    /// Humidistat dehumidifying set-point, %.
+    pub dehumidifying_rh_pct: f64,
+}
+
+/// What the EnergyPlus thread tells the engine.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Event {
+    /// The run period has begun: the zone as warm-up left it; waiting for the first set-points.
+    Started(Readings),
+    /// A step is done.
+    Stepped(Readings),
+    /// The run cannot go on (a missing handle, a second run period); the message says why.
+    Failed(String),
+    /// `energyplus()` returned with this status.
+    Finished(i32),
+}
+
+/// Sensor values and energies read from EnergyPlus.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Readings {
+    /// Zone air temperature, °C.
+    pub t_in_c: f64,
+    /// Zone air relative humidity, %.
+    pub rh_in_pct: f64,
+    /// Zone mean radiant temperature, °C.
+    pub t_mrt_c: f64,
+    /// Outdoor dry bulb, °C.
+    pub t_out_c: f64,
+    /// Outdoor relative humidity, %.
+    pub rh_out_pct: f64,
+    /// People in the zone during the step.
+    pub occupants: f64,
+    /// Sensible heat removed by the cooling coil during the step, J.
+    pub cooling_sensible_j: f64,
+    /// Latent heat removed by the cooling coil during the step, J.
+    pub cooling_latent_j: f64,
+    /// Heat added during the step, J.
+    pub heating_j: f64,
+    /// Day of the year at the end of the step, 1 for 1 January.
+    pub day_of_year: i32,
+    /// Day of the week at the end of the step, 1 Sunday … 7 Saturday.
+    pub day_of_week: i32,
+    /// Hours since midnight at the end of the step (24 at the end of the day's last step).
+    pub time_h: f64,
+    /// Zone time steps per hour.
+    pub time_steps_per_hour: i32,
+    /// The zone's floor area, m² (0 when EnergyPlus does not say).
+    pub floor_area_m2: f64,
+}
+
+/// The output variables and actuators of the controlled zone, by name.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Names {
+    /// The zone.
+    pub zone: String,
+    /// The humidistat's dehumidifying set-point schedule and its class.
+    pub dehumidifying_schedule: (String, String),
+    /// The ideal loads air system, whose coil energies are read; `None` reads the zone's air
+    /// system sensible energies instead (no latent load).
+    pub ideal_loads: Option<String>,
+}
+
+impl Names {
+    /// `(variable, key)` of each sensor, in the order of [`Handles::sensors`].
+    pub fn sensors(&self) -> [(&'static str, &str); 6] {
+        let zone = self.zone.as_str();
+        [
+            ("Zone Air Temperature", zone),
+            ("Zone Air Relative Humidity", zone),
+            ("Zone Mean Radiant Temperature", zone),
+            ("Site Outdoor Air Drybulb Temperature", "Environment"),
+            ("Site Outdoor Air Relative Humidity", "Environment"),
+            ("Zone People Occupant Count", zone),
+        ]
+    }
+
+    /// `(variable, key)` of sensible cooling, latent cooling and heating energy per system step.
+    pub fn energies(&self) -> [(&'static str, &str); 3] {
+        match &self.ideal_loads {
+            Some(ideal) => [
+                (
+                    "Zone Ideal Loads Supply Air Sensible Cooling Energy",
+                    ideal.as_str(),
+                ),
+                (
+                    "Zone Ideal Loads Supply Air Latent Cooling Energy",
+                    ideal.as_str(),
+                ),
+                (
+                    "Zone Ideal Loads Supply Air Sensible Heating Energy",
+                    ideal.as_str(),
+                ),
+            ],
+            None => [
+                ("Zone Air System Sensible Cooling Energy", self.zone.as_str()),
+                ("Zone Air System Latent Cooling Energy", self.zone.as_str()),
+                ("Zone Air System Sensible Heating Energy", self.zone.as_str()),
+            ],
+        }
+    }
+}
+
+/// Handles, valid once `apiDataFullyReady`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Handles {
+    sensors: [i32; 6],
+    /// Energy handles; latent is `None` for the zone air system fallback, which has none.
+    energies: [Option<i32>; 3],
+    heating: i32,
+    cooling: i32,
+    dehumidifying: i32,
+    floor_area_m2: f64,
+}
+
+impl Handles {
+    fn get(state: StateRef, names: &Names) -> Result<Self, String> {
+        let mut sensors = [0; 6];
+        for (slot, (variable, key)) in sensors.iter_mut().zip(names.sensors()) {
+            *slot = state
+                .variable_handle(variable, key)
+                .ok_or_else(|| format!("EnergyPlus has no output variable {variable:?} for {key:?}"))?;
+        }
+        let mut energies = [None; 3];
+        for (i, (slot, (variable, key))) in energies.iter_mut().zip(names.energies()).enumerate() {
+            *slot = state.variable_handle(variable, key);
+            if slot.is_none() && !(names.ideal_loads.is_none() && i == 1) {
+                return Err(format!(
+                    "EnergyPlus has no output variable {variable:?} for {key:?}"
+                ));
+            }
+        }
+        let zone = names.zone.as_str();
+        let thermostat = |control: &str| {
+            state
+                .actuator_handle("Zone Temperature Control", control, zone)
+                .ok_or_else(|| {
+                    format!(
+                        "zone {zone:?} has no actuator Zone Temperature Control / {control}: \
+                         its ZoneControl:Thermostat needs a ThermostatSetpoint:DualSetpoint"
+                    )
+                })
+        };
+        let (schedule, class) = &names.dehumidifying_schedule;
+        let dehumidifying = state
+            .actuator_handle(class, "Schedule Value", schedule)
+            .ok_or_else(|| {
+                format!("the humidistat's schedule {class} {schedule:?} has no Schedule Value actuator")
+            })?;
+        Ok(Self {
+            sensors,
+            energies,
+            heating: thermostat("Heating Setpoint")?,
+            cooling: thermostat("Cooling Setpoint")?,
+            dehumidifying,
+            floor_area_m2: state.internal_variable("Zone Floor Area", zone).unwrap_or(0.0),
+        })
+    }
+}
+
+/// Everything the callbacks of the running simulation use.
+pub struct RunContext {
+    names: Names,
+    commands: Receiver<Command>,
+    events: Sender<Event>,
+    handles: Option<Handles>,
+    environment: i32,
+    energies_j: [f64; 3],
+    /// Set once the engine asked to stop or the run failed: the callbacks then do nothing.
+    stopping: bool,
+}
+
+impl RunContext {
+    /// The context of a run that reads `names`, takes commands and sends events.
+    pub fn new(names: Names, commands: Receiver<Command>, events: Sender<Event>) -> Self {
+        Self {
+            names,
+            commands,
+            events,
+            handles: None,
+            environment: 0,
+            energies_j: [0.0; 3],
+            stopping: false,
+        }
+    }
+}
+
+static CONTEXT: Mutex<Option<RunContext>> = Mutex::new(None);
+static CLAIMED: AtomicBool = AtomicBool::new(false);
+
+/// The right to run EnergyPlus in this process, held by one engine at a time.
+#[derive(Debug)]
+pub struct Claim(());
+
+/// Takes the process's one EnergyPlus slot, or `None` when another engine holds it.
+pub fn claim() -> Option<Claim> {
+    CLAIMED
+        .compare_exchange(false, true, Ordering::AcqRel, Ordering::Acquire)
+        .is_ok()
+        .then_some(Claim(()))
+}
+
+impl Drop for Claim {
+    fn drop(&mut self) {
+        *context() = None;
+        CLAIMED.store(false, Ordering::Release);
+    }
+}
+
+fn context() -> MutexGuard<'static, Option<RunContext>> {
+    CONTEXT.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+/// Installs the context of the next run (the claim proves no other run is going on).
+pub fn install(_claim: &Claim, run: RunContext) {
+    *context() = Some(run);
+}
+
+/// Removes the context of a finished run.
+pub fn uninstall(_claim: &Claim) {
+    *context() = None;
+}
+
+/// Runs `f` on the context when the state is in the run period, past warm-up, and the run is
+/// not stopping. A panic must not cross the C boundary: it is caught and stops the run.
+fn in_run_period(raw: *mut std::ffi::c_void, f: impl FnOnce(StateRef, &mut RunContext)) {
+    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let Some(state) = StateRef::from_callback(raw) else {
+            return;
+        };
+        let mut guard = context();
+        let Some(run) = guard.as_mut() else {
+            return;
+        };
+        if run.stopping || !state.data_ready() || state.warming_up() || state.kind_of_sim() != KIND_RUN_PERIOD
+        {
+            return;
+        }
+        if run.handles.is_some() && state.environment_num() != run.environment {
+            fail(
+                state,
+                run,
+                "the input file has a second run period; the engine simulates only the first".into(),
+            );
+            return;
+        }
+        f(state, run);
+    }));
+    if outcome.is_err() {
+        if let Some(state) = StateRef::from_callback(raw) {
+            state.stop_simulation();
+        }
+        if let Some(run) = context().as_mut() {
+            run.stopping = true;
+            let _ = run.events.send(Event::Failed("a callback panicked".into()));
+        }
+    }
+}
+
+fn fail(state: StateRef, run: &mut RunContext, message: String) {
+    run.stopping = true;
+    state.stop_simulation();
+    let _ = run.events.send(Event::Failed(message));
+}
+
+fn read(state: StateRef, handles: &Handles, energies_j: [f64; 3]) -> Readings {
+    let s = handles.sensors.map(|h| state.variable(h));
+    Readings {
+        t_in_c: s[0],
+        rh_in_pct: s[1],
+        t_mrt_c: s[2],
+        t_out_c: s[3],
+        rh_out_pct: s[4],
+        occupants: s[5],
+        cooling_sensible_j: energies_j[0],
+        cooling_latent_j: energies_j[1],
+        heating_j: energies_j[2],
+        day_of_year: state.day_of_year(),
+        day_of_week: state.day_of_week(),
+        time_h: end_of_step_h(state),
+        time_steps_per_hour: state.time_steps_per_hour(),
+        floor_area_m2: handles.floor_area_m2,
+    }
+}
+
+/// Hours since midnight at the end of the current zone time step, from the zone-step counters.
+fn end_of_step_h(state: StateRef) -> f64 {
+    let per_hour = f64::from(state.time_steps_per_hour().max(1));
+    f64::from(state.hour()) + f64::from(state.zone_time_step_num()) / per_hour
+}
+
+/// Calling point 1: send the initial readings on the first step, then wait for the set-points.
+pub extern "C" fn begin_timestep(raw: *mut std::ffi::c_void) {
+    in_run_period(raw, |state, run| {
+        if run.handles.is_none() {
+            match Handles::get(state, &run.names) {
+                Ok(handles) => {
+                    run.handles = Some(handles);
+                    run.environment = state.environment_num();
+                    let _ = run.events.send(Event::Started(read(state, &handles, [0.0; 3])));
+                }
+                Err(message) => return fail(state, run, message),
+            }
+        }
+        let Some(handles) = run.handles else { return };
+        match run.commands.recv() {
+            Ok(Command::Apply(a)) => {
+                state.set_actuator(handles.heating, a.heating_c);
+                state.set_actuator(handles.cooling, a.cooling_c);
+                state.set_actuator(handles.dehumidifying, a.dehumidifying_rh_pct);
+                run.energies_j = [0.0; 3];
+            }
+            Ok(Command::Stop) | Err(_) => {
+                run.stopping = true;
+                state.stop_simulation();
+            }
+        }
+    });
+}
+
+/// Calling point 2: add the system step's energies.
+pub extern "C" fn end_system_timestep(raw: *mut std::ffi::c_void) {
+    in_run_period(raw, |state, run| {
+        let Some(handles) = run.handles else { return };
+        for (sum, handle) in run.energies_j.iter_mut().zip(handles.energies) {
+            if let Some(h) = handle {
+                *sum += state.variable(h);
+            }
+        }
+    });
+}
+
+/// Calling point 3: send the readings at the end of the step.
+pub extern "C" fn end_zone_timestep(raw: *mut std::ffi::c_void) {
+    in_run_period(raw, |state, run| {
+        let Some(handles) = run.handles else { return };
+        let _ = run
+            .events
+            .send(Event::Stepped(read(state, &handles, run.energies_j)));
+    });
+}
