@@ -332,6 +332,16 @@ impl EnergyPlusEngine {
         });
         let started = match self.next_event() {
             Event::Started(readings) => readings,
+            Event::Finished(0) => {
+                self.stop();
+                return Err(EnergyPlusError::Control {
+                    message: "EnergyPlus finished without a weather-file run period: the input file needs a \
+                              RunPeriod, and SimulationControl's Run Simulation for Weather File Run Periods \
+                              set to Yes"
+                        .into(),
+                    err_file: self.err_file(),
+                });
+            }
             other => return Err(self.failure(other)),
         };
         self.floor_area_m2 = started.floor_area_m2;
