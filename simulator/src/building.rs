@@ -174,16 +174,22 @@ pub struct Lighting {
     pub unoccupied_fraction: f64,
 }
 
-/// The air-conditioning system: a chilled-water cooling coil with a VAV fan and electric reheat.
+/// The air-conditioning system: a chilled-water cooling coil with a VAV fan and, where the
+/// building has one, a heater, under a dual set-point thermostat: the controller's temperature
+/// set-point is the cooling set-point, the heating set-point sits below it
+/// ([`Hvac::heating_setpoint`]) and between the two the coil and heater are idle (the dead band).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Hvac {
     /// Total (sensible + latent) cooling capacity of the coil, kW thermal.
     pub cooling_capacity_kw: f64,
-    /// Heating capacity, kW thermal.
+    /// Heating capacity, kW thermal; 0 for a building without heating.
     pub heating_capacity_kw: f64,
     /// Heating efficiency (electric to thermal).
     pub heating_efficiency: f64,
+    /// Where the heating set-point sits (a dead band below the cooling set-point by default).
+    #[serde(default)]
+    pub heating_setpoint: HeatingSetpoint,
     /// Plant COP at the rated outdoor temperature.
     pub cop_rated: f64,
     /// Outdoor temperature of the rating, °C.
@@ -210,6 +216,40 @@ pub struct Hvac {
     pub fan_min_flow_fraction: f64,
     /// HVAC control sub-steps per 30-minute slot.
     pub substeps_per_slot: u32,
+}
+
+/// The heating set-point of the dual set-point thermostat. In TOML, `heating_setpoint =
+/// { dead_band_k = 3.0 }` or `heating_setpoint = { fixed_c = 20.0 }`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum HeatingSetpoint {
+    /// This many kelvin below the cooling set-point. 0 gives a single set-point that both heats
+    /// and cools.
+    DeadBandK(f64),
+    /// A fixed temperature from the building file, °C; never above the cooling set-point.
+    FixedC(f64),
+}
+
+impl Default for HeatingSetpoint {
+    /// 3 K below the cooling set-point: ASHRAE 90.1-2019 §6.4.3.1.2 asks zone thermostats that
+    /// heat and cool for a dead band of at least 5 °F (2.8 K).
+    fn default() -> Self {
+        Self::DeadBandK(3.0)
+    }
+}
+
+impl Hvac {
+    /// The heating set-point that goes with a cooling set-point, °C; `None` for a building
+    /// without heating (no heating capacity).
+    pub fn heating_setpoint_c(&self, cooling_setpoint_c: f64) -> Option<f64> {
+        if self.heating_capacity_kw <= 0.0 {
+            return None;
+        }
+        Some(match self.heating_setpoint {
+            HeatingSetpoint::DeadBandK(k) => cooling_setpoint_c - k,
+            HeatingSetpoint::FixedC(c) => c.min(cooling_setpoint_c),
+        })
+    }
 }
 
 /// Why a building description was rejected.
@@ -388,6 +428,17 @@ impl BuildingConfig {
         non_negative("hvac.cooling_capacity_kw", h.cooling_capacity_kw)?;
         non_negative("hvac.heating_capacity_kw", h.heating_capacity_kw)?;
         positive("hvac.heating_efficiency", h.heating_efficiency)?;
+        match h.heating_setpoint {
+            HeatingSetpoint::DeadBandK(k) => non_negative("hvac.heating_setpoint.dead_band_k", k)?,
+            HeatingSetpoint::FixedC(c) if !(-20.0..=40.0).contains(&c) => {
+                return Err(invalid(
+                    "hvac.heating_setpoint.fixed_c".into(),
+                    c,
+                    "a temperature between -20 and 40 °C",
+                ));
+            }
+            HeatingSetpoint::FixedC(_) => {}
+        }
         positive("hvac.cop_min", h.cop_min)?;
         if h.cop_max.is_nan() || h.cop_max < h.cop_min {
             return Err(invalid("hvac.cop_max".into(), h.cop_max, "at least hvac.cop_min"));

@@ -26,10 +26,13 @@ pub const SLOTS_PER_DAY: u64 = 48;
 /// Slots in the (non-leap) weather year; slot indices wrap around it.
 pub const SLOTS_PER_YEAR: u64 = 2 * HOURS_PER_YEAR as u64;
 
-/// The set-points the HVAC tracks during a slot.
+/// The set-points the HVAC tracks during a slot. The temperature is the cooling set-point of the
+/// dual set-point thermostat; the heating set-point, where the building has heating, follows
+/// from it and the building file ([`crate::building::Hvac::heating_setpoint_c`]). The HVAC off
+/// is no set-point at all ([`Environment::step_hvac_off`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SetPoint {
-    /// Air temperature set-point, °C.
+    /// Air temperature (cooling) set-point, °C.
     pub t_set_c: f64,
     /// Relative-humidity set-point, %.
     pub rh_set_pct: f64,
@@ -82,7 +85,7 @@ pub struct SlotReport {
     pub next: Observation,
     /// The set-points applied (after clamping to the plant's range); `None` with the HVAC off.
     pub applied: Option<SetPoint>,
-    /// Electricity of the HVAC: chiller, reheat and fan, kWh.
+    /// Electricity of the HVAC: chiller, heater and fan, kWh.
     pub hvac_kwh: f64,
     /// Electricity of the chiller plant, kWh.
     pub chiller_kwh: f64,
@@ -312,6 +315,12 @@ impl Environment {
         (d.t_out_c, d.rh_out_pct)
     }
 
+    /// The scheduled fraction of the occupants present during any slot (the building's weekday
+    /// or weekend profile; the occupants actually present are drawn around it).
+    pub fn scheduled_occupancy(&self, slot_idx: u64) -> f64 {
+        self.drivers(slot_idx).occupancy_fraction
+    }
+
     /// The current sensor readings.
     pub fn observe(&self) -> Observation {
         self.observe_with(psychro::saturation_pressure_pa(self.state.theta_air_c))
@@ -348,9 +357,18 @@ impl Environment {
         self.advance(Some(applied))
     }
 
-    /// Simulates one slot with the HVAC switched off (the building floats).
+    /// Simulates one slot with the HVAC switched off: no fan, no coil, no heater and no
+    /// dehumidification, so the zone floats and uses no electricity.
     pub fn step_hvac_off(&mut self) -> SlotReport {
         self.advance(None)
+    }
+
+    /// Simulates one slot with the HVAC tracking `setpoint`, or off when `None`.
+    pub fn step_command(&mut self, setpoint: Option<SetPoint>) -> SlotReport {
+        match setpoint {
+            Some(sp) => self.step(sp),
+            None => self.step_hvac_off(),
+        }
     }
 
     fn drivers(&self, slot_idx: u64) -> &SlotDrivers {
@@ -411,6 +429,7 @@ impl Environment {
         let moisture_in = self.moisture_gain_kg_s(self.state.occupants);
         let cooling_cap_w = hvac_cfg.cooling_capacity_kw * 1000.0;
         let heating_cap_w = hvac_cfg.heating_capacity_kw * 1000.0;
+        let heating_set_c = setpoint.and_then(|sp| hvac_cfg.heating_setpoint_c(sp.t_set_c));
 
         let mut x = [self.state.theta_air_c, self.state.theta_mass_c];
         let mut w = self.state.humidity_ratio;
@@ -420,16 +439,23 @@ impl Environment {
         let (mut target_t, mut target_w_at_t, mut target_psat) = (f64::NAN, f64::NAN, f64::NAN);
 
         for _ in 0..hvac_cfg.substeps_per_slot {
-            // Sensible: the constant HVAC power that brings the air to the set-point at the end of
-            // the sub-step, within the coil and heater capacities.
+            // Sensible: the dual set-point thermostat's constant power over the sub-step. Off
+            // (`None`), nothing runs: no coil, no heater, no fan, no dehumidification.
             let u_free = [d.t_out_c, phi_ia, phi_st, phi_m];
             let (mut q_hvac, mut g_dry) = (0.0, 0.0);
             let (mut below_saturation_t, mut below_saturation_w) = (f64::NAN, f64::NEG_INFINITY);
             if let Some(sp) = setpoint {
                 let (free_end, gain) = disc.air_response(x, u_free);
-                let wanted = (sp.t_set_c - free_end) / gain;
-                q_hvac = wanted.clamp(-cooling_cap_w, heating_cap_w);
-                limited |= (q_hvac - wanted).abs() > 1e-6;
+                let (q, capped) = hvac::thermostat_power_w(
+                    free_end,
+                    gain,
+                    sp.t_set_c,
+                    heating_set_c,
+                    cooling_cap_w,
+                    heating_cap_w,
+                );
+                q_hvac = q;
+                limited |= capped;
                 let t_end = free_end + gain * q_hvac;
                 // Latent: the moisture removal that brings the humidity ratio to the set-point's at
                 // the end of the sub-step (exact solution of the linear moisture balance), no drier
@@ -473,7 +499,11 @@ impl Environment {
                 psychro::saturation_humidity_ratio(x_next[0], m.pressure_pa)
             };
             if w_next > w_sat {
-                condensed_kg = (w_next - w_sat) * m.moisture_mass_kg();
+                // On the coil while it runs (a load on the chiller); with the HVAC off, on the
+                // room's surfaces, which costs no electricity.
+                if setpoint.is_some() {
+                    condensed_kg = (w_next - w_sat) * m.moisture_mass_kg();
+                }
                 w_next = w_sat;
             }
 
@@ -500,7 +530,7 @@ impl Environment {
         let cop = hvac::cooling_cop(hvac_cfg, d.t_out_c);
         let to_kwh = 1.0 / 3.6e6;
         let chiller_kwh = (sensible_cool_j + latent_j) / cop * to_kwh;
-        let reheat_kwh = heat_j / hvac_cfg.heating_efficiency * to_kwh;
+        let heater_kwh = heat_j / hvac_cfg.heating_efficiency * to_kwh;
         let fan_kwh = fan_j * to_kwh;
 
         let air_psat = if x[0] == target_t {
@@ -521,7 +551,7 @@ impl Environment {
         SlotReport {
             next: self.observe_with(air_psat),
             applied: setpoint,
-            hvac_kwh: chiller_kwh + reheat_kwh + fan_kwh,
+            hvac_kwh: chiller_kwh + heater_kwh + fan_kwh,
             chiller_kwh,
             fan_kwh,
             cooling_sensible_kwh: sensible_cool_j * to_kwh,

@@ -1,11 +1,42 @@
-//! Efficiency of the air-conditioning plant: the chiller's COP against the outdoor temperature
-//! and the supply fan's part-load power.
+//! The air-conditioning plant: the dual set-point thermostat's sensible output, the chiller's
+//! COP against the outdoor temperature and the supply fan's part-load power.
 
 use crate::building::Hvac;
 use crate::thermal::{AIR_CP_J_KG_K, AIR_DENSITY_KG_M3};
 
 /// Heat released when water vapour condenses on the cooling coil, J/kg (h_fg near 20 °C).
 pub const CONDENSATION_HEAT_J_KG: f64 = 2.454e6;
+
+/// What the thermostat asks of the coil or heater over one control step: the constant sensible
+/// power, W (negative cools, positive heats), that brings the air to the nearer set-point at the
+/// end of the step, within capacity, and whether capacity limited it.
+///
+/// `free_end_c` is the air temperature the step would end at without the HVAC and `gain_k_per_w`
+/// how much one watt into the air moves it ([`crate::thermal::Discrete::air_response`]). Above
+/// the cooling set-point the coil cools down to it; below the heating set-point (`None`: no
+/// heating) the heater warms up to it; in between, the dead band, both are idle.
+pub fn thermostat_power_w(
+    free_end_c: f64,
+    gain_k_per_w: f64,
+    cooling_setpoint_c: f64,
+    heating_setpoint_c: Option<f64>,
+    cooling_capacity_w: f64,
+    heating_capacity_w: f64,
+) -> (f64, bool) {
+    let (wanted, power) = if free_end_c > cooling_setpoint_c {
+        let wanted = (cooling_setpoint_c - free_end_c) / gain_k_per_w;
+        (wanted, wanted.max(-cooling_capacity_w))
+    } else {
+        match heating_setpoint_c {
+            Some(heat_c) if free_end_c < heat_c => {
+                let wanted = (heat_c - free_end_c) / gain_k_per_w;
+                (wanted, wanted.min(heating_capacity_w))
+            }
+            _ => (0.0, 0.0),
+        }
+    };
+    (power, (power - wanted).abs() > 1e-6)
+}
 
 /// Coefficient of performance of the chilled-water plant at outdoor temperature `t_out_c`.
 ///
@@ -75,6 +106,60 @@ mod tests {
         let carnot = (hvac.chilled_water_supply_c + 273.15)
             / (t_out + hvac.condenser_approach_k - hvac.chilled_water_supply_c);
         assert!((cooling_cop(&hvac, t_out) - carnot).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_thermostat_cools_heats_or_idles_in_the_dead_band() {
+        let (cool_cap, heat_cap) = (10_000.0, 5_000.0);
+        let gain = 1e-3; // K per W
+                         // Above the cooling set-point: cool exactly down to it.
+        let (q, limited) = thermostat_power_w(26.0, gain, 24.0, Some(21.0), cool_cap, heat_cap);
+        assert!((q + 2_000.0).abs() < 1e-9 && !limited, "{q}");
+        // Below the heating set-point: heat up to it, within capacity.
+        let (q, limited) = thermostat_power_w(15.0, gain, 24.0, Some(21.0), cool_cap, heat_cap);
+        assert_eq!((q, limited), (5_000.0, true));
+        // In the dead band, and below the cooling set-point of a building without heating: idle.
+        for heating in [Some(21.0), None] {
+            assert_eq!(
+                thermostat_power_w(22.5, gain, 24.0, heating, cool_cap, heat_cap),
+                (0.0, false)
+            );
+        }
+        assert_eq!(
+            thermostat_power_w(15.0, gain, 24.0, None, cool_cap, heat_cap),
+            (0.0, false)
+        );
+        // A zero dead band is the single set-point that both heats and cools.
+        let (q, _) = thermostat_power_w(23.0, gain, 24.0, Some(24.0), cool_cap, heat_cap);
+        assert!((q - 1_000.0).abs() < 1e-9, "{q}");
+        // The coil's capacity limits too.
+        assert_eq!(
+            thermostat_power_w(60.0, gain, 24.0, None, cool_cap, heat_cap),
+            (-cool_cap, true)
+        );
+    }
+
+    #[test]
+    fn heating_setpoints_follow_the_building_file() {
+        let mut hvac = BuildingConfig::paper_lab().hvac;
+        assert_eq!(
+            hvac.heating_setpoint_c(24.0),
+            None,
+            "the tropical lab has no heating"
+        );
+        hvac.heating_capacity_kw = 10.0;
+        assert_eq!(
+            hvac.heating_setpoint_c(24.0),
+            Some(21.0),
+            "the default 3 K dead band"
+        );
+        hvac.heating_setpoint = crate::building::HeatingSetpoint::FixedC(20.0);
+        assert_eq!(hvac.heating_setpoint_c(24.0), Some(20.0));
+        assert_eq!(
+            hvac.heating_setpoint_c(19.0),
+            Some(19.0),
+            "never above the cooling set-point"
+        );
     }
 
     #[test]

@@ -80,10 +80,7 @@ pub fn run_fixed(
     let mut obs = env.reset(start_slot);
     let mut summary = RunSummary::default();
     for _ in 0..slots {
-        let report = match setpoint {
-            Some(sp) => env.step(sp),
-            None => env.step_hvac_off(),
-        };
+        let report = env.step_command(setpoint);
         summary.add(&report, obs.t_out_c);
         obs = report.next;
     }

@@ -70,20 +70,21 @@ fn with_enough_capacity_the_setpoint_is_reached_within_two_slots() {
     lab.hvac.cooling_capacity_kw = 200.0;
     lab.hvac.heating_capacity_kw = 200.0;
     let env = Environment::new(&lab, singapore_or_synthetic(), 2).unwrap();
-    // From the 26 °C initial state at several times of day, to cooler and warmer set-points.
+    // From the 26 °C initial state at several times of day, down to cooling set-points and up to
+    // a heating set-point (29 °C, the default 3 K dead band below a 32 °C cooling set-point).
     for start_slot in [0, 20, 28, 5000, 9000] {
-        for t_set in [18.0, 21.0, 24.0, 29.0] {
+        for (cooling_set, target) in [(18.0, 18.0), (21.0, 21.0), (24.0, 24.0), (32.0, 29.0)] {
             let mut env = env.clone();
             env.reset(start_slot);
             let sp = SetPoint {
-                t_set_c: t_set,
+                t_set_c: cooling_set,
                 rh_set_pct: 60.0,
             };
             env.step(sp);
             let t = env.step(sp).next.t_in_c;
             assert!(
-                (t - t_set).abs() <= 0.5,
-                "slot {start_slot}, set {t_set}: reached {t}"
+                (t - target).abs() <= 0.5,
+                "slot {start_slot}, set {cooling_set}: reached {t}, not {target}"
             );
         }
     }
