@@ -63,14 +63,10 @@ pub async fn echo_controller(
     setpoint: SetPoint,
     mut stop: watch::Receiver<bool>,
 ) -> Result<u64, BridgeError> {
-    let mut cursor = 0;
     let mut written = 0u64;
     let mut poll = PollInterval::new();
     while !*stop.borrow() {
-        let pending = retry("read pending states", || {
-            bridge::pending_states(&db, cursor, 10_000)
-        })
-        .await?;
+        let pending = retry("read pending states", || bridge::pending_states(&db, 10_000)).await?;
         if pending.is_empty() {
             tokio::select! {
                 _ = tokio::time::sleep(poll.next_wait()) => {}
@@ -79,12 +75,15 @@ pub async fn echo_controller(
             continue;
         }
         poll.reset();
-        cursor = pending.iter().map(|s| s.slot_idx).min().unwrap_or(cursor);
         let rows: Vec<SetpointRow> = pending
             .iter()
-            .map(|s| SetpointRow {
-                zone_id: s.zone_id.clone(),
-                slot_idx: s.slot_idx,
+            .map(|s| {
+                s.as_ref()
+                    .map_or_else(|b| (&b.zone_id, b.slot_idx), |s| (&s.zone_id, s.slot_idx))
+            })
+            .map(|(zone_id, slot_idx)| SetpointRow {
+                zone_id: zone_id.clone(),
+                slot_idx,
                 t_set_c: setpoint.t_set_c,
                 rh_set_pct: setpoint.rh_set_pct,
                 decided_by: "echo".into(),

@@ -2,9 +2,11 @@
 
 use crate::common;
 
+use std::sync::Arc;
 use std::time::Duration;
 
 use common::TestDb;
+use setpoint::service::{bridge_loop, AppState};
 use setpoint::sim::bench::echo_controller;
 use setpoint::sim::bridge::{self, CheckpointRow, SetpointRow, ZoneRow, ZoneStateRow, SIMULATOR_HOLD};
 use setpoint::sim::run::{self, RunConfig};
@@ -99,8 +101,9 @@ async fn migrations_run_twice_and_writes_are_idempotent() {
         assert_eq!(history[1], state("a", 0, 25.0));
         assert_eq!(sps[0].decided_by, "first");
         // Slot 1 has no set-point yet: it is the controller's pending work.
-        let pending = bridge::pending_states(&db.db, 0, 100).await.unwrap();
-        assert_eq!(pending.iter().map(|s| s.slot_idx).collect::<Vec<_>>(), vec![1]);
+        let pending = bridge::pending_states(&db.db, 100).await.unwrap();
+        assert_eq!(pending, vec![Ok(state("a", 1, 24.5))]);
+        assert_eq!(bridge::pending_count(&db.db).await.unwrap(), 1);
         db.drop_db().await;
     }
 }
@@ -320,4 +323,167 @@ async fn an_unreachable_database_is_retried_not_fatal() {
         .unwrap_err()
         .to_string();
     assert!(err.contains("unsupported database URL"), "{err}");
+}
+
+/// The service's bridge loop over `db`, in this process, with the fixed rule active.
+struct Controller {
+    state: Arc<AppState>,
+    stop: watch::Sender<bool>,
+    task: tokio::task::JoinHandle<()>,
+}
+
+impl Controller {
+    fn start(db: &TestDb) -> Self {
+        let state = Arc::new(AppState::new(
+            common::service_config(db),
+            db.db.clone(),
+            None,
+            None,
+        ));
+        let (stop, rx) = watch::channel(false);
+        let task = tokio::spawn(bridge_loop::run(Arc::clone(&state), rx));
+        Self { state, stop, task }
+    }
+
+    async fn stop(self) {
+        self.stop.send(true).unwrap();
+        self.task.await.unwrap();
+    }
+}
+
+/// Waits until every state row has its set-point (at most 20 s) and returns the set-point count.
+async fn all_answered(db: &TestDb) -> i64 {
+    for _ in 0..400 {
+        let (_, states, setpoints) = bridge::row_counts(&db.db).await.unwrap();
+        if states == setpoints && bridge::pending_count(&db.db).await.unwrap() == 0 {
+            return setpoints;
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    let (_, states, setpoints) = bridge::row_counts(&db.db).await.unwrap();
+    panic!(
+        "{}: {setpoints} set-points for {states} state rows after 20 s",
+        db.url
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn late_rows_new_zones_and_a_second_run_are_all_answered_whatever_their_slot() {
+    for db in TestDb::all("late_rows").await {
+        let controller = Controller::start(&db);
+        for z in ["bms-1", "bms-2"] {
+            zone(&db, z).await;
+        }
+        // Zones that join one after the other, the second at an earlier slot than the first.
+        bridge::write_states(&db.db, &[state("bms-1", 1000, 25.0)], &[])
+            .await
+            .unwrap();
+        assert_eq!(all_answered(&db).await, 1);
+        bridge::write_states(&db.db, &[state("bms-2", 999, 25.0)], &[])
+            .await
+            .unwrap();
+        assert_eq!(all_answered(&db).await, 2, "{}: bms-2 at slot 999", db.url);
+        // A late writer: slots far below everything answered so far.
+        bridge::write_states(&db.db, &[state("bms-1", 3, 25.0), state("bms-2", 0, 25.0)], &[])
+            .await
+            .unwrap();
+        assert_eq!(all_answered(&db).await, 4, "{}: late rows", db.url);
+        let (_, sps) = bridge::zone_history(&db.db, "bms-2", 10).await.unwrap();
+        assert_eq!(sps.iter().map(|s| s.slot_idx).collect::<Vec<_>>(), vec![999, 0]);
+        assert!(sps.iter().all(|s| s.decided_by.starts_with("fixed@")), "{sps:?}");
+
+        // A first simulator run, finished, then a second one with other zones from slot 0 again.
+        for prefix in ["a-", "b-"] {
+            let config = RunConfig {
+                zones: 2,
+                zone_prefix: prefix.into(),
+                slots: 4,
+                setpoint_timeout: Duration::from_secs(10),
+                ..RunConfig::default()
+            };
+            let outcome = run::run(&db.db, &template(), &config).await.unwrap();
+            assert_eq!(outcome.held, 0, "{}: run {prefix} was answered in time", db.url);
+        }
+        assert_eq!(all_answered(&db).await, 4 + 2 * 2 * 5);
+        controller.stop().await;
+        db.drop_db().await;
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_bad_state_row_is_quarantined_with_a_fallback_and_the_other_zones_go_on() {
+    for db in TestDb::all("bad_row").await {
+        let controller = Controller::start(&db);
+        for z in ["zone-001", "zone-002", "zone-003"] {
+            zone(&db, z).await;
+        }
+        let mut bad = vec![state("zone-001", 0, 500.0)];
+        bad[0].rh_in_pct = 101.0;
+        bridge::write_states(&db.db, &bad, &[]).await.unwrap();
+        let mut expected = vec![("zone-001", 0, "t_in_c = 500 is outside -10..60 °C")];
+        if db.db.backend() == bridge::Backend::Sqlite {
+            // SQLite's typing lets a writer store text in a number column.
+            let n = db
+                .db
+                .execute_sql(
+                    "INSERT INTO zone_state (zone_id, slot_idx, slot_start_unix_s, t_in_c, rh_in_pct, \
+                     t_out_c, rh_out_pct, t_mrt_c, occupants, hvac_kwh, cooling_load_kwh, heating_kwh, \
+                     created_at_ms) VALUES ('zone-001', 1, 0, 'abc', 60, 30, 80, 25, 3, 0, 0, 0, 1)",
+                )
+                .await
+                .unwrap();
+            assert_eq!(n, 1);
+            expected.push(("zone-001", 1, "t_in_c is not a number"));
+        }
+        bridge::write_states(
+            &db.db,
+            &[state("zone-002", 0, 25.0), state("zone-003", 0, 26.0)],
+            &[],
+        )
+        .await
+        .unwrap();
+        assert_eq!(all_answered(&db).await, expected.len() as i64 + 2, "{}", db.url);
+
+        let (states, sps) = bridge::zone_history(&db.db, "zone-001", 10).await.unwrap();
+        assert_eq!(
+            states.len(),
+            1,
+            "{}: an undecodable row is left out of the history",
+            db.url
+        );
+        for (zone_id, slot, reason) in &expected {
+            let sp = sps.iter().find(|s| s.slot_idx == *slot).unwrap();
+            assert!(sp.is_fallback, "{sp:?}");
+            assert_eq!(
+                sp.decided_by,
+                bridge_loop::quarantined_by(reason),
+                "{}: {zone_id}",
+                db.url
+            );
+        }
+        for z in ["zone-002", "zone-003"] {
+            let (_, sps) = bridge::zone_history(&db.db, z, 10).await.unwrap();
+            assert!(
+                !sps[0].is_fallback && sps[0].decided_by.starts_with("fixed@"),
+                "{sps:?}"
+            );
+        }
+        let metrics = controller.state.metrics.render();
+        let line = metrics
+            .lines()
+            .find(|l| l.starts_with("setpoint_setpoint_decisions_total") && l.contains("reason=\"bad_row\""))
+            .unwrap_or_else(|| panic!("no bad_row decisions in\n{metrics}"));
+        assert!(line.ends_with(&format!(" {}", expected.len())), "{line}");
+        let history = common::call(
+            &controller.state,
+            "GET",
+            "/zones/zone-001/history",
+            None,
+            Some(common::TOKEN),
+        )
+        .await;
+        assert_eq!(history.status, 200, "{}: {}", db.url, history.body);
+        controller.stop().await;
+        db.drop_db().await;
+    }
 }

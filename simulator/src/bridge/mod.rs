@@ -185,6 +185,13 @@ impl Database {
         Ok(())
     }
 
+    /// Runs one statement as given and returns the rows it changed: for operators' tools and for
+    /// tests that write what a faulty building system might (the bridge's own statements are the
+    /// functions of this module).
+    pub async fn execute_sql(&self, sql: &str) -> Result<u64, BridgeError> {
+        Ok(sqlx::query(sql).execute(&self.pool).await?.rows_affected())
+    }
+
     /// Closes every connection.
     pub async fn close(&self) {
         self.pool.close().await;

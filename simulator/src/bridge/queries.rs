@@ -6,7 +6,10 @@
 use sqlx::any::AnyRow;
 use sqlx::{Any, QueryBuilder, Row};
 
-use super::{now_ms, Backend, BridgeError, CheckpointRow, Database, SetpointRow, ZoneRow, ZoneStateRow};
+use super::{
+    now_ms, Backend, BadStateRow, BridgeError, CheckpointRow, Database, PendingState, SetpointRow, ZoneRow,
+    ZoneStateRow,
+};
 
 /// The columns of `zone_state`, in the order [`write_states`] binds them.
 const STATE_COLUMNS: &str = "zone_id, slot_idx, slot_start_unix_s, t_in_c, rh_in_pct, t_out_c, rh_out_pct, \
@@ -156,6 +159,19 @@ pub async fn write_setpoints(db: &Database, setpoints: &[SetpointRow]) -> Result
         });
         q.push(on_duplicate_do_nothing(db.backend()));
         q.build().execute(&mut *tx).await?;
+        // The trigger dequeues every row it inserts; this also dequeues a key whose set-point
+        // existed before its state row (the insert above then skipped it).
+        let mut q = QueryBuilder::<Any>::new("DELETE FROM zone_state_pending WHERE ");
+        for (i, s) in chunk.iter().enumerate() {
+            q.push(if i == 0 {
+                "(slot_idx = "
+            } else {
+                " OR (slot_idx = "
+            });
+            q.push_bind(s.slot_idx).push(" AND zone_id = ");
+            q.push_bind(s.zone_id.clone()).push(")");
+        }
+        q.build().execute(&mut *tx).await?;
     }
     tx.commit().await?;
     Ok(())
@@ -186,25 +202,65 @@ pub async fn setpoints_for_slot(
     Ok(out)
 }
 
-/// State rows from `from_slot` on that have no set-point yet, oldest first: the controller's
-/// work queue.
+/// The state rows that have no set-point yet, oldest slot first, at most `limit`: the
+/// controller's work queue. They are read from `zone_state_pending`, which triggers keep (see
+/// `migrations/`), so the cost is that of the pending rows, never of the history, and a row is
+/// found whatever its slot and whenever it arrives. A row whose values cannot be used comes back
+/// as a [`BadStateRow`] naming the column, so that it can be answered instead of stalling the rest.
 #[tracing::instrument(skip(db))]
-pub async fn pending_states(
-    db: &Database,
-    from_slot: i64,
-    limit: i64,
-) -> Result<Vec<ZoneStateRow>, BridgeError> {
+pub async fn pending_states(db: &Database, limit: i64) -> Result<Vec<PendingState>, BridgeError> {
     let rows = sqlx::query(
-        "SELECT s.zone_id, s.slot_idx, s.slot_start_unix_s, s.t_in_c, s.rh_in_pct, s.t_out_c, s.rh_out_pct, \
-         s.t_mrt_c, s.occupants, s.hvac_kwh, s.cooling_load_kwh, s.heating_kwh, s.created_at_ms \
-         FROM zone_state s LEFT JOIN setpoint p ON p.zone_id = s.zone_id AND p.slot_idx = s.slot_idx \
-         WHERE s.slot_idx >= ? AND p.zone_id IS NULL ORDER BY s.slot_idx, s.zone_id LIMIT ?",
+        "SELECT q.zone_id AS zone_id, q.slot_idx AS slot_idx, s.slot_start_unix_s, s.t_in_c, s.rh_in_pct, \
+         s.t_out_c, s.rh_out_pct, s.t_mrt_c, s.occupants, s.hvac_kwh, s.cooling_load_kwh, s.heating_kwh, \
+         s.created_at_ms \
+         FROM zone_state_pending q JOIN zone_state s ON s.zone_id = q.zone_id AND s.slot_idx = q.slot_idx \
+         ORDER BY q.slot_idx, q.zone_id LIMIT ?",
     )
-    .bind(from_slot)
     .bind(limit)
     .fetch_all(db.pool())
     .await?;
-    rows.iter().map(state_from_row).collect()
+    rows.iter().map(checked_state_from_row).collect()
+}
+
+/// A pending row, checked: `Err` (of the outer result) only when its key cannot be read.
+fn checked_state_from_row(r: &AnyRow) -> Result<PendingState, BridgeError> {
+    let zone_id: String = r.try_get("zone_id")?;
+    let slot_idx: i64 = r.try_get("slot_idx")?;
+    let bad = |reason: String| {
+        Ok(Err(BadStateRow {
+            zone_id: zone_id.clone(),
+            slot_idx,
+            reason,
+        }))
+    };
+    match state_from_row(r) {
+        Ok(row) => match row.problem() {
+            Some(reason) => bad(reason),
+            None => Ok(Ok(row)),
+        },
+        Err(e) => bad(undecodable(r, &e)),
+    }
+}
+
+/// Names the first column of a state row that does not decode, and why.
+fn undecodable(r: &AnyRow, e: &BridgeError) -> String {
+    const INTEGER: [&str; 3] = ["slot_start_unix_s", "occupants", "created_at_ms"];
+    for column in STATE_COLUMNS.split(", ").skip(2) {
+        let fails = if INTEGER.contains(&column) {
+            r.try_get::<i64, _>(column).is_err()
+        } else {
+            r.try_get::<f64, _>(column).is_err()
+        };
+        if fails {
+            let kind = if INTEGER.contains(&column) {
+                "an integer"
+            } else {
+                "a number"
+            };
+            return format!("{column} is not {kind}");
+        }
+    }
+    format!("the row does not decode: {e}")
 }
 
 /// The newest `limit` state rows and set-point rows of a zone, newest first.
@@ -214,7 +270,16 @@ pub async fn zone_history(
     zone_id: &str,
     limit: i64,
 ) -> Result<(Vec<ZoneStateRow>, Vec<SetpointRow>), BridgeError> {
-    let states = newest_rows_of_zone(db, "zone_state", STATE_COLUMNS, zone_id, limit, state_from_row).await?;
+    // A state row that does not decode (SQLite keeps whatever a writer stores) is left out of the
+    // history rather than failing it: the bridge loop has answered it with a fallback.
+    let states: Vec<ZoneStateRow> =
+        newest_rows_of_zone(db, "zone_state", STATE_COLUMNS, zone_id, limit, |r| {
+            Ok(state_from_row(r).ok())
+        })
+        .await?
+        .into_iter()
+        .flatten()
+        .collect();
     let setpoints = newest_rows_of_zone(
         db,
         "setpoint",
@@ -269,6 +334,15 @@ pub async fn checkpoints(db: &Database, zone_ids: &[String]) -> Result<Vec<Check
         }
     }
     Ok(out)
+}
+
+/// How many state rows wait for a set-point (the length of the controller's work queue).
+#[tracing::instrument(skip(db))]
+pub async fn pending_count(db: &Database) -> Result<i64, BridgeError> {
+    let row = sqlx::query("SELECT COUNT(*) AS n FROM zone_state_pending")
+        .fetch_one(db.pool())
+        .await?;
+    Ok(row.try_get("n")?)
 }
 
 /// Counts of the rows of each table for a set of zones: (zones, state rows, set-point rows).
