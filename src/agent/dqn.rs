@@ -76,6 +76,14 @@ impl DqnConfig {
         if self.hidden.is_empty() || self.hidden.contains(&0) {
             return bad("dqn.hidden must list at least one positive width");
         }
+        if self.hidden.len() > super::MAX_HIDDEN_LAYERS
+            || self.hidden.iter().any(|&w| w > super::MAX_HIDDEN_WIDTH)
+        {
+            return bad("dqn.hidden must list at most 16 layers of at most 16384 units");
+        }
+        if self.replay_capacity > super::MAX_REPLAY_CAPACITY {
+            return bad("dqn.replay_capacity must be at most 10000000");
+        }
         if self.lr <= 0.0 || !(0.0..=1.0).contains(&self.gamma) {
             return bad("dqn.lr must be positive and dqn.gamma in [0, 1]");
         }

@@ -372,11 +372,25 @@ pub const CHECKPOINT_FILE: &str = "agent.json";
 /// file.
 pub(crate) fn read_checkpoint_json<T: serde::de::DeserializeOwned>(dir: &Path) -> Result<T, AgentError> {
     let path = dir.join(CHECKPOINT_FILE);
-    let text = std::fs::read_to_string(&path).map_err(|source| AgentError::Io {
-        path: path.clone(),
-        source,
-    })?;
-    serde_json::from_str(&text).map_err(|e| AgentError::CorruptCheckpoint {
+    let mut bytes = Vec::new();
+    std::fs::File::open(&path)
+        .and_then(|f| {
+            std::io::Read::read_to_end(
+                &mut std::io::Read::take(f, MAX_CHECKPOINT_JSON_BYTES + 1),
+                &mut bytes,
+            )
+        })
+        .map_err(|source| AgentError::Io {
+            path: path.clone(),
+            source,
+        })?;
+    if bytes.len() as u64 > MAX_CHECKPOINT_JSON_BYTES {
+        return Err(AgentError::CorruptCheckpoint {
+            path,
+            reason: format!("larger than {} MiB", MAX_CHECKPOINT_JSON_BYTES >> 20),
+        });
+    }
+    serde_json::from_slice(&bytes).map_err(|e| AgentError::CorruptCheckpoint {
         path,
         reason: e.to_string(),
     })
@@ -445,6 +459,17 @@ impl RngState {
         Some(rng)
     }
 }
+
+/// The most hidden layers of a network an agent configuration may ask for.
+pub const MAX_HIDDEN_LAYERS: usize = 16;
+/// The widest hidden layer an agent configuration may ask for.
+pub const MAX_HIDDEN_WIDTH: usize = 16_384;
+/// The largest replay buffer an agent configuration may ask for, in transitions.
+pub const MAX_REPLAY_CAPACITY: usize = 10_000_000;
+/// The most cells of a tabular learner's Q-table.
+pub const MAX_TABLE_CELLS: usize = 50_000_000;
+/// The largest checkpoint header (`agent.json`) read, in bytes.
+pub const MAX_CHECKPOINT_JSON_BYTES: u64 = 256 << 20;
 
 /// Loads whichever agent a checkpoint directory holds.
 pub fn load_agent(dir: &Path) -> Result<Box<dyn Agent>, AgentError> {

@@ -2,7 +2,7 @@
 //! buffer of transitions sampled uniformly in mini-batches, stored as flat `f32` arrays so a batch
 //! is a few copies into contiguous memory, ready to become tensors.
 
-use super::AgentError;
+use super::{AgentError, MAX_REPLAY_CAPACITY};
 use rand::Rng;
 use std::io::{Read, Write};
 use std::path::Path;
@@ -143,28 +143,43 @@ impl ReplayBuffer {
             path: path.to_path_buf(),
             reason: why.to_string(),
         };
-        let mut bytes = Vec::new();
-        std::fs::File::open(path)
-            .and_then(|mut f| f.read_to_end(&mut bytes))
-            .map_err(|source| AgentError::Io {
-                path: path.to_path_buf(),
-                source,
-            })?;
-        if bytes.len() < 48 || &bytes[..8] != MAGIC {
+        let io = |source| AgentError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
+        let mut file = std::fs::File::open(path).map_err(io)?;
+        let file_len = file.metadata().map_err(io)?.len();
+        let mut header = [0u8; 48];
+        if file_len < 48 || file.read_exact(&mut header).is_err() || &header[..8] != MAGIC {
             return Err(corrupt("not a setpoint replay file"));
         }
-        let word = |k: usize| u64::from_le_bytes(bytes[8 + 8 * k..16 + 8 * k].try_into().unwrap()) as usize;
+        let word = |k: usize| u64::from_le_bytes(header[8 + 8 * k..16 + 8 * k].try_into().unwrap());
         let (capacity, o, a, len, next) = (word(0), word(1), word(2), word(3), word(4));
-        if o != obs_dim || a != action_dim {
+        if o != obs_dim as u64 || a != action_dim as u64 {
             return Err(corrupt("replay shape differs from the agent's"));
         }
-        let floats = capacity
+        // The length the header implies is checked against the file before anything is allocated.
+        let body = capacity
             .checked_mul(2 * o + a + 2)
+            .and_then(|floats| floats.checked_mul(4))
+            .filter(|_| capacity <= MAX_REPLAY_CAPACITY as u64)
             .ok_or_else(|| corrupt("implausible capacity"))?;
-        if bytes.len() != 48 + 4 * floats || len > capacity || next >= capacity.max(1) {
+        if file_len != 48 + body || len > capacity || next >= capacity.max(1) {
             return Err(corrupt("truncated or inconsistent replay file"));
         }
-        let mut values = bytes[48..]
+        let (capacity, o, a, len, next) = (
+            capacity as usize,
+            o as usize,
+            a as usize,
+            len as usize,
+            next as usize,
+        );
+        let mut bytes = Vec::with_capacity(body as usize);
+        file.read_to_end(&mut bytes).map_err(io)?;
+        if bytes.len() as u64 != body {
+            return Err(corrupt("truncated replay file"));
+        }
+        let mut values = bytes
             .chunks_exact(4)
             .map(|c| f32::from_le_bytes(c.try_into().unwrap()));
         let mut take = |n: usize| values.by_ref().take(n).collect::<Vec<f32>>();

@@ -107,20 +107,40 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
     hex::encode(Sha256::digest(bytes))
 }
 
+/// The largest measurement table read, in bytes, as stored and after decompression (the whole
+/// ASHRAE Global Thermal Comfort Database II is well under it); a larger one, a gzip bomb
+/// included, is refused before it fills memory.
+pub const MAX_DECODED_BYTES: u64 = 128 << 20;
+
+/// Reads at most [`MAX_DECODED_BYTES`] from `reader`, or fails saying the input is larger.
+fn read_bounded(reader: impl Read, what: &str) -> std::io::Result<Vec<u8>> {
+    let mut out = Vec::new();
+    reader.take(MAX_DECODED_BYTES + 1).read_to_end(&mut out)?;
+    if out.len() as u64 > MAX_DECODED_BYTES {
+        return Err(std::io::Error::other(format!(
+            "{what} is larger than {} MiB",
+            MAX_DECODED_BYTES >> 20
+        )));
+    }
+    Ok(out)
+}
+
 /// Loads a measurement table. Gzip is recognised by its magic bytes, not the file name.
 pub fn load(path: &Path) -> Result<Dataset, DatasetError> {
     let io_error = |source| DatasetError::Io {
         path: path.to_owned(),
         source,
     };
-    let raw = std::fs::read(path).map_err(io_error)?;
+    let raw = std::fs::File::open(path)
+        .and_then(|f| read_bounded(f, "the file"))
+        .map_err(io_error)?;
     let file_sha256 = sha256_hex(&raw);
     let text = if raw.starts_with(&[0x1f, 0x8b]) {
-        let mut decoded = Vec::with_capacity(raw.len() * 8);
-        flate2::read::MultiGzDecoder::new(raw.as_slice())
-            .read_to_end(&mut decoded)
-            .map_err(io_error)?;
-        decoded
+        read_bounded(
+            flate2::read::MultiGzDecoder::new(raw.as_slice()),
+            "the decompressed file",
+        )
+        .map_err(io_error)?
     } else {
         raw
     };

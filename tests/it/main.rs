@@ -11,5 +11,7 @@ mod comfort;
 mod common;
 mod e2e;
 mod experiments;
+mod fault;
 mod openapi;
+mod parsers;
 mod support;

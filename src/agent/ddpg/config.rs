@@ -107,6 +107,14 @@ impl DdpgConfig {
         if self.hidden.is_empty() || self.hidden.contains(&0) {
             return bad("ddpg.hidden must list at least one positive layer width");
         }
+        if self.hidden.len() > crate::agent::MAX_HIDDEN_LAYERS
+            || self.hidden.iter().any(|&w| w > crate::agent::MAX_HIDDEN_WIDTH)
+        {
+            return bad("ddpg.hidden must list at most 16 layers of at most 16384 units");
+        }
+        if self.replay_capacity > crate::agent::MAX_REPLAY_CAPACITY {
+            return bad("ddpg.replay_capacity must be at most 10000000");
+        }
         if !(self.actor_lr > 0.0 && self.critic_lr > 0.0) {
             return bad("ddpg.actor_lr and ddpg.critic_lr must be positive");
         }
