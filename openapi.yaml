@@ -7,7 +7,12 @@ info:
     change anything (training, policy swap) need `Authorization: Bearer <token>` (the service's
     `api_token`, or `SETPOINT_API_TOKEN`). Invalid input is answered with 422 and an `Error` body
     that names the field. Response objects carry exactly the properties documented here (a test
-    checks every answer it can provoke against these schemas).
+    checks every answer it can provoke against these schemas, and schemathesis fuzzes the service
+    against them). An optional property given as `null` is treated as absent. A method a path does
+    not list is answered 405, with or without a token. A request body over the configured limit
+    (`http.body_limit_bytes`, 256 KiB by default) is answered 413 with an `Error` body, chunked or
+    not. A connection that does not send a request's headers within `http.header_read_timeout_ms`
+    (5 s) is closed.
 servers:
   - url: http://127.0.0.1:8080
 components:
@@ -32,16 +37,34 @@ components:
         rh_in: {type: number, minimum: 0, maximum: 100, description: "Indoor relative humidity, %"}
         t_out: {type: number, minimum: -60, maximum: 60, description: "Outdoor temperature, °C"}
         rh_out: {type: number, minimum: 0, maximum: 100, description: "Outdoor relative humidity, %"}
-        hour_of_day: {type: number, minimum: 0, maximum: 24, description: "For policies that use it"}
-        occupants: {type: number, minimum: 0, description: "For policies that use it"}
-        zone: {type: string, maxLength: 64, description: "Applies the per-slot change limit against this zone's previous answer"}
+        hour_of_day: {type: [number, "null"], minimum: 0, maximum: 24, description: "For policies that use it"}
+        occupants: {type: [number, "null"], minimum: 0, maximum: 100000, description: "For policies that use it"}
+        zone:
+          type: [string, "null"]
+          minLength: 1
+          maxLength: 64
+          description: >-
+            1 to 64 characters (Unicode code points). Applies the per-slot change limit
+            (control.max_t_change_per_slot_k, control.max_rh_change_per_slot_pct) against this
+            zone's previous answer through the API, and so needs the bearer token (401 without
+            it). The service remembers the last answer of at most http.max_api_zones zones
+            (10,000), forgetting the least recently answered first. These zones are the API's
+            own: the bridge loop keeps its own memory of the database's zones, which no request
+            can move.
     SetpointResponse:
       type: object
       required: [t_set, rh_set, comfort, comfort_model, policy]
       properties:
         t_set: {type: number, description: "Temperature set-point, °C"}
         rh_set: {type: number, description: "Relative-humidity set-point, %"}
-        comfort: {type: number, description: "Predicted thermal sensation at the current conditions (−3..+3)"}
+        comfort:
+          type: [number, "null"]
+          minimum: -3
+          maximum: 3
+          description: >-
+            Predicted thermal sensation at the current conditions on the seven-point scale,
+            clamped to −3..+3 (PMV extrapolates beyond ±3 in extreme conditions, where it no
+            longer stands for a vote); null if the model gave no finite value
         comfort_model: {type: string}
         policy:
           type: object
@@ -55,22 +78,29 @@ components:
       additionalProperties: false
       required: [ta, rh]
       properties:
-        ta: {type: number, description: "Air temperature, °C"}
-        rh: {type: number, description: "Relative humidity, %"}
-        tr: {type: number, description: "Mean radiant temperature, °C (default the air temperature)"}
-        vel: {type: number, description: "Relative air speed, m/s (default 0.1)"}
-        met: {type: number, description: "Metabolic rate, met (default 1.1)"}
-        clo: {type: number, description: "Clothing, clo (default 0.5)"}
-        t_out: {type: number, minimum: -60, maximum: 60, description: "Outdoor air temperature, °C; required (422 without it) when the comfort network takes it"}
-        rh_out: {type: number, minimum: 0, maximum: 100, description: "Outdoor relative humidity, %; required (422 without it) when the comfort network takes it"}
-        allow_out_of_range: {type: boolean, default: false, description: "Compute PMV outside the ISO 7730 ranges"}
+        ta: {type: number, minimum: -20, maximum: 60, description: "Air temperature, °C"}
+        rh: {type: number, minimum: 0, maximum: 100, description: "Relative humidity, %"}
+        tr: {type: [number, "null"], minimum: -20, maximum: 80, description: "Mean radiant temperature, °C (default the air temperature)"}
+        vel: {type: [number, "null"], minimum: 0, maximum: 5, description: "Relative air speed, m/s (default 0.1)"}
+        met: {type: [number, "null"], minimum: 0.5, maximum: 6, description: "Metabolic rate, met (default 1.1)"}
+        clo: {type: [number, "null"], minimum: 0, maximum: 3, description: "Clothing, clo (default 0.5)"}
+        t_out: {type: [number, "null"], minimum: -60, maximum: 60, description: "Outdoor air temperature, °C; required (422 without it) when the comfort network takes it"}
+        rh_out: {type: [number, "null"], minimum: 0, maximum: 100, description: "Outdoor relative humidity, %; required (422 without it) when the comfort network takes it"}
+        allow_out_of_range:
+          type: boolean
+          default: false
+          description: >-
+            Compute PMV outside the ISO 7730:2005 ranges. Without it, inputs outside them are
+            answered 422 naming the input: ta 10..30 °C, tr 10..40 °C, vel 0..1 m/s,
+            met 0.8..4, clo 0..2, and the water-vapour pressure of ta and rh 0..2700 Pa (rh
+            above about 64 % at 30 °C), a limit across two fields that this schema cannot state.
     ComfortResponse:
       type: object
       required: [sensation, pmv, ppd, inputs]
       properties:
         sensation: {type: [number, "null"], description: "The comfort network's prediction; null without a network"}
-        pmv: {type: number}
-        ppd: {type: number}
+        pmv: {type: number, description: "Fanger's PMV; unbounded (beyond ±3 only with allow_out_of_range)"}
+        ppd: {type: number, minimum: 5, maximum: 100, description: "Predicted percentage dissatisfied, %"}
         inputs: {$ref: "#/components/schemas/ComfortInputs"}
     ComfortInputs:
       type: object
@@ -106,18 +136,18 @@ components:
             properties:
               name: {type: string, description: "The name to pass to PUT /policies/active"}
               kind: {type: string}
-              path: {type: string, description: "Where it is stored; absent for the built-in rule"}
+              path: {type: string, description: "Where it is stored on the server; only with the bearer token, and absent for the built-in rule"}
     TrainingRequest:
       type: object
       additionalProperties: false
       required: [agent]
       properties:
         agent: {type: string, enum: [ddpg, dqn, qlearning, sarsa]}
-        hours: {type: number, minimum: 1, maximum: 100000, default: 10000}
-        beta: {type: number, minimum: 0, default: 0.05}
-        threshold: {type: number, minimum: 0, default: 0.5}
-        seed: {type: integer, minimum: 0, default: 0}
-        comfort: {type: string, default: bayesian_net, description: "`bayesian_net`, `pmv` or a model file"}
+        hours: {type: [number, "null"], minimum: 1, maximum: 100000, default: 10000, description: "Simulated training hours"}
+        beta: {type: [number, "null"], minimum: 0, maximum: 10, default: 0.05, description: "Weight of electricity in the reward, per kWh"}
+        threshold: {type: [number, "null"], minimum: 0, maximum: 3, default: 0.5, description: "Comfort threshold D, in sensation units"}
+        seed: {type: [integer, "null"], minimum: 0, maximum: 9007199254740991, default: 0}
+        comfort: {type: [string, "null"], enum: [bayesian_net, pmv, null], default: bayesian_net, description: "Comfort model of the reward"}
     TrainingJobRequest:
       type: object
       description: What a job trains, every default filled in
@@ -149,16 +179,18 @@ components:
         policy_dir: {type: string}
     Health:
       type: object
-      required: [status, uptime_s, database, policy, comfort_model, version]
+      required: [status, down, uptime_s, database, policy, comfort_model, version]
       properties:
         status: {type: string, enum: [ok, degraded]}
+        down: {type: array, items: {type: string, enum: [database]}, description: "The dependencies that are down; empty when healthy"}
         uptime_s: {type: number, description: "Seconds since start-up"}
         database:
           type: object
           required: [backend, reachable]
           properties:
             backend: {type: string, enum: [mysql, sqlite]}
-            reachable: {type: boolean, description: "Whether SELECT 1 succeeded"}
+            reachable: {type: boolean, description: "Whether SELECT 1 succeeded within 800 ms (or http.database_timeout_ms, when shorter)"}
+            error: {type: string, description: "What went wrong, when unreachable"}
         policy: {type: string, description: "The active policy as name@version"}
         comfort_model: {type: string, description: "The comfort model answering predictions"}
         version: {type: string, description: "The service's version"}
@@ -201,6 +233,9 @@ components:
         is_fallback: {type: boolean}
         created_at_ms: {type: integer, description: "When the row was written, ms since the Unix epoch"}
   responses:
+    TooLarge:
+      description: The body is larger than http.body_limit_bytes
+      content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
     Invalid:
       description: Invalid input; the body names the field
       content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
@@ -214,7 +249,7 @@ components:
       description: The request conflicts with the resource's state
       content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
     Unavailable:
-      description: The database is unavailable
+      description: The database failed or did not answer within http.database_timeout_ms (2 s)
       content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
 paths:
   /setpoint:
@@ -227,7 +262,8 @@ paths:
         "200":
           description: "The set-points, clamped to the configured bounds, the per-slot change limits and the humidity limit (control.humidity_limit: 0.012 kg/kg and 65 % RH at the temperature set-point)"
           content: {application/json: {schema: {$ref: "#/components/schemas/SetpointResponse"}}}
-        "413": {description: Body too large}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "413": {$ref: "#/components/responses/TooLarge"}
         "422": {$ref: "#/components/responses/Invalid"}
   /setpoint/batch:
     post:
@@ -238,9 +274,10 @@ paths:
           application/json:
             schema:
               type: object
+              additionalProperties: false
               required: [requests]
               properties:
-                requests: {type: array, minItems: 1, items: {$ref: "#/components/schemas/SetpointRequest"}}
+                requests: {type: array, minItems: 1, maxItems: 1000, description: "At most http.max_batch (1,000)", items: {$ref: "#/components/schemas/SetpointRequest"}}
       responses:
         "200":
           description: One answer per request, in order
@@ -251,7 +288,8 @@ paths:
                 required: [results]
                 properties:
                   results: {type: array, items: {$ref: "#/components/schemas/SetpointResponse"}}
-        "413": {description: Body too large}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "413": {$ref: "#/components/responses/TooLarge"}
         "422": {$ref: "#/components/responses/Invalid"}
   /comfort/predict:
     post:
@@ -263,6 +301,7 @@ paths:
         "200":
           description: Predictions
           content: {application/json: {schema: {$ref: "#/components/schemas/ComfortResponse"}}}
+        "413": {$ref: "#/components/responses/TooLarge"}
         "422": {$ref: "#/components/responses/Invalid"}
   /training:
     get:
@@ -292,10 +331,14 @@ paths:
           description: Queued
           content: {application/json: {schema: {$ref: "#/components/schemas/TrainingJob"}}}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "409":
+          description: Every kept job (max_jobs_kept, 100) is still queued or running; finished jobs beyond the limit are forgotten, oldest first
+          content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
+        "413": {$ref: "#/components/responses/TooLarge"}
         "422": {$ref: "#/components/responses/Invalid"}
   /training/{id}:
     parameters:
-      - {name: id, in: path, required: true, schema: {type: integer}}
+      - {name: id, in: path, required: true, schema: {type: integer, minimum: 0, maximum: 9007199254740991}, description: "A job id; anything but a non-negative integer is answered 422"}
     get:
       summary: One job's state, progress, reward summary, times and error
       responses:
@@ -342,6 +385,7 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {$ref: "#/components/responses/Conflict"}
+        "413": {$ref: "#/components/responses/TooLarge"}
         "422": {$ref: "#/components/responses/Invalid"}
   /zones:
     get:
@@ -380,13 +424,13 @@ paths:
         "503": {$ref: "#/components/responses/Unavailable"}
   /health:
     get:
-      summary: Process and database health
+      summary: Process and database health, within a second whatever the database does
       responses:
         "200":
           description: Healthy
           content: {application/json: {schema: {$ref: "#/components/schemas/Health"}}}
         "503":
-          description: The database is unreachable (status degraded)
+          description: The database failed or did not answer in time (status degraded, down lists it)
           content: {application/json: {schema: {$ref: "#/components/schemas/Health"}}}
   /metrics:
     get:

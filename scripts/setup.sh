@@ -7,16 +7,19 @@
 #   scripts/setup.sh              venv + release build
 #   scripts/setup.sh --no-build   venv only (what the tests need)
 #   scripts/setup.sh --with-bench also the Stable-Baselines3 reference of `setpoint bench`
+#   scripts/setup.sh --with-fuzz  also schemathesis, the API fuzzer of scripts/fuzz-api.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 build=1
 bench=0
+fuzz=0
 for arg in "$@"; do
     case "$arg" in
         --no-build) build=0 ;;
         --with-bench) bench=1 ;;
-        *) echo "setup: unknown option $arg (use --no-build or --with-bench)" >&2; exit 2 ;;
+        --with-fuzz) fuzz=1 ;;
+        *) echo "setup: unknown option $arg (use --no-build, --with-bench or --with-fuzz)" >&2; exit 2 ;;
     esac
 done
 
@@ -28,6 +31,10 @@ if ! .venv/bin/python -c "import torch, sys; sys.exit(torch.__version__.split('+
 fi
 if [ "$bench" = 1 ] && ! .venv/bin/python -c "import stable_baselines3, gymnasium" 2>/dev/null; then
     .venv/bin/pip install --quiet --disable-pip-version-check "stable-baselines3==2.9.2" gymnasium
+fi
+SCHEMATHESIS_VERSION=4.32.5
+if [ "$fuzz" = 1 ] && ! .venv/bin/st --version 2>/dev/null | grep -q "$SCHEMATHESIS_VERSION"; then
+    .venv/bin/pip install --quiet --disable-pip-version-check "schemathesis==$SCHEMATHESIS_VERSION"
 fi
 if [ "$build" = 1 ]; then
     # shellcheck source=scripts/env.sh

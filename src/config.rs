@@ -29,8 +29,11 @@ pub struct ServiceConfig {
     pub policy_dirs: Vec<PathBuf>,
     /// Trained comfort model file; PMV answers alone when absent.
     pub comfort_model: Option<PathBuf>,
-    /// Where training jobs write their policies.
+    /// Where training jobs write their policies (searched for policies too).
     pub jobs_dir: PathBuf,
+    /// Most training jobs kept in memory: beyond it the oldest finished job is forgotten (its
+    /// policy stays on disk), and a new job is refused while every kept job is still active.
+    pub max_jobs_kept: usize,
     /// Occupant-side comfort inputs the buildings do not measure.
     pub comfort: crate::comfort::control::ControlComfortConfig,
     /// Set-point bounds and safety limits.
@@ -90,8 +93,16 @@ pub struct HttpConfig {
     pub body_limit_bytes: usize,
     /// Longest a request may take, ms.
     pub request_timeout_ms: u64,
+    /// Longest a request waits for the database before answering 503, ms; below
+    /// `request_timeout_ms`, so that a database outage is a 503 with a body, not a timeout.
+    pub database_timeout_ms: u64,
     /// Most zones in one batch request.
     pub max_batch: usize,
+    /// Most zones whose last answer `POST /setpoint` remembers for the per-slot change limit;
+    /// the least recently answered is forgotten first.
+    pub max_api_zones: usize,
+    /// Longest a connection may take to send a request's headers, ms; then it is closed.
+    pub header_read_timeout_ms: u64,
 }
 
 /// A bearer token; never printed.
@@ -110,16 +121,33 @@ impl ApiToken {
         &self.0
     }
 
-    /// Compares in time independent of where the strings differ.
+    /// Compares the SHA-256 digests in constant time, so that the time taken says nothing of
+    /// where, or whether in length, the candidate differs.
     pub fn matches(&self, candidate: &str) -> bool {
-        let (a, b) = (self.0.as_bytes(), candidate.as_bytes());
-        a.len() == b.len() && a.iter().zip(b).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
+        use sha2::{Digest, Sha256};
+        use subtle::ConstantTimeEq;
+        let (a, b) = (
+            Sha256::digest(self.0.as_bytes()),
+            Sha256::digest(candidate.as_bytes()),
+        );
+        a.ct_eq(&b).into()
     }
 }
 
 impl std::fmt::Debug for ApiToken {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str("ApiToken(***)")
+    }
+}
+
+impl ServiceConfig {
+    /// Where trained policies are looked for: `policy_dirs` and the training jobs' `jobs_dir`.
+    pub fn policy_search_dirs(&self) -> Vec<PathBuf> {
+        let mut dirs = self.policy_dirs.clone();
+        if !dirs.contains(&self.jobs_dir) {
+            dirs.push(self.jobs_dir.clone());
+        }
+        dirs
     }
 }
 
@@ -133,6 +161,7 @@ impl Default for ServiceConfig {
             policy_dirs: vec![PathBuf::from("policies")],
             comfort_model: None,
             jobs_dir: PathBuf::from("policies/jobs"),
+            max_jobs_kept: 100,
             comfort: Default::default(),
             control: ControlConfig::default(),
             bridge: BridgeConfig::default(),
@@ -180,7 +209,10 @@ impl Default for HttpConfig {
         Self {
             body_limit_bytes: 256 * 1024,
             request_timeout_ms: 10_000,
+            database_timeout_ms: 2_000,
             max_batch: 1_000,
+            max_api_zones: 10_000,
+            header_read_timeout_ms: 5_000,
         }
     }
 }
@@ -297,6 +329,27 @@ impl ServiceConfig {
                 expected: "at least 1024",
             });
         }
+        for (field, value) in [
+            ("http.max_api_zones", self.http.max_api_zones as u64),
+            ("http.header_read_timeout_ms", self.http.header_read_timeout_ms),
+            ("max_jobs_kept", self.max_jobs_kept as u64),
+        ] {
+            if value == 0 {
+                return Err(ConfigError::Invalid {
+                    field,
+                    value: value.to_string(),
+                    expected: "at least 1",
+                });
+            }
+        }
+        if self.http.database_timeout_ms == 0 || self.http.database_timeout_ms >= self.http.request_timeout_ms
+        {
+            return Err(ConfigError::Invalid {
+                field: "http.database_timeout_ms",
+                value: self.http.database_timeout_ms.to_string(),
+                expected: "positive and below http.request_timeout_ms",
+            });
+        }
         if let Some(token) = &self.api_token {
             if token.expose().len() < 16 {
                 return Err(ConfigError::Invalid {
@@ -313,7 +366,7 @@ impl ServiceConfig {
 /// Whether an environment variable (its name after `SETPOINT_`, lowercased) is one of the
 /// service's settings; other `SETPOINT_*` variables belong to other commands and are ignored.
 fn is_service_setting(key: &figment::value::UncasedStr) -> bool {
-    const TOP: [&str; 7] = [
+    const TOP: [&str; 8] = [
         "database_url",
         "listen",
         "api_token",
@@ -321,6 +374,7 @@ fn is_service_setting(key: &figment::value::UncasedStr) -> bool {
         "policy_dirs",
         "comfort_model",
         "jobs_dir",
+        "max_jobs_kept",
     ];
     const NESTED: [&str; 4] = ["comfort__", "control__", "bridge__", "http__"];
     let key = key.as_str().to_ascii_lowercase();

@@ -15,12 +15,12 @@ pub mod zones;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use axum::extract::DefaultBodyLimit;
 use axum::extract::{MatchedPath, Request, State};
 use axum::http::{Method, StatusCode};
 use axum::middleware::{self, Next};
 use axum::response::{IntoResponse, Response};
 use axum::Router;
-use tower_http::limit::RequestBodyLimitLayer;
 use tower_http::timeout::TimeoutLayer;
 
 use crate::service::metrics::{RequestLabels, RouteLabels};
@@ -66,7 +66,9 @@ pub fn app(state: Arc<AppState>) -> Router {
             StatusCode::REQUEST_TIMEOUT,
             Duration::from_millis(state.config.http.request_timeout_ms),
         ))
-        .layer(RequestBodyLimitLayer::new(state.config.http.body_limit_bytes))
+        // The limit applies where a body is read (`ValidJson`), which answers 413 with an `Error`
+        // body whether the body is chunked or has a content-length.
+        .layer(DefaultBodyLimit::max(state.config.http.body_limit_bytes))
         .with_state(state)
 }
 
@@ -74,20 +76,40 @@ async fn not_found() -> ApiError {
     ApiError::NotFound("no such route".into())
 }
 
-/// Rejects a request without the configured bearer token with 401.
+/// The credentials a request presents (`Authorization: Bearer <token>`, the scheme in any case as
+/// RFC 9110 allows).
+fn bearer_token(headers: &axum::http::HeaderMap) -> Option<&str> {
+    let value = headers.get(axum::http::header::AUTHORIZATION)?.to_str().ok()?;
+    let (scheme, token) = value.trim().split_once(' ')?;
+    scheme.eq_ignore_ascii_case("bearer").then(|| token.trim())
+}
+
+/// Whether the request carries the configured bearer token.
+pub fn has_valid_token(state: &AppState, headers: &axum::http::HeaderMap) -> bool {
+    match (&state.config.api_token, bearer_token(headers)) {
+        (Some(token), Some(candidate)) => token.matches(candidate),
+        _ => false,
+    }
+}
+
+/// Rejects a request without the configured bearer token with 401. A method the path does not
+/// serve passes through to the router's 405.
 async fn require_token(State(state): State<Arc<AppState>>, request: Request, next: Next) -> Response {
+    let served = request.extensions().get::<MatchedPath>().is_some_and(|p| {
+        ROUTES
+            .iter()
+            .any(|(m, path)| *path == p.as_str() && *m == request.method().as_str())
+    });
+    if !served {
+        return next.run(request).await;
+    }
     let Some(token) = &state.config.api_token else {
         return ApiError::Unauthorized(
             "this endpoint needs an API token, and none is configured (set SETPOINT_API_TOKEN)",
         )
         .into_response();
     };
-    let presented = request
-        .headers()
-        .get(axum::http::header::AUTHORIZATION)
-        .and_then(|v| v.to_str().ok())
-        .and_then(|v| v.strip_prefix("Bearer "));
-    match presented {
+    match bearer_token(request.headers()) {
         Some(candidate) if token.matches(candidate) => next.run(request).await,
         Some(_) => ApiError::Unauthorized("wrong bearer token").into_response(),
         None => ApiError::Unauthorized("missing bearer token (Authorization: Bearer …)").into_response(),

@@ -52,7 +52,8 @@ pub struct AvailablePolicy {
     pub name: String,
     /// Kind of agent.
     pub kind: String,
-    /// Where it is stored (absent for the built-in rule).
+    /// Where it is stored (absent for the built-in rule, and without the bearer token: server
+    /// paths are not for anonymous callers).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub path: Option<String>,
 }
@@ -75,17 +76,18 @@ pub fn protected_router() -> Router<Arc<AppState>> {
     Router::new().route("/policies/active", put(activate))
 }
 
-async fn list(State(state): State<Arc<AppState>>) -> Json<PolicyList> {
+async fn list(State(state): State<Arc<AppState>>, headers: axum::http::HeaderMap) -> Json<PolicyList> {
+    let show_paths = super::has_valid_token(&state, &headers);
     let mut available = vec![AvailablePolicy {
         name: "fixed".into(),
         kind: "fixed".into(),
         path: None,
     }];
-    for found in policy::discover(&state.config.policy_dirs) {
+    for found in policy::discover(&state.config.policy_search_dirs()) {
         available.push(AvailablePolicy {
             name: found.name,
             kind: found.kind,
-            path: Some(found.dir.display().to_string()),
+            path: show_paths.then(|| found.dir.display().to_string()),
         });
     }
     Json(PolicyList {
@@ -101,7 +103,7 @@ async fn activate(
     let new: Box<dyn policy::Policy> = if request.name == "fixed" {
         Box::new(FixedPolicy::new(state.config.control.fixed_rule))
     } else {
-        let found = policy::discover(&state.config.policy_dirs)
+        let found = policy::discover(&state.config.policy_search_dirs())
             .into_iter()
             .find(|p| p.name == request.name)
             .ok_or_else(|| {

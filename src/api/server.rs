@@ -1,7 +1,9 @@
-//! The HTTP server of `setpoint serve`: binds the listener and serves [`super::app`] with graceful
-//! shutdown beside the service's background work (bridge loop, training jobs). A stop cancels the
-//! training jobs while in-flight requests finish; then the bridge loop and the jobs are awaited,
-//! and the database is closed.
+//! The HTTP server of `setpoint serve`: binds the listener and serves [`super::app`] over HTTP/1
+//! with graceful shutdown beside the service's background work (bridge loop, training jobs). A
+//! connection that does not send a request's headers within `http.header_read_timeout_ms` is
+//! closed, so that half-open connections cannot pile up. A stop cancels the training jobs while
+//! in-flight requests finish; then the bridge loop and the jobs are awaited, and the database is
+//! closed.
 
 use std::sync::Arc;
 
@@ -42,15 +44,10 @@ pub async fn start(state: Arc<AppState>) -> anyhow::Result<Running> {
     let (stop, stop_rx) = watch::channel(false);
     let background = Background::start(&state, stop_rx.clone());
     let app = super::app(Arc::clone(&state));
-    let mut server_stop = stop_rx;
+    let header_timeout = std::time::Duration::from_millis(state.config.http.header_read_timeout_ms);
     let task = tokio::spawn(async move {
         // The stop also cancels the training jobs (in `background`) while requests finish.
-        axum::serve(listener, app)
-            .with_graceful_shutdown(async move {
-                let _ = server_stop.wait_for(|stopped| *stopped).await;
-            })
-            .await
-            .context("while serving HTTP")?;
+        serve_http(listener, app, header_timeout, stop_rx).await;
         background.finish().await
     });
     tracing::info!(%addr, "API listening");
@@ -60,6 +57,46 @@ pub async fn start(state: Arc<AppState>) -> anyhow::Result<Running> {
         stop,
         task,
     })
+}
+
+/// Accepts connections until `stop`, each served by hyper's HTTP/1 with a header-read timeout;
+/// then lets the open ones finish their request and close.
+async fn serve_http(
+    listener: TcpListener,
+    app: axum::Router,
+    header_timeout: std::time::Duration,
+    mut stop: watch::Receiver<bool>,
+) {
+    use hyper_util::rt::{TokioIo, TokioTimer};
+    let graceful = hyper_util::server::graceful::GracefulShutdown::new();
+    let mut builder = hyper::server::conn::http1::Builder::new();
+    builder
+        .timer(TokioTimer::new())
+        .header_read_timeout(header_timeout);
+    loop {
+        let accepted = tokio::select! {
+            accepted = listener.accept() => accepted,
+            _ = stop.wait_for(|stopped| *stopped) => break,
+        };
+        let (stream, peer) = match accepted {
+            Ok(accepted) => accepted,
+            Err(e) => {
+                // Out of file descriptors and the like: wait a little rather than spin.
+                tracing::warn!(error = %e, "accepting a connection failed");
+                tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+                continue;
+            }
+        };
+        let service = hyper_util::service::TowerToHyperService::new(app.clone());
+        let connection = graceful.watch(builder.serve_connection(TokioIo::new(stream), service));
+        tokio::spawn(async move {
+            if let Err(e) = connection.await {
+                tracing::debug!(%peer, error = %e, "connection closed with an error");
+            }
+        });
+    }
+    drop(listener);
+    graceful.shutdown().await;
 }
 
 /// `setpoint serve`: connects, migrates, starts everything, and runs until ctrl-c or SIGTERM.

@@ -27,7 +27,8 @@ pub struct SetpointRequest {
     pub hour_of_day: Option<f64>,
     /// People present (for policies that use it).
     pub occupants: Option<f64>,
-    /// The zone, to apply the per-slot change limit against its previous answer.
+    /// The zone, to apply the per-slot change limit against its previous answer (null: none).
+    /// Naming one needs the bearer token: the zone's memory is shared state.
     pub zone: Option<String>,
 }
 
@@ -55,8 +56,10 @@ pub struct SetpointResponse {
     pub t_set: f64,
     /// Relative-humidity set-point, %.
     pub rh_set: f64,
-    /// Predicted thermal sensation at the zone's current conditions (−3..+3).
-    pub comfort: f64,
+    /// Predicted thermal sensation at the zone's current conditions on the seven-point scale,
+    /// clamped to −3..+3 (PMV extrapolates beyond it, where it no longer means a vote); null if
+    /// the model gave no finite value.
+    pub comfort: Option<f64>,
     /// The comfort model that predicted it.
     pub comfort_model: String,
     /// The policy that decided.
@@ -80,17 +83,36 @@ pub fn router() -> Router<Arc<AppState>> {
         .route("/setpoint/batch", post(batch))
 }
 
+/// A request that names a zone changes what later requests for that zone get (the per-slot
+/// change limit's baseline), so it needs the bearer token; zones the bridge loop controls are
+/// not affected either way (it keeps its own memory of them).
+fn check_zone_access(
+    state: &AppState,
+    headers: &axum::http::HeaderMap,
+    requests: &[SetpointRequest],
+) -> Result<(), ApiError> {
+    if requests.iter().any(|r| r.zone.is_some()) && !super::has_valid_token(state, headers) {
+        return Err(ApiError::Unauthorized(
+            "naming a zone keeps its last answer for the per-slot change limit and needs the bearer token; leave zone out otherwise",
+        ));
+    }
+    Ok(())
+}
+
 async fn single(
     State(state): State<Arc<AppState>>,
+    headers: axum::http::HeaderMap,
     ValidJson(request): ValidJson<SetpointRequest>,
 ) -> Result<Json<SetpointResponse>, ApiError> {
     let input = parse(&request, "")?;
+    check_zone_access(&state, &headers, std::slice::from_ref(&request))?;
     let mut answers = answer(&state, &[input], std::slice::from_ref(&request))?;
     Ok(Json(answers.pop().expect("one answer per request")))
 }
 
 async fn batch(
     State(state): State<Arc<AppState>>,
+    headers: axum::http::HeaderMap,
     ValidJson(batch): ValidJson<BatchRequest>,
 ) -> Result<Json<BatchResponse>, ApiError> {
     let max = state.config.http.max_batch;
@@ -106,6 +128,7 @@ async fn batch(
         .enumerate()
         .map(|(i, r)| parse(r, &format!("requests[{i}].")))
         .collect::<Result<Vec<_>, _>>()?;
+    check_zone_access(&state, &headers, &batch.requests)?;
     Ok(Json(BatchResponse {
         results: answer(&state, &inputs, &batch.requests)?,
     }))
@@ -122,7 +145,7 @@ fn parse(r: &SetpointRequest, prefix: &str) -> Result<PolicyInput, ApiError> {
         }
     };
     if let Some(zone) = &r.zone {
-        if zone.is_empty() || zone.len() > 64 {
+        if zone.is_empty() || zone.chars().count() > 64 {
             return Err(ApiError::invalid(f("zone"), "must be 1 to 64 characters"));
         }
     }
@@ -171,8 +194,8 @@ fn answer(
         .map(|((input, sp), request)| {
             let sp = match (&request.zone, last.as_mut()) {
                 (Some(zone), Some(last)) => {
-                    let sp = constrain(sp, last.get(zone).copied(), control);
-                    last.insert(zone.clone(), sp);
+                    let sp = constrain(sp, last.get(zone), control);
+                    last.insert(zone, sp);
                     sp
                 }
                 _ => constrain(sp, None, control),
@@ -180,6 +203,7 @@ fn answer(
             let comfort = state
                 .comfort
                 .sensation(input.t_in_c, input.rh_in_pct, None, input.outdoor());
+            let comfort = comfort.is_finite().then(|| comfort.clamp(-3.0, 3.0));
             SetpointResponse {
                 t_set: sp.t_set_c,
                 rh_set: sp.rh_set_pct,

@@ -26,7 +26,8 @@ pub struct StartTraining {
     pub threshold: Option<f64>,
     /// Seed (default 0).
     pub seed: Option<u64>,
-    /// Comfort model of the reward: `bayesian_net` (default) or `pmv`.
+    /// Comfort model of the reward: `bayesian_net` (default) or `pmv`; a model file, which
+    /// `setpoint train` takes, is not for HTTP callers to name.
     pub comfort: Option<String>,
 }
 
@@ -190,6 +191,14 @@ async fn start(
     State(state): State<Arc<AppState>>,
     ValidJson(r): ValidJson<StartTraining>,
 ) -> Result<(StatusCode, Json<TrainingJob>), ApiError> {
+    if let Some(comfort) = r.comfort.as_deref() {
+        if !["bayesian_net", "pmv"].contains(&comfort) {
+            return Err(ApiError::invalid(
+                "comfort",
+                format!("unknown comfort model {comfort:?}; use bayesian_net or pmv"),
+            ));
+        }
+    }
     let request = JobRequest {
         agent: r.agent,
         hours: r.hours.unwrap_or(10_000.0),
@@ -203,6 +212,7 @@ async fn start(
         .submit(request, Arc::clone(&state.metrics))
         .map_err(|e| match e {
             JobError::Invalid { field, reason } => ApiError::invalid(field, reason),
+            full @ JobError::Full { .. } => ApiError::Conflict(full.to_string()),
         })?;
     tracing::info!(job = status.id, agent = %status.request.agent, "training job queued");
     Ok((StatusCode::ACCEPTED, Json(TrainingJob::from(&status))))

@@ -1,6 +1,8 @@
 //! `GET /zones` and `GET /zones/{id}/history`: the bridge's zones and their recent rows.
 
+use std::future::Future;
 use std::sync::Arc;
+use std::time::Duration;
 
 use axum::extract::{Path, Query, State};
 use axum::routing::get;
@@ -152,10 +154,25 @@ pub fn router() -> Router<Arc<AppState>> {
         .route("/zones/{id}/history", get(history))
 }
 
+/// Runs a query, answering 503 when the database fails or does not answer within
+/// `http.database_timeout_ms` (well inside the request timeout, so that the answer is a 503 with
+/// a body rather than the request timing out).
+async fn from_db<T>(
+    state: &AppState,
+    query: impl Future<Output = Result<T, bridge::BridgeError>>,
+) -> Result<T, ApiError> {
+    let limit = Duration::from_millis(state.config.http.database_timeout_ms);
+    match tokio::time::timeout(limit, query).await {
+        Ok(result) => result.map_err(|e| ApiError::Unavailable(e.into())),
+        Err(_) => Err(ApiError::Unavailable(anyhow::anyhow!(
+            "the database did not answer within {} ms",
+            limit.as_millis()
+        ))),
+    }
+}
+
 async fn list(State(state): State<Arc<AppState>>) -> Result<Json<ZoneList>, ApiError> {
-    let zones = bridge::list_zones(&state.db)
-        .await
-        .map_err(|e| ApiError::Unavailable(e.into()))?;
+    let zones = from_db(&state, bridge::list_zones(&state.db)).await?;
     Ok(Json(ZoneList {
         zones: zones.iter().map(Zone::from).collect(),
     }))
@@ -171,13 +188,9 @@ async fn history(
     if !(1..=1000).contains(&limit) {
         return Err(ApiError::invalid("limit", format!("{limit} is outside 1..1000")));
     }
-    let (states, setpoints) = bridge::zone_history(&state.db, &zone_id, limit)
-        .await
-        .map_err(|e| ApiError::Unavailable(e.into()))?;
+    let (states, setpoints) = from_db(&state, bridge::zone_history(&state.db, &zone_id, limit)).await?;
     if states.is_empty() && setpoints.is_empty() {
-        let zones = bridge::list_zones(&state.db)
-            .await
-            .map_err(|e| ApiError::Unavailable(e.into()))?;
+        let zones = from_db(&state, bridge::list_zones(&state.db)).await?;
         if !zones.iter().any(|z| z.zone_id == zone_id) {
             return Err(ApiError::NotFound(format!("no zone {zone_id:?}")));
         }

@@ -4,7 +4,7 @@
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 
 use serde::{Deserialize, Serialize};
@@ -85,19 +85,35 @@ struct Job {
     cancel: AtomicBool,
 }
 
-/// Every job of this process.
+/// Largest energy weight β a job accepts, per kWh: beyond it the electricity term swamps the
+/// comfort term entirely (the paper uses 0.05), and huge values overflow the return.
+pub const MAX_BETA: f64 = 10.0;
+
+/// Largest comfort threshold D a job accepts: the whole seven-point sensation scale.
+pub const MAX_THRESHOLD: f64 = 3.0;
+
+/// The jobs of this process, at most `max_kept` of them.
 pub struct Jobs {
     jobs: Mutex<BTreeMap<u64, Arc<Job>>>,
+    next_id: AtomicU64,
+    max_kept: usize,
     dir: PathBuf,
     /// One training at a time: libtorch already uses the cores.
     gate: Arc<tokio::sync::Semaphore>,
 }
 
 impl Jobs {
-    /// Jobs writing their policies under `dir`.
+    /// Jobs writing their policies under `dir`, keeping at most 100.
     pub fn new(dir: PathBuf) -> Self {
+        Self::with_limit(dir, 100)
+    }
+
+    /// Jobs writing their policies under `dir`, keeping at most `max_kept` (at least one).
+    pub fn with_limit(dir: PathBuf, max_kept: usize) -> Self {
         Self {
             jobs: Mutex::new(BTreeMap::new()),
+            next_id: AtomicU64::new(1),
+            max_kept: max_kept.max(1),
             dir,
             gate: Arc::new(tokio::sync::Semaphore::new(1)),
         }
@@ -153,11 +169,22 @@ impl Jobs {
                 reason: format!("{} is outside 1..100000", request.hours),
             });
         }
+        for (field, value, max) in [
+            ("beta", request.beta, MAX_BETA),
+            ("threshold", request.threshold, MAX_THRESHOLD),
+        ] {
+            if !(value.is_finite() && (0.0..=max).contains(&value)) {
+                return Err(JobError::Invalid {
+                    field,
+                    reason: format!("{} is outside 0..{max}", short_number(value)),
+                });
+            }
+        }
         problem_spec(&request)
             .problem
             .validate()
             .map_err(|e| JobError::Invalid {
-                field: "beta",
+                field: "body",
                 reason: e.to_string(),
             })?;
         crate::comfort::by_name(&request.comfort).map_err(|e| JobError::Invalid {
@@ -165,7 +192,20 @@ impl Jobs {
             reason: e.to_string(),
         })?;
         let mut jobs = self.jobs.lock().expect("never poisoned");
-        let id = jobs.keys().next_back().map_or(1, |k| k + 1);
+        while jobs.len() >= self.max_kept {
+            // Forget the oldest finished job; its policy stays on disk.
+            let finished = jobs.iter().find_map(|(id, job)| {
+                let state = job.status.lock().expect("never poisoned").state;
+                (!matches!(state, JobState::Queued | JobState::Running)).then_some(*id)
+            });
+            match finished {
+                Some(id) => {
+                    jobs.remove(&id);
+                }
+                None => return Err(JobError::Full { kept: self.max_kept }),
+            }
+        }
+        let id = self.next_id.fetch_add(1, Ordering::Relaxed);
         let dir = self.dir.join(format!("job-{id}-{}", request.agent));
         let status = JobStatus {
             id,
@@ -235,6 +275,22 @@ pub enum JobError {
         /// Why.
         reason: String,
     },
+    /// Every kept job is still queued or running.
+    #[error("{kept} training jobs are queued or running; wait for one to finish or cancel one")]
+    Full {
+        /// The limit (`max_jobs_kept`).
+        kept: usize,
+    },
+}
+
+/// A number for a message: plain when short, scientific when plain would be long (`1e308`).
+fn short_number(value: f64) -> String {
+    let plain = value.to_string();
+    if plain.len() > 24 {
+        format!("{value:e}")
+    } else {
+        plain
+    }
 }
 
 fn learner_kind(name: &str) -> Result<LearnerKind, JobError> {
@@ -277,6 +333,13 @@ fn train(
         Trainer::new(problem, agent, total, SelectionConfig::on()).writing_to(PolicyDir::new(dir), &spec)?;
     while !job.cancel.load(Ordering::SeqCst) {
         let Some(r) = trainer.train_episode()? else { break };
+        if !(r.episode_return.is_finite() && r.moving_avg_return.is_finite()) {
+            anyhow::bail!(
+                "episode {} has a return of {}: the reward is not finite at these settings",
+                r.episode,
+                r.episode_return
+            );
+        }
         let mut status = job.status.lock().expect("never poisoned");
         status.episode = r.episode;
         status.slots = r.slots;

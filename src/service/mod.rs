@@ -6,8 +6,8 @@ pub mod bridge_loop;
 pub mod jobs;
 pub mod metrics;
 pub mod policy;
+pub mod recent;
 
-use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
@@ -20,7 +20,6 @@ use crate::comfort::pmv::Pmv;
 use crate::comfort::ComfortModel;
 use crate::config::ServiceConfig;
 use crate::sim::bridge::Database;
-use crate::sim::SetPoint;
 use metrics::Metrics;
 use policy::{ActivePolicy, FixedPolicy, Policy};
 
@@ -41,8 +40,9 @@ pub struct AppState {
     pub metrics: Arc<Metrics>,
     /// Training jobs.
     pub jobs: jobs::Jobs,
-    /// The last set-points answered per zone through the API (for the per-slot change limit).
-    pub last_api_setpoints: Mutex<HashMap<String, SetPoint>>,
+    /// The last set-points answered per zone through the API (for the per-slot change limit),
+    /// at most `http.max_api_zones` zones; apart from the bridge loop's memory of its zones.
+    pub last_api_setpoints: Mutex<recent::RecentSetpoints>,
     /// When the process started.
     pub started: Instant,
 }
@@ -61,6 +61,7 @@ impl AppState {
         };
         let comfort = ControlComfort::new(model, config.comfort);
         let jobs_dir = config.jobs_dir.clone();
+        let (max_api_zones, max_jobs_kept) = (config.http.max_api_zones, config.max_jobs_kept);
         let policy = policy.unwrap_or_else(|| Box::new(FixedPolicy::new(config.control.fixed_rule)));
         Self {
             config,
@@ -69,8 +70,8 @@ impl AppState {
             comfort,
             comfort_net,
             metrics: Arc::new(Metrics::new()),
-            jobs: jobs::Jobs::new(jobs_dir),
-            last_api_setpoints: Mutex::new(HashMap::new()),
+            jobs: jobs::Jobs::with_limit(jobs_dir, max_jobs_kept),
+            last_api_setpoints: Mutex::new(recent::RecentSetpoints::new(max_api_zones)),
             started: Instant::now(),
         }
     }

@@ -165,9 +165,11 @@ pub struct FoundPolicy {
     pub dir: std::path::PathBuf,
 }
 
-/// Trained policies in `dirs`: each directory (or sub-directory) that holds a policy checkpoint.
+/// Trained policies in `dirs`: each directory (or sub-directory) that holds a policy checkpoint,
+/// each found once; the first of two with the same name wins (names are what
+/// `PUT /policies/active` takes).
 pub fn discover(dirs: &[std::path::PathBuf]) -> Vec<FoundPolicy> {
-    let mut found = Vec::new();
+    let mut found: Vec<FoundPolicy> = Vec::new();
     for dir in dirs {
         let Ok(entries) = std::fs::read_dir(dir) else {
             continue;
@@ -178,9 +180,13 @@ pub fn discover(dirs: &[std::path::PathBuf]) -> Vec<FoundPolicy> {
         candidates.sort();
         for candidate in candidates {
             let policy = PolicyDir::new(&candidate);
+            let name = policy.name_or("");
+            if found.iter().any(|f| f.dir == candidate || f.name == name) {
+                continue;
+            }
             if let Some(kind) = policy.trained_kind() {
                 found.push(FoundPolicy {
-                    name: policy.name_or(""),
+                    name,
                     kind,
                     dir: candidate,
                 });

@@ -44,6 +44,45 @@ async fn with_token(state: &Arc<AppState>, method: &str, uri: &str, body: Value)
     call(state, method, uri, Some(body), Some(TOKEN)).await
 }
 
+/// One request with a raw body, an optional `content-type` and an optional `authorization`
+/// header value, exactly as given.
+pub(crate) async fn call_raw(
+    state: &Arc<AppState>,
+    method: &str,
+    uri: &str,
+    body: &str,
+    content_type: Option<&str>,
+    authorization: Option<&str>,
+) -> common::Reply {
+    use http_body_util::BodyExt;
+    use tower::ServiceExt;
+    let mut request = axum::http::Request::builder().method(method).uri(uri);
+    if let Some(c) = content_type {
+        request = request.header("content-type", c);
+    }
+    if let Some(a) = authorization {
+        request = request.header("authorization", a);
+    }
+    let response = setpoint::api::app(Arc::clone(state))
+        .oneshot(request.body(axum::body::Body::from(body.to_owned())).unwrap())
+        .await
+        .unwrap();
+    let status = response.status();
+    let content_type = response
+        .headers()
+        .get(axum::http::header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .map(str::to_owned);
+    let bytes = response.into_body().collect().await.unwrap().to_bytes();
+    let body = serde_json::from_slice(&bytes)
+        .unwrap_or_else(|_| Value::String(String::from_utf8_lossy(&bytes).into()));
+    common::Reply {
+        status,
+        content_type,
+        body,
+    }
+}
+
 #[tokio::test]
 async fn setpoint_answers_with_the_fixed_rule_when_no_policy_is_trained() {
     let db = TestDb::sqlite().await;
@@ -61,8 +100,9 @@ async fn setpoint_answers_with_the_fixed_rule_when_no_policy_is_trained() {
     assert_eq!(body["comfort_model"], "bayesian_net");
     assert!(body["comfort"].as_f64().unwrap().is_finite());
 
-    let (status, body) = post(
+    let (status, body) = with_token(
         &s,
+        "POST",
         "/setpoint/batch",
         json!({"requests": [
             {"t_in": 26.0, "rh_in": 65.0, "t_out": 31.0, "rh_out": 80.0, "zone": "a"},
@@ -91,7 +131,7 @@ async fn bad_input_is_422_naming_the_field() {
         (json!({"t_in": 25.0, "rh_in": 65.0, "rh_out": 80.0}), "t_out"),
         (
             json!({"t_in": "warm", "rh_in": 65.0, "t_out": 31.0, "rh_out": 80.0}),
-            "body",
+            "t_in",
         ),
         (
             json!({"t_in": 25.0, "rh_in": 65.0, "t_out": 31.0, "rh_out": 80.0, "colour": 1}),
@@ -102,10 +142,7 @@ async fn bad_input_is_422_naming_the_field() {
         let (status, answer) = post(&s, "/setpoint", body.clone()).await;
         assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{body} → {answer}");
         assert_eq!(answer["error"], "invalid_input");
-        assert!(
-            answer["field"].as_str().unwrap().contains(field) || field == "body",
-            "{body} → {answer}"
-        );
+        assert_eq!(answer["field"], field, "{body} → {answer}");
     }
     let (status, answer) = post(
         &s,
@@ -119,6 +156,156 @@ async fn bad_input_is_422_naming_the_field() {
     let big = json!({"requests": vec![json!({"t_in": 25.0, "rh_in": 65.0, "t_out": 31.0, "rh_out": 80.0}); 10_000]});
     let (status, _) = post(&s, "/setpoint/batch", big).await;
     assert_eq!(status, StatusCode::PAYLOAD_TOO_LARGE);
+}
+
+/// Every data error names the JSON path of the offending value, whatever kind of error it is.
+#[tokio::test]
+async fn error_fields_are_the_json_path_every_time() {
+    let db = TestDb::sqlite().await;
+    let s = state(&db).await;
+    let room = json!({"t_in": 25.0, "rh_in": 65.0, "t_out": 31.0, "rh_out": 80.0});
+    let mut missing = room.clone();
+    missing.as_object_mut().unwrap().remove("t_in");
+    let cases = [
+        ("/setpoint", json!({"t_in": true}), "t_in"),
+        (
+            "/setpoint",
+            json!({"t_in": "25", "rh_in": 65.0, "t_out": 31.0, "rh_out": 80.0}),
+            "t_in",
+        ),
+        (
+            "/setpoint",
+            json!({"t_in": 25.0, "rh_in": 65.0, "t_out": 31.0, "rh_out": "80"}),
+            "rh_out",
+        ),
+        (
+            "/setpoint",
+            json!({"t_in": 25.0, "rh_in": 65.0, "t_out": 31.0, "rh_out": 80.0, "zone": 7}),
+            "zone",
+        ),
+        (
+            "/setpoint",
+            json!({"rh_in": 65.0, "t_out": 31.0, "rh_out": 80.0}),
+            "t_in",
+        ),
+        ("/setpoint", json!([1, 2]), "body"),
+        (
+            "/setpoint/batch",
+            json!({"requests": [room.clone(), missing]}),
+            "requests[1].t_in",
+        ),
+        (
+            "/setpoint/batch",
+            json!({"requests": [room.clone(), {"t_in": null}]}),
+            "requests[1].t_in",
+        ),
+        (
+            "/setpoint/batch",
+            json!({"requests": [room.clone(), {"t_in": 1, "x": 1}]}),
+            "requests[1].x",
+        ),
+        ("/setpoint/batch", json!({"requests": 5}), "requests"),
+        ("/comfort/predict", json!({"ta": 22.0, "rh": "humid"}), "rh"),
+        (
+            "/comfort/predict",
+            json!({"ta": 22.0, "rh": 50.0, "allow_out_of_range": 1}),
+            "allow_out_of_range",
+        ),
+    ];
+    for (uri, body, field) in cases {
+        let (status, answer) = post(&s, uri, body.clone()).await;
+        assert_eq!(
+            status,
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "{uri} {body} → {answer}"
+        );
+        assert_eq!(answer["field"], field, "{uri} {body} → {answer}");
+    }
+    let training = [
+        (json!({"agent": "ddpg", "seed": -1}), "seed"),
+        (json!({"agent": "ddpg", "seed": "1"}), "seed"),
+        (json!({"agent": "ddpg", "hours": "10"}), "hours"),
+        (json!({"agent": "ddpg", "hours": 1, "threshold": -1}), "threshold"),
+        (json!({"agent": "ddpg", "hours": 1, "threshold": 4}), "threshold"),
+        (json!({"agent": "ddpg", "hours": 1, "beta": 1e308}), "beta"),
+        (json!({"agent": "ddpg", "comfort": "/etc/passwd"}), "comfort"),
+        (json!({"agent": 5}), "agent"),
+        (json!({"hours": 5}), "agent"),
+    ];
+    for (body, field) in training {
+        let (status, answer) = with_token(&s, "POST", "/training", body.clone()).await;
+        assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{body} → {answer}");
+        assert_eq!(answer["field"], field, "{body} → {answer}");
+        // Numbers are echoed as numbers are written, not as 309 digits.
+        let message = answer["message"].as_str().unwrap();
+        assert!(message.len() < 200, "{message}");
+    }
+    let (_, answer) = with_token(&s, "POST", "/training", json!({"agent": "ddpg", "beta": 1e308})).await;
+    assert!(answer["message"].as_str().unwrap().contains("1e308"), "{answer}");
+    let (status, answer) = with_token(&s, "PUT", "/policies/active", json!({"name": 3})).await;
+    assert_eq!(
+        (status, answer["field"].as_str()),
+        (StatusCode::UNPROCESSABLE_ENTITY, Some("name"))
+    );
+    let (status, answer) = call(&s, "GET", "/zones/a/history?limit=abc", None, None).await;
+    assert_eq!(
+        (status, answer["field"].as_str()),
+        (StatusCode::UNPROCESSABLE_ENTITY, Some("limit")),
+        "{answer}"
+    );
+    let (status, answer) = call(&s, "GET", "/zones/a/history?lmit=3", None, None).await;
+    assert_eq!(
+        (status, answer["field"].as_str()),
+        (StatusCode::UNPROCESSABLE_ENTITY, Some("lmit")),
+        "{answer}"
+    );
+    // Malformed JSON and trailing bytes are the body's fault.
+    let reply = call_raw(
+        &s,
+        "POST",
+        "/setpoint",
+        "{\"t_in\": 2",
+        Some("application/json"),
+        None,
+    )
+    .await;
+    assert_eq!(
+        (reply.status, reply.body["field"].as_str()),
+        (StatusCode::UNPROCESSABLE_ENTITY, Some("body"))
+    );
+    let reply = call_raw(
+        &s,
+        "POST",
+        "/setpoint",
+        &format!("{room} x"),
+        Some("application/json"),
+        None,
+    )
+    .await;
+    assert_eq!(
+        (reply.status, reply.body["field"].as_str()),
+        (StatusCode::UNPROCESSABLE_ENTITY, Some("body"))
+    );
+    let reply = call_raw(
+        &s,
+        "POST",
+        "/setpoint",
+        &room.to_string(),
+        Some("text/plain"),
+        None,
+    )
+    .await;
+    assert_eq!(reply.body["field"], "content-type", "{}", reply.body);
+    let reply = call_raw(
+        &s,
+        "POST",
+        "/setpoint",
+        &room.to_string(),
+        Some("application/merge-patch+json"),
+        None,
+    )
+    .await;
+    assert_eq!(reply.status, StatusCode::OK, "{}", reply.body);
 }
 
 #[tokio::test]
@@ -353,8 +540,9 @@ async fn a_training_job_runs_and_its_policy_can_be_activated() {
     let db = TestDb::sqlite().await;
     let dir = tempfile::tempdir().unwrap();
     let mut config = common::service_config(&db);
-    config.jobs_dir = dir.path().join("jobs");
-    config.policy_dirs = vec![config.jobs_dir.clone()];
+    // The default layout: policies/ searched, jobs writing to policies/jobs/job-N-agent.
+    config.policy_dirs = vec![dir.path().join("policies")];
+    config.jobs_dir = dir.path().join("policies").join("jobs");
     let s = Arc::new(AppState::new(config, db.db.clone(), None, None));
 
     let request = json!({"agent": "qlearning", "hours": 48, "comfort": "pmv", "seed": 1});
@@ -368,6 +556,7 @@ async fn a_training_job_runs_and_its_policy_can_be_activated() {
     );
     let (status, body) = with_token(&s, "POST", "/training", json!({"agent": "dqn", "beta": -1.0})).await;
     assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{body}");
+    assert_eq!(body["field"], "beta", "{body}");
 
     let (status, body) = with_token(&s, "POST", "/training", request).await;
     assert_eq!(status, StatusCode::ACCEPTED, "{body}");
@@ -388,14 +577,25 @@ async fn a_training_job_runs_and_its_policy_can_be_activated() {
 
     let name = format!("job-{id}-qlearning");
     let (_, policies) = call(&s, "GET", "/policies", None, None).await;
-    assert!(
-        policies["available"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .any(|p| p["name"] == name.as_str()),
-        "{policies}"
-    );
+    let listed = policies["available"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == name.as_str())
+        .unwrap_or_else(|| panic!("{name} is not listed: {policies}"))
+        .clone();
+    // Where it lies on the server is for token holders only.
+    assert!(listed.get("path").is_none(), "{policies}");
+    let (_, policies) = call(&s, "GET", "/policies", None, Some(TOKEN)).await;
+    let path = policies["available"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == name.as_str())
+        .and_then(|p| p["path"].as_str())
+        .unwrap_or_else(|| panic!("{policies}"))
+        .to_owned();
+    assert!(path.ends_with(&format!("jobs/{name}")), "{path}");
     let (status, body) = with_token(&s, "PUT", "/policies/active", json!({"name": name})).await;
     assert_eq!(status, StatusCode::OK, "{body}");
     assert_eq!(body["kind"], "qlearning");

@@ -4,6 +4,7 @@
 
 mod agents;
 mod api;
+mod api_hardening;
 mod architecture;
 mod bridge;
 mod building;

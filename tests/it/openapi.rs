@@ -236,6 +236,8 @@ const KEYWORDS: &[&str] = &[
     "additionalProperties",
     "items",
     "minItems",
+    "maxItems",
+    "minLength",
     "minimum",
     "maximum",
     "maxLength",
@@ -342,6 +344,11 @@ impl Spec {
                         found.push(format!("{at}: {} items, fewer than {min}", items.len()));
                     }
                 }
+                if let Some(max) = keywords.get("maxItems").and_then(Value::as_u64) {
+                    if (items.len() as u64) > max {
+                        found.push(format!("{at}: {} items, more than {max}", items.len()));
+                    }
+                }
                 if let Some(schema) = keywords.get("items") {
                     for (i, item) in items.iter().enumerate() {
                         self.check(schema, item, &format!("{at}[{i}]"), found);
@@ -362,6 +369,11 @@ impl Spec {
                 }
             }
             Value::String(text) => {
+                if let Some(min) = keywords.get("minLength").and_then(Value::as_u64) {
+                    if (text.chars().count() as u64) < min {
+                        found.push(format!("{at}: shorter than {min} characters"));
+                    }
+                }
                 if let Some(max) = keywords.get("maxLength").and_then(Value::as_u64) {
                     if text.chars().count() as u64 > max {
                         found.push(format!("{at}: longer than {max} characters"));
@@ -620,15 +632,23 @@ async fn every_answer_the_tests_can_provoke_matches_its_schema() {
     let mut in_zone = conditions.clone();
     in_zone["zone"] = json!("a");
     in_zone["hour_of_day"] = json!(14.0);
-    x.exchange(&s, single, Some(in_zone.clone()), None, ok).await;
+    x.exchange(&s, single, Some(in_zone.clone()), Some(TOKEN), ok)
+        .await;
+    x.exchange(&s, single, Some(in_zone.clone()), None, unauthorized)
+        .await;
     let mut hot = conditions.clone();
     hot["t_in"] = json!(99.0);
     x.exchange(&s, single, Some(hot), None, invalid).await;
     let batch = ("POST", "/setpoint/batch", "/setpoint/batch");
     let two = json!({"requests": [conditions, in_zone]});
-    let answers = x.exchange(&s, batch, Some(two), None, ok).await;
+    let answers = x.exchange(&s, batch, Some(two), Some(TOKEN), ok).await;
     assert_eq!(answers["results"].as_array().unwrap().len(), 2);
     x.exchange(&s, batch, Some(json!({"requests": []})), None, invalid)
+        .await;
+    // Too large, with a content-length: still the documented JSON body.
+    let room = json!({"t_in": 26.0, "rh_in": 65.0, "t_out": 31.0, "rh_out": 80.0});
+    let big = json!({"requests": vec![room; 10_000]});
+    x.exchange(&s, batch, Some(big), None, StatusCode::PAYLOAD_TOO_LARGE)
         .await;
 
     // Comfort: with the network, with the outdoor air, without a network (a null sensation).
