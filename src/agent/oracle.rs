@@ -1,18 +1,30 @@
-//! The oracle: model-predictive control with the cross-entropy method (Rubinstein 1999; as an MPC
-//! planner e.g. Chua et al. 2018, "Deep Reinforcement Learning in a Handful of Trials using
-//! Probabilistic Dynamics Models") over a receding horizon, simulated on clones of the building's
-//! simulator. It knows the weather and occupancy exactly, so it bounds what a controller that sees
-//! only the state can reach; it is a yardstick, not a deployable controller.
+//! The oracle: a planner that knows the weather and occupancy exactly and simulates on clones of
+//! the building's simulator, so it bounds what a controller that sees only the state can reach.
+//! It is a yardstick, not a deployable controller.
 //!
-//! Each slot it first scores the plan of the previous slot shifted by one and every constant plan
-//! of a coarse set-point grid, and starts from the best of them. It then samples `population`
-//! set-point sequences of `horizon` slots from a Gaussian in the normalized action space, scores
-//! each by its summed reward on a simulator clone, refits the Gaussian to the `elites` best (the
-//! elites of the previous round take part again, as in Pinneri et al. 2020's iCEM), repeats
-//! `iterations` times, and applies the first set-point of the best sequence found. So the plan it
-//! applies is never worse, over its horizon, than holding any grid set-point or keeping its last
-//! plan. Candidates are drawn from one seeded generator and scored in parallel: the result does
-//! not depend on the number of threads.
+//! It is built to be a true upper bound on every test day, not only on average. Test days are
+//! independent episodes (each starts from the simulator's initial state at midnight), so the
+//! oracle keeps an *incumbent*: a complete plan for the rest of the day with its exact reward.
+//!
+//! * At the start of a day the incumbent is the best of the warm starts it is given (the day's
+//!   set-point sequences of other controllers, [`Oracle::start_day`]) and of every constant plan
+//!   of a coarse set-point grid, each scored over the whole day on a clone.
+//! * Every slot it improves the incumbent by receding-horizon model-predictive control with the
+//!   cross-entropy method (Rubinstein 1999; as an MPC planner e.g. Chua et al. 2018, "Deep
+//!   Reinforcement Learning in a Handful of Trials using Probabilistic Dynamics Models"): it
+//!   samples `population` set-point sequences for the next `horizon` slots from a Gaussian in the
+//!   normalized action space, follows each by the incumbent's own remaining set-points, scores
+//!   the whole rest of the day, refits the Gaussian to the `elites` best (the elites of the
+//!   previous round take part again, as in Pinneri et al. 2020's iCEM) and repeats `iterations`
+//!   times. The incumbent itself and the constant heads of the grid compete too, and a candidate
+//!   replaces the incumbent only when it scores strictly better.
+//! * It applies the incumbent's first set-point and shifts it by one slot.
+//!
+//! The simulator is deterministic, so the reward of the rest of the day never falls from one slot
+//! to the next: the day's reward is at least that of every warm start (the CEM search can only add
+//! to it), which is what makes the oracle's slack over the other controllers non-negative by
+//! construction. Candidates are drawn from one seeded generator and scored in parallel: the result
+//! does not depend on the number of threads.
 
 use crate::env::building::BuildingProblem;
 use crate::env::{Bounds, Environment};
@@ -24,7 +36,8 @@ use rayon::prelude::*;
 /// Planner settings.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct OracleConfig {
-    /// Receding horizon, slots (at least 6).
+    /// Receding horizon of the CEM search, slots (at least 6); the rest of the day follows the
+    /// incumbent.
     pub horizon: usize,
     /// Sequences sampled per iteration.
     pub population: usize,
@@ -54,16 +67,25 @@ impl Default for OracleConfig {
     }
 }
 
-/// A scored plan: summed reward and the normalized set-points, `horizon × 2`.
-type Scored = (f64, Vec<f64>);
+/// A set-point pair in physical units (°C, %), as a controller hands it to the problem.
+pub type Action = [f32; 2];
 
-/// The CEM-MPC planner.
+/// A plan for the rest of the day and its summed reward.
+#[derive(Debug, Clone, PartialEq)]
+struct Incumbent {
+    actions: Vec<Action>,
+    reward: f64,
+}
+
+/// A scored candidate: the rest-of-day reward and the set-points of its head (`≤ horizon` slots).
+type Scored = (f64, Vec<Action>);
+
+/// The planner.
 #[derive(Debug, Clone)]
 pub struct Oracle {
     config: OracleConfig,
     rng: ChaCha8Rng,
-    /// Warm-start plan, `horizon × 2`, normalized.
-    plan: Vec<f64>,
+    incumbent: Option<Incumbent>,
 }
 
 impl Oracle {
@@ -73,23 +95,27 @@ impl Oracle {
         config.elites = config.elites.clamp(1, config.population.max(1));
         Self {
             rng: ChaCha8Rng::seed_from_u64(config.seed),
-            plan: vec![0.0; 2 * config.horizon],
+            incumbent: None,
             config,
         }
     }
 
-    /// Forgets the warm start (start of an episode).
+    /// Forgets the incumbent (start of an episode without warm starts).
     pub fn reset(&mut self) {
-        self.plan.iter_mut().for_each(|x| *x = 0.0);
+        self.incumbent = None;
     }
 
-    /// Summed reward of a normalized plan from the problem's current state.
-    fn rollout(problem: &BuildingProblem, bounds: &Bounds, plan: &[f64]) -> f64 {
+    /// The reward of the rest of the day the incumbent promises (`None` before the first slot).
+    pub fn promised_reward(&self) -> Option<f64> {
+        self.incumbent.as_ref().map(|i| i.reward)
+    }
+
+    /// Summed reward of `plan` from the problem's current state: a rollout on a clone of its
+    /// simulator, through the same set-point mapping and scoring as [`Environment::step`].
+    fn rollout(problem: &BuildingProblem, plan: impl Iterator<Item = Action>) -> f64 {
         let mut sim = problem.simulator().clone();
         let mut total = 0.0;
-        for step in plan.chunks_exact(2) {
-            let u = [step[0] as f32, step[1] as f32];
-            let action = bounds.denormalize(&u);
+        for action in plan {
             let occupants = sim.observe().occupants;
             let report = sim.step(problem.setpoint(&action));
             total += problem.score(occupants, &report).reward;
@@ -97,136 +123,250 @@ impl Oracle {
         total
     }
 
-    /// Scores `plans` in parallel and appends them to `scored`, then keeps the `keep` best, best
-    /// first (ties keep their order, so the result is deterministic).
-    fn score_into(
-        problem: &BuildingProblem,
-        bounds: &Bounds,
-        plans: Vec<Vec<f64>>,
-        scored: &mut Vec<Scored>,
-        keep: usize,
-    ) {
-        scored.par_extend(
-            plans
-                .into_par_iter()
-                .map(|plan| (Self::rollout(problem, bounds, &plan), plan)),
-        );
-        scored.sort_by(|a, b| b.0.total_cmp(&a.0));
-        scored.truncate(keep);
+    /// `plan` stretched or cut to `slots` (a short plan repeats its last set-point).
+    fn fit(plan: &[Action], slots: usize, fallback: Action) -> Vec<Action> {
+        let last = plan.last().copied().unwrap_or(fallback);
+        (0..slots).map(|k| plan.get(k).copied().unwrap_or(last)).collect()
     }
 
-    /// The shifted warm start and the constant plans of the grid.
-    fn seed_plans(&self) -> Vec<Vec<f64>> {
-        let n = self.plan.len();
-        let mut plans = vec![self.plan.clone()];
+    /// The constant set-points of the grid, in physical units.
+    fn grid(&self, bounds: &Bounds) -> Vec<Action> {
         let levels = self.config.grid_levels;
         let level = |i: usize| {
             if levels == 1 {
                 0.0
             } else {
-                -1.0 + 2.0 * i as f64 / (levels - 1) as f64
+                -1.0 + 2.0 * i as f32 / (levels - 1) as f32
             }
         };
+        let mut points = Vec::with_capacity(levels * levels);
         for i in 0..levels {
             for j in 0..levels {
-                let step = [level(i), level(j)];
-                plans.push((0..n).map(|k| step[k % 2]).collect());
+                let a = bounds.denormalize(&[level(i), level(j)]);
+                points.push([a[0], a[1]]);
             }
         }
-        plans
+        points
+    }
+
+    /// Starts the day: the incumbent becomes the best of `warm_starts` (whole-day set-point
+    /// sequences, e.g. other controllers' on this day; the first of equal rewards wins) and of the
+    /// constant plans of the grid, each scored over the rest of the day.
+    pub fn start_day(&mut self, problem: &BuildingProblem, warm_starts: &[Vec<Action>]) {
+        let slots = problem.slots_left().max(1);
+        let bounds = problem.action_bounds();
+        let centre = bounds.denormalize(&[0.0, 0.0]);
+        let centre = [centre[0], centre[1]];
+        let mut plans: Vec<Vec<Action>> = warm_starts.iter().map(|p| Self::fit(p, slots, centre)).collect();
+        plans.extend(self.grid(&bounds).into_iter().map(|a| vec![a; slots]));
+        plans.push(vec![centre; slots]);
+        let scored: Vec<f64> = plans
+            .par_iter()
+            .map(|p| Self::rollout(problem, p.iter().copied()))
+            .collect();
+        let (best, reward) =
+            scored.iter().enumerate().fold(
+                (0, f64::NEG_INFINITY),
+                |(bi, br), (i, &r)| if r > br { (i, r) } else { (bi, br) },
+            );
+        self.incumbent = Some(Incumbent {
+            actions: plans.swap_remove(best),
+            reward,
+        });
+    }
+
+    /// Scores the heads `heads` (each followed by `tail`) in parallel, appends them to `scored`
+    /// and keeps the `keep` best, best first (ties keep their order, so the result is
+    /// deterministic and an earlier candidate, the incumbent first, wins a tie).
+    fn score_into(
+        problem: &BuildingProblem,
+        tail: &[Action],
+        heads: Vec<Vec<Action>>,
+        scored: &mut Vec<Scored>,
+        keep: usize,
+    ) {
+        scored.par_extend(heads.into_par_iter().map(|head| {
+            let reward = Self::rollout(problem, head.iter().chain(tail).copied());
+            (reward, head)
+        }));
+        scored.sort_by(|a, b| b.0.total_cmp(&a.0));
+        scored.truncate(keep);
     }
 
     /// The set-point (physical units) to apply now.
     pub fn act(&mut self, problem: &BuildingProblem) -> Vec<f32> {
+        let slots = problem.slots_left().max(1);
+        match &self.incumbent {
+            Some(i) if i.actions.len() == slots => {}
+            // A plan of another length (the episode was not started with `start_day`): it is
+            // still a warm start.
+            Some(i) => {
+                let warm = [i.actions.clone()];
+                self.start_day(problem, &warm);
+            }
+            None => self.start_day(problem, &[]),
+        }
+        let incumbent = self.incumbent.take().expect("set above");
         let bounds = problem.action_bounds();
-        let n = self.plan.len();
-        // The elites of each round compete in the next, ahead of the new samples, so `elites[0]`
-        // is always the best plan found so far.
-        let mut elites = Vec::new();
-        Self::score_into(
-            problem,
-            &bounds,
-            self.seed_plans(),
-            &mut elites,
-            self.config.elites,
-        );
-        let mut mean = elites[0].1.clone();
+        let h = self.config.horizon.min(slots);
+        let tail = &incumbent.actions[h..];
+        let keep = self.config.elites;
+        // The incumbent competes with its known reward, ahead of everything else; the elites of
+        // each round compete in the next, so `elites[0]` is always the best plan found so far.
+        let mut elites: Vec<Scored> = vec![(incumbent.reward, incumbent.actions[..h].to_vec())];
+        let constant_heads = self.grid(&bounds).into_iter().map(|a| vec![a; h]).collect();
+        Self::score_into(problem, tail, constant_heads, &mut elites, keep);
+        let normalized = |head: &[Action]| -> Vec<f64> {
+            let mut out = Vec::with_capacity(2 * head.len());
+            let mut u = [0.0f32; 2];
+            for a in head {
+                bounds.normalize_into(a, &mut u);
+                out.extend(u.iter().map(|&x| f64::from(x).clamp(-1.0, 1.0)));
+            }
+            out
+        };
+        let n = 2 * h;
+        let mut mean = normalized(&elites[0].1);
         let mut std = vec![self.config.initial_std; n];
         for _ in 0..self.config.iterations {
-            let samples: Vec<Vec<f64>> = (0..self.config.population)
+            let heads: Vec<Vec<Action>> = (0..self.config.population)
                 .map(|_| {
-                    (0..n)
+                    let u: Vec<f32> = (0..n)
                         .map(|k| {
                             let z: f64 = StandardNormal.sample(&mut self.rng);
-                            (mean[k] + std[k] * z).clamp(-1.0, 1.0)
+                            (mean[k] + std[k] * z).clamp(-1.0, 1.0) as f32
+                        })
+                        .collect();
+                    u.chunks_exact(2)
+                        .map(|s| {
+                            let a = bounds.denormalize(s);
+                            [a[0], a[1]]
                         })
                         .collect()
                 })
                 .collect();
-            Self::score_into(problem, &bounds, samples, &mut elites, self.config.elites);
+            Self::score_into(problem, tail, heads, &mut elites, keep);
+            let points: Vec<Vec<f64>> = elites.iter().map(|e| normalized(&e.1)).collect();
             for k in 0..n {
-                let m = elites.iter().map(|e| e.1[k]).sum::<f64>() / elites.len() as f64;
-                let v = elites.iter().map(|e| (e.1[k] - m).powi(2)).sum::<f64>() / elites.len() as f64;
+                let m = points.iter().map(|p| p[k]).sum::<f64>() / points.len() as f64;
+                let v = points.iter().map(|p| (p[k] - m).powi(2)).sum::<f64>() / points.len() as f64;
                 mean[k] = m;
                 std[k] = v.sqrt().max(0.02);
             }
         }
-        let plan = elites.swap_remove(0).1;
-        // Warm start: shift by one slot, repeat the last set-point.
-        self.plan[..n - 2].copy_from_slice(&plan[2..]);
-        self.plan[n - 2..].copy_from_slice(&plan[n - 2..]);
-        bounds.denormalize(&[plan[0] as f32, plan[1] as f32])
+        let (reward, head) = elites.swap_remove(0);
+        let mut actions = head;
+        actions.extend_from_slice(tail);
+        let now = actions[0];
+        let first = Self::rollout(problem, std::iter::once(now));
+        // Shift by one slot: what remains is the plan, and the reward, of the rest of the day.
+        actions.remove(0);
+        self.incumbent = (!actions.is_empty()).then(|| Incumbent {
+            actions,
+            reward: reward - first,
+        });
+        now.to_vec()
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::env::building::{test_problem, BuildingProblemConfig, ComfortSlots};
+
+    fn problem() -> BuildingProblem {
+        test_problem(BuildingProblemConfig {
+            comfort_slots: ComfortSlots::Occupied,
+            ..BuildingProblemConfig::default()
+        })
+    }
+
+    fn small() -> OracleConfig {
+        OracleConfig {
+            population: 12,
+            iterations: 2,
+            grid_levels: 3,
+            ..OracleConfig::default()
+        }
+    }
+
+    /// Runs a day with a controller and returns its reward and its set-points.
+    fn run_day(
+        problem: &BuildingProblem,
+        day: u64,
+        mut controller: impl FnMut(&BuildingProblem, usize) -> Vec<f32>,
+    ) -> (Vec<f64>, Vec<Action>) {
+        let mut p = problem.clone();
+        p.reset_to_day(day);
+        let (mut rewards, mut actions) = (Vec::new(), Vec::new());
+        for slot in 0.. {
+            let a = controller(&p, slot);
+            actions.push([a[0], a[1]]);
+            let step = p.step(&a);
+            rewards.push(p.last_outcome().unwrap().reward);
+            if step.done() {
+                break;
+            }
+        }
+        (rewards, actions)
+    }
 
     #[test]
-    fn seed_plans_hold_the_warm_start_and_every_grid_point() {
+    fn the_grid_spans_the_bounds() {
         let oracle = Oracle::new(OracleConfig {
             grid_levels: 3,
             ..OracleConfig::default()
         });
-        let plans = oracle.seed_plans();
-        assert_eq!(plans.len(), 1 + 9);
-        assert!(plans[0].iter().all(|&x| x == 0.0));
-        for plan in &plans {
-            assert_eq!(plan.len(), 2 * oracle.config.horizon);
-            assert!(plan.iter().all(|x| [-1.0, 0.0, 1.0].contains(x)));
-            // Constant: every slot repeats the first set-point.
-            assert!(plan.chunks_exact(2).all(|s| s == &plan[..2]));
-        }
-        let corners: Vec<&[f64]> = plans.iter().map(|p| &p[..2]).collect();
-        assert!(corners.contains(&&[-1.0, 1.0][..]));
-        assert!(corners.contains(&&[1.0, -1.0][..]));
+        let grid = oracle.grid(&problem().action_bounds());
+        assert_eq!(grid.len(), 9);
+        assert!(grid.contains(&[18.0, 80.0]) && grid.contains(&[30.0, 40.0]) && grid.contains(&[24.0, 60.0]));
+    }
+
+    /// The warm start the oracle is given is the floor of its day: a day plan it was handed is
+    /// never beaten, and the reward it promises is the reward it gets.
+    #[test]
+    fn a_warm_start_is_never_beaten_and_the_promise_is_kept() {
+        let problem = problem();
+        let day = 200;
+        // A wandering controller no grid point matches.
+        let (warm_rewards, warm) = run_day(&problem, day, |_, k| {
+            vec![22.5 + 2.0 * ((k as f32) * 0.4).sin(), 52.0 + (k % 5) as f32]
+        });
+        let warm_reward: f64 = warm_rewards.iter().sum();
+        let mut oracle = Oracle::new(small());
+        let mut promised = None;
+        let (rewards, _) = run_day(&problem, day, |p, slot| {
+            if slot == 0 {
+                oracle.start_day(p, std::slice::from_ref(&warm));
+                assert!(oracle.promised_reward().unwrap() >= warm_reward - 1e-9);
+            }
+            let a = oracle.act(p);
+            if slot == 0 {
+                promised = oracle.promised_reward();
+            }
+            a
+        });
+        let reward: f64 = rewards.iter().sum();
+        assert_eq!(rewards.len(), 48);
+        assert!(reward >= warm_reward - 1e-9, "{reward} < {warm_reward}");
+        // After the first slot the incumbent promised the rest of the day; the day delivered at
+        // least that.
+        let rest: f64 = rewards[1..].iter().sum();
+        let promised = promised.unwrap();
+        assert!(rest >= promised - 1e-9, "{rest} < {promised}");
     }
 
     #[test]
     fn the_plan_does_not_depend_on_the_thread_count() {
-        use crate::comfort::pmv::Pmv;
-        use crate::env::building::BuildingProblemConfig;
-        use crate::sim::building::BuildingConfig;
-        use crate::sim::weather::Weather;
-        let sim =
-            crate::sim::Environment::new(&BuildingConfig::paper_lab(), Weather::synthetic(0), 0).unwrap();
-        let mut problem =
-            BuildingProblem::new(sim, std::sync::Arc::new(Pmv), BuildingProblemConfig::default(), 0).unwrap();
+        let mut problem = problem();
         problem.reset_to_day(200);
-        let config = OracleConfig {
-            population: 16,
-            iterations: 3,
-            grid_levels: 3,
-            ..OracleConfig::default()
-        };
         let plan_with = |threads: usize| {
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
                 .build()
                 .unwrap();
-            let mut oracle = Oracle::new(config.clone());
-            pool.install(|| (oracle.act(&problem), oracle.plan.clone()))
+            let mut oracle = Oracle::new(small());
+            pool.install(|| (oracle.act(&problem), oracle.incumbent.clone()))
         };
         assert_eq!(plan_with(1), plan_with(2));
     }
@@ -237,6 +377,6 @@ mod tests {
             horizon: 2,
             ..OracleConfig::default()
         });
-        assert_eq!(oracle.plan.len(), 12);
+        assert_eq!(oracle.config.horizon, 6);
     }
 }
