@@ -69,6 +69,7 @@ components:
       required: [sensation, pmv, ppd, inputs]
       properties:
         sensation: {type: [number, "null"], description: "The comfort network's prediction; null without a network"}
+        in_support: {type: [boolean, "null"], description: "Whether the inputs lie in the comfort network's training support (per-input 0.5–99.5 % ranges and the 5th-nearest-neighbour distance test of docs/comfort.md); false means the sensation is an extrapolation; null without a network or when its file records no support"}
         pmv: {type: number}
         ppd: {type: number}
         inputs: {$ref: "#/components/schemas/ComfortInputs"}

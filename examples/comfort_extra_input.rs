@@ -322,7 +322,8 @@ fn main() {
         committee_size: k,
         extra_inputs: specs.iter().map(|spec| spec.to_string()).collect(),
         seed: 0,
-        ..Default::default()
+        // The unconstrained network the documented figures were measured with.
+        ..BayesNetConfig::paper()
     };
     let data = TrainingData::new(&xr, &yr);
     let net = BayesNet::train(&config, &data, Provenance::default(), &mut |_| {}).unwrap();

@@ -41,7 +41,8 @@ fn main() {
         pmv_input,
         seed: 0,
         committee_size: k,
-        ..Default::default()
+        // The unconstrained network the documented figures were measured with.
+        ..BayesNetConfig::paper()
     };
     let data = TrainingData::new(&xr, &yr);
     let net = BayesNet::train(&config, &data, Provenance::default(), &mut |_| {}).unwrap();

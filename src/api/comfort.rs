@@ -42,6 +42,9 @@ pub struct ComfortRequest {
 pub struct ComfortResponse {
     /// The comfort network's predicted thermal sensation (−3..+3); null without a network.
     pub sensation: Option<f64>,
+    /// Whether the inputs lie in the network's training support (`docs/comfort.md`); null
+    /// without a network or when its file records no support.
+    pub in_support: Option<bool>,
     /// Fanger's predicted mean vote (ISO 7730).
     pub pmv: f64,
     /// Predicted percentage of dissatisfied, %.
@@ -157,8 +160,14 @@ async fn predict(
         .as_ref()
         .map(|net| net.sensation(&inputs))
         .filter(|s| s.is_finite());
+    let in_support = state
+        .comfort_net
+        .as_ref()
+        .and_then(|net| net.support_check(&inputs))
+        .map(|check| check.in_support);
     Ok(Json(ComfortResponse {
         sensation,
+        in_support,
         pmv: indices.pmv,
         ppd: indices.ppd,
         inputs: ComfortInputs::from(&inputs),

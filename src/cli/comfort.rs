@@ -13,8 +13,10 @@ use crate::comfort::bayes_net::{
 };
 use crate::comfort::dataset::{self, Dataset, SplitKind};
 use crate::comfort::evaluate::{
-    evaluate_folds, evaluate_model, evaluate_split, EvaluateError, Evaluation, EvaluationSetup,
+    check_monotonicity, evaluate_folds, evaluate_model, evaluate_split, EvaluateError, Evaluation,
+    EvaluationSetup,
 };
+use crate::comfort::monotonicity::Monotonicity;
 use crate::comfort::pmv::{pmv_ppd, RangePolicy};
 use crate::comfort::{BayesNet, ComfortInputs, ComfortModel, ControlComfortConfig, InvalidInput};
 
@@ -51,6 +53,10 @@ pub struct NetworkArgs {
     /// Add ISO 7730 PMV, computed from the six inputs, as a seventh input.
     #[arg(long)]
     pub pmv_input: bool,
+    /// Train the paper's unconstrained network instead of the monotone one (non-decreasing in
+    /// ta, tr, rh, met, clo and PMV, non-increasing in vel, by sign-constrained weights).
+    #[arg(long)]
+    pub unconstrained: bool,
     /// Add the outdoor air temperature (the data's `t_out` column) as an input; the network
     /// then needs it for every prediction.
     #[arg(long)]
@@ -86,6 +92,7 @@ impl NetworkArgs {
                 ActivationArg::Logistic => Activation::Logistic,
             },
             pmv_input: self.pmv_input,
+            monotone: !self.unconstrained,
             max_iterations: self.max_iterations,
             seed,
             committee_size: self.committee,
@@ -114,6 +121,10 @@ pub struct TrainArgs {
     /// Where to write the model file.
     #[arg(long)]
     pub out: PathBuf,
+    /// Print a JSON summary (the file, the training figures, the monotonicity check) instead of
+    /// the file's path.
+    #[arg(long)]
+    pub json: bool,
     /// Network settings.
     #[command(flatten)]
     pub network: NetworkArgs,
@@ -341,7 +352,7 @@ fn run_train(args: &TrainArgs) -> anyhow::Result<()> {
         command: std::env::args().skip(1).collect::<Vec<_>>().join(" "),
     };
     let bar = progress(config.max_iterations);
-    let net = BayesNet::train(
+    let mut net = BayesNet::train(
         &config,
         &TrainingData {
             rows: &rows,
@@ -353,6 +364,13 @@ fn run_train(args: &TrainArgs) -> anyhow::Result<()> {
     )
     .context("while training the comfort network")?;
     bar.finish_and_clear();
+    let monotonicity = check_monotonicity(&net);
+    net.metrics
+        .insert("monotonicity_checked".to_owned(), monotonicity.checked as f64);
+    net.metrics.insert(
+        "monotonicity_violations".to_owned(),
+        monotonicity.violations as f64,
+    );
     net.save(&args.out)
         .with_context(|| format!("while saving {}", args.out.display()))?;
     let t = &net.training;
@@ -360,8 +378,43 @@ fn run_train(args: &TrainArgs) -> anyhow::Result<()> {
         "trained on {} rows in {:.1} s ({} iterations, stopped: {:?}): train MSE {:.4}, γ {:.2} of {} weights, α {:.4e}, β {:.4}",
         t.n_train, t.duration_s, t.iterations, t.stop_reason, t.train_mse, t.gamma, t.n_weights, t.alpha, t.beta
     );
-    println!("{}", args.out.display());
+    eprintln!("{}", monotonicity_line(&monotonicity));
+    if args.json {
+        let summary = serde_json::json!({
+            "out": args.out,
+            "monotone": net.config.monotone,
+            "n_train": t.n_train,
+            "train_mse": t.train_mse,
+            "iterations": t.iterations,
+            "gamma": t.gamma,
+            "train_seconds": t.duration_s,
+            "monotonicity": monotonicity,
+        });
+        println!("{summary}");
+    } else {
+        println!("{}", args.out.display());
+    }
     Ok(())
+}
+
+/// One line on the monotonicity check, for the text output.
+fn monotonicity_line(m: &Monotonicity) -> String {
+    let worst = m.worst.as_ref().map_or_else(String::new, |w| {
+        format!(
+            "; worst: raising {} from {} to {} moves the sensation by {:+.3}",
+            w.input,
+            w.at.named()
+                .iter()
+                .find(|(name, _)| *name == w.input)
+                .map_or(f64::NAN, |(_, v)| *v),
+            w.to,
+            w.change
+        )
+    });
+    format!(
+        "monotonicity: {} violations in {} neighbouring grid pairs{worst}",
+        m.violations, m.checked
+    )
 }
 
 fn run_evaluate(args: &EvaluateArgs) -> anyhow::Result<()> {
@@ -418,9 +471,20 @@ fn run_evaluate(args: &EvaluateArgs) -> anyhow::Result<()> {
         }
         let n = &report.network;
         println!(
-            "network {:?}, committee of {}: mean γ {:.2} of {} weights, α {:.4e}, β {:.4}, {} iterations, {:.1} s",
-            n.layer_sizes, n.committee_size, n.gamma, n.n_weights, n.alpha, n.beta, n.iterations, n.train_seconds
+            "network {:?}, committee of {}{}: mean γ {:.2} of {} weights, α {:.4e}, β {:.4}, {} iterations, {:.1} s",
+            n.layer_sizes,
+            n.committee_size,
+            if n.monotone { ", monotone" } else { ", unconstrained" },
+            n.gamma,
+            n.n_weights,
+            n.alpha,
+            n.beta,
+            n.iterations,
+            n.train_seconds
         );
+        if let Some(m) = &report.monotonicity {
+            println!("{}", monotonicity_line(m));
+        }
     }
     Ok(())
 }
@@ -495,6 +559,9 @@ fn run_cross_validation(args: &EvaluateArgs, setup: &EvaluationSetup, k: usize) 
             m.folds_best
         );
     }
+    if let Some(m) = &report.monotonicity {
+        println!("{} (the folds' networks together)", monotonicity_line(m));
+    }
     Ok(())
 }
 
@@ -537,13 +604,26 @@ fn run_predict(args: &PredictArgs) -> anyhow::Result<()> {
         .into());
     }
     let sensation = net.sensation(&inputs);
+    let support = net.support_check(&inputs);
+    let in_support = support.as_ref().map(|s| s.in_support);
     if args.json {
         println!(
             "{}",
-            serde_json::json!({ "model": net.name(), "sensation": sensation, "inputs": inputs })
+            serde_json::json!({
+                "model": net.name(),
+                "sensation": sensation,
+                "in_support": in_support,
+                "support": support,
+                "inputs": inputs,
+            })
         );
     } else {
-        println!("predicted thermal sensation {sensation:.2}");
+        let note = match &support {
+            Some(s) if !s.in_support => " (outside the training support: an extrapolation)",
+            Some(_) => "",
+            None => " (the model file records no training support)",
+        };
+        println!("predicted thermal sensation {sensation:.2}{note}");
     }
     Ok(())
 }

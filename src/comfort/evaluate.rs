@@ -10,6 +10,7 @@ use super::bayes_net::{
     feature_rows, BayesNet, BayesNetConfig, BayesNetError, CurvePoint, Provenance, TrainingData,
 };
 use super::dataset::{folds, n_units, split, ComfortRecord, Dataset, Split, SplitKind};
+use super::monotonicity::{self, Grid, Monotonicity};
 use super::pmv::{pmv_ppd, RangePolicy};
 
 /// The four scores of one method.
@@ -50,6 +51,9 @@ pub struct NetworkSummary {
     /// Networks in the committee.
     #[serde(default = "one")]
     pub committee_size: usize,
+    /// Whether the network is monotone by construction (`BayesNetConfig::monotone`).
+    #[serde(default)]
+    pub monotone: bool,
     /// Training time, s.
     pub train_seconds: f64,
 }
@@ -81,6 +85,14 @@ pub struct EvaluationReport {
     pub n_filled_inputs: usize,
     /// The network's training summary.
     pub network: NetworkSummary,
+    /// The network's monotonicity check on the grid of [`monotonicity`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub monotonicity: Option<Monotonicity>,
+}
+
+/// The monotonicity check of a network, on the grid of its inputs.
+pub fn check_monotonicity(net: &BayesNet) -> Monotonicity {
+    monotonicity::check(net, &Grid::for_inputs(&net.input_names))
 }
 
 /// Everything an evaluation produced, for reports and plots.
@@ -194,6 +206,7 @@ fn summary(net: &BayesNet) -> NetworkSummary {
         n_weights: net.training.n_weights,
         iterations: net.training.iterations,
         committee_size: net.members.len(),
+        monotone: net.config.monotone,
         train_seconds: net.training.duration_s,
     }
 }
@@ -315,6 +328,7 @@ fn evaluate_on(
             n_pmv_failed,
             n_filled_inputs,
             network: summary(&net),
+            monotonicity: Some(check_monotonicity(&net)),
         },
         train_residuals: residuals(&net, &train_rows, &train_y),
         test_residuals,
@@ -352,6 +366,9 @@ pub struct CrossValidationReport {
     pub n_rows: usize,
     /// One entry per method, in the order of a single split's report.
     pub methods: Vec<FoldedScore>,
+    /// The folds' networks' monotonicity checks together.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub monotonicity: Option<Monotonicity>,
     /// Each fold's own report, fold 1 first.
     pub fold_reports: Vec<EvaluationReport>,
 }
@@ -423,6 +440,11 @@ pub fn evaluate_folds(
         seed,
         n_rows: fold_reports.iter().map(|report| report.n_test).sum(),
         methods,
+        monotonicity: Monotonicity::combine(
+            fold_reports
+                .iter()
+                .filter_map(|report| report.monotonicity.clone()),
+        ),
         fold_reports,
     })
 }
@@ -468,6 +490,7 @@ pub fn evaluate_model(net: BayesNet, dataset: &Dataset) -> Evaluation {
             n_pmv_failed,
             n_filled_inputs,
             network: summary(&net),
+            monotonicity: Some(check_monotonicity(&net)),
         },
         train_residuals: Vec::new(),
         test_residuals,

@@ -4,13 +4,14 @@
 //! [`pmv`] is Fanger's model as ISO 7730:2005 states it; [`dataset`] loads the ASHRAE Global
 //! Thermal Comfort Database II the data-driven models learn from; [`bayes_net`] is the
 //! Bayesian-regularized network the controller uses; [`control`] evaluates a model at a zone's
-//! state for the controller's reward.
+//! state for the controller's reward; [`monotonicity`] checks a model's directions on a grid.
 
 pub mod baselines;
 pub mod bayes_net;
 pub mod control;
 pub mod dataset;
 pub mod evaluate;
+pub mod monotonicity;
 pub mod plots;
 pub mod pmv;
 
@@ -94,8 +95,15 @@ pub trait ComfortModel: Send + Sync {
 }
 
 /// The comfort network trained by the project (`models/comfort_bayes_net.json`, see
-/// `models/README.md` for the command that made it), embedded in the binary.
+/// `models/README.md` for the command that made it), embedded in the binary: monotone by
+/// construction in the six inputs.
 pub const EMBEDDED_MODEL_JSON: &str = include_str!("../../models/comfort_bayes_net.json");
+
+/// The paper's unconstrained network (`models/comfort_bayes_net_paper.json`), embedded too.
+pub const EMBEDDED_PAPER_MODEL_JSON: &str = include_str!("../../models/comfort_bayes_net_paper.json");
+
+/// The name of the paper's unconstrained network among the comfort models.
+pub const PAPER_MODEL_NAME: &str = "bayesian_net_paper";
 
 /// Parses the embedded comfort network.
 pub fn embedded_model() -> Result<bayes_net::BayesNet, bayes_net::BayesNetError> {
@@ -105,20 +113,49 @@ pub fn embedded_model() -> Result<bayes_net::BayesNet, bayes_net::BayesNetError>
     )
 }
 
-/// The comfort models this build offers, by name: `pmv` (ISO 7730), `bayesian_net` (the network
-/// committed under `models/`, embedded in the binary), or the path of a trained model file
+/// Parses the embedded paper network.
+pub fn embedded_paper_model() -> Result<bayes_net::BayesNet, bayes_net::BayesNetError> {
+    bayes_net::BayesNet::from_json(
+        EMBEDDED_PAPER_MODEL_JSON,
+        std::path::Path::new("models/comfort_bayes_net_paper.json"),
+    )
+}
+
+/// A comfort model answering under another name.
+struct Renamed<M> {
+    name: &'static str,
+    model: M,
+}
+
+impl<M: ComfortModel> ComfortModel for Renamed<M> {
+    fn name(&self) -> &str {
+        self.name
+    }
+
+    fn sensation(&self, inputs: &ComfortInputs) -> f64 {
+        self.model.sensation(inputs)
+    }
+}
+
+/// The comfort models this build offers, by name: `pmv` (ISO 7730), `bayesian_net` (the
+/// monotone network committed under `models/`, embedded in the binary), `bayesian_net_paper`
+/// (the paper's unconstrained network, embedded too), or the path of a trained model file
 /// (`.json`).
 pub fn by_name(name: &str) -> anyhow::Result<std::sync::Arc<dyn ComfortModel>> {
     use anyhow::Context;
     match name {
         "pmv" => Ok(std::sync::Arc::new(Pmv)),
         "bayesian_net" => Ok(std::sync::Arc::new(embedded_model()?)),
+        PAPER_MODEL_NAME => Ok(std::sync::Arc::new(Renamed {
+            name: PAPER_MODEL_NAME,
+            model: embedded_paper_model()?,
+        })),
         path if path.ends_with(".json") => Ok(std::sync::Arc::new(
             BayesNet::load(std::path::Path::new(path))
                 .with_context(|| format!("while loading the comfort model {path}"))?,
         )),
         other => anyhow::bail!(
-            "unknown comfort model {other:?}: use pmv, bayesian_net, or the path of a model file (.json)"
+            "unknown comfort model {other:?}: use pmv, bayesian_net, bayesian_net_paper, or the path of a model file (.json)"
         ),
     }
 }

@@ -71,10 +71,11 @@ pub fn run(settings: &Settings, dir: &Path) -> anyhow::Result<(String, String, F
     let mut data = dataset::load(&path).with_context(|| format!("while loading {}", path.display()))?;
     subsample(&mut data, settings.scale.comfort_rows, settings.seed);
     let scale = &settings.scale;
+    // The paper's table: its unconstrained network (`bayesian_net_paper`).
     let net_config = BayesNetConfig {
         seed: settings.seed,
         committee_size: scale.comfort_committee,
-        ..BayesNetConfig::default()
+        ..BayesNetConfig::paper()
     };
     let (svr_rows, gpr_rows, trees) = scale.comfort_baseline_rows;
     let baselines = BaselineConfig {

@@ -495,3 +495,106 @@ fn committed_outdoor_models_take_the_outdoor_air_and_need_it() {
         assert_eq!(net.missing_input(&no_rh_out).is_some(), needs_rh_out, "{file}");
     }
 }
+
+#[test]
+fn the_default_network_is_monotone_and_the_paper_network_is_not() {
+    use setpoint::comfort::monotonicity::{check, Grid};
+    let grid = Grid::indoor();
+    let default = check(&setpoint::comfort::embedded_model().unwrap(), &grid);
+    assert!(default.checked > 4_000_000, "{}", default.checked);
+    assert_eq!(default.violations, 0, "{default:?}");
+    assert!(default.worst.is_none());
+    // The paper's unconstrained network: humid air "feels cooler" at 25 °C, among others.
+    let paper = check(&setpoint::comfort::embedded_paper_model().unwrap(), &grid);
+    assert_eq!(paper.checked, default.checked);
+    assert!(paper.violations > 0 && paper.by_input["rh"] > 0, "{paper:?}");
+    let worst = paper.worst.unwrap();
+    assert!(worst.change * f64::from(worst.direction) < 0.0, "{worst:?}");
+    let by_name = setpoint::comfort::by_name("bayesian_net_paper").unwrap();
+    assert_eq!(by_name.name(), "bayesian_net_paper");
+    assert_eq!(
+        setpoint::comfort::by_name("bayesian_net").unwrap().name(),
+        "bayesian_net"
+    );
+}
+
+#[test]
+fn the_default_set_point_bounds_lie_in_the_training_support() {
+    use setpoint::env::building::BuildingProblemConfig;
+    let net = setpoint::comfort::embedded_model().unwrap();
+    let problem = BuildingProblemConfig::default();
+    let ((t_low, t_high), (rh_low, rh_high)) = (problem.t_set_bounds_c, problem.rh_set_bounds_pct);
+    let at = |ta: f64, rh: f64| {
+        let inputs = ComfortInputs::indoors(ta, ta, rh, problem.air_speed_m_s, problem.met, problem.clo);
+        net.support_check(&inputs)
+            .expect("the committed model records its support")
+    };
+    let mut checked = 0;
+    for i in 0..=24 {
+        for j in 0..=16 {
+            let ta = t_low + (t_high - t_low) * f64::from(i) / 24.0;
+            let rh = rh_low + (rh_high - rh_low) * f64::from(j) / 16.0;
+            let check = at(ta, rh);
+            assert!(check.in_support, "{ta} °C, {rh} %: {check:?}");
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 25 * 17);
+    // Beyond the data: saturated air, a hot room, the ISO 7730 limits of clothing and activity.
+    assert!(!at(25.0, 97.0).in_support);
+    assert!(!at(36.0, 60.0).in_support);
+    let extreme = ComfortInputs::indoors(24.0, 24.0, 50.0, 0.1, 3.5, 1.9);
+    let check = net.support_check(&extreme).unwrap();
+    assert!(
+        !check.in_support && check.outside_ranges == ["met", "clo"],
+        "{check:?}"
+    );
+    // Inside every range but where no occupant was surveyed: heavy clothing in a hot humid room.
+    let unsurveyed = ComfortInputs::indoors(34.0, 34.0, 80.0, 0.1, 1.1, 1.7);
+    let check = net.support_check(&unsurveyed).unwrap();
+    assert!(check.outside_ranges.is_empty() && !check.in_support, "{check:?}");
+}
+
+#[test]
+fn cli_reports_monotonicity_and_support() {
+    let Some((dir, subset)) = rp884_subset(25) else {
+        return;
+    };
+    let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
+    let violations = |file: &str| -> u64 {
+        let output = comfort("evaluate", "--model", &models.join(file))
+            .arg("--data")
+            .arg(&subset)
+            .arg("--json")
+            .output()
+            .unwrap();
+        let report = stdout_json(&output);
+        assert!(report["monotonicity"]["checked"].as_u64().unwrap() > 4_000_000);
+        report["monotonicity"]["violations"].as_u64().unwrap()
+    };
+    assert_eq!(violations("comfort_bayes_net.json"), 0);
+    assert!(violations("comfort_bayes_net_paper.json") > 0);
+
+    let model = dir.path().join("model.json");
+    let output = train_quickly(&subset, &model, &["--json"]);
+    let summary = stdout_json(&output);
+    assert_eq!(summary["monotone"], true);
+    assert_eq!(summary["monotonicity"]["violations"], 0, "{summary}");
+    assert!(summary["monotonicity"]["worst"].is_null());
+    let saved = read_json(&model);
+    assert_eq!(saved["config"]["monotone"], true);
+    assert_eq!(saved["metrics"]["monotonicity_violations"], 0.0);
+
+    let predict = |rh: &str| {
+        let output = comfort("predict", "--model", &models.join("comfort_bayes_net.json"))
+            .args(["--ta", "25", "--rh", rh, "--json"])
+            .output()
+            .unwrap();
+        stdout_json(&output)
+    };
+    let (usual, saturated) = (predict("50"), predict("98"));
+    assert_eq!(usual["in_support"], true, "{usual}");
+    assert_eq!(saturated["in_support"], false, "{saturated}");
+    assert_eq!(saturated["support"]["outside_ranges"][0], "rh");
+    assert!(saturated["sensation"].as_f64().unwrap() >= usual["sensation"].as_f64().unwrap());
+}

@@ -10,9 +10,11 @@ use serde::{Deserialize, Serialize};
 use super::config::BayesNetConfig;
 use super::file::{Provenance, FORMAT_VERSION};
 use super::inputs::{
-    column_stats, feature, features, standardize, standardize_row, ExtraInput, KNOWN_EXTRA_INPUTS,
+    column_stats, feature, features, input_direction, standardize, standardize_row, ExtraInput,
+    KNOWN_EXTRA_INPUTS,
 };
-use super::network::{n_weights, Activation, Network};
+use super::network::{n_weights, Activation, Network, Parametrization};
+use super::support::{Support, SupportCheck};
 use super::training::{train_member, CurvePoint, StopReason, TrainingReport};
 use super::BayesNetError;
 use crate::comfort::{ComfortInputs, ComfortModel};
@@ -46,6 +48,9 @@ pub struct BayesNet {
     /// Scores measured when the file was written, by name (for example `train_mse`).
     #[serde(default)]
     pub metrics: std::collections::BTreeMap<String, f64>,
+    /// Where the training rows have samples; absent in files written before it was recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub support: Option<Support>,
 }
 
 /// One network of the committee.
@@ -128,6 +133,7 @@ impl BayesNet {
         let flat: Vec<f64> = data.rows.iter().flatten().copied().collect();
         let (input_means, input_stds) = column_stats(&flat, d);
         let x = standardize(data.rows, &input_means, &input_stds);
+        let support = Support::fit(data.rows, &x, d, config.seed);
         let y = data.targets;
         let monitor = data
             .monitor
@@ -142,6 +148,7 @@ impl BayesNet {
             layer_sizes: &layer_sizes,
             activation: config.activation,
         };
+        let parametrization = parametrization(config, &input_names, &layer_sizes);
         let monitor = monitor
             .as_ref()
             .map(|(rows, targets)| (rows.as_slice(), *targets));
@@ -149,7 +156,7 @@ impl BayesNet {
         // through a channel, since the callback cannot leave this thread.
         let (sender, receiver) = std::sync::mpsc::channel::<CurvePoint>();
         let members: Vec<Member> = std::thread::scope(|scope| {
-            let (net, x) = (&net, &x);
+            let (net, x, parametrization) = (&net, &x, &parametrization);
             let worker = scope.spawn(move || {
                 (0..config.committee_size)
                     .into_par_iter()
@@ -162,7 +169,7 @@ impl BayesNet {
                             }
                         };
                         let watched = if i == 0 { monitor } else { None };
-                        train_member(net, config, seed, x, y, watched, &mut report)
+                        train_member(net, parametrization, config, seed, x, y, watched, &mut report)
                     })
                     .collect()
             });
@@ -205,7 +212,16 @@ impl BayesNet {
             training,
             provenance,
             metrics,
+            support: Some(support),
         })
+    }
+
+    /// Where the observation lies with respect to the training support; `None` for a file
+    /// that does not record its support.
+    pub fn support_check(&self, inputs: &ComfortInputs) -> Option<SupportCheck> {
+        let support = self.support.as_ref()?;
+        let row = features(inputs, &self.input_names);
+        Some(support.check(&row, &self.input_names, &self.input_means, &self.input_stds))
     }
 
     /// Prediction for one feature row in the order of `input_names` (not standardized).
@@ -228,6 +244,27 @@ impl BayesNet {
             .map(move |member| net.forward(&member.weights, &standardized, &mut scratch))
     }
 
+    /// How the weights' signs are held: free, or those of a monotone network.
+    pub(super) fn parametrization(&self) -> Parametrization {
+        parametrization(&self.config, &self.input_names, &self.layer_sizes)
+    }
+
+    /// The direction the prediction is held to along each input (+1 non-decreasing,
+    /// −1 non-increasing, 0 none), in the order of `input_names`; all 0 for an unconstrained
+    /// network.
+    pub fn directions(&self) -> Vec<i8> {
+        self.input_names
+            .iter()
+            .map(|name| {
+                if self.config.monotone {
+                    input_direction(name)
+                } else {
+                    0
+                }
+            })
+            .collect()
+    }
+
     /// The members' shared structure.
     fn network(&self) -> Network<'_> {
         Network {
@@ -246,6 +283,20 @@ impl BayesNet {
         KNOWN_EXTRA_INPUTS
             .iter()
             .find(|input| self.takes_input(input.name) && feature(inputs, input.name).is_nan())
+    }
+}
+
+/// The parametrization of a network with this configuration, inputs and layer sizes.
+fn parametrization(
+    config: &BayesNetConfig,
+    input_names: &[String],
+    layer_sizes: &[usize],
+) -> Parametrization {
+    if config.monotone {
+        let directions: Vec<i8> = input_names.iter().map(|name| input_direction(name)).collect();
+        Parametrization::monotone(layer_sizes, &directions)
+    } else {
+        Parametrization::free(layer_sizes)
     }
 }
 
@@ -346,6 +397,55 @@ mod tests {
             .sum::<f64>()
             / rows.len() as f64;
         assert!((committee.training.train_mse - mse).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_monotone_network_keeps_its_directions_and_a_file_that_breaks_them_is_refused() {
+        // Targets that fall with the humidity (input 2) and rise with the air speed (input 3),
+        // against both inputs' directions; the outdoor temperature (input 6) is free.
+        let (mut rows, _) = toy_data(400, 6);
+        for row in &mut rows {
+            row.push(row[0]);
+        }
+        let targets: Vec<f64> = rows.iter().map(|r| r[0] - r[2] + r[3] - 0.5 * r[6]).collect();
+        let config = |monotone| BayesNetConfig {
+            max_iterations: 30,
+            monotone,
+            extra_inputs: vec![T_OUT_INPUT_NAME.to_owned()],
+            ..small_config()
+        };
+        let monotone = train_on(&config(true), &rows, &targets);
+        let free = train_on(&config(false), &rows, &targets);
+        assert_eq!(monotone.directions(), [1, 1, 1, -1, 1, 1, 0]);
+        assert_eq!(free.directions(), [0; 7]);
+        let sweep = |net: &BayesNet, input: usize| -> Vec<f64> {
+            (0..=40)
+                .map(|i| {
+                    let mut row = vec![0.2, -0.1, 0.0, 0.0, 0.3, -0.4, 0.5];
+                    row[input] = -3.0 + 0.15 * f64::from(i);
+                    net.predict_row(&row)
+                })
+                .collect()
+        };
+        let rises = |values: &[f64]| values.windows(2).all(|w| w[1] >= w[0] - 1e-12);
+        let falls = |values: &[f64]| values.windows(2).all(|w| w[1] <= w[0] + 1e-12);
+        assert!(rises(&sweep(&monotone, 2)) && falls(&sweep(&monotone, 3)));
+        assert!(
+            falls(&sweep(&free, 2)) && rises(&sweep(&free, 3)),
+            "the free one follows the data"
+        );
+        // Left free, the outdoor temperature's effect follows the data (falling).
+        let outdoor = sweep(&monotone, 6);
+        assert!(outdoor[40] < outdoor[0] - 0.5, "{outdoor:?}");
+        assert!(monotone.training.train_mse > free.training.train_mse);
+        let loaded = save_and_load(&monotone);
+        assert_eq!(loaded, monotone);
+
+        let mut value = serde_json::to_value(&monotone).unwrap();
+        let first = value["members"][0]["weights"][0].as_f64().unwrap();
+        value["members"][0]["weights"][0] = (-first - 0.1).into();
+        let error = BayesNet::from_json(&value.to_string(), std::path::Path::new("m.json")).unwrap_err();
+        assert!(error.to_string().contains("wrong sign"), "{error}");
     }
 
     #[test]

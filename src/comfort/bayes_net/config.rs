@@ -18,6 +18,12 @@ pub struct BayesNetConfig {
     pub activation: Activation,
     /// Add ISO 7730 PMV (computed from the six inputs) as a seventh input.
     pub pmv_input: bool,
+    /// Hold the prediction monotone in the inputs with a physical direction (see
+    /// [`input_direction`](super::input_direction)) by sign-constrained weights. Files written
+    /// before this setting existed are unconstrained networks, so a file without it reads as
+    /// `false`; a new configuration is monotone.
+    #[serde(default = "unconstrained")]
+    pub monotone: bool,
     /// Upper bound on Levenberg-Marquardt iterations.
     pub max_iterations: usize,
     /// Stop when the training error changes by less than this fraction, and γ by less than half
@@ -43,12 +49,17 @@ pub struct BayesNetConfig {
     pub extra_inputs: Vec<String>,
 }
 
+fn unconstrained() -> bool {
+    false
+}
+
 impl Default for BayesNetConfig {
     fn default() -> Self {
         Self {
             hidden_sizes: vec![10, 10],
             activation: Activation::Tansig,
             pmv_input: false,
+            monotone: true,
             max_iterations: 200,
             relative_tolerance: 1e-4,
             patience: 10,
@@ -72,6 +83,14 @@ impl BayesNetConfig {
         }
         names.extend(self.extra_inputs.iter().cloned());
         names
+    }
+
+    /// The unconstrained network of Gao, Li and Wen (2019), whose figures the paper reports.
+    pub fn paper() -> BayesNetConfig {
+        BayesNetConfig {
+            monotone: false,
+            ..BayesNetConfig::default()
+        }
     }
 
     /// Layer sizes from `n_inputs` inputs through the hidden layers to the single output.

@@ -58,6 +58,7 @@ impl From<SingleNetFile> for BayesNet {
             training: file.training,
             provenance: file.provenance,
             metrics: file.metrics,
+            support: None,
         }
     }
 }
@@ -142,6 +143,18 @@ impl BayesNet {
         }
         if self.input_stds.iter().any(|s| !s.is_finite() || *s <= 0.0) {
             return invalid("a standard deviation is not a positive finite number".to_owned());
+        }
+        let parametrization = self.parametrization();
+        for (i, member) in self.members.iter().enumerate() {
+            if let Some(k) = parametrization.first_violation(&member.weights) {
+                return invalid(format!(
+                    "member {i}: weight {k} ({}) has the wrong sign for a monotone network",
+                    member.weights[k]
+                ));
+            }
+        }
+        if let Some(support) = &self.support {
+            support.validate(d).map_err(BayesNetError::InvalidModel)?;
         }
         if self.activation != self.config.activation {
             return invalid("activation differs from the configuration's".to_owned());

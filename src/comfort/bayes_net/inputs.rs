@@ -38,6 +38,22 @@ pub const KNOWN_EXTRA_INPUTS: [ExtraInput; 2] = [
     },
 ];
 
+/// The direction in which the thermal sensation moves, all else equal, when the named input
+/// rises: +1 warmer (air and mean radiant temperature, humidity, metabolic rate, clothing, and
+/// PMV, which rises with all of these), −1 cooler (air speed), 0 no direction imposed (the
+/// outdoor air, which the controller cannot move, and any other input). The signs are those of
+/// the heat balance of ISO 7730:2005 (clauses 4 and D): more heat gained or less lost, by
+/// radiation, convection or evaporation from the skin, or more produced, means a warmer
+/// sensation, and faster air takes heat away from the body as long as the air is cooler than
+/// the skin.
+pub fn input_direction(name: &str) -> i8 {
+    match name {
+        "ta" | "tr" | "rh" | "met" | "clo" | PMV_INPUT_NAME => 1,
+        "vel" => -1,
+        _ => 0,
+    }
+}
+
 /// The value of one named input for an observation: one of [`BASE_INPUT_NAMES`], PMV (computed
 /// outside the standard's ranges too) or the outdoor temperature; NaN where the observation has
 /// no value for it (no outdoor temperature, a PMV that cannot be computed, an unknown name).

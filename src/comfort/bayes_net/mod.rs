@@ -13,13 +13,20 @@
 //! [`feature_rows`]); `config` is [`BayesNetConfig`]; `network` is one network's forward and
 //! backward pass; `training` is one network's Levenberg-Marquardt training with the evidence
 //! re-estimation of α, β and γ; `committee` is [`BayesNet`], the committee, its training and its
-//! prediction; `file` is the versioned model file format.
+//! prediction; `support` is the training support ([`Support`]); `file` is the versioned model
+//! file format.
+//!
+//! A monotone network ([`BayesNetConfig::monotone`], the default) holds its weights to signs
+//! (first layer: the sign of the input's direction, [`input_direction`]; later layers:
+//! non-negative) through the parametrization w = ±θ², so that the same Levenberg-Marquardt
+//! training applies to θ and the prediction is monotone in those inputs by construction.
 
 mod committee;
 mod config;
 mod file;
 mod inputs;
 mod network;
+mod support;
 #[cfg(test)]
 mod testing;
 mod training;
@@ -28,10 +35,11 @@ pub use committee::{BayesNet, Member, TrainingData};
 pub use config::{BayesNetConfig, DEFAULT_COMMITTEE_SIZE};
 pub use file::{Provenance, FORMAT_VERSION, FORMAT_VERSION_SINGLE};
 pub use inputs::{
-    feature, feature_rows, features, ExtraInput, FeatureRows, BASE_INPUT_NAMES, KNOWN_EXTRA_INPUTS,
-    PMV_INPUT_NAME, RH_OUT_INPUT_NAME, T_OUT_INPUT_NAME,
+    feature, feature_rows, features, input_direction, ExtraInput, FeatureRows, BASE_INPUT_NAMES,
+    KNOWN_EXTRA_INPUTS, PMV_INPUT_NAME, RH_OUT_INPUT_NAME, T_OUT_INPUT_NAME,
 };
 pub use network::{n_weights, Activation};
+pub use support::{Support, SupportCheck};
 pub use training::{CurvePoint, StopReason, TrainingReport};
 
 /// Why a network could not be trained, loaded or used.

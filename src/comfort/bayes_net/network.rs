@@ -1,6 +1,7 @@
 //! One network: its transfer function, its weights' layout in a flat vector, the seeded initial
-//! weights, and the forward pass with the backward pass that gives the output's gradient with
-//! respect to every weight (one row of the Jacobian).
+//! weights, the forward pass with the backward pass that gives the output's gradient with
+//! respect to every weight (one row of the Jacobian), and the sign-constrained parametrization
+//! of a monotone network.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -50,6 +51,125 @@ pub(super) fn initial_weights(layer_sizes: &[usize], seed: u64) -> Vec<f64> {
         weights.extend(std::iter::repeat_n(0.0, n_out));
     }
     weights
+}
+
+/// The sign a weight is held to in a monotone network.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum WeightSign {
+    /// Any value (biases, and the first-layer weights of an input left free).
+    Free,
+    /// w ≥ 0, parametrized as w = θ².
+    NonNegative,
+    /// w ≤ 0, parametrized as w = −θ².
+    NonPositive,
+}
+
+impl WeightSign {
+    fn weight(self, theta: f64) -> f64 {
+        match self {
+            WeightSign::Free => theta,
+            WeightSign::NonNegative => theta * theta,
+            WeightSign::NonPositive => -theta * theta,
+        }
+    }
+
+    /// dw/dθ.
+    fn derivative(self, theta: f64) -> f64 {
+        match self {
+            WeightSign::Free => 1.0,
+            WeightSign::NonNegative => 2.0 * theta,
+            WeightSign::NonPositive => -2.0 * theta,
+        }
+    }
+
+    /// A parameter θ that gives the weight `w`, or the weight of `w`'s size with the right sign.
+    fn parameter(self, w: f64) -> f64 {
+        match self {
+            WeightSign::Free => w,
+            _ => w.abs().sqrt(),
+        }
+    }
+
+    fn admits(self, w: f64) -> bool {
+        match self {
+            WeightSign::Free => true,
+            WeightSign::NonNegative => w >= 0.0,
+            WeightSign::NonPositive => w <= 0.0,
+        }
+    }
+}
+
+/// How the trained parameters θ give the network's weights w: the identity for an
+/// unconstrained network; for a monotone one, w = ±θ² on every weight held to a sign, so that
+/// Levenberg-Marquardt still works on an unconstrained θ (the chain rule adds dw/dθ = ±2θ to
+/// the Jacobian) and E_W = Σθ² is Σ|w| over the constrained weights.
+///
+/// A monotone network holds the first-layer weights of input i to the sign of the input's
+/// direction (`directions[i]`: +1 non-decreasing, −1 non-increasing, 0 free) and every weight of
+/// the later layers, the output layer's included, to be non-negative. With monotone hidden
+/// activations the output's derivative along input i is then a sum of terms of the sign of
+/// direction i, at every input (Daniels and Velikova 2010).
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct Parametrization {
+    signs: Vec<WeightSign>,
+}
+
+impl Parametrization {
+    /// Every weight free: θ = w.
+    pub(super) fn free(layer_sizes: &[usize]) -> Parametrization {
+        Parametrization {
+            signs: vec![WeightSign::Free; n_weights(layer_sizes)],
+        }
+    }
+
+    /// The monotone network's signs; `directions` has one entry per input.
+    pub(super) fn monotone(layer_sizes: &[usize], directions: &[i8]) -> Parametrization {
+        debug_assert_eq!(directions.len(), layer_sizes[0]);
+        let mut signs = Vec::with_capacity(n_weights(layer_sizes));
+        for (layer, pair) in layer_sizes.windows(2).enumerate() {
+            let (n_in, n_out) = (pair[0], pair[1]);
+            for _unit in 0..n_out {
+                for input in 0..n_in {
+                    signs.push(match (layer, directions.get(input).copied().unwrap_or(0)) {
+                        (0, 0) => WeightSign::Free,
+                        (0, d) if d < 0 => WeightSign::NonPositive,
+                        _ => WeightSign::NonNegative,
+                    });
+                }
+            }
+            signs.extend(std::iter::repeat_n(WeightSign::Free, n_out));
+        }
+        Parametrization { signs }
+    }
+
+    /// The weights of the parameters θ.
+    pub(super) fn weights(&self, theta: &[f64]) -> Vec<f64> {
+        self.signs.iter().zip(theta).map(|(s, t)| s.weight(*t)).collect()
+    }
+
+    /// dw/dθ for each parameter.
+    pub(super) fn derivatives(&self, theta: &[f64]) -> Vec<f64> {
+        self.signs
+            .iter()
+            .zip(theta)
+            .map(|(s, t)| s.derivative(*t))
+            .collect()
+    }
+
+    /// Parameters θ whose weights have the sizes of `weights` and the signs this
+    /// parametrization requires (the initial weights of a monotone network).
+    pub(super) fn parameters(&self, weights: &[f64]) -> Vec<f64> {
+        self.signs
+            .iter()
+            .zip(weights)
+            .map(|(s, w)| s.parameter(*w))
+            .collect()
+    }
+
+    /// The index of the first weight whose sign this parametrization cannot give.
+    pub(super) fn first_violation(&self, weights: &[f64]) -> Option<usize> {
+        self.signs.iter().zip(weights).position(|(s, w)| !s.admits(*w))
+    }
 }
 
 /// The network's structure and a forward/backward pass over a flat weight vector.
@@ -141,6 +261,37 @@ impl Network<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_monotone_parametrization_gives_signed_weights_and_their_derivatives() {
+        let sizes = [3, 2, 2, 1];
+        let p = Parametrization::monotone(&sizes, &[1, -1, 0]);
+        let theta: Vec<f64> = (0..n_weights(&sizes)).map(|i| 0.3 - 0.05 * i as f64).collect();
+        let w = p.weights(&theta);
+        assert_eq!(p.first_violation(&w), None);
+        // First layer, unit 0: inputs +, −, free; then unit 1; then the two biases.
+        assert!(w[0] >= 0.0 && w[1] <= 0.0 && (w[2] - theta[2]).abs() < 1e-15);
+        assert!(w[3] >= 0.0 && w[4] <= 0.0);
+        assert_eq!((w[6], w[7]), (theta[6], theta[7]), "biases are free");
+        // Later layers: non-negative weights, free biases.
+        assert!(w[8..12].iter().all(|v| *v >= 0.0));
+        assert_eq!(w[14], theta[14]);
+        let back = p.weights(&p.parameters(&w));
+        for (a, b) in back.iter().zip(&w) {
+            assert!((a - b).abs() < 1e-12);
+        }
+        let d = p.derivatives(&theta);
+        for k in 0..theta.len() {
+            let mut plus = theta.clone();
+            plus[k] += 1e-7;
+            let numeric = (p.weights(&plus)[k] - w[k]) / 1e-7;
+            assert!((numeric - d[k]).abs() < 1e-5, "parameter {k}");
+        }
+        let mut bad = w.clone();
+        bad[1] = 0.2;
+        assert_eq!(p.first_violation(&bad), Some(1));
+        assert_eq!(Parametrization::free(&sizes).first_violation(&bad), None);
+    }
 
     #[test]
     fn analytic_jacobian_matches_finite_differences() {

@@ -21,13 +21,14 @@ pub(super) fn toy_data(n: usize, seed: u64) -> (Vec<Vec<f64>>, Vec<f64>) {
     (rows, targets)
 }
 
-/// A single network of 6 and 4 hidden units, at most 60 iterations.
+/// A single unconstrained network of 6 and 4 hidden units, at most 60 iterations (the toy
+/// function is not monotone).
 pub(super) fn small_config() -> BayesNetConfig {
     BayesNetConfig {
         hidden_sizes: vec![6, 4],
         max_iterations: 60,
         committee_size: 1,
-        ..BayesNetConfig::default()
+        ..BayesNetConfig::paper()
     }
 }
 

@@ -1,6 +1,8 @@
 //! One network's training: Levenberg-Marquardt steps on the Gauss-Newton Hessian JᵀJ of
 //! F = β·E_D + α·E_W, with the evidence re-estimation of γ, α and β after every step (Foresee and
-//! Hagan 1997), and the per-iteration curve and report it leaves.
+//! Hagan 1997), and the per-iteration curve and report it leaves. The steps are taken in the
+//! parameters θ of a [`Parametrization`] (the weights themselves for an unconstrained network),
+//! and E_W is Σθ².
 //!
 //! The sums over the rows (JᵀJ, Jᵀr, squared errors) run in parallel over a fixed number of
 //! chunks added in order, so the result does not depend on how many threads run.
@@ -13,7 +15,7 @@ use serde::{Deserialize, Serialize};
 
 use super::committee::Member;
 use super::config::BayesNetConfig;
-use super::network::{initial_weights, n_weights, Network};
+use super::network::{initial_weights, n_weights, Network, Parametrization};
 
 /// Rows per block when the Jacobian is accumulated into JᵀJ.
 const BLOCK_ROWS: usize = 256;
@@ -31,7 +33,7 @@ pub struct CurvePoint {
     /// Mean squared error on the monitoring rows, when some were given (they never steer the
     /// training).
     pub monitor_mse: Option<f64>,
-    /// Sum of squared weights E_W.
+    /// E_W: the sum of squared parameters θ, which are the weights of an unconstrained network.
     pub sum_squared_weights: f64,
     /// The objective β·E_D + α·E_W after the step, under the hyper-parameters the step was
     /// taken with (before their re-estimation).
@@ -125,9 +127,20 @@ fn sum_squared_errors(net: &Network, weights: &[f64], x: &[f64], y: &[f64]) -> f
     partial.iter().sum()
 }
 
-fn normal_equations(net: &Network, weights: &[f64], x: &[f64], y: &[f64]) -> Normal {
+/// JᵀJ, Jᵀr and the squared errors at the parameters `theta`, with J the Jacobian with respect
+/// to θ (the weights' gradient times dw/dθ).
+fn normal_equations(
+    net: &Network,
+    parametrization: &Parametrization,
+    theta: &[f64],
+    x: &[f64],
+    y: &[f64],
+) -> Normal {
     let d = net.n_inputs();
-    let nw = weights.len();
+    let nw = theta.len();
+    let weights = parametrization.weights(theta);
+    let weights = weights.as_slice();
+    let chain = parametrization.derivatives(theta);
     let partial: Vec<Normal> = chunk_ranges(y.len())
         .into_par_iter()
         .map(|range| {
@@ -146,7 +159,12 @@ fn normal_equations(net: &Network, weights: &[f64], x: &[f64], y: &[f64]) -> Nor
                     let residual = out - y[i];
                     residuals[k] = residual;
                     normal.sse += residual * residual;
-                    net.backward(weights, &mut scratch, block.column_mut(k).as_mut_slice());
+                    let mut column = block.column_mut(k);
+                    let column = column.as_mut_slice();
+                    net.backward(weights, &mut scratch, column);
+                    for (g, c) in column.iter_mut().zip(&chain) {
+                        *g *= c;
+                    }
                 }
                 let used = block.columns(0, n);
                 normal.jtj.gemm(1.0, &used, &used.transpose(), 1.0);
@@ -165,9 +183,11 @@ fn normal_equations(net: &Network, weights: &[f64], x: &[f64], y: &[f64]) -> Nor
     total
 }
 
-/// Trains one network of the committee from the initial weights of `seed` on standardized rows.
+/// Trains one network of the committee from the initial weights of `seed` on standardized rows,
+/// in the parameters of `parametrization`.
 pub(super) fn train_member(
     net: &Network,
+    parametrization: &Parametrization,
     config: &BayesNetConfig,
     seed: u64,
     x: &[f64],
@@ -178,31 +198,31 @@ pub(super) fn train_member(
     let started = Instant::now();
     let n = y.len();
     let nw = n_weights(net.layer_sizes);
-    let mut weights = initial_weights(net.layer_sizes, seed);
+    let mut theta = parametrization.parameters(&initial_weights(net.layer_sizes, seed));
 
     // Foresee and Hagan start from α = 0, β = 1, so the first step is plain least squares.
     let mut alpha = 0.0;
     let mut beta = 1.0;
     let mut gamma = nw as f64;
     let mut mu = config.mu_initial;
-    let mut normal = normal_equations(net, &weights, x, y);
-    let mut e_w = sum_of_squares(&weights);
+    let mut normal = normal_equations(net, parametrization, &theta, x, y);
+    let mut e_w = sum_of_squares(&theta);
     let mut curve = Vec::new();
     let mut stop_reason = StopReason::MaxIterations;
     let identity = DMatrix::<f64>::identity(nw, nw);
 
     'iterations: for iteration in 1..=config.max_iterations {
         let objective = beta * normal.sse + alpha * e_w;
-        let w = DVector::from_column_slice(&weights);
-        let gradient = beta * &normal.jtr + alpha * &w;
+        let t = DVector::from_column_slice(&theta);
+        let gradient = beta * &normal.jtr + alpha * &t;
         let gauss_newton = beta * &normal.jtj;
         // Raise μ until a step lowers F (Levenberg-Marquardt); the accepted step then lowers μ.
-        let (new_weights, new_sse, new_e_w) = loop {
+        let (new_theta, new_sse, new_e_w) = loop {
             let system = &gauss_newton + (alpha + mu) * &identity;
             if let Some(cholesky) = system.cholesky() {
                 let step = cholesky.solve(&(-&gradient));
-                let candidate: Vec<f64> = (&w + step).iter().copied().collect();
-                let sse = sum_squared_errors(net, &candidate, x, y);
+                let candidate: Vec<f64> = (&t + step).iter().copied().collect();
+                let sse = sum_squared_errors(net, &parametrization.weights(&candidate), x, y);
                 let candidate_e_w = sum_of_squares(&candidate);
                 if sse.is_finite() && beta * sse + alpha * candidate_e_w < objective {
                     mu = (mu * config.mu_decrease).max(1e-20);
@@ -216,12 +236,12 @@ pub(super) fn train_member(
             }
         };
         let step_objective = beta * new_sse + alpha * new_e_w;
-        weights = new_weights;
+        theta = new_theta;
         e_w = new_e_w;
-        normal = normal_equations(net, &weights, x, y);
+        normal = normal_equations(net, parametrization, &theta, x, y);
         debug_assert!((normal.sse - new_sse).abs() <= 1e-6 * new_sse.max(1.0));
 
-        // Re-estimate the hyper-parameters from the Gauss-Newton Hessian at the new weights,
+        // Re-estimate the hyper-parameters from the Gauss-Newton Hessian at the new parameters,
         // with H = ∇²F / 2 = β·JᵀJ + α·I, so that 2α·tr((∇²F)⁻¹) = α·tr(H⁻¹).
         if iteration > 1 || alpha > 0.0 {
             let hessian = beta * &normal.jtj + alpha * &identity;
@@ -236,8 +256,9 @@ pub(super) fn train_member(
         let point = CurvePoint {
             iteration,
             train_mse: normal.sse / n as f64,
-            monitor_mse: monitor
-                .map(|(mx, my)| sum_squared_errors(net, &weights, mx, my) / my.len().max(1) as f64),
+            monitor_mse: monitor.map(|(mx, my)| {
+                sum_squared_errors(net, &parametrization.weights(&theta), mx, my) / my.len().max(1) as f64
+            }),
             sum_squared_weights: e_w,
             objective: step_objective,
             gamma,
@@ -273,7 +294,7 @@ pub(super) fn train_member(
     };
     Member {
         seed,
-        weights,
+        weights: parametrization.weights(&theta),
         training,
     }
 }
