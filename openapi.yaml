@@ -99,6 +99,7 @@ components:
       required: [sensation, pmv, ppd, inputs]
       properties:
         sensation: {type: [number, "null"], description: "The comfort network's prediction; null without a network"}
+        in_support: {type: [boolean, "null"], description: "Whether the inputs lie in the comfort network's training support (per-input 0.5–99.5 % ranges and the 5th-nearest-neighbour distance test of docs/comfort.md); false means the sensation is an extrapolation; null without a network or when its file records no support"}
         pmv: {type: number, description: "Fanger's PMV; unbounded (beyond ±3 only with allow_out_of_range)"}
         ppd: {type: number, minimum: 5, maximum: 100, description: "Predicted percentage dissatisfied, %"}
         inputs: {$ref: "#/components/schemas/ComfortInputs"}
