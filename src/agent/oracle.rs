@@ -261,7 +261,7 @@ impl Oracle {
         let first = Self::rollout(problem, std::iter::once(now));
         // Shift by one slot: what remains is the plan, and the reward, of the rest of the day.
         actions.remove(0);
-        self.incumbent = (!actions.is_empty()).then(|| Incumbent {
+        self.incumbent = (!actions.is_empty()).then_some(Incumbent {
             actions,
             reward: reward - first,
         });

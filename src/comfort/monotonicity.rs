@@ -276,7 +276,7 @@ mod tests {
         assert_eq!(wrong.violations, rh_pairs);
         assert_eq!(wrong.by_input["rh"], rh_pairs);
         assert_eq!(wrong.by_input["ta"], 0);
-        let worst = wrong.worst.unwrap();
+        let worst = wrong.worst.clone().unwrap();
         assert_eq!(worst.input, "rh");
         assert!((worst.change + 0.1).abs() < 1e-9, "{worst:?}");
         assert!((worst.to - worst.at.rh_pct - 10.0).abs() < 1e-9);

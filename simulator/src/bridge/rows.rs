@@ -163,7 +163,8 @@ mod tests {
     #[test]
     fn a_plausible_row_has_no_problem_and_each_bad_value_is_named() {
         assert_eq!(row().problem(), None);
-        let cases: [(fn(&mut ZoneStateRow), &str); 6] = [
+        type Spoil = fn(&mut ZoneStateRow);
+        let cases: [(Spoil, &str); 6] = [
             (|r| r.t_in_c = f64::NAN, "t_in_c = NaN is outside -10..60 °C"),
             (|r| r.t_in_c = 500.0, "t_in_c = 500 is outside -10..60 °C"),
             (|r| r.rh_in_pct = -3.0, "rh_in_pct = -3 is outside 0..100 %"),

@@ -170,7 +170,7 @@ impl Support {
             .iter()
             .flatten()
             .chain(self.reference.iter().flatten());
-        if finite.copied().any(|v| !v.is_finite()) || !(self.max_distance >= 0.0) {
+        if finite.copied().any(|v| !v.is_finite()) || self.max_distance.is_nan() || self.max_distance < 0.0 {
             return Err("support holds a value that is not a finite number".to_owned());
         }
         Ok(())

@@ -185,6 +185,7 @@ fn normal_equations(
 
 /// Trains one network of the committee from the initial weights of `seed` on standardized rows,
 /// in the parameters of `parametrization`.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn train_member(
     net: &Network,
     parametrization: &Parametrization,
