@@ -404,8 +404,9 @@ mod tests {
         // Targets that fall with the humidity (input 2) and rise with the air speed (input 3),
         // against both inputs' directions; the outdoor temperature (input 6) is free.
         let (mut rows, _) = toy_data(400, 6);
-        for row in &mut rows {
-            row.push(row[0]);
+        let (outdoor_column, _) = toy_data(400, 7);
+        for (row, extra) in rows.iter_mut().zip(&outdoor_column) {
+            row.push(extra[0]);
         }
         let targets: Vec<f64> = rows.iter().map(|r| r[0] - r[2] + r[3] - 0.5 * r[6]).collect();
         let config = |monotone| BayesNetConfig {

@@ -257,6 +257,8 @@ mod tests {
         let object = value.as_object_mut().unwrap();
         object.remove("members");
         object.insert("weights".to_owned(), weights);
+        // Single-network files predate the recorded support.
+        object.remove("support");
         object["config"].as_object_mut().unwrap().remove("committee_size");
         let path = std::path::Path::new("old.json");
         let loaded = BayesNet::from_json(&value.to_string(), path).unwrap();

@@ -275,7 +275,9 @@ mod tests {
         assert_eq!((w[6], w[7]), (theta[6], theta[7]), "biases are free");
         // Later layers: non-negative weights, free biases.
         assert!(w[8..12].iter().all(|v| *v >= 0.0));
-        assert_eq!(w[14], theta[14]);
+        assert_eq!((w[12], w[13]), (theta[12], theta[13]), "biases are free");
+        assert!(w[14] >= 0.0 && w[15] >= 0.0);
+        assert_eq!(w[16], theta[16], "the output bias is free");
         let back = p.weights(&p.parameters(&w));
         for (a, b) in back.iter().zip(&w) {
             assert!((a - b).abs() < 1e-12);

@@ -198,7 +198,9 @@ mod tests {
         support.validate(2).unwrap();
         let names = vec!["a".to_owned(), "b".to_owned()];
         let check = |row: &[f64]| support.check(row, &names, &means, &stds);
-        assert!(check(&[0.5, 0.5]).in_support);
+        // A training row itself, and a point beside it, are in support.
+        assert!(check(&[10.0 / 19.0, 9.0 / 19.0]).in_support);
+        assert!(check(&[10.0 / 19.0 + 0.005, 9.0 / 19.0]).in_support);
         assert!(check(&[1.0, 1.0]).outside_ranges.is_empty());
         let corner = check(&[1.2, 1.2]);
         assert!(!corner.in_support, "{corner:?}");
@@ -214,7 +216,8 @@ mod tests {
         // Two clusters: the point between them is within both inputs' ranges but far from rows.
         let rows: Vec<Vec<f64>> = (0..600)
             .map(|i| {
-                let jitter = (i % 30) as f64 / 300.0;
+                // Distinct rows along each cluster's diagonal (0 to 0.2 in steps of 1/1500).
+                let jitter = (i / 2) as f64 / 1500.0;
                 if i % 2 == 0 {
                     vec![jitter, jitter]
                 } else {
