@@ -435,7 +435,7 @@ fn the_validator_rejects_bodies_that_break_the_schema() {
     assert_rejected(
         &spec,
         response,
-        &edited(&|b| b["comfort"] = Value::Null),
+        &edited(&|b| b["comfort"] = json!(16.29)),
         "$.comfort",
     );
     assert_rejected(&spec, response, &edited(&|b| b["colour"] = json!(1)), "$.colour");
