@@ -7,7 +7,10 @@
 //! 3. [`control::threshold`]: the comfort threshold D against comfort and cooling load.
 //! 4. [`control::weight`]: the energy weight β against comfort and cooling load over time.
 //! 5. [`control::methods`]: DDPG against Q-learning, SARSA, DQN, the fixed rule and the oracle.
+//! 6. [`baselines`]: every controller against the rule baselines a building engineer would use and
+//!    the tight oracle, on the realistic problem (comfort in occupied slots), under every judge.
 
+pub mod baselines;
 pub mod comfort;
 pub mod control;
 pub mod report;
@@ -34,16 +37,19 @@ pub enum ExperimentName {
     Weight,
     /// DDPG against the other controllers.
     Methods,
+    /// Every controller against the rule baselines and the tight oracle, on the realistic problem.
+    Baselines,
 }
 
 impl ExperimentName {
     /// Every experiment, in report order.
-    pub const ALL: [ExperimentName; 5] = [
+    pub const ALL: [ExperimentName; 6] = [
         ExperimentName::Comfort,
         ExperimentName::Convergence,
         ExperimentName::Threshold,
         ExperimentName::Weight,
         ExperimentName::Methods,
+        ExperimentName::Baselines,
     ];
 
     /// The name on the command line and of the output directory.
@@ -54,6 +60,7 @@ impl ExperimentName {
             ExperimentName::Threshold => "threshold",
             ExperimentName::Weight => "weight",
             ExperimentName::Methods => "methods",
+            ExperimentName::Baselines => "baselines",
         }
     }
 }
@@ -199,6 +206,8 @@ pub enum Findings {
     Weight(control::SweepFindings),
     /// The methods comparison.
     Methods(control::MethodsFindings),
+    /// The baselines on the realistic problem.
+    Baselines(baselines::BaselinesFindings),
 }
 
 /// Runs one experiment and writes `section.md` and `findings.json` beside its data.
@@ -211,6 +220,7 @@ pub fn run(settings: &Settings, name: ExperimentName) -> anyhow::Result<(Section
         ExperimentName::Threshold => control::threshold(settings, &dir)?,
         ExperimentName::Weight => control::weight(settings, &dir)?,
         ExperimentName::Methods => control::methods(settings, &dir)?,
+        ExperimentName::Baselines => baselines::baselines(settings, &dir)?,
     };
     let section = Section {
         name,

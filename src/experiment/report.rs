@@ -5,6 +5,7 @@ use std::fmt::Write as _;
 
 use serde::{Deserialize, Serialize};
 
+use super::baselines::BaselinesFindings;
 use super::comfort::PAPER_MSE;
 use super::control::{MethodsFindings, SweepFindings};
 use super::{Findings, Section, Settings};
@@ -53,6 +54,13 @@ fn find<'a, T>(findings: &'a [Findings], pick: impl Fn(&'a Findings) -> Option<&
 fn methods(findings: &[Findings]) -> Option<&MethodsFindings> {
     find(findings, |f| match f {
         Findings::Methods(m) => Some(m),
+        _ => None,
+    })
+}
+
+fn baselines(findings: &[Findings]) -> Option<&BaselinesFindings> {
+    find(findings, |f| match f {
+        Findings::Baselines(b) => Some(b),
         _ => None,
     })
 }
@@ -323,6 +331,24 @@ pub fn report_markdown(settings: &Settings, sections: &[Section], findings: &[Fi
             t.measured,
             if t.holds { "yes" } else { "no" }
         );
+    }
+    if let Some(b) = baselines(findings) {
+        md.push_str(
+            "\n### Beside them: the realistic problem\n\nThe paper's table counts comfort in every slot against one \
+             fixed rule. On the realistic problem (comfort in occupied slots, every learner with the hour and \
+             occupancy features) against the best constant rule tuned on training days and an oracle that no \
+             controller beats on any test day (section \"Baselines a building engineer would use\"):\n\n\
+             | goal | measured | holds |\n|---|---|---|\n",
+        );
+        for g in &b.goals {
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} |",
+                cell(&g.goal),
+                cell(&g.measured),
+                if g.holds { "yes" } else { "no" }
+            );
+        }
     }
     md.push('\n');
     for s in sections {

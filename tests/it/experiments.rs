@@ -4,7 +4,10 @@
 
 use std::sync::Arc;
 
-use setpoint::experiment::{self, report, ExperimentName, Scale, Settings};
+use setpoint::agent::oracle::{Action, Oracle, OracleConfig};
+use setpoint::env::building::{BuildingProblem, ComfortSlots};
+use setpoint::env::Environment;
+use setpoint::experiment::{self, report, ExperimentName, Findings, Scale, Settings};
 
 #[test]
 fn quick_experiments_write_the_report_and_the_trends_hold() {
@@ -27,7 +30,11 @@ fn quick_experiments_write_the_report_and_the_trends_hold() {
     };
     let mut sections = Vec::new();
     let mut findings = Vec::new();
-    for name in ExperimentName::ALL {
+    // The baselines experiment has a test of its own.
+    for name in ExperimentName::ALL
+        .into_iter()
+        .filter(|n| *n != ExperimentName::Baselines)
+    {
         let (section, found) = experiment::run(&settings, name).unwrap();
         assert!(dir.path().join(name.as_str()).join("section.md").is_file());
         sections.push(section);
@@ -85,5 +92,188 @@ fn quick_experiments_write_the_report_and_the_trends_hold() {
     assert_eq!(checks.len(), 4, "{checks:?}");
     for check in &checks {
         assert!(check.holds, "{}: {}", check.trend, check.measured);
+    }
+}
+
+/// Quick settings on the IWEC year where it is present (the synthetic year otherwise).
+fn quick_settings(out: &std::path::Path) -> Settings {
+    Settings {
+        out: out.to_path_buf(),
+        scale: Scale::quick(),
+        weather: setpoint::sim::data_path::singapore_epw(),
+        comfort_data: None,
+        comfort: Arc::new(setpoint::comfort::embedded_model().unwrap()),
+        seed: 0,
+    }
+}
+
+/// The baselines experiment at the quick scale writes the table of every controller under every
+/// judge, the oracle is not beaten on any test day, and the report carries the goals beside the
+/// paper's claims.
+#[test]
+fn quick_baselines_table_has_every_controller_under_every_judge() {
+    let dir = tempfile::tempdir().unwrap();
+    let settings = quick_settings(dir.path());
+    let (section, found) = experiment::run(&settings, ExperimentName::Baselines).unwrap();
+    let Findings::Baselines(b) = &found else {
+        panic!("baselines wrote {found:?}")
+    };
+    let network = setpoint::comfort::embedded_model().unwrap();
+    let judges = vec![
+        "pmv".to_owned(),
+        setpoint::comfort::ComfortModel::name(&network).to_owned(),
+    ];
+    assert_eq!(b.judges, judges);
+    let controllers = [
+        "fixed",
+        "best-fixed",
+        "ddpg",
+        "dqn",
+        "qlearning",
+        "sarsa",
+        "oracle",
+    ];
+    assert_eq!(
+        b.rows.iter().map(|r| r.agent.as_str()).collect::<Vec<_>>(),
+        controllers
+    );
+    for row in &b.rows {
+        assert_eq!(row.runs, 1, "{}", row.agent);
+        assert_eq!(
+            row.judges.keys().cloned().collect::<Vec<_>>(),
+            judges,
+            "{}",
+            row.agent
+        );
+        assert!(
+            row.hvac_kwh.0 > 0.0 && row.mean_reward.0.is_finite(),
+            "{}",
+            row.agent
+        );
+        assert!(
+            row.hvac_vs_rule_pct.contains_key("fixed") && row.hvac_vs_rule_pct.contains_key("best-fixed")
+        );
+        assert!((0.0..=1.0).contains(&row.occupied_humidity_violation_share.0));
+        assert!(row.max_rh_in_pct.0 >= row.mean_rh_in_pct.0);
+    }
+    assert!(b
+        .row("best-fixed")
+        .unwrap()
+        .parameters
+        .as_deref()
+        .unwrap()
+        .contains("°C"));
+    assert_eq!(b.slack.days, 10);
+    assert_eq!(b.slack.days_beaten_by_a_learner, 0, "{:?}", b.slack);
+    assert_eq!(b.slack.days_beaten, 0, "{:?}", b.slack);
+    assert!(b.slack.min >= -1e-9, "{:?}", b.slack);
+    // Per day, from the CSV: the oracle's column is at least every other run's.
+    let days = std::fs::read_to_string(dir.path().join("baselines/baselines_days.csv")).unwrap();
+    let mut lines = days.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let oracle = header.iter().position(|h| *h == "oracle").unwrap();
+    let mut rows = 0;
+    for line in lines {
+        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        for (k, name) in header.iter().enumerate().skip(1) {
+            assert!(
+                v[oracle] >= v[k] - 1e-6,
+                "test day {}: oracle {} < {name} {}",
+                v[0],
+                v[oracle],
+                v[k]
+            );
+        }
+        rows += 1;
+    }
+    assert_eq!(rows, 10);
+    // The table: a line per controller, a column per judge.
+    for name in controllers {
+        assert!(section.markdown.contains(&format!("| {name}")), "{name}");
+    }
+    for judge in &judges {
+        assert!(
+            section
+                .markdown
+                .contains(&format!("occupied violations ({judge})")),
+            "{judge}"
+        );
+    }
+    assert!(b.goals.len() >= 5, "{:?}", b.goals);
+    let markdown = report::report_markdown(&settings, &[section], &[found.clone()]);
+    assert!(markdown.contains("### Beside them: the realistic problem"));
+    assert!(markdown.contains("closes at least 90 % of the gap"));
+    assert!(dir.path().join("baselines/baselines.csv").is_file());
+}
+
+/// Plays a test day with a controller; its reward and set-points.
+fn play(
+    problem: &BuildingProblem,
+    day: u64,
+    mut controller: impl FnMut(&BuildingProblem, usize) -> Vec<f32>,
+) -> (f64, Vec<Action>) {
+    let mut p = problem.clone();
+    p.reset_to_day(day);
+    let (mut reward, mut actions) = (0.0, Vec::new());
+    for slot in 0.. {
+        let a = controller(&p, slot);
+        actions.push([a[0], a[1]]);
+        let step = p.step(&a);
+        reward += p.last_outcome().unwrap().reward;
+        if step.done() {
+            break;
+        }
+    }
+    (reward, actions)
+}
+
+/// On a small case the oracle is never beaten: not by the fixed rule, not by a tuned constant
+/// rule, not by a controller handed to it as a warm start, not by a stronger planner's day handed
+/// to it.
+#[test]
+fn the_oracle_is_never_beaten_on_a_small_case() {
+    let mut spec = setpoint::train::ProblemSpec::paper(0, "pmv");
+    spec.problem.comfort_slots = ComfortSlots::Occupied;
+    let problem = spec.build(Arc::new(setpoint::comfort::Pmv)).unwrap();
+    let weak = OracleConfig {
+        population: 8,
+        iterations: 1,
+        grid_levels: 3,
+        ..OracleConfig::default()
+    };
+    let strong = OracleConfig {
+        horizon: 12,
+        population: 24,
+        iterations: 3,
+        ..OracleConfig::default()
+    };
+    let test_days = problem.config().layout.test_days();
+    for &day in &test_days[100..103] {
+        let (fixed, fixed_plan) = play(&problem, day, |_, _| vec![24.0, 60.0]);
+        let (tuned, tuned_plan) = play(&problem, day, |_, _| vec![25.5, 55.0]);
+        let (wander, wander_plan) = play(&problem, day, |_, k| {
+            vec![23.0 + 2.5 * ((k as f32) * 0.3).sin(), 50.0 + (k % 7) as f32]
+        });
+        let mut planner = Oracle::new(strong.clone());
+        let (planned, planned_plan) = play(&problem, day, |p, _| planner.act(p));
+        let warm = [fixed_plan, tuned_plan, wander_plan, planned_plan];
+        let mut oracle = Oracle::new(weak.clone());
+        let (reward, _) = play(&problem, day, |p, slot| {
+            if slot == 0 {
+                oracle.start_day(p, &warm);
+            }
+            oracle.act(p)
+        });
+        for (name, other) in [
+            ("fixed", fixed),
+            ("tuned", tuned),
+            ("wander", wander),
+            ("planner", planned),
+        ] {
+            assert!(
+                reward >= other - 1e-9,
+                "day {day}: oracle {reward} < {name} {other}"
+            );
+        }
     }
 }

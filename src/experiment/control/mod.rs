@@ -30,8 +30,8 @@ pub const TUNED_DDPG: &str = "ddpg_tuned";
 /// The methods row of DDPG with the hour-of-day and occupancy features.
 pub const TIMETABLE_DDPG: &str = "ddpg_timetable";
 /// The paper's energy weight and comfort threshold, where an experiment does not vary them.
-const PAPER_BETA: f64 = 0.05;
-const PAPER_THRESHOLD: f64 = 0.5;
+pub(super) const PAPER_BETA: f64 = 0.05;
+pub(super) const PAPER_THRESHOLD: f64 = 0.5;
 /// The thresholds D of the threshold experiment.
 pub const THRESHOLDS: [f64; 5] = [0.0, 0.25, 0.5, 0.75, 1.0];
 /// The energy weights β of the weight experiment.
@@ -43,24 +43,38 @@ const TIME_SERIES_DAYS: usize = 3;
 
 /// One training run.
 #[derive(Debug, Clone)]
-struct Job {
-    agent: LearnerKind,
-    seed: u64,
-    beta: f64,
-    threshold: f64,
+pub(super) struct Job {
+    pub(super) agent: LearnerKind,
+    pub(super) seed: u64,
+    pub(super) beta: f64,
+    pub(super) threshold: f64,
     /// The hour-of-day and occupancy features beside the paper's four state variables.
-    timetable: bool,
+    pub(super) timetable: bool,
+    /// Comfort counted only in occupied slots (`--comfort-slots occupied`) instead of in every
+    /// slot, as the paper does.
+    pub(super) occupied_comfort: bool,
     /// DDPG's tuned settings ([`tune`]) instead of the paper's.
-    tuned: bool,
-    dir: PathBuf,
+    pub(super) tuned: bool,
+    pub(super) dir: PathBuf,
+}
+
+impl Job {
+    /// The problem the job trains on.
+    pub(super) fn spec(&self, settings: &Settings) -> ProblemSpec {
+        let mut spec = problem_spec(settings, self.seed, self.beta, self.threshold, self.timetable);
+        if self.occupied_comfort {
+            spec.problem.comfort_slots = crate::env::building::ComfortSlots::Occupied;
+        }
+        spec
+    }
 }
 
 /// A trained agent and its training curve.
-struct Trained {
-    job: Job,
-    agent: Box<dyn Agent>,
-    curve: Vec<EpisodeRecord>,
-    seconds: f64,
+pub(super) struct Trained {
+    pub(super) job: Job,
+    pub(super) agent: Box<dyn Agent>,
+    pub(super) curve: Vec<EpisodeRecord>,
+    pub(super) seconds: f64,
 }
 
 /// One slot of an evaluation, as the distributions and time series need it.
@@ -89,7 +103,13 @@ impl From<&SlotOutcome> for SlotTrace {
 
 /// The problem of a run: the paper's, on the settings' weather and comfort model, with the
 /// timetable features when asked.
-fn problem_spec(settings: &Settings, seed: u64, beta: f64, threshold: f64, timetable: bool) -> ProblemSpec {
+pub(super) fn problem_spec(
+    settings: &Settings,
+    seed: u64,
+    beta: f64,
+    threshold: f64,
+    timetable: bool,
+) -> ProblemSpec {
     let mut spec = ProblemSpec::paper(seed, settings.comfort.name());
     spec.weather = settings.weather.clone();
     spec.problem.beta = beta;
@@ -130,7 +150,7 @@ pub fn tune(config: &mut crate::agent::ddpg::DdpgConfig) {
 }
 
 /// Trains every job, in parallel, counting slots on one progress bar.
-fn train_all(settings: &Settings, jobs: Vec<Job>, what: &str) -> anyhow::Result<Vec<Trained>> {
+pub(super) fn train_all(settings: &Settings, jobs: Vec<Job>, what: &str) -> anyhow::Result<Vec<Trained>> {
     let slots = (settings.scale.train_hours * 2.0).round() as u64;
     let bar = indicatif::ProgressBar::new(slots * jobs.len() as u64);
     bar.set_style(
@@ -142,7 +162,7 @@ fn train_all(settings: &Settings, jobs: Vec<Job>, what: &str) -> anyhow::Result<
         .into_par_iter()
         .map(|job| {
             let started = Instant::now();
-            let spec = problem_spec(settings, job.seed, job.beta, job.threshold, job.timetable);
+            let spec = job.spec(settings);
             let problem = spec.build(std::sync::Arc::clone(&settings.comfort))?;
             let agent = agent_config(settings, &job).build(&problem)?;
             // Written as `setpoint train` writes it, so `setpoint evaluate --policy` and
