@@ -115,6 +115,8 @@ fn quick_baselines_table_has_every_controller_under_every_judge() {
     let dir = tempfile::tempdir().unwrap();
     let settings = quick_settings(dir.path());
     let (section, found) = experiment::run(&settings, ExperimentName::Baselines).unwrap();
+    // The quick table, for whoever reads the test's output.
+    eprintln!("{}", section.markdown);
     let Findings::Baselines(b) = &found else {
         panic!("baselines wrote {found:?}")
     };
