@@ -141,9 +141,12 @@ fn quick_baselines_table_has_every_controller_under_every_judge() {
     );
     for row in &b.rows {
         assert_eq!(row.runs, 1, "{}", row.agent);
+        // Keyed in name order.
+        let mut sorted = judges.clone();
+        sorted.sort();
         assert_eq!(
             row.judges.keys().cloned().collect::<Vec<_>>(),
-            judges,
+            sorted,
             "{}",
             row.agent
         );
