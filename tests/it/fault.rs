@@ -12,6 +12,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use setpoint::sim::bridge::{self, Database, ZoneRow, SIMULATOR_HOLD};
@@ -36,6 +37,15 @@ impl Drop for Proc {
 impl Proc {
     fn kill9(&mut self) {
         let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+
+    /// Stops the process with SIGTERM and waits for it: a clean shutdown.
+    fn terminate(&mut self) {
+        let _ = Command::new("kill")
+            .arg("-TERM")
+            .arg(self.0.id().to_string())
+            .status();
         let _ = self.0.wait();
     }
 
@@ -121,12 +131,13 @@ fn start_mariadbd(dir: &Path, port: u16) -> Proc {
     )
 }
 
-async fn wait_for_port(port: u16) {
+async fn wait_for_port(port: u16, dir: &Path) {
     let deadline = Instant::now() + Duration::from_secs(30);
     while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
         assert!(
             Instant::now() < deadline,
-            "the private mariadbd did not listen within 30 s"
+            "the private mariadbd did not listen within 30 s; its log:\n{}",
+            std::fs::read_to_string(dir.join("mariadbd.log")).unwrap_or_default()
         );
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
@@ -154,10 +165,15 @@ impl Target {
         let dir = tempfile::tempdir().unwrap();
         std::fs::create_dir(dir.path().join("data")).unwrap();
         let port = free_port();
-        let server = start_mariadbd(dir.path(), port);
-        wait_for_port(port).await;
+        let mut server = start_mariadbd(dir.path(), port);
+        wait_for_port(port, dir.path()).await;
         let url = format!("mysql://root@127.0.0.1:{port}/fault");
         bridge::create_database(&url).await.unwrap();
+        // A new data directory is only durable after a first clean shutdown (a kill -9 before
+        // InnoDB's first checkpoint leaves ibdata1 without its header); the faults start after.
+        server.terminate();
+        let server = start_mariadbd(dir.path(), port);
+        wait_for_port(port, dir.path()).await;
         Some((Self::MariaDb { server, dir, port }, url))
     }
 
@@ -179,7 +195,7 @@ impl Target {
                 server.kill9();
                 tokio::time::sleep(outage).await;
                 *server = start_mariadbd(dir.path(), *port);
-                wait_for_port(*port).await;
+                wait_for_port(*port, dir.path()).await;
             }
             Self::Sqlite { path, .. } => {
                 // Longer than the writers' 10 s busy timeout would make the test slow; a lock of a
@@ -226,6 +242,9 @@ async fn run_with_faults(mut target: Target, url: &str, seed: u64) {
     let mut ctl_exits = 0u32;
     let started = Instant::now();
     let mut late_written = false;
+    // Every kind of fault happens at least once, in a seeded order, before the random ones.
+    let mut first_faults = vec![0u32, 1, 2];
+    first_faults.shuffle(&mut rng);
     let outcome = loop {
         tokio::time::sleep(Duration::from_millis(rng.random_range(300..1200))).await;
         if let Some(status) = sim.exited() {
@@ -246,7 +265,8 @@ async fn run_with_faults(mut target: Target, url: &str, seed: u64) {
         if started.elapsed() > Duration::from_secs(3) && !late_written {
             late_written = late_and_poisoned_rows(&db, name == "sqlite").await;
         }
-        match rng.random_range(0..4) {
+        let fault = first_faults.pop().unwrap_or_else(|| rng.random_range(0..4));
+        match fault {
             0 => {
                 ctl.kill9();
                 faults.controller_kills += 1;
@@ -268,6 +288,10 @@ async fn run_with_faults(mut target: Target, url: &str, seed: u64) {
             _ => {}
         }
     };
+    assert!(
+        faults.controller_kills > 0 && faults.simulator_kills > 0 && faults.outages > 0,
+        "{name}: the run ended before every kind of fault happened: {faults:?}"
+    );
     assert!(
         late_written,
         "{name}: the run ended before the late rows were written"
@@ -385,7 +409,6 @@ async fn sqlite_every_slot_keeps_one_state_and_one_setpoint_through_injected_fau
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-#[ignore = "the private mariadbd did not listen within 30 s on the loaded CI machine; run with --ignored"]
 async fn mariadb_every_slot_keeps_one_state_and_one_setpoint_through_injected_faults() {
     if let Some((target, url)) = Target::mariadb().await {
         run_with_faults(target, &url, seed()).await;
