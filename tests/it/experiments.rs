@@ -205,7 +205,7 @@ fn quick_baselines_table_has_every_controller_under_every_judge() {
         );
     }
     assert!(b.goals.len() >= 5, "{:?}", b.goals);
-    let markdown = report::report_markdown(&settings, &[section], &[found.clone()]);
+    let markdown = report::report_markdown(&settings, &[section], std::slice::from_ref(&found));
     assert!(markdown.contains("### Beside them: the realistic problem"));
     assert!(markdown.contains("closes at least 90 % of the gap"));
     assert!(dir.path().join("baselines/baselines.csv").is_file());
