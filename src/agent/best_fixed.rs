@@ -79,7 +79,7 @@ pub struct BestFixed {
 }
 
 /// The grid values from `lo` to `hi` (both included when the step lands on `hi`).
-fn grid(lo: f64, hi: f64, step: f64) -> Vec<f64> {
+pub(super) fn grid(lo: f64, hi: f64, step: f64) -> Vec<f64> {
     let n = ((hi - lo) / step + 1e-9).floor() as usize;
     (0..=n).map(|i| lo + step * i as f64).collect()
 }
@@ -112,20 +112,28 @@ fn score(problem: &BuildingProblem, action: [f32; 2], days: &[u64]) -> (f64, f64
     (reward / days.len().max(1) as f64, share)
 }
 
+impl BestFixedConfig {
+    /// Checks the steps, days and tolerated share.
+    pub fn validate(&self) -> Result<(), BestFixedError> {
+        let positive = |v: f64| v > 0.0 && v.is_finite();
+        if !(positive(self.t_step_c) && positive(self.rh_step_pct)) {
+            return Err(BestFixedError::Invalid(format!(
+                "t_step_c and rh_step_pct must be positive, got {} and {}",
+                self.t_step_c, self.rh_step_pct
+            )));
+        }
+        if self.days == 0 || !(0.0..=1.0).contains(&self.max_occupied_humidity_violation_share) {
+            return Err(BestFixedError::Invalid(
+                "days must be positive and max_occupied_humidity_violation_share in [0, 1]".into(),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// Searches the grid on the problem's validation days (the problem itself is not stepped).
 pub fn search(problem: &BuildingProblem, config: &BestFixedConfig) -> Result<BestFixed, BestFixedError> {
-    let positive = |v: f64| v > 0.0 && v.is_finite();
-    if !(positive(config.t_step_c) && positive(config.rh_step_pct)) {
-        return Err(BestFixedError::Invalid(format!(
-            "t_step_c and rh_step_pct must be positive, got {} and {}",
-            config.t_step_c, config.rh_step_pct
-        )));
-    }
-    if config.days == 0 || !(0.0..=1.0).contains(&config.max_occupied_humidity_violation_share) {
-        return Err(BestFixedError::Invalid(
-            "days must be positive and max_occupied_humidity_violation_share in [0, 1]".into(),
-        ));
-    }
+    config.validate()?;
     let days = problem.config().layout.validation_days(config.days);
     let (t_lo, t_hi) = problem.config().t_set_bounds_c;
     let (rh_lo, rh_hi) = problem.config().rh_set_bounds_pct;

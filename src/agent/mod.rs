@@ -1,7 +1,7 @@
 //! Control agents: the seam trait [`Agent`] (`act`/`observe`/`train`/`save`/`load`), the learners
-//! that implement it (DDPG, DQN, tabular Q-learning and SARSA), the fixed rule, and the pieces
-//! they share: the replay buffer, exploration noise, device selection, checkpoint errors, and a
-//! generic episode runner that also times where a training step goes.
+//! that implement it (DDPG, DQN, tabular Q-learning and SARSA), the fixed and set-back rules, and
+//! the pieces they share: the replay buffer, exploration noise, device selection, checkpoint
+//! errors, and a generic episode runner that also times where a training step goes.
 
 pub mod best_fixed;
 pub mod ddpg;
@@ -15,6 +15,7 @@ pub mod oracle;
 pub mod replay;
 pub mod schedule;
 pub mod selection;
+pub mod setback;
 pub mod tabular;
 
 use crate::env::{Environment, Step};

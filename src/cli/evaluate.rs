@@ -1,14 +1,16 @@
-//! `setpoint evaluate`: runs a controller (the fixed rule, the best constant rule tuned on the
-//! training days, the CEM-MPC oracle or a trained policy) on the test days and prints its
+//! `setpoint evaluate`: runs a controller (the fixed rule, the best constant rule or the
+//! occupancy-scheduled set-back rule tuned on the training days, the CEM-MPC oracle or a trained
+//! policy) on the test days and prints its
 //! electricity and comfort figures.
 
 use super::train::ProblemArgs;
 use crate::agent::best_fixed::{self, BestFixedConfig};
 use crate::agent::fixed::FixedRule;
 use crate::agent::oracle::{Oracle, OracleConfig};
+use crate::agent::setback::{self, SetbackConfig};
 use crate::agent::Agent;
 use crate::comfort::ComfortModel;
-use crate::env::metrics::{evaluate_building_judged, BuildingMetrics};
+use crate::env::metrics::{evaluate_building_judged, evaluate_commands_judged, BuildingMetrics};
 use crate::train::{PolicyDir, ProblemSpec};
 use anyhow::{bail, Context};
 use std::path::PathBuf;
@@ -21,6 +23,9 @@ pub enum ControllerKind {
     Fixed,
     /// The constant pair with the best reward on training days within the humidity limit.
     BestFixed,
+    /// Comfort set-points in the scheduled hours with an optimal start, set-back or off outside
+    /// them, tuned on training days within the humidity limit.
+    Setback,
     /// CEM model-predictive control on simulator clones with perfect knowledge.
     Oracle,
     /// A trained DDPG policy.
@@ -96,7 +101,10 @@ impl EvaluateArgs {
         }
         let learned = !matches!(
             self.agent,
-            ControllerKind::Fixed | ControllerKind::BestFixed | ControllerKind::Oracle
+            ControllerKind::Fixed
+                | ControllerKind::BestFixed
+                | ControllerKind::Setback
+                | ControllerKind::Oracle
         );
         let mut agent: Option<Box<dyn Agent>> = None;
         if learned {
@@ -158,6 +166,20 @@ impl EvaluateArgs {
                 let mut rule = FixedRule::new(vec![c.t_set_c as f32, c.rh_set_pct as f32]);
                 evaluate_building_judged(&mut problem, "best-fixed", episodes, &judges, |_, obs, _| {
                     rule.act(obs, false)
+                })
+            }
+            ControllerKind::Setback => {
+                let found = setback::search(&problem, &SetbackConfig::default())
+                    .context("while tuning the set-back rule on the training days")?;
+                let c = found.chosen;
+                tracing::info!(
+                    rule = ?c.rule,
+                    training_reward = c.mean_reward,
+                    candidates = found.candidates.len(),
+                    "set-back rule tuned on the training days"
+                );
+                evaluate_commands_judged(&mut problem, "setback", episodes, &judges, |p, _| {
+                    c.rule.command_for(p)
                 })
             }
             ControllerKind::Oracle => {

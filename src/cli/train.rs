@@ -5,7 +5,7 @@
 use crate::agent::selection::SelectionConfig;
 use crate::agent::DeviceConfig;
 use crate::comfort::ComfortModel;
-use crate::env::building::{BuildingProblemConfig, ComfortSlots, Features};
+use crate::env::building::{BuildingProblemConfig, ComfortSlots, Features, REALISTIC_HUMIDITY_WEIGHT};
 use crate::train::{AgentConfig, LearnerKind, PolicyDir, ProblemSpec, Trainer};
 use anyhow::{bail, Context};
 use std::path::PathBuf;
@@ -30,6 +30,10 @@ pub struct ProblemArgs {
     /// Count the comfort term in every slot or only in occupied ones.
     #[arg(long, value_enum)]
     pub comfort_slots: Option<ComfortSlots>,
+    /// Weight of the humidity-limit violation in the reward of occupied slots; by default 0 in
+    /// the paper's formulation and 1 with --comfort-slots occupied.
+    #[arg(long)]
+    pub humidity_weight: Option<f64>,
     /// Add the hour of day to the observation.
     #[arg(long)]
     pub hour_feature: bool,
@@ -74,6 +78,7 @@ impl ProblemArgs {
             beta,
             threshold,
             comfort_slots: None,
+            humidity_weight: None,
             hour_feature: false,
             occupancy_feature: false,
             forecast_slots: 0,
@@ -94,6 +99,12 @@ impl ProblemArgs {
         }
         if let Some(s) = self.comfort_slots {
             c.comfort_slots = s;
+            if base.is_none() && s == ComfortSlots::Occupied {
+                c.humidity_weight = REALISTIC_HUMIDITY_WEIGHT;
+            }
+        }
+        if let Some(w) = self.humidity_weight {
+            c.humidity_weight = w;
         }
         if base.is_none() {
             c.features = Features {

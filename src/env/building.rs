@@ -5,10 +5,13 @@
 //! * State: (T_in, H_in, T_out, H_out) by default; optionally the hour of day, the occupants
 //!   present and a perfect forecast of the next slots' outdoor temperature and humidity.
 //! * Action: (T_set, H_set), continuous within bounds (default 18..30 °C, 40..80 %).
-//! * Reward: R = −β·P − max(0, M − D) − max(0, −D − M), with P the slot's HVAC electricity (kWh)
-//!   and M = Φ(T_in, H_in) the thermal sensation a [`ComfortModel`] predicts for the room at the
-//!   end of the slot (β = 0.05, D = 0.5 by default). The comfort term counts in every slot, or
-//!   only in occupied ones.
+//! * Reward: R = −β·P − max(0, M − D) − max(0, −D − M) − λ_H·V_H, with P the slot's HVAC
+//!   electricity (kWh) and M = Φ(T_in, H_in) the thermal sensation a [`ComfortModel`] predicts
+//!   for the room at the end of the slot (β = 0.05, D = 0.5 by default). The comfort term counts
+//!   in every slot, or only in occupied ones. V_H is the room's excess over the humidity limit in
+//!   occupied slots ([`HumidityLimit::violation`]), weighted by λ_H
+//!   ([`BuildingProblemConfig::humidity_weight`]: 0 in the paper's formulation, which has no
+//!   humidity term, [`REALISTIC_HUMIDITY_WEIGHT`] in the realistic one).
 //! * Episodes: one day, 48 slots, from the simulator's default initial state at midnight.
 //! * Train/test split of the weather year ([`DayLayout`]): days are interleaved with period five,
 //!   days 0 and 2 of each five-day block train, days 1, 3 and 4 test, so every test day is unseen in
@@ -16,6 +19,7 @@
 //!   (3,504 h, sampled at random with repetition up to the training budget, 10,000 h by default)
 //!   and 219 test days (5,256 h, of which evaluation takes the first 5,000 h in calendar order).
 
+pub use super::humidity::HumidityLimit;
 pub use super::observation::Features;
 use super::observation::{action_setpoint, observation_vector, PolicyInput};
 use super::{Bounds, Environment, Step};
@@ -116,47 +120,17 @@ pub struct BuildingProblemConfig {
     /// Indoor humidity limit of occupied slots, reported by every evaluation.
     #[serde(default)]
     pub humidity_limit: HumidityLimit,
+    /// Weight λ_H of the humidity-limit violation in the reward of occupied slots. 0, the
+    /// paper's formulation, for problem files written before the term existed.
+    #[serde(default)]
+    pub humidity_weight: f64,
 }
 
-/// The indoor humidity a building may reach in occupied slots. ASHRAE 55-2020 (§5.3.1) bounds
-/// its comfort zone at a humidity ratio of 0.012 kg/kg; ASHRAE 62.1-2022 (§5.10) asks
-/// mechanically dehumidified systems to keep indoor relative humidity at or below 65 % (mould,
-/// condensation on cold surfaces). A slot violates the limit when the room ends it beyond either.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct HumidityLimit {
-    /// Largest humidity ratio, kg of water per kg of dry air.
-    pub max_humidity_ratio: f64,
-    /// Largest relative humidity, %.
-    pub max_rh_pct: f64,
-}
-
-impl Default for HumidityLimit {
-    fn default() -> Self {
-        Self {
-            max_humidity_ratio: 0.012,
-            max_rh_pct: 65.0,
-        }
-    }
-}
-
-impl HumidityLimit {
-    /// Whether air at this humidity ratio and relative humidity is beyond the limit. A room held
-    /// exactly at the limit (a set-point of 65 %) is within it: the comparison allows 10⁻⁶ kg/kg
-    /// and 10⁻³ % of rounding.
-    pub fn is_exceeded(&self, humidity_ratio: f64, rh_pct: f64) -> bool {
-        humidity_ratio > self.max_humidity_ratio + 1e-6 || rh_pct > self.max_rh_pct + 1e-3
-    }
-
-    /// The highest humidity set-point, %, that keeps air at `t_c` within the limit (at sea-level
-    /// pressure): the lower of `max_rh_pct` and the relative humidity at which the humidity ratio
-    /// reaches `max_humidity_ratio`.
-    pub fn max_rh_set_pct(&self, t_c: f64) -> f64 {
-        let p = crate::sim::psychro::STANDARD_PRESSURE_PA;
-        let rh_at_ratio = 100.0 * crate::sim::psychro::relative_humidity(t_c, self.max_humidity_ratio, p);
-        self.max_rh_pct.min(rh_at_ratio)
-    }
-}
+/// The humidity weight λ_H of the realistic problem (comfort in occupied slots). A room at
+/// 25 °C / 80 % (about 0.016 kg/kg) is 0.56 beyond the limit and costs 0.56 per slot, several
+/// times the electricity term of a slot (β·P ≈ 0.15), while the latent electricity saved by
+/// one more point of RH is two orders of magnitude below the 0.015 it costs beyond 65 %.
+pub const REALISTIC_HUMIDITY_WEIGHT: f64 = 1.0;
 
 impl Default for BuildingProblemConfig {
     fn default() -> Self {
@@ -174,6 +148,25 @@ impl Default for BuildingProblemConfig {
             tdis_band_c: (23.0, 26.0),
             layout: DayLayout::default(),
             humidity_limit: HumidityLimit::default(),
+            humidity_weight: 0.0,
+        }
+    }
+}
+
+impl BuildingProblemConfig {
+    /// The realistic problem: comfort counts in occupied slots only (pre-cooling allowed), the
+    /// hour of day and the occupants present are observed, and the humidity limit counts in the
+    /// reward with [`REALISTIC_HUMIDITY_WEIGHT`].
+    pub fn realistic() -> Self {
+        Self {
+            comfort_slots: ComfortSlots::Occupied,
+            features: Features {
+                hour_of_day: true,
+                occupancy: true,
+                forecast_slots: 0,
+            },
+            humidity_weight: REALISTIC_HUMIDITY_WEIGHT,
+            ..Self::default()
         }
     }
 }
@@ -236,6 +229,12 @@ impl BuildingProblemConfig {
             return bad(format!(
                 "humidity_limit.max_rh_pct must lie in (0, 100] %, got {}",
                 limit.max_rh_pct
+            ));
+        }
+        if !(self.humidity_weight >= 0.0 && self.humidity_weight.is_finite()) {
+            return bad(format!(
+                "humidity_weight (--humidity-weight) must be a non-negative number, got {}",
+                self.humidity_weight
             ));
         }
         Ok(())
@@ -407,17 +406,22 @@ impl BuildingProblem {
         let room = &report.next;
         let humidity_ratio =
             crate::sim::psychro::humidity_ratio(room.t_in_c, room.rh_in_pct / 100.0, self.sim.pressure_pa());
+        let limit = &self.config.humidity_limit;
+        // The humidity term counts only where the limit applies, and only when weighted, so the
+        // paper's formulation keeps its reward to the bit.
+        let humidity_penalty = if occupied && self.config.humidity_weight > 0.0 {
+            self.config.humidity_weight * limit.violation(humidity_ratio, room.rh_in_pct)
+        } else {
+            0.0
+        };
         SlotOutcome {
             report: *report,
             sensation,
             occupied,
             comfort_counted,
             humidity_ratio,
-            humidity_exceeded: self
-                .config
-                .humidity_limit
-                .is_exceeded(humidity_ratio, room.rh_in_pct),
-            reward: -self.config.beta * report.hvac_kwh - discomfort,
+            humidity_exceeded: limit.is_exceeded(humidity_ratio, room.rh_in_pct),
+            reward: -self.config.beta * report.hvac_kwh - discomfort - humidity_penalty,
         }
     }
 
@@ -496,8 +500,18 @@ impl Environment for BuildingProblem {
     }
 
     fn step(&mut self, action: &[f32]) -> Step {
+        self.step_command(Some(self.setpoint(action)))
+    }
+}
+
+impl BuildingProblem {
+    /// Simulates one slot with the HVAC tracking `setpoint` (already within the plant's range),
+    /// or switched off with `None` (the zone floats), and scores it as [`Environment::step`]
+    /// does. Rule-based controllers with an off state step through here; the learners' actions
+    /// are always set-points.
+    pub fn step_command(&mut self, setpoint: Option<SetPoint>) -> Step {
         let occupants = self.current.occupants;
-        let report = self.sim.step(self.setpoint(action));
+        let report = self.sim.step_command(setpoint);
         let outcome = self.score(occupants, &report);
         self.current = report.next;
         self.slots_in_episode += 1;
@@ -525,27 +539,8 @@ mod tests {
     use super::*;
 
     #[test]
-    fn humidity_beyond_either_bound_is_a_violation_and_bad_limits_are_named() {
+    fn bad_humidity_limits_are_named() {
         let limit = HumidityLimit::default();
-        // 25 °C at 80 % is about 0.016 kg/kg: beyond both bounds.
-        let humid = crate::sim::psychro::humidity_ratio(25.0, 0.80, 101_325.0);
-        assert!(humid > 0.015 && limit.is_exceeded(humid, 80.0));
-        // 24 °C at 55 %: within both.
-        let dry = crate::sim::psychro::humidity_ratio(24.0, 0.55, 101_325.0);
-        assert!(!limit.is_exceeded(dry, 55.0));
-        // Held at the limit, with the rounding of a simulated room: within it.
-        assert!(!limit.is_exceeded(0.011, 65.0 + 1e-9));
-        assert!(limit.is_exceeded(0.011, 65.1));
-        // 27 °C at 60 % is within 65 % RH but above 0.012 kg/kg.
-        let warm = crate::sim::psychro::humidity_ratio(27.0, 0.60, 101_325.0);
-        assert!(warm > 0.012 && limit.is_exceeded(warm, 60.0));
-        // The highest set-point inside the limit: 65 % where that is the tighter bound, the
-        // humidity ratio's RH where it is.
-        assert_eq!(limit.max_rh_set_pct(22.0), 65.0);
-        let rh = limit.max_rh_set_pct(27.0);
-        assert!(rh < 60.0 && rh > 50.0, "{rh}");
-        let w = crate::sim::psychro::humidity_ratio(27.0, rh / 100.0, 101_325.0);
-        assert!((w - 0.012).abs() < 1e-9, "{w}");
         let config = BuildingProblemConfig {
             humidity_limit: HumidityLimit {
                 max_rh_pct: 120.0,
@@ -557,11 +552,68 @@ mod tests {
     }
 
     #[test]
-    fn a_problem_file_without_a_humidity_limit_takes_the_default() {
+    fn a_problem_file_without_a_humidity_limit_or_weight_takes_the_papers_reward() {
         let mut value = serde_json::to_value(BuildingProblemConfig::default()).unwrap();
         value.as_object_mut().unwrap().remove("humidity_limit");
+        value.as_object_mut().unwrap().remove("humidity_weight");
         let config: BuildingProblemConfig = serde_json::from_value(value).unwrap();
         assert_eq!(config.humidity_limit, HumidityLimit::default());
+        assert_eq!(config, BuildingProblemConfig::default());
+        assert_eq!(config.humidity_weight, 0.0);
+    }
+
+    /// The humidity term: absent from the paper's reward, weighted in occupied slots of the
+    /// realistic one, and as large as the room's excess over the limit.
+    #[test]
+    fn the_humidity_limit_counts_in_the_reward_of_occupied_slots_when_weighted() {
+        let limit = HumidityLimit::default();
+        assert_eq!(limit.violation(0.010, 60.0), 0.0);
+        assert_eq!(limit.violation(0.011, 65.0 + 1e-9), 0.0);
+        assert!((limit.violation(0.0132, 65.0) - 0.1).abs() < 1e-9);
+        assert!((limit.violation(0.0132, 78.0) - 0.3).abs() < 1e-9);
+        let humid = SetPoint {
+            t_set_c: 25.0,
+            rh_set_pct: 80.0,
+        };
+        let paper = test_problem(BuildingProblemConfig::default());
+        let realistic = test_problem(BuildingProblemConfig::realistic());
+        assert_eq!(realistic.config().humidity_weight, REALISTIC_HUMIDITY_WEIGHT);
+        let (mut a, mut b) = (paper.clone(), realistic.clone());
+        // Monday 10:00 of the synthetic year, a held humid room, people present.
+        for p in [&mut a, &mut b] {
+            p.reset_to_day(1);
+        }
+        for _ in 0..26 {
+            let (ra, rb) = (a.step_command(Some(humid)), b.step_command(Some(humid)));
+            let (oa, ob) = (*a.last_outcome().unwrap(), *b.last_outcome().unwrap());
+            assert_eq!(oa.report, ob.report, "the same physics");
+            let comfort = |o: &SlotOutcome, counted: bool| {
+                let d = 0.5;
+                if counted {
+                    (o.sensation - d).max(0.0) + (-d - o.sensation).max(0.0)
+                } else {
+                    0.0
+                }
+            };
+            let energy = 0.05 * oa.report.hvac_kwh;
+            assert!((oa.reward - (-energy - comfort(&oa, true))).abs() < 1e-12);
+            let room = &ob.report.next;
+            let excess = limit.violation(ob.humidity_ratio, room.rh_in_pct);
+            let expected = -energy - comfort(&ob, ob.occupied) - if ob.occupied { excess } else { 0.0 };
+            assert!((ob.reward - expected).abs() < 1e-12, "{ob:?}");
+            assert!((rb.reward - expected as f32).abs() < 1e-5 && ra.reward.is_finite());
+        }
+        let last = b.last_outcome().unwrap();
+        assert!(last.occupied && last.humidity_exceeded, "{last:?}");
+        let bad = BuildingProblemConfig {
+            humidity_weight: -1.0,
+            ..BuildingProblemConfig::default()
+        };
+        assert!(bad
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("--humidity-weight"));
     }
 
     #[test]

@@ -6,8 +6,9 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 
 use super::building::{BuildingProblem, SlotOutcome, Split};
-use super::Environment;
+use super::{Environment, Step};
 use crate::comfort::ComfortModel;
+use crate::sim::env::SetPoint;
 
 /// ISO 7730 predicted percentage dissatisfied for a sensation on the seven-point scale, %.
 pub fn ppd_from_sensation(m: f64) -> f64 {
@@ -281,7 +282,7 @@ pub fn evaluate_building_traced(
         agent_name,
         episodes,
         MetricsAccumulator::default(),
-        controller,
+        actions(controller),
         on_slot,
     )
 }
@@ -296,7 +297,34 @@ pub fn evaluate_building_judged(
     controller: impl FnMut(&BuildingProblem, &[f32], bool) -> Vec<f32>,
 ) -> BuildingMetrics {
     let acc = MetricsAccumulator::judged_by(judges);
-    run_test_days(problem, agent_name, episodes, acc, controller, |_| {})
+    run_test_days(problem, agent_name, episodes, acc, actions(controller), |_| {})
+}
+
+/// [`evaluate_building_judged`] for a controller that commands the HVAC directly: a set-point,
+/// or `None` for the HVAC off ([`BuildingProblem::step_command`]).
+pub fn evaluate_commands_judged(
+    problem: &mut BuildingProblem,
+    agent_name: &str,
+    episodes: usize,
+    judges: &[Arc<dyn ComfortModel>],
+    mut controller: impl FnMut(&BuildingProblem, bool) -> Option<SetPoint>,
+) -> BuildingMetrics {
+    let acc = MetricsAccumulator::judged_by(judges);
+    let step = |p: &mut BuildingProblem, _: &[f32], first: bool| {
+        let command = controller(p, first);
+        p.step_command(command)
+    };
+    run_test_days(problem, agent_name, episodes, acc, step, |_| {})
+}
+
+/// Steps a problem with an action controller.
+fn actions(
+    mut controller: impl FnMut(&BuildingProblem, &[f32], bool) -> Vec<f32>,
+) -> impl FnMut(&mut BuildingProblem, &[f32], bool) -> Step {
+    move |p, observation, first| {
+        let action = controller(p, observation, first);
+        p.step(&action)
+    }
 }
 
 fn run_test_days(
@@ -304,7 +332,7 @@ fn run_test_days(
     agent_name: &str,
     episodes: usize,
     mut acc: MetricsAccumulator,
-    mut controller: impl FnMut(&BuildingProblem, &[f32], bool) -> Vec<f32>,
+    mut step_with: impl FnMut(&mut BuildingProblem, &[f32], bool) -> Step,
     mut on_slot: impl FnMut(&SlotOutcome),
 ) -> BuildingMetrics {
     problem.set_split(Split::Test);
@@ -312,9 +340,8 @@ fn run_test_days(
         let mut observation = problem.reset();
         let mut first = true;
         loop {
-            let action = controller(problem, &observation, first);
+            let step = step_with(&mut *problem, &observation, first);
             first = false;
-            let step = problem.step(&action);
             let outcome = *problem.last_outcome().expect("a step leaves an outcome");
             acc.add(problem, &outcome);
             on_slot(&outcome);

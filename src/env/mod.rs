@@ -1,8 +1,10 @@
 //! Environments the agents learn in: a seam trait, [`Environment`], with `reset`/`step` over plain
 //! observation and action vectors, and its implementations: the Gymnasium Pendulum-v1 port
-//! ([`pendulum`]) used to check the learners, and the building decision problem ([`building`]).
+//! ([`pendulum`]) used to check the learners, and the building decision problem ([`building`])
+//! with its humidity limit ([`humidity`]).
 
 pub mod building;
+pub mod humidity;
 pub mod metrics;
 pub mod observation;
 pub mod pendulum;

@@ -436,6 +436,64 @@ fn best_fixed_is_tuned_on_training_days_within_the_humidity_limit() {
 }
 
 #[test]
+fn setback_is_tuned_on_training_days_and_uses_less_than_best_fixed_where_comfort_counts_when_occupied() {
+    let args = [
+        "--comfort-slots",
+        "occupied",
+        "--t-set-bounds",
+        "23..27",
+        "--rh-set-bounds",
+        "50..65",
+        "--hours",
+        "48",
+    ];
+    let run = |agent: &'static str| {
+        let mut full = vec!["--agent", agent];
+        full.extend(args);
+        evaluate(&full)
+    };
+    let (setback, best) = (run("setback"), run("best-fixed"));
+    assert_eq!(setback.agent, "setback");
+    assert!(setback.occupied_humidity_violation_share <= 0.05, "{setback:?}");
+    // Off or set back outside the schedule: less electricity than any constant rule that keeps
+    // people as comfortable.
+    assert!(setback.hvac_kwh < best.hvac_kwh, "{setback:?} against {best:?}");
+    assert!(
+        setback.occupied_violation_share <= best.occupied_violation_share + 0.05,
+        "{setback:?} against {best:?}"
+    );
+}
+
+#[test]
+fn the_humidity_term_is_on_where_comfort_counts_when_occupied_and_off_in_the_papers_problem() {
+    let paper = evaluate_args(&["--agent", "fixed"]).problem.problem_config(None);
+    assert_eq!(paper.humidity_weight, 0.0);
+    let realistic = evaluate_args(&["--agent", "fixed", "--comfort-slots", "occupied"])
+        .problem
+        .problem_config(None);
+    assert_eq!(realistic.humidity_weight, 1.0);
+    let explicit = evaluate_args(&["--agent", "fixed", "--comfort-slots", "occupied", "--humidity-weight", "0"])
+        .problem
+        .problem_config(None);
+    assert_eq!(explicit.humidity_weight, 0.0);
+    // A trained policy's problem keeps its own weight.
+    let base = setpoint::env::building::BuildingProblemConfig::default();
+    let reloaded = evaluate_args(&["--agent", "fixed", "--comfort-slots", "occupied"])
+        .problem
+        .problem_config(Some(&base));
+    assert_eq!(reloaded.humidity_weight, 0.0);
+    // A humid constant rule pays for the humidity limit under the realistic problem only.
+    let humid = ["--agent", "fixed", "--fixed-setpoint", "25,80", "--hours", "48"];
+    let mut occupied = humid.to_vec();
+    occupied.extend(["--comfort-slots", "occupied"]);
+    let mut unweighted = occupied.clone();
+    unweighted.extend(["--humidity-weight", "0"]);
+    let (weighted, unweighted) = (evaluate(&occupied), evaluate(&unweighted));
+    assert_eq!(weighted.hvac_kwh, unweighted.hvac_kwh);
+    assert!(weighted.mean_reward < unweighted.mean_reward - 1.0, "{weighted:?} {unweighted:?}");
+}
+
+#[test]
 fn evaluations_are_judged_by_pmv_with_the_humidity_limit_and_by_the_network() {
     let humid = evaluate(&["--agent", "fixed", "--fixed-setpoint", "25,80", "--hours", "48"]);
     let dry = evaluate(&["--agent", "fixed", "--fixed-setpoint", "24,55", "--hours", "48"]);
