@@ -472,9 +472,16 @@ fn the_humidity_term_is_on_where_comfort_counts_when_occupied_and_off_in_the_pap
         .problem
         .problem_config(None);
     assert_eq!(realistic.humidity_weight, 1.0);
-    let explicit = evaluate_args(&["--agent", "fixed", "--comfort-slots", "occupied", "--humidity-weight", "0"])
-        .problem
-        .problem_config(None);
+    let explicit = evaluate_args(&[
+        "--agent",
+        "fixed",
+        "--comfort-slots",
+        "occupied",
+        "--humidity-weight",
+        "0",
+    ])
+    .problem
+    .problem_config(None);
     assert_eq!(explicit.humidity_weight, 0.0);
     // A trained policy's problem keeps its own weight.
     let base = setpoint::env::building::BuildingProblemConfig::default();
@@ -490,7 +497,10 @@ fn the_humidity_term_is_on_where_comfort_counts_when_occupied_and_off_in_the_pap
     unweighted.extend(["--humidity-weight", "0"]);
     let (weighted, unweighted) = (evaluate(&occupied), evaluate(&unweighted));
     assert_eq!(weighted.hvac_kwh, unweighted.hvac_kwh);
-    assert!(weighted.mean_reward < unweighted.mean_reward - 1.0, "{weighted:?} {unweighted:?}");
+    assert!(
+        weighted.mean_reward < unweighted.mean_reward - 1.0,
+        "{weighted:?} {unweighted:?}"
+    );
 }
 
 #[test]
