@@ -67,8 +67,8 @@ for auth in without with; do
         python3 - "$report" "$min_cases" "$auth" <<'PY' || status=1
 import json, sys
 report, minimum, auth = json.load(open(sys.argv[1])), int(sys.argv[2]), sys.argv[3]
-cases = report.get("summary", {}).get("test_cases", {}) or {}
-total = cases.get("total", cases.get("generated"))
+cases = report.get("test_cases") or {}
+total = cases.get("generated")
 print(f"fuzz-api: {auth} the token: {json.dumps(cases)}")
 if total is None or total < minimum:
     sys.exit(f"fuzz-api: {total} cases, fewer than {minimum}")

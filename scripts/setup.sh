@@ -37,8 +37,12 @@ if [ "$bench" = 1 ] && ! .venv/bin/python -c "import stable_baselines3, gymnasiu
     .venv/bin/pip install --quiet --disable-pip-version-check "stable-baselines3==2.9.2" gymnasium
 fi
 SCHEMATHESIS_VERSION=4.32.5
-if [ "$fuzz" = 1 ] && ! .venv/bin/st --version 2>/dev/null | grep -q "$SCHEMATHESIS_VERSION"; then
-    .venv/bin/pip install --quiet --disable-pip-version-check "schemathesis==$SCHEMATHESIS_VERSION"
+# Hypothesis is pinned below the releases whose lambda descriptions hit CPython 3.11's "AST
+# constructor recursion depth mismatch" (a SystemError in ast.parse) in schemathesis' coverage phase.
+HYPOTHESIS_VERSION=6.131.0
+if [ "$fuzz" = 1 ] && ! { .venv/bin/st --version 2>/dev/null | grep -q "$SCHEMATHESIS_VERSION" &&
+    .venv/bin/python -c "import importlib.metadata as m, sys; sys.exit(m.version('hypothesis') != '$HYPOTHESIS_VERSION')" 2>/dev/null; }; then
+    .venv/bin/pip install --quiet --disable-pip-version-check "schemathesis==$SCHEMATHESIS_VERSION" "hypothesis==$HYPOTHESIS_VERSION"
 fi
 if [ "$build" = 1 ]; then
     # shellcheck source=scripts/env.sh

@@ -2,7 +2,8 @@
 # The project's tests, after whatever set-up they need (the venv with libtorch; quick when
 # already there): formatting, lints, the architecture checks, and every unit and integration test
 # against SQLite and the MariaDB/MySQL server of SETPOINT_TEST_MYSQL_URL (default
-# mysql://root@127.0.0.1:3306/test).
+# mysql://root@127.0.0.1:3306/test), then the API fuzzing of scripts/fuzz-api.sh (schemathesis,
+# at least 1,000 cases with and without the token; any 5xx or schema violation fails).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh --no-build
@@ -16,3 +17,4 @@ cargo fmt --all --check
 scripts/check-architecture.sh
 cargo clippy --workspace --all-targets --locked -- -D warnings
 cargo test --workspace --locked
+scripts/fuzz-api.sh

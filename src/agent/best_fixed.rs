@@ -8,7 +8,7 @@
 use rayon::prelude::*;
 
 use crate::env::building::BuildingProblem;
-use crate::env::Environment;
+use crate::sim::env::SetPoint;
 
 /// How the grid is laid and what the humidity limit tolerates.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -87,12 +87,24 @@ pub(super) fn grid(lo: f64, hi: f64, step: f64) -> Vec<f64> {
 /// Runs a constant action on `days`: mean reward per day and the share of occupied slots beyond
 /// the humidity limit.
 fn score(problem: &BuildingProblem, action: [f32; 2], days: &[u64]) -> (f64, f64) {
+    let setpoint = problem.setpoint(&action);
+    score_commands(problem, days, |_| Some(setpoint))
+}
+
+/// Runs a rule that commands the HVAC (a set-point, or `None` for off) on `days` of a clone of
+/// `problem`: mean reward per day and the share of occupied slots beyond the humidity limit. The
+/// one scoring of every rule search.
+pub(super) fn score_commands(
+    problem: &BuildingProblem,
+    days: &[u64],
+    mut command: impl FnMut(&BuildingProblem) -> Option<SetPoint>,
+) -> (f64, f64) {
     let mut problem = problem.clone();
     let (mut reward, mut occupied, mut humid) = (0.0, 0usize, 0usize);
     for &day in days {
         problem.reset_to_day(day);
         loop {
-            let step = problem.step(&action);
+            let step = problem.step_command(command(&problem));
             let outcome = problem.last_outcome().expect("stepped");
             reward += outcome.reward;
             if outcome.occupied {
@@ -190,6 +202,7 @@ mod tests {
     use crate::agent::fixed::FixedRule;
     use crate::agent::Agent;
     use crate::env::building::{test_problem, BuildingProblemConfig};
+    use crate::env::Environment;
 
     /// A 1 K × 10 % grid on three days, the humidity limit not enforced.
     fn small_grid() -> BestFixedConfig {

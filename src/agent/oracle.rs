@@ -6,9 +6,11 @@
 //! independent episodes (each starts from the simulator's initial state at midnight), so the
 //! oracle keeps an *incumbent*: a complete plan for the rest of the day with its exact reward.
 //!
+//! * A plan is a sequence of [`Command`]s: a set-point pair, or the HVAC off (no fan, no coil),
+//!   so that it can do whatever a rule with an off state does.
 //! * At the start of a day the incumbent is the best of the warm starts it is given (the day's
-//!   set-point sequences of other controllers, [`Oracle::start_day`]) and of every constant plan
-//!   of a coarse set-point grid, each scored over the whole day on a clone.
+//!   commands of other controllers, [`Oracle::start_day`]), of every constant plan of a coarse
+//!   set-point grid and of the HVAC off all day, each scored over the whole day on a clone.
 //! * Every slot it improves the incumbent by receding-horizon model-predictive control with the
 //!   cross-entropy method (Rubinstein 1999; as an MPC planner e.g. Chua et al. 2018, "Deep
 //!   Reinforcement Learning in a Handful of Trials using Probabilistic Dynamics Models"): it
@@ -16,8 +18,9 @@
 //!   normalized action space, follows each by the incumbent's own remaining set-points, scores
 //!   the whole rest of the day, refits the Gaussian to the `elites` best (the elites of the
 //!   previous round take part again, as in Pinneri et al. 2020's iCEM) and repeats `iterations`
-//!   times. The incumbent itself and the constant heads of the grid compete too, and a candidate
-//!   replaces the incumbent only when it scores strictly better.
+//!   times. The incumbent itself, the constant heads of the grid and an all-off head compete
+//!   too, and a candidate replaces the incumbent only when it scores strictly better. (An off
+//!   slot of an elite counts as the upper bounds when the Gaussian is refitted.)
 //! * It applies the incumbent's first set-point and shifts it by one slot.
 //!
 //! The simulator is deterministic, so the reward of the rest of the day never falls from one slot
@@ -70,15 +73,18 @@ impl Default for OracleConfig {
 /// A set-point pair in physical units (°C, %), as a controller hands it to the problem.
 pub type Action = [f32; 2];
 
+/// What a plan does in a slot: apply a set-point pair, or turn the HVAC off (`None`).
+pub type Command = Option<Action>;
+
 /// A plan for the rest of the day and its summed reward.
 #[derive(Debug, Clone, PartialEq)]
 struct Incumbent {
-    actions: Vec<Action>,
+    actions: Vec<Command>,
     reward: f64,
 }
 
 /// A scored candidate: the rest-of-day reward and the set-points of its head (`≤ horizon` slots).
-type Scored = (f64, Vec<Action>);
+type Scored = (f64, Vec<Command>);
 
 /// The planner.
 #[derive(Debug, Clone)]
@@ -111,20 +117,21 @@ impl Oracle {
     }
 
     /// Summed reward of `plan` from the problem's current state: a rollout on a clone of its
-    /// simulator, through the same set-point mapping and scoring as [`Environment::step`].
-    fn rollout(problem: &BuildingProblem, plan: impl Iterator<Item = Action>) -> f64 {
+    /// simulator, through the same set-point mapping and scoring as
+    /// [`BuildingProblem::step_command`].
+    fn rollout(problem: &BuildingProblem, plan: impl Iterator<Item = Command>) -> f64 {
         let mut sim = problem.simulator().clone();
         let mut total = 0.0;
-        for action in plan {
+        for command in plan {
             let occupants = sim.observe().occupants;
-            let report = sim.step(problem.setpoint(&action));
+            let report = sim.step_command(command.map(|a| problem.setpoint(&a)));
             total += problem.score(occupants, &report).reward;
         }
         total
     }
 
     /// `plan` stretched or cut to `slots` (a short plan repeats its last set-point).
-    fn fit(plan: &[Action], slots: usize, fallback: Action) -> Vec<Action> {
+    fn fit(plan: &[Command], slots: usize, fallback: Command) -> Vec<Command> {
         let last = plan.last().copied().unwrap_or(fallback);
         (0..slots).map(|k| plan.get(k).copied().unwrap_or(last)).collect()
     }
@@ -149,17 +156,19 @@ impl Oracle {
         points
     }
 
-    /// Starts the day: the incumbent becomes the best of `warm_starts` (whole-day set-point
-    /// sequences, e.g. other controllers' on this day; the first of equal rewards wins) and of the
-    /// constant plans of the grid, each scored over the rest of the day.
-    pub fn start_day(&mut self, problem: &BuildingProblem, warm_starts: &[Vec<Action>]) {
+    /// Starts the day: the incumbent becomes the best of `warm_starts` (whole-day command
+    /// sequences, e.g. other controllers' on this day; the first of equal rewards wins), of the
+    /// constant plans of the grid and of the HVAC off all day, each scored over the rest of the
+    /// day.
+    pub fn start_day(&mut self, problem: &BuildingProblem, warm_starts: &[Vec<Command>]) {
         let slots = problem.slots_left().max(1);
         let bounds = problem.action_bounds();
         let centre = bounds.denormalize(&[0.0, 0.0]);
-        let centre = [centre[0], centre[1]];
-        let mut plans: Vec<Vec<Action>> = warm_starts.iter().map(|p| Self::fit(p, slots, centre)).collect();
-        plans.extend(self.grid(&bounds).into_iter().map(|a| vec![a; slots]));
+        let centre = Some([centre[0], centre[1]]);
+        let mut plans: Vec<Vec<Command>> = warm_starts.iter().map(|p| Self::fit(p, slots, centre)).collect();
+        plans.extend(self.grid(&bounds).into_iter().map(|a| vec![Some(a); slots]));
         plans.push(vec![centre; slots]);
+        plans.push(vec![None; slots]);
         let scored: Vec<f64> = plans
             .par_iter()
             .map(|p| Self::rollout(problem, p.iter().copied()))
@@ -180,8 +189,8 @@ impl Oracle {
     /// deterministic and an earlier candidate, the incumbent first, wins a tie).
     fn score_into(
         problem: &BuildingProblem,
-        tail: &[Action],
-        heads: Vec<Vec<Action>>,
+        tail: &[Command],
+        heads: Vec<Vec<Command>>,
         scored: &mut Vec<Scored>,
         keep: usize,
     ) {
@@ -193,8 +202,8 @@ impl Oracle {
         scored.truncate(keep);
     }
 
-    /// The set-point (physical units) to apply now.
-    pub fn act(&mut self, problem: &BuildingProblem) -> Vec<f32> {
+    /// What to do now: a set-point pair (physical units), or `None` for the HVAC off.
+    pub fn act(&mut self, problem: &BuildingProblem) -> Command {
         let slots = problem.slots_left().max(1);
         match &self.incumbent {
             Some(i) if i.actions.len() == slots => {}
@@ -214,14 +223,21 @@ impl Oracle {
         // The incumbent competes with its known reward, ahead of everything else; the elites of
         // each round compete in the next, so `elites[0]` is always the best plan found so far.
         let mut elites: Vec<Scored> = vec![(incumbent.reward, incumbent.actions[..h].to_vec())];
-        let constant_heads = self.grid(&bounds).into_iter().map(|a| vec![a; h]).collect();
+        let mut constant_heads: Vec<Vec<Command>> =
+            self.grid(&bounds).into_iter().map(|a| vec![Some(a); h]).collect();
+        constant_heads.push(vec![None; h]);
         Self::score_into(problem, tail, constant_heads, &mut elites, keep);
-        let normalized = |head: &[Action]| -> Vec<f64> {
+        let normalized = |head: &[Command]| -> Vec<f64> {
             let mut out = Vec::with_capacity(2 * head.len());
             let mut u = [0.0f32; 2];
-            for a in head {
-                bounds.normalize_into(a, &mut u);
-                out.extend(u.iter().map(|&x| f64::from(x).clamp(-1.0, 1.0)));
+            for command in head {
+                match command {
+                    Some(a) => {
+                        bounds.normalize_into(a, &mut u);
+                        out.extend(u.iter().map(|&x| f64::from(x).clamp(-1.0, 1.0)));
+                    }
+                    None => out.extend([1.0, 1.0]),
+                }
             }
             out
         };
@@ -229,7 +245,7 @@ impl Oracle {
         let mut mean = normalized(&elites[0].1);
         let mut std = vec![self.config.initial_std; n];
         for _ in 0..self.config.iterations {
-            let heads: Vec<Vec<Action>> = (0..self.config.population)
+            let heads: Vec<Vec<Command>> = (0..self.config.population)
                 .map(|_| {
                     let u: Vec<f32> = (0..n)
                         .map(|k| {
@@ -240,7 +256,7 @@ impl Oracle {
                     u.chunks_exact(2)
                         .map(|s| {
                             let a = bounds.denormalize(s);
-                            [a[0], a[1]]
+                            Some([a[0], a[1]])
                         })
                         .collect()
                 })
@@ -265,7 +281,7 @@ impl Oracle {
             actions,
             reward: reward - first,
         });
-        now.to_vec()
+        now
     }
 }
 
@@ -294,15 +310,15 @@ mod tests {
     fn run_day(
         problem: &BuildingProblem,
         day: u64,
-        mut controller: impl FnMut(&BuildingProblem, usize) -> Vec<f32>,
-    ) -> (Vec<f64>, Vec<Action>) {
+        mut controller: impl FnMut(&BuildingProblem, usize) -> Command,
+    ) -> (Vec<f64>, Vec<Command>) {
         let mut p = problem.clone();
         p.reset_to_day(day);
         let (mut rewards, mut actions) = (Vec::new(), Vec::new());
         for slot in 0.. {
-            let a = controller(&p, slot);
-            actions.push([a[0], a[1]]);
-            let step = p.step(&a);
+            let command = controller(&p, slot);
+            actions.push(command);
+            let step = p.step_command(command.map(|a| p.setpoint(&a)));
             rewards.push(p.last_outcome().unwrap().reward);
             if step.done() {
                 break;
@@ -330,7 +346,7 @@ mod tests {
         let day = 200;
         // A wandering controller no grid point matches.
         let (warm_rewards, warm) = run_day(&problem, day, |_, k| {
-            vec![22.5 + 2.0 * ((k as f32) * 0.4).sin(), 52.0 + (k % 5) as f32]
+            Some([22.5 + 2.0 * ((k as f32) * 0.4).sin(), 52.0 + (k % 5) as f32])
         });
         let warm_reward: f64 = warm_rewards.iter().sum();
         let mut oracle = Oracle::new(small());
@@ -354,6 +370,42 @@ mod tests {
         let rest: f64 = rewards[1..].iter().sum();
         let promised = promised.unwrap();
         assert!(rest >= promised - 1e-9, "{rest} < {promised}");
+    }
+
+    /// A rule that turns the HVAC off outside occupied hours and pre-cools before arrival: the
+    /// oracle can turn it off too, so the rule's day is its floor.
+    #[test]
+    fn a_warm_start_with_the_hvac_off_is_never_beaten() {
+        let problem = problem();
+        let day = 150;
+        let rule = crate::agent::setback::SetbackRule {
+            t_set_c: 25.0,
+            rh_set_pct: 60.0,
+            unoccupied: crate::agent::setback::Unoccupied::Off,
+            lead_slots: 4,
+        };
+        let (warm_rewards, warm) = run_day(&problem, day, |p, _| {
+            rule.command_for(p)
+                .map(|sp| [sp.t_set_c as f32, sp.rh_set_pct as f32])
+        });
+        assert!(
+            warm.contains(&None) && warm.iter().any(Option::is_some),
+            "a mixed day"
+        );
+        let warm_reward: f64 = warm_rewards.iter().sum();
+        let mut oracle = Oracle::new(small());
+        let (rewards, plan) = run_day(&problem, day, |p, slot| {
+            if slot == 0 {
+                oracle.start_day(p, std::slice::from_ref(&warm));
+            }
+            oracle.act(p)
+        });
+        let reward: f64 = rewards.iter().sum();
+        assert!(reward >= warm_reward - 1e-9, "{reward} < {warm_reward}");
+        assert!(
+            plan.contains(&None),
+            "the oracle keeps the HVAC off where that pays"
+        );
     }
 
     #[test]

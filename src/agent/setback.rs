@@ -12,7 +12,7 @@
 
 use rayon::prelude::*;
 
-use super::best_fixed::{grid, BestFixedConfig, BestFixedError};
+use super::best_fixed::{grid, score_commands, BestFixedConfig, BestFixedError};
 use crate::env::building::BuildingProblem;
 use crate::sim::env::SetPoint;
 use crate::sim::Environment as Simulator;
@@ -118,29 +118,7 @@ pub struct Setback {
 /// Runs a rule on `days`: mean reward per day and the share of occupied slots beyond the
 /// humidity limit.
 pub fn score(problem: &BuildingProblem, rule: &SetbackRule, days: &[u64]) -> (f64, f64) {
-    let mut problem = problem.clone();
-    let (mut reward, mut occupied, mut humid) = (0.0, 0usize, 0usize);
-    for &day in days {
-        problem.reset_to_day(day);
-        loop {
-            let step = problem.step_command(rule.command_for(&problem));
-            let outcome = problem.last_outcome().expect("stepped");
-            reward += outcome.reward;
-            if outcome.occupied {
-                occupied += 1;
-                humid += usize::from(outcome.humidity_exceeded);
-            }
-            if step.done() {
-                break;
-            }
-        }
-    }
-    let share = if occupied == 0 {
-        0.0
-    } else {
-        humid as f64 / occupied as f64
-    };
-    (reward / days.len().max(1) as f64, share)
+    score_commands(problem, days, |p| rule.command_for(p))
 }
 
 /// Every rule of the search, in grid order: temperature, humidity, unoccupied mode, lead time.

@@ -6,7 +6,7 @@ use axum::extract::{Path, State};
 use axum::http::StatusCode;
 use axum::routing::{delete, get, post};
 use axum::{Json, Router};
-use serde::{Deserialize, Serialize};
+use serde::{Deserialize, Deserializer, Serialize};
 
 use super::error::{ApiError, ValidJson};
 use crate::service::jobs::{JobError, JobRequest, JobState, JobStatus};
@@ -24,11 +24,35 @@ pub struct StartTraining {
     pub beta: Option<f64>,
     /// Comfort threshold D (default 0.5).
     pub threshold: Option<f64>,
-    /// Seed (default 0).
+    /// Seed (default 0): an integer from 0 to 2^53 − 1, the integers a JSON number holds
+    /// exactly; `7.0` is the integer 7, as JSON Schema reads it.
+    #[serde(default, deserialize_with = "json_seed")]
     pub seed: Option<u64>,
     /// Comfort model of the reward: `bayesian_net` (default) or `pmv`; a model file, which
     /// `setpoint train` takes, is not for HTTP callers to name.
     pub comfort: Option<String>,
+}
+
+/// The largest integer a JSON number holds exactly, the seed's bound in `openapi.yaml`.
+const MAX_SAFE_INTEGER: u64 = (1 << 53) - 1;
+
+/// A seed as JSON Schema's `integer` reads it: any number with no fractional part, from 0 to
+/// [`MAX_SAFE_INTEGER`]; `null` or absent is the default.
+fn json_seed<'de, D: Deserializer<'de>>(deserializer: D) -> Result<Option<u64>, D::Error> {
+    let Some(number) = Option::<serde_json::Number>::deserialize(deserializer)? else {
+        return Ok(None);
+    };
+    let seed = match (number.as_u64(), number.as_f64()) {
+        (Some(n), _) => Some(n),
+        (None, Some(x)) if x.fract() == 0.0 && (0.0..=MAX_SAFE_INTEGER as f64).contains(&x) => Some(x as u64),
+        _ => None,
+    };
+    match seed {
+        Some(n) if n <= MAX_SAFE_INTEGER => Ok(Some(n)),
+        _ => Err(serde::de::Error::custom(format!(
+            "the seed must be an integer from 0 to {MAX_SAFE_INTEGER}, not {number}"
+        ))),
+    }
 }
 
 /// Every job.

@@ -27,6 +27,9 @@ pub enum BenchTarget {
     Http(super::bench_service::HttpBenchArgs),
     /// The bridge loop in lockstep with the simulator through a fresh database, by zone count.
     Bridge(super::bench_service::BridgeBenchArgs),
+    /// The service in its own process for a simulated week of many zones: memory, latency,
+    /// statements per slot, idle CPU.
+    Soak(super::bench_soak::SoakArgs),
 }
 
 /// Options of `setpoint bench ddpg`.

@@ -403,7 +403,18 @@ fn print_http(r: &HttpBenchReport) {
 
 /// The policy to serve: the one given, or a DDPG policy trained briefly into `tmp`.
 fn served_policy(dir: Option<&Path>, train_hours: f64, tmp: &Path) -> anyhow::Result<Box<dyn Policy>> {
-    let dir = match dir {
+    let dir = policy_dir_or_train(dir, train_hours, tmp)?;
+    service::policy::load_trained(&dir)
+        .with_context(|| format!("while loading the policy in {}", dir.display()))
+}
+
+/// The policy directory given, or one with a DDPG policy trained for `train_hours` into `tmp`.
+pub(super) fn policy_dir_or_train(
+    dir: Option<&Path>,
+    train_hours: f64,
+    tmp: &Path,
+) -> anyhow::Result<PathBuf> {
+    Ok(match dir {
         Some(dir) => dir.to_path_buf(),
         None => {
             let dir = tmp.join("policy-ddpg");
@@ -412,9 +423,7 @@ fn served_policy(dir: Option<&Path>, train_hours: f64, tmp: &Path) -> anyhow::Re
                 .run_with(Arc::new(crate::comfort::embedded_model()?))?;
             dir
         }
-    };
-    service::policy::load_trained(&dir)
-        .with_context(|| format!("while loading the policy in {}", dir.display()))
+    })
 }
 
 /// Options of `setpoint bench bridge`.

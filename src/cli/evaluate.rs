@@ -190,11 +190,11 @@ impl EvaluateArgs {
                     seed: self.problem.seed,
                     ..OracleConfig::default()
                 });
-                evaluate_building_judged(&mut problem, "oracle", episodes, &judges, |p, _, first| {
+                evaluate_commands_judged(&mut problem, "oracle", episodes, &judges, |p, first| {
                     if first {
                         oracle.reset();
                     }
-                    oracle.act(p)
+                    oracle.act(p).map(|a| p.setpoint(&a))
                 })
             }
             _ => {

@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod bench_service;
+pub mod bench_soak;
 pub mod evaluate;
 pub mod experiment;
 pub mod train;
@@ -70,6 +71,7 @@ impl Cli {
                 bench::BenchTarget::Ddpg(args) => args.run(),
                 bench::BenchTarget::Http(args) => args.run(),
                 bench::BenchTarget::Bridge(args) => args.run(),
+                bench::BenchTarget::Soak(args) => args.run(),
             },
             Command::Train(args) => args.run(),
             Command::Evaluate(args) => args.run(),

@@ -307,14 +307,32 @@ pub fn evaluate_commands_judged(
     agent_name: &str,
     episodes: usize,
     judges: &[Arc<dyn ComfortModel>],
-    mut controller: impl FnMut(&BuildingProblem, bool) -> Option<SetPoint>,
+    controller: impl FnMut(&BuildingProblem, bool) -> Option<SetPoint>,
 ) -> BuildingMetrics {
     let acc = MetricsAccumulator::judged_by(judges);
-    let step = |p: &mut BuildingProblem, _: &[f32], first: bool| {
+    run_test_days(problem, agent_name, episodes, acc, commands(controller), |_| {})
+}
+
+/// [`evaluate_building_traced`] for a controller that commands the HVAC directly.
+pub fn evaluate_commands_traced(
+    problem: &mut BuildingProblem,
+    agent_name: &str,
+    episodes: usize,
+    controller: impl FnMut(&BuildingProblem, bool) -> Option<SetPoint>,
+    on_slot: impl FnMut(&SlotOutcome),
+) -> BuildingMetrics {
+    let acc = MetricsAccumulator::default();
+    run_test_days(problem, agent_name, episodes, acc, commands(controller), on_slot)
+}
+
+/// Steps a problem with a command controller.
+fn commands(
+    mut controller: impl FnMut(&BuildingProblem, bool) -> Option<SetPoint>,
+) -> impl FnMut(&mut BuildingProblem, &[f32], bool) -> Step {
+    move |p, _, first| {
         let command = controller(p, first);
         p.step_command(command)
-    };
-    run_test_days(problem, agent_name, episodes, acc, step, |_| {})
+    }
 }
 
 /// Steps a problem with an action controller.

@@ -24,20 +24,43 @@ use super::{Findings, Settings};
 use crate::agent::best_fixed::{self, BestFixedConfig};
 use crate::agent::fixed::FixedRule;
 use crate::agent::mean_std;
-use crate::agent::oracle::{Action, Oracle, OracleConfig};
+use crate::agent::oracle::{Command, Oracle, OracleConfig};
+use crate::agent::setback::{self, SetbackConfig, SetbackRule};
 use crate::agent::Agent;
 use crate::comfort::ComfortModel;
 use crate::env::building::{BuildingProblem, ComfortSlots, SlotOutcome};
 use crate::env::metrics::{BuildingMetrics, MetricsAccumulator};
-use crate::env::Environment;
 use crate::train::{LearnerKind, ProblemSpec};
 
 mod table;
 use table::{goals, markdown, write_csv};
 
 /// Builds a rule from the evaluation problem (tuning it on its training days where it is tuned):
-/// the agent and a note of its parameters.
-type RuleBuilder = fn(&BuildingProblem) -> anyhow::Result<(Box<dyn Agent>, String)>;
+/// the rule and a note of its parameters.
+type RuleBuilder = fn(&BuildingProblem) -> anyhow::Result<(Actor, String)>;
+
+/// How a controller of the table acts on a slot.
+enum Actor {
+    /// A policy or constant rule of the action space: it always conditions.
+    Agent(Box<dyn Agent>),
+    /// The occupancy-scheduled rule, which may turn the HVAC off.
+    Setback(SetbackRule),
+}
+
+impl Actor {
+    /// The command for the slot the problem is about to simulate.
+    fn command(&mut self, problem: &BuildingProblem, observation: &[f32]) -> Command {
+        match self {
+            Self::Agent(agent) => {
+                let a = agent.act(observation, false);
+                Some([a[0], a[1]])
+            }
+            Self::Setback(rule) => rule
+                .command_for(problem)
+                .map(|sp| [sp.t_set_c as f32, sp.rh_set_pct as f32]),
+        }
+    }
+}
 
 /// How a controller of the table comes to act.
 #[derive(Clone, Copy)]
@@ -52,14 +75,11 @@ enum Kind {
 
 /// Every controller of the table, in row order; a controller is one entry.
 ///
-/// SETBACK: the occupancy-scheduled rule (`agent::setback`, `--agent setback`) is not in the
-/// codebase yet. When it lands it joins the table here, as `("setback", Kind::Rule(setback_rule))`
-/// after `best-fixed`, with a `setback_rule` built like [`best_fixed_rule`]; the goal figures
-/// then compare DDPG with the better of the two by themselves ([`best_rule`]). Until then the
-/// table has no setback row.
-const CONTROLLERS: [(&str, Kind); 7] = [
+/// The goal figures compare DDPG with the best of the rules by test reward ([`best_rule`]).
+const CONTROLLERS: [(&str, Kind); 8] = [
     ("fixed", Kind::Rule(fixed_rule)),
     ("best-fixed", Kind::Rule(best_fixed_rule)),
+    ("setback", Kind::Rule(setback_rule)),
     ("ddpg", Kind::Learner(LearnerKind::Ddpg)),
     ("dqn", Kind::Learner(LearnerKind::Dqn)),
     ("qlearning", Kind::Learner(LearnerKind::Qlearning)),
@@ -68,17 +88,38 @@ const CONTROLLERS: [(&str, Kind); 7] = [
 ];
 
 /// The paper's rule, 24 °C / 60 % in every slot.
-fn fixed_rule(_: &BuildingProblem) -> anyhow::Result<(Box<dyn Agent>, String)> {
-    Ok((Box::new(FixedRule::building_default()), "24 °C / 60 %".into()))
+fn fixed_rule(_: &BuildingProblem) -> anyhow::Result<(Actor, String)> {
+    Ok((
+        Actor::Agent(Box::new(FixedRule::building_default())),
+        "24 °C / 60 %".into(),
+    ))
 }
 
 /// The best constant pair on the training days within the humidity limit ([`best_fixed`]).
-fn best_fixed_rule(problem: &BuildingProblem) -> anyhow::Result<(Box<dyn Agent>, String)> {
+fn best_fixed_rule(problem: &BuildingProblem) -> anyhow::Result<(Actor, String)> {
     let c = best_fixed::search(problem, &BestFixedConfig::default())?.chosen;
     Ok((
-        Box::new(FixedRule::new(vec![c.t_set_c as f32, c.rh_set_pct as f32])),
+        Actor::Agent(Box::new(FixedRule::new(vec![
+            c.t_set_c as f32,
+            c.rh_set_pct as f32,
+        ]))),
         format!("{} °C / {} %", c.t_set_c, c.rh_set_pct),
     ))
+}
+
+/// The occupancy-scheduled rule with set-back or off and optimal start, tuned on the training
+/// days within the humidity limit ([`setback`]).
+fn setback_rule(problem: &BuildingProblem) -> anyhow::Result<(Actor, String)> {
+    let rule = setback::search(problem, &SetbackConfig::default())?.chosen.rule;
+    let unoccupied = match rule.unoccupied {
+        setback::Unoccupied::Off => "off".to_owned(),
+        setback::Unoccupied::SetBack { t_set_c, rh_set_pct } => format!("{t_set_c} °C / {rh_set_pct} %"),
+    };
+    let note = format!(
+        "{} °C / {} % occupied, {unoccupied} otherwise, start {} slots ahead",
+        rule.t_set_c, rule.rh_set_pct, rule.lead_slots
+    );
+    Ok((Actor::Setback(rule), note))
 }
 
 /// The realistic problem of a seed: the paper's β and D, comfort in occupied slots, the hour and
@@ -105,14 +146,14 @@ struct Run {
     metrics: BuildingMetrics,
     /// Reward of each test day.
     day_rewards: Vec<f64>,
-    /// The set-points applied on each test day.
-    day_actions: Vec<Vec<Action>>,
+    /// The commands applied on each test day.
+    day_actions: Vec<Vec<Command>>,
 }
 
 /// What one test day did under a controller.
 struct Day {
     reward: f64,
-    actions: Vec<Action>,
+    actions: Vec<Command>,
     outcomes: Vec<SlotOutcome>,
 }
 
@@ -120,7 +161,7 @@ struct Day {
 fn run_day(
     problem: &BuildingProblem,
     day: u64,
-    mut controller: impl FnMut(&BuildingProblem, &[f32]) -> Vec<f32>,
+    mut controller: impl FnMut(&BuildingProblem, &[f32]) -> Command,
 ) -> Day {
     let mut p = problem.clone();
     let mut observation = p.reset_to_day(day);
@@ -130,9 +171,9 @@ fn run_day(
         outcomes: Vec::new(),
     };
     loop {
-        let action = controller(&p, &observation);
-        out.actions.push([action[0], action[1]]);
-        let step = p.step(&action);
+        let command = controller(&p, &observation);
+        out.actions.push(command);
+        let step = p.step_command(command.map(|a| p.setpoint(&a)));
         let outcome = *p.last_outcome().expect("a step leaves an outcome");
         out.reward += outcome.reward;
         out.outcomes.push(outcome);
@@ -169,18 +210,18 @@ fn summarize(
     }
 }
 
-/// A deployed agent (rule or greedy policy) on the test days.
-fn run_agent(
+/// A deployed controller (rule or greedy policy) on the test days.
+fn run_actor(
     problem: &BuildingProblem,
     days: &[u64],
     name: &'static str,
     seed: Option<u64>,
     judges: &[Arc<dyn ComfortModel>],
-    agent: &mut dyn Agent,
+    actor: &mut Actor,
 ) -> Run {
     let played = days
         .iter()
-        .map(|&day| run_day(problem, day, |_, obs| agent.act(obs, false)))
+        .map(|&day| run_day(problem, day, |p, obs| actor.command(p, obs)))
         .collect();
     summarize(problem, name, seed, judges, played)
 }
@@ -204,7 +245,7 @@ fn run_oracle(
         .par_iter()
         .enumerate()
         .map(|(i, &day)| {
-            let warm: Vec<Vec<Action>> = others.iter().map(|r| r.day_actions[i].clone()).collect();
+            let warm: Vec<Vec<Command>> = others.iter().map(|r| r.day_actions[i].clone()).collect();
             let mut oracle = Oracle::new(OracleConfig {
                 seed: config.seed.wrapping_mul(1_000).wrapping_add(day),
                 ..config.clone()
@@ -360,17 +401,17 @@ pub fn baselines(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Str
     let names: Vec<&'static str> = jobs.iter().map(|(n, _)| *n).collect();
     let trained = train_all(settings, jobs.into_iter().map(|(_, j)| j).collect(), "baselines")?;
     tracing::info!("baselines: evaluating the rules and the trained agents");
-    let mut tasks: Vec<(&'static str, Option<u64>, Box<dyn Agent>)> =
+    let mut tasks: Vec<(&'static str, Option<u64>, Actor)> =
         rules.into_iter().map(|(n, a)| (n, None, a)).collect();
     tasks.extend(
         names
             .into_iter()
             .zip(trained)
-            .map(|(n, t)| (n, Some(t.job.seed), t.agent)),
+            .map(|(n, t)| (n, Some(t.job.seed), Actor::Agent(t.agent))),
     );
     let mut runs: Vec<Run> = tasks
         .into_par_iter()
-        .map(|(name, seed, mut agent)| run_agent(&problem, &days, name, seed, &judges, agent.as_mut()))
+        .map(|(name, seed, mut actor)| run_actor(&problem, &days, name, seed, &judges, &mut actor))
         .collect();
     let (horizon, population, iterations) = settings.scale.oracle;
     let config = OracleConfig {

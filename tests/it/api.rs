@@ -224,6 +224,12 @@ async fn error_fields_are_the_json_path_every_time() {
     let training = [
         (json!({"agent": "ddpg", "seed": -1}), "seed"),
         (json!({"agent": "ddpg", "seed": "1"}), "seed"),
+        (json!({"agent": "ddpg", "seed": 1.5}), "seed"),
+        // One above 2^53 - 1, the schema's maximum.
+        (
+            json!({"agent": "ddpg", "seed": 9_007_199_254_740_992_u64}),
+            "seed",
+        ),
         (json!({"agent": "ddpg", "hours": "10"}), "hours"),
         (json!({"agent": "ddpg", "hours": 1, "threshold": -1}), "threshold"),
         (json!({"agent": "ddpg", "hours": 1, "threshold": 4}), "threshold"),
@@ -545,7 +551,8 @@ async fn a_training_job_runs_and_its_policy_can_be_activated() {
     config.jobs_dir = dir.path().join("policies").join("jobs");
     let s = Arc::new(AppState::new(config, db.db.clone(), None, None));
 
-    let request = json!({"agent": "qlearning", "hours": 48, "comfort": "pmv", "seed": 1});
+    // 1.0 is the integer 1, as JSON Schema reads it.
+    let request = json!({"agent": "qlearning", "hours": 48, "comfort": "pmv", "seed": 1.0});
     let (status, _) = post(&s, "/training", request.clone()).await;
     assert_eq!(status, StatusCode::UNAUTHORIZED);
     let (status, body) = with_token(&s, "POST", "/training", json!({"agent": "ppo"})).await;
@@ -560,6 +567,7 @@ async fn a_training_job_runs_and_its_policy_can_be_activated() {
 
     let (status, body) = with_token(&s, "POST", "/training", request).await;
     assert_eq!(status, StatusCode::ACCEPTED, "{body}");
+    assert_eq!(body["request"]["seed"], 1, "{body}");
     let id = body["id"].as_u64().unwrap();
     let mut job = Value::Null;
     for _ in 0..600 {

@@ -4,9 +4,9 @@
 
 use std::sync::Arc;
 
-use setpoint::agent::oracle::{Action, Oracle, OracleConfig};
+use setpoint::agent::oracle::{Command, Oracle, OracleConfig};
+use setpoint::agent::setback::{SetbackRule, Unoccupied};
 use setpoint::env::building::{BuildingProblem, ComfortSlots};
-use setpoint::env::Environment;
 use setpoint::experiment::{self, report, ExperimentName, Findings, Scale, Settings};
 
 #[test]
@@ -129,6 +129,7 @@ fn quick_baselines_table_has_every_controller_under_every_judge() {
     let controllers = [
         "fixed",
         "best-fixed",
+        "setback",
         "ddpg",
         "dqn",
         "qlearning",
@@ -156,7 +157,11 @@ fn quick_baselines_table_has_every_controller_under_every_judge() {
             row.agent
         );
         assert!(
-            row.hvac_vs_rule_pct.contains_key("fixed") && row.hvac_vs_rule_pct.contains_key("best-fixed")
+            ["fixed", "best-fixed", "setback"]
+                .iter()
+                .all(|rule| row.hvac_vs_rule_pct.contains_key(*rule)),
+            "{}",
+            row.agent
         );
         assert!((0.0..=1.0).contains(&row.occupied_humidity_violation_share.0));
         assert!(row.max_rh_in_pct.0 >= row.mean_rh_in_pct.0);
@@ -168,6 +173,13 @@ fn quick_baselines_table_has_every_controller_under_every_judge() {
         .as_deref()
         .unwrap()
         .contains("°C"));
+    assert!(b
+        .row("setback")
+        .unwrap()
+        .parameters
+        .as_deref()
+        .unwrap()
+        .contains("occupied"));
     assert_eq!(b.slack.days, 10);
     assert_eq!(b.slack.days_beaten_by_a_learner, 0, "{:?}", b.slack);
     assert_eq!(b.slack.days_beaten, 0, "{:?}", b.slack);
@@ -211,25 +223,25 @@ fn quick_baselines_table_has_every_controller_under_every_judge() {
     assert!(dir.path().join("baselines/baselines.csv").is_file());
 }
 
-/// Plays a test day with a controller; its reward and set-points.
+/// Plays a test day with a controller; its reward and commands (`None`: the HVAC off).
 fn play(
     problem: &BuildingProblem,
     day: u64,
-    mut controller: impl FnMut(&BuildingProblem, usize) -> Vec<f32>,
-) -> (f64, Vec<Action>) {
+    mut controller: impl FnMut(&BuildingProblem, usize) -> Command,
+) -> (f64, Vec<Command>) {
     let mut p = problem.clone();
     p.reset_to_day(day);
-    let (mut reward, mut actions) = (0.0, Vec::new());
+    let (mut reward, mut commands) = (0.0, Vec::new());
     for slot in 0.. {
-        let a = controller(&p, slot);
-        actions.push([a[0], a[1]]);
-        let step = p.step(&a);
+        let command = controller(&p, slot);
+        commands.push(command);
+        let step = p.step_command(command.map(|a| p.setpoint(&a)));
         reward += p.last_outcome().unwrap().reward;
         if step.done() {
             break;
         }
     }
-    (reward, actions)
+    (reward, commands)
 }
 
 /// On a small case the oracle is never beaten: not by the fixed rule, not by a tuned constant
@@ -252,16 +264,28 @@ fn the_oracle_is_never_beaten_on_a_small_case() {
         iterations: 3,
         ..OracleConfig::default()
     };
+    // Off outside the schedule, pre-cooling two hours ahead.
+    let setback_rule = SetbackRule {
+        t_set_c: 25.0,
+        rh_set_pct: 60.0,
+        unoccupied: Unoccupied::Off,
+        lead_slots: 4,
+    };
     let test_days = problem.config().layout.test_days();
     for &day in &test_days[100..103] {
-        let (fixed, fixed_plan) = play(&problem, day, |_, _| vec![24.0, 60.0]);
-        let (tuned, tuned_plan) = play(&problem, day, |_, _| vec![25.5, 55.0]);
+        let (fixed, fixed_plan) = play(&problem, day, |_, _| Some([24.0, 60.0]));
+        let (tuned, tuned_plan) = play(&problem, day, |_, _| Some([25.5, 55.0]));
         let (wander, wander_plan) = play(&problem, day, |_, k| {
-            vec![23.0 + 2.5 * ((k as f32) * 0.3).sin(), 50.0 + (k % 7) as f32]
+            Some([23.0 + 2.5 * ((k as f32) * 0.3).sin(), 50.0 + (k % 7) as f32])
+        });
+        let (setback, setback_plan) = play(&problem, day, |p, _| {
+            setback_rule
+                .command_for(p)
+                .map(|sp| [sp.t_set_c as f32, sp.rh_set_pct as f32])
         });
         let mut planner = Oracle::new(strong.clone());
         let (planned, planned_plan) = play(&problem, day, |p, _| planner.act(p));
-        let warm = [fixed_plan, tuned_plan, wander_plan, planned_plan];
+        let warm = [fixed_plan, tuned_plan, wander_plan, setback_plan, planned_plan];
         let mut oracle = Oracle::new(weak.clone());
         let (reward, _) = play(&problem, day, |p, slot| {
             if slot == 0 {
@@ -273,6 +297,7 @@ fn the_oracle_is_never_beaten_on_a_small_case() {
             ("fixed", fixed),
             ("tuned", tuned),
             ("wander", wander),
+            ("setback", setback),
             ("planner", planned),
         ] {
             assert!(

@@ -12,6 +12,7 @@
 mod queries;
 mod retry;
 mod rows;
+pub mod stats;
 
 use std::str::FromStr;
 use std::time::Duration;

@@ -17,7 +17,7 @@ use crate::agent::fixed::FixedRule;
 use crate::agent::oracle::{Oracle, OracleConfig};
 use crate::agent::{Agent, DeviceConfig};
 use crate::env::building::{BuildingProblem, SlotOutcome};
-use crate::env::metrics::{evaluate_building_traced, BuildingMetrics};
+use crate::env::metrics::{evaluate_building_traced, evaluate_commands_traced, BuildingMetrics};
 use crate::train::{AgentConfig, EpisodeRecord, LearnerKind, PolicyDir, ProblemSpec, Trainer};
 
 pub use convergence::{convergence, ConvergenceFindings};
@@ -238,15 +238,15 @@ fn evaluate(
                 seed: settings.seed,
                 ..OracleConfig::default()
             });
-            evaluate_building_traced(
+            evaluate_commands_traced(
                 &mut problem,
                 "oracle",
                 episodes,
-                |p, _, first| {
+                |p, first| {
                     if first {
                         oracle.reset();
                     }
-                    oracle.act(p)
+                    oracle.act(p).map(|a| p.setpoint(&a))
                 },
                 |o| trace.push(o.into()),
             )
