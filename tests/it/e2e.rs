@@ -3,11 +3,10 @@
 
 use crate::common;
 
-use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use common::TestDb;
+use common::{free_port, sim_binary, TestDb};
 use setpoint::sim::bridge;
 
 struct Service(Child);
@@ -17,24 +16,6 @@ impl Drop for Service {
         let _ = self.0.kill();
         let _ = self.0.wait();
     }
-}
-
-fn sim_binary() -> PathBuf {
-    let path = PathBuf::from(env!("CARGO_BIN_EXE_setpoint")).with_file_name("setpoint-sim");
-    assert!(
-        path.is_file(),
-        "{} is missing: build the workspace first (`cargo test --workspace` does)",
-        path.display()
-    );
-    path
-}
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
 }
 
 fn wait_healthy(port: u16, service: &mut Service) {

@@ -6,7 +6,7 @@
 //! them. Afterwards every zone has exactly one state row and one set-point row per slot,
 //! with no gaps. `SETPOINT_FAULT_SEED` picks another schedule.
 
-use crate::common;
+use crate::common::{self, free_port, sim_binary};
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -52,24 +52,6 @@ impl Proc {
     fn exited(&mut self) -> Option<std::process::ExitStatus> {
         self.0.try_wait().unwrap()
     }
-}
-
-fn sim_binary() -> PathBuf {
-    let path = PathBuf::from(env!("CARGO_BIN_EXE_setpoint")).with_file_name("setpoint-sim");
-    assert!(
-        path.is_file(),
-        "{} is missing: build the workspace first (`cargo test --workspace` does)",
-        path.display()
-    );
-    path
-}
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
 }
 
 fn controller(url: &str, jobs: &Path) -> Proc {

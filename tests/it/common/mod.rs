@@ -159,3 +159,23 @@ pub fn state_row(zone: &str, slot: i64) -> bridge::ZoneStateRow {
         created_at_ms: bridge::now_ms(),
     }
 }
+
+/// The `setpoint-sim` binary beside the `setpoint` one this test binary was built with.
+pub fn sim_binary() -> std::path::PathBuf {
+    let path = std::path::PathBuf::from(env!("CARGO_BIN_EXE_setpoint")).with_file_name("setpoint-sim");
+    assert!(
+        path.is_file(),
+        "{} is missing: build the workspace first (`cargo test --workspace` does)",
+        path.display()
+    );
+    path
+}
+
+/// A loopback port free at the time of the call.
+pub fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
