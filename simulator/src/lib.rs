@@ -11,6 +11,7 @@ pub mod bench;
 #[cfg(feature = "bridge")]
 pub mod bridge;
 pub mod building;
+pub mod calibrate;
 pub mod data_path;
 pub mod energyplus;
 pub mod engine;

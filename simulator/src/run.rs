@@ -5,6 +5,12 @@
 //! set-point arrives within the timeout it keeps the previous one and records that it did with a
 //! `simulator-hold` row. Restarted, it resumes from its last committed slot; when the database is
 //! unreachable it retries with backoff.
+//!
+//! The zones are RC models ([`run`]) or one EnergyPlus zone ([`run_zones`] with an
+//! [`EnergyPlusEngine`]), both behind [`LockstepZone`]. An RC zone restores its checkpoint; an
+//! EnergyPlus state cannot be saved, so an EnergyPlus zone resumes by starting afresh and replaying
+//! the set-point rows of the slots it had simulated (a run is deterministic, so it reaches the
+//! same state).
 
 use std::time::{Duration, Instant};
 
@@ -14,8 +20,162 @@ use crate::bridge::{
     self, now_ms, retry, BridgeError, CheckpointRow, Database, PollInterval, SetpointRow, ZoneRow,
     ZoneStateRow, SIMULATOR_HOLD,
 };
+use crate::energyplus::EnergyPlusEngine;
+use crate::engine::EngineError;
 use crate::env::{Environment, Observation, SetPoint, SlotReport, ZoneState, SLOT_SECONDS};
 use crate::simulate::RunSummary;
+
+/// A zone stepped by the lockstep loop: the RC model or an EnergyPlus zone.
+pub trait LockstepZone: Send {
+    /// The zone's name in the `zone` table, before its id.
+    fn label(&self) -> String;
+    /// Conditioned floor area, m².
+    fn floor_area_m2(&self) -> f64;
+    /// Starts a fresh episode at `slot_idx`.
+    fn start(&mut self, slot_idx: u64) -> Result<(), EngineError>;
+    /// The sensors at the start of the slot about to be simulated.
+    fn observe(&self) -> Observation;
+    /// The set-points of the last slot, for a hold row.
+    fn last_setpoint(&self) -> SetPoint;
+    /// Simulates one slot.
+    fn step(&mut self, setpoint: SetPoint) -> Result<SlotReport, EngineError>;
+    /// The restart point written with each state row.
+    fn checkpoint_json(&self) -> String;
+    /// Resumes from `checkpoint_json`, the checkpoint of slot `slot_idx`; the error says why not.
+    fn resume(&mut self, checkpoint_json: &str, slot_idx: u64) -> Result<Resumed, String>;
+}
+
+/// How a zone resumed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Resumed {
+    /// It is at the checkpoint's slot.
+    Restored,
+    /// It started afresh at this slot and must replay the recorded set-points up to the checkpoint.
+    Replay(u64),
+}
+
+impl LockstepZone for Environment {
+    fn label(&self) -> String {
+        self.building().name.clone()
+    }
+
+    fn floor_area_m2(&self) -> f64 {
+        Environment::floor_area_m2(self)
+    }
+
+    fn start(&mut self, slot_idx: u64) -> Result<(), EngineError> {
+        self.reset(slot_idx);
+        Ok(())
+    }
+
+    fn observe(&self) -> Observation {
+        Environment::observe(self)
+    }
+
+    fn last_setpoint(&self) -> SetPoint {
+        self.state().last_setpoint
+    }
+
+    fn step(&mut self, setpoint: SetPoint) -> Result<SlotReport, EngineError> {
+        Ok(Environment::step(self, setpoint))
+    }
+
+    fn checkpoint_json(&self) -> String {
+        serde_json::to_string(&self.state()).expect("a zone state serializes")
+    }
+
+    fn resume(&mut self, checkpoint_json: &str, _slot_idx: u64) -> Result<Resumed, String> {
+        let state: ZoneState =
+            serde_json::from_str(checkpoint_json).map_err(|e| format!("unreadable state: {e}"))?;
+        self.restore(state);
+        Ok(Resumed::Restored)
+    }
+}
+
+/// The checkpoint of an EnergyPlus zone: where its run began, to replay it from there.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+struct EnergyPlusCheckpoint {
+    /// Always `energyplus`, so that an RC checkpoint is not mistaken for one.
+    engine: EnergyPlusTag,
+    /// The first slot of the run.
+    start_slot: u64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+enum EnergyPlusTag {
+    Energyplus,
+}
+
+/// An EnergyPlus zone with the slot its current run began at.
+#[derive(Debug)]
+pub struct EnergyPlusZone {
+    engine: EnergyPlusEngine,
+    start_slot: u64,
+}
+
+impl EnergyPlusZone {
+    /// The zone of `engine` (one zone: EnergyPlus runs one simulation per process).
+    pub fn new(engine: EnergyPlusEngine) -> Self {
+        Self {
+            engine,
+            start_slot: 0,
+        }
+    }
+}
+
+impl LockstepZone for EnergyPlusZone {
+    fn label(&self) -> String {
+        format!("EnergyPlus zone {}", self.engine.zone())
+    }
+
+    fn floor_area_m2(&self) -> f64 {
+        self.engine.floor_area_m2()
+    }
+
+    fn start(&mut self, slot_idx: u64) -> Result<(), EngineError> {
+        self.engine.reset(slot_idx)?;
+        self.start_slot = slot_idx;
+        Ok(())
+    }
+
+    fn observe(&self) -> Observation {
+        self.engine
+            .observe()
+            .expect("the loop starts or resumes a zone before it observes it")
+    }
+
+    fn last_setpoint(&self) -> SetPoint {
+        self.engine.last_setpoint()
+    }
+
+    fn step(&mut self, setpoint: SetPoint) -> Result<SlotReport, EngineError> {
+        Ok(self.engine.step(Some(setpoint))?)
+    }
+
+    fn checkpoint_json(&self) -> String {
+        serde_json::to_string(&EnergyPlusCheckpoint {
+            engine: EnergyPlusTag::Energyplus,
+            start_slot: self.start_slot,
+        })
+        .expect("a checkpoint serializes")
+    }
+
+    fn resume(&mut self, checkpoint_json: &str, slot_idx: u64) -> Result<Resumed, String> {
+        let checkpoint: EnergyPlusCheckpoint = serde_json::from_str(checkpoint_json).map_err(|e| {
+            format!("not the checkpoint of an EnergyPlus zone ({e}): this zone was run by another engine")
+        })?;
+        if checkpoint.start_slot > slot_idx {
+            return Err(format!(
+                "the run began at slot {} after its checkpoint",
+                checkpoint.start_slot
+            ));
+        }
+        self.start(checkpoint.start_slot)
+            .map_err(|e| format!("cannot restart EnergyPlus to replay the run: {e}"))?;
+        Ok(Resumed::Replay(checkpoint.start_slot))
+    }
+}
 
 /// How a run is laid out.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -88,39 +248,56 @@ pub async fn run(
     zone_template: &Environment,
     config: &RunConfig,
 ) -> Result<RunOutcome, BridgeError> {
-    let started = Instant::now();
-    let ids = config.zone_ids();
-    let floor_area = zone_template.floor_area_m2();
-    let zones: Vec<ZoneRow> = ids
-        .iter()
-        .map(|id| ZoneRow {
-            zone_id: id.clone(),
-            name: format!("{} ({})", zone_template.building().name, id),
-            floor_area_m2: floor_area,
-            source: "setpoint-sim".into(),
-        })
-        .collect();
-    retry("register zones", || bridge::register_zones(db, &zones)).await?;
-
-    let mut envs: Vec<Environment> = (0..ids.len())
+    let envs: Vec<Environment> = (0..config.zones)
         .map(|i| zone_template.with_seed(config.seed + i as u64))
         .collect();
+    run_zones(db, envs, config).await.map_err(|e| match e {
+        RunError::Bridge(e) => e,
+        RunError::Engine { .. } => unreachable!("the RC model cannot fail: {e}"),
+    })
+}
+
+/// Runs the lockstep loop over the bridge database with these zones, one per id of `config`.
+pub async fn run_zones<Z: LockstepZone>(
+    db: &Database,
+    mut envs: Vec<Z>,
+    config: &RunConfig,
+) -> Result<RunOutcome, RunError> {
+    let started = Instant::now();
+    let ids = config.zone_ids();
+    assert_eq!(envs.len(), ids.len(), "one zone per id of the run");
     let end_slot = config.start_slot + config.slots;
     let (mut slot, mut state_written) = (config.start_slot, false);
     let resumed = resume_point(db, &ids, &mut envs).await?;
-    if let Some(k) = resumed {
+    if let Some((k, replay_from)) = resumed {
         tracing::info!(
             slot = k,
             zones = ids.len(),
             "resuming from the last committed slot"
         );
+        if let Some(from) = replay_from {
+            replay(db, &ids, &mut envs, from, k).await?;
+        }
         slot = k;
         state_written = true;
     } else {
-        for env in &mut envs {
-            env.reset(config.start_slot);
+        for (env, id) in envs.iter_mut().zip(&ids) {
+            env.start(config.start_slot)
+                .map_err(|e| engine_failed(id, config.start_slot, e))?;
         }
     }
+    let floor_area: f64 = envs.iter().map(LockstepZone::floor_area_m2).sum();
+    let zones: Vec<ZoneRow> = ids
+        .iter()
+        .zip(&envs)
+        .map(|(id, env)| ZoneRow {
+            zone_id: id.clone(),
+            name: format!("{} ({})", env.label(), id),
+            floor_area_m2: env.floor_area_m2(),
+            source: "setpoint-sim".into(),
+        })
+        .collect();
+    retry("register zones", || bridge::register_zones(db, &zones)).await?;
 
     let first_slot = slot;
     let mut last_reports: Vec<Option<SlotReport>> = vec![None; envs.len()];
@@ -141,7 +318,9 @@ pub async fn run(
             await_setpoints(db, slot as i64, &ids, &envs, config.setpoint_timeout, &mut held).await?;
         for (i, env) in envs.iter_mut().enumerate() {
             let t_out = env.observe().t_out_c;
-            let report = env.step(setpoints[i]);
+            let report = env
+                .step(setpoints[i])
+                .map_err(|e| engine_failed(&ids[i], slot, e))?;
             totals.add(&report, t_out);
             last_reports[i] = Some(report);
         }
@@ -167,49 +346,117 @@ pub async fn run(
         held,
         resumed: resumed.is_some(),
         wall_s: started.elapsed().as_secs_f64(),
-        totals: totals.finish(floor_area * ids.len() as f64),
+        totals: totals.finish(floor_area),
     })
 }
 
-/// Restores the zones from their checkpoints; the slot to continue at, or `None` for a new run.
-async fn resume_point(
+/// Why the lockstep loop stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The database failed or holds rows the loop cannot use.
+    #[error(transparent)]
+    Bridge(#[from] BridgeError),
+    /// A zone's engine failed.
+    #[error("zone {zone_id}, slot {slot_idx}: {source}")]
+    Engine {
+        /// The zone.
+        zone_id: String,
+        /// The slot it was simulating.
+        slot_idx: u64,
+        /// What the engine said.
+        source: EngineError,
+    },
+}
+
+fn engine_failed(zone_id: &str, slot_idx: u64, source: EngineError) -> RunError {
+    RunError::Engine {
+        zone_id: zone_id.to_owned(),
+        slot_idx,
+        source,
+    }
+}
+
+/// Restores the zones from their checkpoints: the slot to continue at and, for zones that
+/// restarted instead (EnergyPlus), the slot to replay from; `None` for a new run.
+async fn resume_point<Z: LockstepZone>(
     db: &Database,
     ids: &[String],
-    envs: &mut [Environment],
-) -> Result<Option<u64>, BridgeError> {
+    envs: &mut [Z],
+) -> Result<Option<(u64, Option<u64>)>, RunError> {
     let rows = retry("read checkpoints", || bridge::checkpoints(db, ids)).await?;
     if rows.is_empty() {
         return Ok(None);
     }
     let slot = rows[0].slot_idx;
-    let inconsistent = |reason: String| BridgeError::BadRow {
+    let inconsistent = |zone_id: &str, reason: String| BridgeError::BadRow {
         table: "sim_checkpoint",
-        zone_id: rows[0].zone_id.clone(),
+        zone_id: zone_id.to_owned(),
         slot_idx: slot,
         reason,
     };
     if rows.len() != ids.len() || rows.iter().any(|r| r.slot_idx != slot) {
-        return Err(inconsistent(format!(
-            "{} of {} zones have a checkpoint, not all at slot {slot}: these zones were run with another \
-             layout; use another --zone-prefix or a fresh database",
-            rows.len(),
-            ids.len()
+        return Err(RunError::Bridge(inconsistent(
+            &rows[0].zone_id,
+            format!(
+                "{} of {} zones have a checkpoint, not all at slot {slot}: these zones were run with another \
+                 layout; use another --zone-prefix or a fresh database",
+                rows.len(),
+                ids.len()
+            ),
         )));
     }
+    let mut replay_from = None;
     for row in &rows {
         let i = ids
             .iter()
             .position(|id| *id == row.zone_id)
             .expect("queried by these ids");
-        let state: ZoneState = serde_json::from_str(&row.state_json)
-            .map_err(|e| inconsistent(format!("unreadable state: {e}")))?;
-        envs[i].restore(state);
+        match envs[i].resume(&row.state_json, slot as u64) {
+            Ok(Resumed::Restored) => {}
+            Ok(Resumed::Replay(from)) => replay_from = Some(from),
+            Err(reason) => return Err(inconsistent(&row.zone_id, reason).into()),
+        }
     }
-    Ok(Some(slot as u64))
+    Ok(Some((slot as u64, replay_from)))
 }
 
-fn state_rows(
-    envs: &[Environment],
+/// Steps the zones from `from` to `to` with the set-point rows already recorded for those slots.
+async fn replay<Z: LockstepZone>(
+    db: &Database,
+    ids: &[String],
+    envs: &mut [Z],
+    from: u64,
+    to: u64,
+) -> Result<(), RunError> {
+    tracing::info!(from, to, "replaying the recorded set-points to rebuild the zone state");
+    for slot in from..to {
+        let rows = retry("read set-points", || {
+            bridge::setpoints_for_slot(db, slot as i64, ids)
+        })
+        .await?;
+        for (id, env) in ids.iter().zip(envs.iter_mut()) {
+            let row = rows
+                .iter()
+                .find(|r| r.zone_id == *id)
+                .ok_or_else(|| BridgeError::BadRow {
+                    table: "setpoint",
+                    zone_id: id.clone(),
+                    slot_idx: slot as i64,
+                    reason: "no set-point row to replay this slot with: cannot rebuild the zone's state"
+                        .into(),
+                })?;
+            env.step(SetPoint {
+                t_set_c: row.t_set_c,
+                rh_set_pct: row.rh_set_pct,
+            })
+            .map_err(|e| engine_failed(id, slot, e))?;
+        }
+    }
+    Ok(())
+}
+
+fn state_rows<Z: LockstepZone>(
+    envs: &[Z],
     ids: &[String],
     last_reports: &[Option<SlotReport>],
     slot_idx: i64,
@@ -239,7 +486,7 @@ fn state_rows(
         checkpoints.push(CheckpointRow {
             zone_id: ids[i].clone(),
             slot_idx,
-            state_json: serde_json::to_string(&env.state()).expect("a zone state serializes"),
+            state_json: env.checkpoint_json(),
         });
     }
     (states, checkpoints)
@@ -247,11 +494,11 @@ fn state_rows(
 
 /// Polls for the set-points of `slot_idx`; after `timeout`, writes hold rows for the zones still
 /// missing and uses whatever the table then holds (a controller row that won the race included).
-async fn await_setpoints(
+async fn await_setpoints<Z: LockstepZone>(
     db: &Database,
     slot_idx: i64,
     ids: &[String],
-    envs: &[Environment],
+    envs: &[Z],
     timeout: Duration,
     held: &mut u64,
 ) -> Result<Vec<SetPoint>, BridgeError> {
@@ -293,7 +540,7 @@ async fn await_setpoints(
                 .zip(envs)
                 .filter(|(id, _)| !present.contains(&id.as_str()))
                 .map(|(id, env)| {
-                    let last = env.state().last_setpoint;
+                    let last = env.last_setpoint();
                     SetpointRow {
                         zone_id: id.clone(),
                         slot_idx,

@@ -361,3 +361,72 @@ fn a_model_without_the_controls_exits_with_status_2() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("ZoneControl:Thermostat"), "{stderr}");
 }
+
+/// The night set-back of the thermostat tests, in EnergyPlus: occupied hours (07–19) at
+/// 24 °C / 60 %, a set-back to 30 °C / 70 % in the evening (19–23) and the HVAC off overnight.
+fn setback_command(slot: u64) -> Option<SetPoint> {
+    match (slot % 48) / 2 {
+        7..=18 => sp(24.0, 60.0),
+        19..=22 => sp(30.0, 70.0),
+        _ => None,
+    }
+}
+
+#[test]
+fn a_night_setback_in_singapore_spends_no_heating_and_off_slots_no_energy_in_either_engine() {
+    let test = "a_night_setback_in_singapore_spends_no_heating_and_off_slots_no_energy_in_either_engine";
+    let Some(fx) = fixture(test) else {
+        return;
+    };
+    let Some(epw) = data_path::singapore_epw() else {
+        eprintln!("SKIPPED: {test}: the Singapore IWEC file is not in the data directory (set SETPOINT_DATA_DIR)");
+        return;
+    };
+    let lab = BuildingConfig::paper_lab();
+    let mut rc = Environment::new(&lab, Weather::from_epw_file(&epw).unwrap(), 0).unwrap();
+    let mut engine = fx.paper_lab();
+    // Monday 2 January to Wednesday 4 January.
+    let (start, slots) = (48, 3 * 48);
+    engine.reset(start).unwrap();
+    rc.reset(start);
+    let (mut eplus_kwh, mut eplus_cooling_at_setback) = (0.0, 0.0);
+    for slot in start..start + slots {
+        let command = setback_command(slot);
+        let report = engine.step(command).unwrap();
+        let rc_report = rc.step_command(command);
+        assert_eq!(report.applied, command, "slot {slot}");
+        assert_eq!(report.heating_kwh, 0.0, "slot {slot}: EnergyPlus heated: {report:?}");
+        assert_eq!(rc_report.heating_kwh, 0.0, "slot {slot}: the RC model heated");
+        if command.is_none() {
+            let energies = [
+                report.hvac_kwh,
+                report.chiller_kwh,
+                report.fan_kwh,
+                report.cooling_load_kwh(),
+            ];
+            assert!(energies.iter().all(|&e| e == 0.0), "slot {slot} is off: {report:?}");
+        }
+        if command.is_some_and(|c| c.t_set_c == 30.0) {
+            eplus_cooling_at_setback += report.cooling_load_kwh();
+        }
+        eplus_kwh += report.hvac_kwh;
+    }
+    // The same days held at 24 °C / 60 % all day cost more, most of all in the set-back hours.
+    engine.reset(start).unwrap();
+    let (mut held_kwh, mut held_cooling_at_setback) = (0.0, 0.0);
+    for slot in start..start + slots {
+        let report = engine.step(sp(24.0, 60.0)).unwrap();
+        if setback_command(slot).is_some_and(|c| c.t_set_c == 30.0) {
+            held_cooling_at_setback += report.cooling_load_kwh();
+        }
+        held_kwh += report.hvac_kwh;
+    }
+    assert!(
+        eplus_kwh < 0.9 * held_kwh,
+        "set-back {eplus_kwh:.1} kWh against {held_kwh:.1} kWh held"
+    );
+    assert!(
+        eplus_cooling_at_setback < 0.5 * held_cooling_at_setback,
+        "{eplus_cooling_at_setback:.1} kWh against {held_cooling_at_setback:.1} kWh in the set-back hours"
+    );
+}

@@ -32,6 +32,51 @@ enum Command {
     Simulate(SimulateArgs),
     /// Measure simulation speed and bridge throughput; prints one JSON object.
     Bench(BenchArgs),
+    /// Fit the RC building to an EnergyPlus model and write it as a building TOML; prints the
+    /// ASHRAE Guideline 14 statistics as one JSON object.
+    Calibrate(CalibrateArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct CalibrateArgs {
+    /// The EnergyPlus input file (IDF) to fit; the paper's lab when absent.
+    #[arg(long)]
+    idf: Option<PathBuf>,
+    /// The zone to fit (the only one with a thermostat when absent).
+    #[arg(long)]
+    zone: Option<String>,
+    /// Weather file (EPW) for both engines; the Singapore IWEC year of the data directory when
+    /// absent.
+    #[arg(long)]
+    weather: Option<PathBuf>,
+    /// The building TOML to start from (its geometry, gains and plant are kept); the paper's
+    /// laboratory when absent.
+    #[arg(long)]
+    building: Option<PathBuf>,
+    /// Where to write the calibrated building TOML.
+    #[arg(long)]
+    out: PathBuf,
+    /// First day of the excitation (0 is 1 January).
+    #[arg(long, default_value_t = 7)]
+    start_day: u64,
+    /// Days simulated before the fitting period and not compared.
+    #[arg(long, default_value_t = 2)]
+    warmup_days: u64,
+    /// Days fitted.
+    #[arg(long, default_value_t = 21)]
+    fit_days: u64,
+    /// Days validated, after the fitting days.
+    #[arg(long, default_value_t = 14)]
+    validation_days: u64,
+    /// Seed of the set-point excitation.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// RC simulations the fit may use.
+    #[arg(long, default_value_t = 800)]
+    max_evaluations: usize,
+    /// Folder for EnergyPlus's own files; a temporary one when absent.
+    #[arg(long)]
+    eplus_out: Option<PathBuf>,
 }
 
 /// Where the building and the weather come from.
@@ -73,6 +118,12 @@ struct RunArgs {
     database_url: String,
     #[command(flatten)]
     source: SourceArgs,
+    /// The building engine; `energyplus` steps one zone of `--idf` (the building TOML gives its
+    /// plant) and needs `--zones 1`.
+    #[arg(long, value_enum, default_value_t = EngineKind::Rc)]
+    engine: EngineKind,
+    #[command(flatten)]
+    energyplus: EnergyPlusArgs,
     /// Zones stepped in lockstep.
     #[arg(long, default_value_t = 1)]
     zones: usize,
@@ -96,7 +147,7 @@ struct RunArgs {
     json: bool,
 }
 
-/// The building engine of `simulate` and `bench`.
+/// The building engine of `run`, `simulate` and `bench`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 enum EngineKind {
     /// The RC network of the building TOML.
@@ -225,8 +276,7 @@ fn main() -> std::process::ExitCode {
         Err(error) => {
             eprintln!("error: {error:#}");
             // A model, file or installation to fix is bad input (status 2), like a bad flag.
-            let bad_input = error.downcast_ref::<EnergyPlusError>().is_some()
-                || error.downcast_ref::<EngineError>().is_some();
+            let bad_input = error.chain().any(|e| e.is::<EnergyPlusError>() || e.is::<EngineError>());
             std::process::ExitCode::from(if bad_input { 2 } else { 1 })
         }
     }
@@ -294,7 +344,53 @@ fn real_main() -> anyhow::Result<()> {
             Ok(())
         }
         Command::Bench(args) => runtime()?.block_on(bench_command(args)),
+        Command::Calibrate(args) => calibrate_command(&args),
     }
+}
+
+fn calibrate_command(args: &CalibrateArgs) -> anyhow::Result<()> {
+    let base = match &args.building {
+        Some(path) => BuildingConfig::from_file(path)?,
+        None => BuildingConfig::paper_lab(),
+    };
+    let scratch = tempfile::tempdir().context("while creating a temporary directory")?;
+    let energyplus = EnergyPlusArgs {
+        idf: args.idf.clone(),
+        zone: args.zone.clone(),
+        eplus_out: args.eplus_out.clone(),
+    };
+    let mut eplus = energyplus.engine(args.weather.as_ref(), &base, scratch.path())?;
+    let weather_path = args
+        .weather
+        .clone()
+        .or_else(data_path::singapore_epw)
+        .context("while finding the weather file")?;
+    let weather = Weather::from_epw_file(&weather_path)?;
+    let periods = setpoint_sim::calibrate::Periods {
+        start_day: args.start_day,
+        warmup_days: args.warmup_days,
+        fit_days: args.fit_days,
+        validation_days: args.validation_days,
+    };
+    let (building, report) =
+        setpoint_sim::calibrate::calibrate(&mut eplus, &base, &weather, &periods, args.seed, args.max_evaluations)
+            .context("while calibrating")?;
+    drop(eplus);
+    let idf_name = args
+        .idf
+        .as_ref()
+        .and_then(|p| p.file_name())
+        .map_or("paper_lab.idf".to_owned(), |n| n.to_string_lossy().into_owned());
+    let text = setpoint_sim::calibrate::to_toml(&building, &report, &idf_name)
+        .context("while writing the calibrated building as TOML")?;
+    std::fs::write(&args.out, text).with_context(|| format!("while writing {}", args.out.display()))?;
+    tracing::info!(
+        out = %args.out.display(),
+        goals_met = report.goals_met,
+        "wrote the calibrated building"
+    );
+    println!("{}", serde_json::to_string(&report)?);
+    Ok(())
 }
 
 fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
@@ -317,7 +413,25 @@ async fn run_command(args: RunArgs) -> anyhow::Result<()> {
         args.setpoint_timeout_s.is_finite() && args.setpoint_timeout_s > 0.0,
         "--setpoint-timeout-s must be a positive number of seconds"
     );
-    let template = args.source.environment()?;
+    if args.engine == EngineKind::Energyplus && args.zones != 1 {
+        anyhow::bail!(EnergyPlusError::Input {
+            path: PathBuf::from("--zones"),
+            message: format!(
+                "--engine energyplus steps one zone (EnergyPlus runs one simulation per process), not {}: \
+                 pass --zones 1, and --zone NAME to pick one zone of a model with several thermostats",
+                args.zones
+            ),
+        });
+    }
+    let scratch = tempfile::tempdir().context("while creating a temporary directory")?;
+    let zones = match args.engine {
+        EngineKind::Rc => Zones::Rc(args.source.environment()?),
+        EngineKind::Energyplus => Zones::EnergyPlus(run::EnergyPlusZone::new(args.energyplus.engine(
+            args.source.weather.as_ref(),
+            &args.source.building()?,
+            scratch.path(),
+        )?)),
+    };
     tracing::info!(url = %redact(&args.database_url), "connecting to the bridge database");
     let db = bridge::connect_with_retry(&args.database_url)
         .await
@@ -333,8 +447,14 @@ async fn run_command(args: RunArgs) -> anyhow::Result<()> {
         ..RunConfig::default()
     };
     tracing::info!(zones = config.zones, slots = config.slots, "simulating");
+    let lockstep = async {
+        match zones {
+            Zones::Rc(template) => run::run(&db, &template, &config).await.map_err(run::RunError::from),
+            Zones::EnergyPlus(zone) => run::run_zones(&db, vec![zone], &config).await,
+        }
+    };
     let outcome = tokio::select! {
-        outcome = run::run(&db, &template, &config) => outcome.context("while running the lockstep loop")?,
+        outcome = lockstep => outcome.context("while running the lockstep loop")?,
         _ = lifecycle::shutdown_signal() => {
             tracing::info!("stopping: every committed slot is kept and a restart resumes after it");
             db.close().await;
@@ -348,6 +468,14 @@ async fn run_command(args: RunArgs) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&outcome)?);
     }
     Ok(())
+}
+
+/// The zones of `run`.
+enum Zones {
+    /// RC zones cloned from this one.
+    Rc(Environment),
+    /// One EnergyPlus zone.
+    EnergyPlus(run::EnergyPlusZone),
 }
 
 /// `bench --engine energyplus`: a year of EnergyPlus lockstep at 24 °C / 60 % and the RC model on

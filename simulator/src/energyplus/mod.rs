@@ -4,10 +4,13 @@
 //! [`EnergyPlusEngine`] loads `libenergyplusapi` at run time ([`ffi`]), finds the controls of one
 //! zone in the input file ([`idf`]), and runs each episode on a fresh EnergyPlus state on its own
 //! thread, in lockstep with the caller ([`runner`]). Set-points go in through actuators (the
-//! thermostat's heating and cooling set-points, the humidistat's dehumidifying schedule) and
-//! readings come out of requested output variables, so an input file needs a
-//! `ZoneControl:Thermostat` with a dual set-point, a `ZoneControl:Humidistat` and `Timestep` 2,
-//! and no other edit. EnergyPlus computes the thermal loads; the HVAC electricity is the plant
+//! thermostat's heating and cooling set-points, the humidistat's dehumidifying schedule), mapped
+//! as the RC plant reads a command ([`actuation`]): the agent's temperature is the cooling
+//! set-point, the heating set-point follows the building TOML's rule (off for a building without
+//! heating), and `None` switches the thermostat and humidistat off. Readings come out of
+//! requested output variables, so an input file needs a `ZoneControl:Thermostat` with a dual
+//! set-point, a `ZoneControl:Humidistat` and `Timestep` 2, and no other edit. The capacities are
+//! the input file's (its ideal loads system's limits). EnergyPlus computes the thermal loads; the HVAC electricity is the plant
 //! model of the building TOML applied to them ([`crate::hvac`]), as in the RC model.
 
 pub mod ffi;
@@ -175,6 +178,8 @@ struct Run {
     slot_idx: u64,
     /// The readings at the start of that slot.
     last: Readings,
+    /// The observation at the start of that slot.
+    observation: Observation,
     /// The run period is over or failed.
     ended: bool,
 }
@@ -328,6 +333,7 @@ impl EnergyPlusEngine {
             thread: Some(thread),
             slot_idx: 0,
             last: Readings::default(),
+            observation: observation(0, &Readings::default(), false),
             ended: false,
         });
         let started = match self.next_event() {
@@ -367,9 +373,20 @@ impl EnergyPlusEngine {
             })?;
         }
         self.last_setpoint = DEFAULT_SETPOINT;
-        let run = self.run.as_ref().expect("running");
+        let run = self.run.as_mut().expect("running");
         let day_changed = run.slot_idx != first && run.slot_idx % SLOTS_PER_DAY == 0;
-        Ok(observation(run.slot_idx, &run.last, day_changed))
+        run.observation = observation(run.slot_idx, &run.last, day_changed);
+        Ok(run.observation)
+    }
+
+    /// The zone at the start of the slot about to be simulated; `None` before the first reset.
+    pub fn observe(&self) -> Option<Observation> {
+        self.run.as_ref().map(|r| r.observation)
+    }
+
+    /// The set-points of the last slot with the HVAC on (24 °C / 60 % after a reset), as applied.
+    pub fn last_setpoint(&self) -> SetPoint {
+        self.last_setpoint
     }
 
     /// Simulates one slot with the HVAC tracking `setpoint` (clamped as the RC plant clamps it),
@@ -381,14 +398,7 @@ impl EnergyPlusEngine {
             });
         };
         let applied = setpoint.map(|sp| sp.sanitized(self.last_setpoint));
-        let actuation = match applied {
-            Some(sp) => Actuation {
-                heating_c: sp.t_set_c,
-                cooling_c: sp.t_set_c,
-                dehumidifying_rh_pct: sp.rh_set_pct,
-            },
-            None => HVAC_OFF,
-        };
+        let actuation = actuation(&self.config.plant, applied);
         if run.commands.send(Command::Apply(actuation)).is_err() {
             run.ended = true;
         }
@@ -407,13 +417,9 @@ impl EnergyPlusEngine {
         if let Some(sp) = applied {
             self.last_setpoint = sp;
         }
-        Ok(slot_report(
-            &self.config.plant,
-            run.slot_idx,
-            &start,
-            &readings,
-            applied,
-        ))
+        let report = slot_report(&self.config.plant, run.slot_idx, &start, &readings, applied);
+        run.observation = report.next;
+        Ok(report)
     }
 
     fn next_event(&mut self) -> Event {
@@ -488,12 +494,36 @@ const DEFAULT_SETPOINT: SetPoint = SetPoint {
     rh_set_pct: 60.0,
 };
 
-/// A thermostat and humidistat that never call for heating, cooling or dehumidification.
+/// A heating set-point no zone falls below: the thermostat never calls for heat. It is the lower
+/// limit of the `Temperature` schedule type of `paper_lab.idf`.
+pub const HEATING_OFF_C: f64 = -60.0;
+
+/// A cooling set-point no zone rises above: the thermostat never calls for cooling.
+pub const COOLING_OFF_C: f64 = 100.0;
+
+/// A thermostat and humidistat that never call for heating, cooling or dehumidification: the
+/// ideal loads system then supplies no air (the model has no outdoor-air requirement), so neither
+/// the coil nor the plant's fan runs.
 const HVAC_OFF: Actuation = Actuation {
-    heating_c: -60.0,
-    cooling_c: 100.0,
+    heating_c: HEATING_OFF_C,
+    cooling_c: COOLING_OFF_C,
     dehumidifying_rh_pct: 100.0,
 };
+
+/// The thermostat and humidistat values for a command, as the RC plant reads it
+/// ([`crate::hvac::thermostat_power_w`]): the agent's temperature is the cooling set-point, the
+/// heating set-point follows the building's rule ([`Hvac::heating_setpoint_c`]) and is
+/// [`HEATING_OFF_C`] for a building without heating, and `None` switches everything off.
+pub fn actuation(plant: &Hvac, command: Option<SetPoint>) -> Actuation {
+    match command {
+        Some(sp) => Actuation {
+            heating_c: plant.heating_setpoint_c(sp.t_set_c).unwrap_or(HEATING_OFF_C),
+            cooling_c: sp.t_set_c,
+            dehumidifying_rh_pct: sp.rh_set_pct,
+        },
+        None => HVAC_OFF,
+    }
+}
 
 /// The slot that starts when EnergyPlus's clock reads as in `r` at the end of a step, counted from
 /// 1 January 00:00.
@@ -583,4 +613,40 @@ pub fn write_paper_lab_idf(dir: &Path) -> std::io::Result<PathBuf> {
     let path = dir.join("paper_lab.idf");
     std::fs::write(&path, PAPER_LAB_IDF)?;
     Ok(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::building::{BuildingConfig, HeatingSetpoint};
+
+    fn sp(t_set_c: f64) -> Option<SetPoint> {
+        Some(SetPoint {
+            t_set_c,
+            rh_set_pct: 55.0,
+        })
+    }
+
+    #[test]
+    fn the_thermostat_follows_the_rc_plants_rule() {
+        // The tropical lab has no heating: a 30 °C night set-back must never call for heat.
+        let mut plant = BuildingConfig::paper_lab().hvac;
+        let night = actuation(&plant, sp(30.0));
+        assert_eq!(
+            (night.heating_c, night.cooling_c, night.dehumidifying_rh_pct),
+            (HEATING_OFF_C, 30.0, 55.0)
+        );
+        plant.heating_capacity_kw = 10.0;
+        assert_eq!(actuation(&plant, sp(24.0)).heating_c, 21.0, "the default dead band");
+        plant.heating_setpoint = HeatingSetpoint::FixedC(20.0);
+        assert_eq!(actuation(&plant, sp(30.0)).heating_c, 20.0);
+        assert_eq!(actuation(&plant, sp(18.0)).heating_c, 18.0, "never above cooling");
+        plant.heating_setpoint = HeatingSetpoint::DeadBandK(0.0);
+        let single = actuation(&plant, sp(23.0));
+        assert_eq!((single.heating_c, single.cooling_c), (23.0, 23.0));
+        // Off: nothing can call for heating, cooling or drying.
+        let off = actuation(&plant, None);
+        assert!(off.heating_c <= HEATING_OFF_C && off.cooling_c >= COOLING_OFF_C);
+        assert_eq!(off.dehumidifying_rh_pct, 100.0);
+    }
 }

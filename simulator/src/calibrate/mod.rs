@@ -1,0 +1,463 @@
+//! Calibration of the RC building against EnergyPlus: `setpoint-sim calibrate`.
+//!
+//! EnergyPlus runs an input file once under an excitation, a seeded random sequence of set-point
+//! pairs (and HVAC-off spells) held for one to four hours each: closed-loop data at constant
+//! set-points hides the dynamics (Lin, Middelkoop & Barooah, 2012). The RC model of a base
+//! building TOML is then driven by the same commands and weather, and the knobs of
+//! [`PARAMETERS`] (capacitances, conductances, infiltration, solar gain and the coil's dew point)
+//! are fitted by Nelder–Mead ([`nelder_mead`]) to EnergyPlus's hourly cooling (and heating) load,
+//! zone temperature and humidity over a fitting period. The fit is judged on a separate
+//! validation period that follows it, by ASHRAE Guideline 14's statistics ([`stats`]).
+
+pub mod nelder_mead;
+pub mod stats;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::building::BuildingConfig;
+use crate::engine::{Engine, EngineError};
+use crate::env::{Environment, SetPoint, SLOTS_PER_DAY};
+use crate::weather::Weather;
+use stats::{PeriodStatistics, Series};
+
+/// How the calibration runs: the periods, counted in days from the start of the weather year.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Periods {
+    /// First day of the excitation (0 is 1 January); EnergyPlus holds 24 °C / 60 % before it.
+    pub start_day: u64,
+    /// Days at the start of the excitation that are simulated but not compared, so that the RC
+    /// model forgets its initial state.
+    pub warmup_days: u64,
+    /// Days fitted.
+    pub fit_days: u64,
+    /// Days validated, right after the fitting days.
+    pub validation_days: u64,
+}
+
+impl Default for Periods {
+    fn default() -> Self {
+        Self {
+            start_day: 7,
+            warmup_days: 2,
+            fit_days: 21,
+            validation_days: 14,
+        }
+    }
+}
+
+impl Periods {
+    fn start_slot(&self) -> u64 {
+        self.start_day * SLOTS_PER_DAY
+    }
+
+    fn slots(&self) -> u64 {
+        (self.warmup_days + self.fit_days + self.validation_days) * SLOTS_PER_DAY
+    }
+
+    /// Slot offsets (from the start of the excitation) of the fitting and validation periods.
+    fn fit_range(&self) -> std::ops::Range<usize> {
+        let a = (self.warmup_days * SLOTS_PER_DAY) as usize;
+        a..a + (self.fit_days * SLOTS_PER_DAY) as usize
+    }
+
+    fn validation_range(&self) -> std::ops::Range<usize> {
+        let a = self.fit_range().end;
+        a..a + (self.validation_days * SLOTS_PER_DAY) as usize
+    }
+}
+
+/// Why a calibration could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum CalibrationError {
+    /// A period is empty or runs past the weather year.
+    #[error("calibration periods: {0}")]
+    Periods(String),
+    /// EnergyPlus failed.
+    #[error("while running EnergyPlus under the excitation: {0}")]
+    Engine(#[from] EngineError),
+    /// The base building does not build.
+    #[error("the base building: {0}")]
+    Building(String),
+    /// The statistics cannot be computed (e.g. no cooling in the validation period).
+    #[error("the statistics: {0}")]
+    Stats(#[from] stats::StatsError),
+}
+
+/// The excitation: a command per slot, seeded. Each spell lasts 2 to 8 slots; one spell in eight
+/// has the HVAC off, the others draw a cooling set-point in 21–29 °C (0.5 K steps) and a
+/// humidity set-point in 50–70 % (5 % steps).
+pub fn excitation(seed: u64, slots: u64) -> Vec<Option<SetPoint>> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut out = Vec::with_capacity(slots as usize);
+    while (out.len() as u64) < slots {
+        let hold = rng.gen_range(2..=8);
+        let command = if rng.gen_bool(0.125) {
+            None
+        } else {
+            Some(SetPoint {
+                t_set_c: 21.0 + 0.5 * f64::from(rng.gen_range(0..=16u32)),
+                rh_set_pct: 50.0 + 5.0 * f64::from(rng.gen_range(0..=4u32)),
+            })
+        };
+        for _ in 0..hold {
+            out.push(command);
+        }
+    }
+    out.truncate(slots as usize);
+    out
+}
+
+/// Drives `engine` from `start_slot` with `commands` and records what each slot did.
+pub fn record(engine: &mut dyn Engine, start_slot: u64, commands: &[Option<SetPoint>]) -> Result<Series, EngineError> {
+    engine.reset(start_slot)?;
+    let mut series = Series::default();
+    for &command in commands {
+        let r = engine.step(command)?;
+        series.cooling_kwh.push(r.cooling_load_kwh());
+        series.heating_kwh.push(r.heating_kwh);
+        series.t_in_c.push(r.next.t_in_c);
+        series.rh_in_pct.push(r.next.rh_in_pct);
+    }
+    Ok(series)
+}
+
+fn slice(series: &Series, range: std::ops::Range<usize>) -> Series {
+    Series {
+        cooling_kwh: series.cooling_kwh[range.clone()].to_vec(),
+        heating_kwh: series.heating_kwh[range.clone()].to_vec(),
+        t_in_c: series.t_in_c[range.clone()].to_vec(),
+        rh_in_pct: series.rh_in_pct[range].to_vec(),
+    }
+}
+
+/// A knob of the RC building that the calibration fits. Scales multiply the base value by e^θ;
+/// offsets add θ·`unit` to it.
+#[derive(Debug, Clone, Copy)]
+pub struct Parameter {
+    /// The building field(s) it sets, dotted.
+    pub name: &'static str,
+    /// Reads the (first) field.
+    get: fn(&BuildingConfig) -> f64,
+    /// Writes the field(s) from the base value and θ.
+    set: fn(&mut BuildingConfig, &BuildingConfig, f64),
+}
+
+const MAX_LOG_SCALE: f64 = 1.609_437_912_434_100_3; // ln 5: at most 5 times the base, or a fifth
+
+/// The fitted knobs, in the order of θ.
+pub const PARAMETERS: [Parameter; 8] = [
+    Parameter {
+        name: "thermal_mass.heat_capacity_j_m2k",
+        get: |b| b.thermal_mass.heat_capacity_j_m2k,
+        set: |b, base, t| b.thermal_mass.heat_capacity_j_m2k = base.thermal_mass.heat_capacity_j_m2k * t.exp(),
+    },
+    Parameter {
+        name: "thermal_mass.effective_mass_area_factor",
+        get: |b| b.thermal_mass.effective_mass_area_factor,
+        set: |b, base, t| {
+            b.thermal_mass.effective_mass_area_factor = base.thermal_mass.effective_mass_area_factor * t.exp()
+        },
+    },
+    Parameter {
+        name: "thermal_mass.air_capacity_multiplier",
+        get: |b| b.thermal_mass.air_capacity_multiplier,
+        set: |b, base, t| {
+            b.thermal_mass.air_capacity_multiplier = (base.thermal_mass.air_capacity_multiplier * t.exp()).max(1.0)
+        },
+    },
+    Parameter {
+        name: "thermal_mass.moisture_capacity_multiplier",
+        get: |b| b.thermal_mass.moisture_capacity_multiplier,
+        set: |b, base, t| {
+            b.thermal_mass.moisture_capacity_multiplier =
+                (base.thermal_mass.moisture_capacity_multiplier * t.exp()).max(1.0)
+        },
+    },
+    Parameter {
+        name: "infiltration.air_changes_per_h",
+        get: |b| b.infiltration.air_changes_per_h,
+        set: |b, base, t| b.infiltration.air_changes_per_h = base.infiltration.air_changes_per_h * t.exp(),
+    },
+    Parameter {
+        name: "walls, windows, roof: u_w_m2k (one scale)",
+        get: |b| b.walls.first().map_or(f64::NAN, |w| w.u_w_m2k),
+        set: |b, base, t| {
+            for (w, w0) in b.walls.iter_mut().zip(&base.walls) {
+                w.u_w_m2k = w0.u_w_m2k * t.exp();
+            }
+            for (w, w0) in b.windows.iter_mut().zip(&base.windows) {
+                w.u_w_m2k = w0.u_w_m2k * t.exp();
+            }
+            if let (Some(r), Some(r0)) = (b.roof.as_mut(), base.roof.as_ref()) {
+                r.u_w_m2k = r0.u_w_m2k * t.exp();
+            }
+        },
+    },
+    Parameter {
+        name: "windows: shading_factor (one scale)",
+        get: |b| b.windows.first().map_or(f64::NAN, |w| w.shading_factor),
+        set: |b, base, t| {
+            for (w, w0) in b.windows.iter_mut().zip(&base.windows) {
+                w.shading_factor = (w0.shading_factor * t.exp()).min(1.0);
+            }
+        },
+    },
+    Parameter {
+        name: "hvac.coil_apparatus_dew_point_c",
+        get: |b| b.hvac.coil_apparatus_dew_point_c,
+        // θ = ±ln 5 moves it by ±4.8 K.
+        set: |b, base, t| b.hvac.coil_apparatus_dew_point_c = base.hvac.coil_apparatus_dew_point_c + 3.0 * t,
+    },
+];
+
+/// The building for θ: the base with each knob of [`PARAMETERS`] applied and deterministic
+/// occupancy (EnergyPlus's schedules are).
+pub fn building_at(base: &BuildingConfig, theta: &[f64]) -> BuildingConfig {
+    let mut b = base.clone();
+    b.occupancy.stochastic = false;
+    for (p, &t) in PARAMETERS.iter().zip(theta) {
+        (p.set)(&mut b, base, t);
+    }
+    b
+}
+
+/// A fitted knob.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FittedParameter {
+    /// The field(s).
+    pub name: String,
+    /// Its value in the base building.
+    pub base: f64,
+    /// Its fitted value.
+    pub fitted: f64,
+}
+
+/// What `calibrate` found, with the statistics of both periods before and after the fit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CalibrationReport {
+    /// The periods.
+    pub periods: Periods,
+    /// Seed of the excitation.
+    pub seed: u64,
+    /// The base building against EnergyPlus on the fitting period.
+    pub base_fit: PeriodStatistics,
+    /// The base building on the validation period.
+    pub base_validation: PeriodStatistics,
+    /// The fitted building on the fitting period.
+    pub fit: PeriodStatistics,
+    /// The fitted building on the validation period: the figures that count.
+    pub validation: PeriodStatistics,
+    /// Whether the validation meets the goals (cooling CV(RMSE) ≤ 15 %, |NMBE| ≤ 5 %, zone
+    /// temperature RMSE ≤ 0.5 K).
+    pub goals_met: bool,
+    /// The knobs.
+    pub parameters: Vec<FittedParameter>,
+    /// Objective of the base and of the fitted building on the fitting period.
+    pub objective_base: f64,
+    /// See `objective_base`.
+    pub objective_fitted: f64,
+    /// RC simulations the fit used.
+    pub evaluations: usize,
+    /// Seconds EnergyPlus took (start-up, warm-up and the excitation).
+    pub energyplus_s: f64,
+    /// Seconds the fit took.
+    pub fit_s: f64,
+}
+
+/// The fitting objective: each statistic over its goal, squared and summed, so that a model at
+/// all goals scores about 3 (cooling CV(RMSE)/15 %, NMBE/5 %, T RMSE/0.5 K, RH RMSE/5 %, and
+/// the heating terms where the reference heats).
+pub fn objective(s: &PeriodStatistics) -> f64 {
+    let sq = |v: Option<f64>, goal: f64| v.map_or(f64::INFINITY, |v| (v / goal).powi(2));
+    let mut j = sq(s.cooling_cv_rmse_pct, stats::GOAL_CV_RMSE_PCT)
+        + sq(s.cooling_nmbe_pct, stats::GOAL_ABS_NMBE_PCT)
+        + (s.t_rmse_k / stats::GOAL_T_RMSE_K).powi(2)
+        + (s.rh_rmse_pct / 5.0).powi(2);
+    if s.heating_cv_rmse_pct.is_some() || s.heating_nmbe_pct.is_some() {
+        j += sq(s.heating_cv_rmse_pct, stats::GOAL_CV_RMSE_PCT) + sq(s.heating_nmbe_pct, stats::GOAL_ABS_NMBE_PCT);
+    }
+    j
+}
+
+/// Fits `base` to EnergyPlus (`eplus`, already set up for the input file and weather) and
+/// returns the fitted building with the report. `weather` is the weather file's year for the RC
+/// model.
+pub fn calibrate(
+    eplus: &mut dyn Engine,
+    base: &BuildingConfig,
+    weather: &Weather,
+    periods: &Periods,
+    seed: u64,
+    max_evaluations: usize,
+) -> Result<(BuildingConfig, CalibrationReport), CalibrationError> {
+    if periods.fit_days == 0 || periods.validation_days == 0 {
+        return Err(CalibrationError::Periods(
+            "the fitting and validation periods need at least one day each".into(),
+        ));
+    }
+    let end_day = periods.start_day + periods.warmup_days + periods.fit_days + periods.validation_days;
+    if end_day > 365 {
+        return Err(CalibrationError::Periods(format!(
+            "they end on day {end_day}, past the weather year's 365 days"
+        )));
+    }
+    base.validate()
+        .map_err(|e| CalibrationError::Building(e.to_string()))?;
+    let commands = excitation(seed, periods.slots());
+    let started = std::time::Instant::now();
+    let reference = record(eplus, periods.start_slot(), &commands)?;
+    let energyplus_s = started.elapsed().as_secs_f64();
+    tracing::info!(slots = commands.len(), seconds = energyplus_s, "EnergyPlus ran the excitation");
+
+    let (ref_fit, ref_val) = (
+        slice(&reference, periods.fit_range()),
+        slice(&reference, periods.validation_range()),
+    );
+    let simulate = |theta: &[f64]| -> Option<Series> {
+        let building = building_at(base, theta);
+        building.validate().ok()?;
+        let mut env = Environment::new(&building, weather.clone(), 0).ok()?;
+        record(&mut env, periods.start_slot(), &commands).ok()
+    };
+    let fit_objective = |theta: &[f64]| -> f64 {
+        if theta.iter().any(|t| t.abs() > MAX_LOG_SCALE) {
+            return f64::INFINITY;
+        }
+        simulate(theta)
+            .and_then(|m| PeriodStatistics::of(&ref_fit, &slice(&m, periods.fit_range())).ok())
+            .map_or(f64::INFINITY, |s| objective(&s))
+    };
+    let zero = vec![0.0; PARAMETERS.len()];
+    let base_model = simulate(&zero)
+        .ok_or_else(|| CalibrationError::Building("the RC model of the base building does not build".into()))?;
+    let base_fit = PeriodStatistics::of(&ref_fit, &slice(&base_model, periods.fit_range()))?;
+    let base_validation = PeriodStatistics::of(&ref_val, &slice(&base_model, periods.validation_range()))?;
+
+    let started = std::time::Instant::now();
+    // Two passes: a restart from the first minimum rebuilds the simplex, which often collapses
+    // along a valley in the first.
+    let first = nelder_mead::minimize(fit_objective, &zero, 0.4, 1e-6, max_evaluations / 2);
+    let second = nelder_mead::minimize(
+        fit_objective,
+        &first.x,
+        0.15,
+        1e-7,
+        max_evaluations.saturating_sub(first.evaluations),
+    );
+    let best = if second.value <= first.value { &second } else { &first };
+    let fit_s = started.elapsed().as_secs_f64();
+    let fitted = building_at(base, &best.x);
+    let model = simulate(&best.x).expect("the best point was simulated");
+    let fit = PeriodStatistics::of(&ref_fit, &slice(&model, periods.fit_range()))?;
+    let validation = PeriodStatistics::of(&ref_val, &slice(&model, periods.validation_range()))?;
+    let report = CalibrationReport {
+        periods: periods.clone(),
+        seed,
+        objective_base: objective(&base_fit),
+        objective_fitted: objective(&fit),
+        base_fit,
+        base_validation,
+        goals_met: validation.meets_goals(),
+        fit,
+        validation,
+        parameters: PARAMETERS
+            .iter()
+            .map(|p| FittedParameter {
+                name: p.name.into(),
+                base: (p.get)(base),
+                fitted: (p.get)(&fitted),
+            })
+            .collect(),
+        evaluations: first.evaluations + second.evaluations,
+        energyplus_s,
+        fit_s,
+    };
+    Ok((fitted, report))
+}
+
+/// The calibrated building as a TOML file, with a header that says where it came from and how
+/// well it fits.
+pub fn to_toml(building: &BuildingConfig, report: &CalibrationReport, idf_name: &str) -> Result<String, toml::ser::Error> {
+    let v = &report.validation;
+    let pct = |x: Option<f64>| x.map_or("n/a".to_owned(), |x| format!("{x:.1} %"));
+    let header = format!(
+        "# Calibrated by `setpoint-sim calibrate` against EnergyPlus running {idf_name}: {} fitting days from \
+         day {} (after {} warm-up days),\n# validated on the {} days after them (ASHRAE Guideline 14, hourly): \
+         cooling CV(RMSE) {}, NMBE {}, zone T RMSE {:.2} K, RH RMSE {:.1} %.\n",
+        report.periods.fit_days,
+        report.periods.start_day + report.periods.warmup_days,
+        report.periods.warmup_days,
+        report.periods.validation_days,
+        pct(v.cooling_cv_rmse_pct),
+        pct(v.cooling_nmbe_pct),
+        v.t_rmse_k,
+        v.rh_rmse_pct,
+    );
+    Ok(format!("{header}\n{}", toml::to_string(building)?))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_excitation_is_seeded_in_bounds_and_holds_its_spells() {
+        let a = excitation(3, 2000);
+        assert_eq!(a, excitation(3, 2000));
+        assert_ne!(a, excitation(4, 2000));
+        assert_eq!(a.len(), 2000);
+        let off = a.iter().filter(|c| c.is_none()).count();
+        assert!(off > 100 && off < 500, "{off} off slots");
+        for sp in a.iter().flatten() {
+            assert!((21.0..=29.0).contains(&sp.t_set_c) && (50.0..=70.0).contains(&sp.rh_set_pct));
+        }
+        let changes = a.windows(2).filter(|w| w[0] != w[1]).count();
+        assert!(changes > 2000 / 9 && changes < 2000 / 2, "{changes} changes");
+    }
+
+    #[test]
+    fn theta_zero_is_the_base_and_the_knobs_move_their_fields() {
+        let base = BuildingConfig::paper_lab();
+        let same = building_at(&base, &[0.0; PARAMETERS.len()]);
+        for p in &PARAMETERS {
+            assert_eq!((p.get)(&same), (p.get)(&base), "{}", p.name);
+        }
+        assert!(!same.occupancy.stochastic);
+        let mut theta = [0.0; PARAMETERS.len()];
+        theta[5] = 2f64.ln();
+        let doubled = building_at(&base, &theta);
+        assert!((doubled.windows[0].u_w_m2k - 2.0 * base.windows[0].u_w_m2k).abs() < 1e-12);
+        assert!((doubled.roof.unwrap().u_w_m2k - 2.0 * base.roof.unwrap().u_w_m2k).abs() < 1e-12);
+        theta[6] = 1.0;
+        assert_eq!(building_at(&base, &theta).windows[0].shading_factor, 1.0, "at most 1");
+    }
+
+    #[test]
+    fn the_rc_model_fits_itself_back_from_a_perturbed_start() {
+        // The reference is the RC model with known knobs: the fit must find a better match than
+        // the unperturbed base, on the validation days too.
+        let weather = Weather::synthetic(1);
+        let base = BuildingConfig::paper_lab();
+        let mut truth = [0.0; PARAMETERS.len()];
+        truth[0] = 0.4;
+        truth[4] = -0.5;
+        truth[5] = 0.3;
+        let mut reference = Environment::new(&building_at(&base, &truth), weather.clone(), 0).unwrap();
+        let periods = Periods {
+            start_day: 3,
+            warmup_days: 1,
+            fit_days: 3,
+            validation_days: 2,
+        };
+        let (fitted, report) = calibrate(&mut reference, &base, &weather, &periods, 5, 300).unwrap();
+        assert!(report.objective_fitted < 0.5 * report.objective_base, "{report:#?}");
+        assert!(report.validation.t_rmse_k <= report.base_validation.t_rmse_k, "{report:#?}");
+        assert!(report.validation.cooling_cv_rmse_pct.unwrap() < 15.0, "{report:#?}");
+        let text = to_toml(&fitted, &report, "model.idf").unwrap();
+        let back = BuildingConfig::from_toml_str(&text, "calibrated.toml").unwrap();
+        assert_eq!(back, fitted);
+        assert!(text.starts_with("# Calibrated by"));
+    }
+}
