@@ -428,7 +428,11 @@ async fn replay<Z: LockstepZone>(
     from: u64,
     to: u64,
 ) -> Result<(), RunError> {
-    tracing::info!(from, to, "replaying the recorded set-points to rebuild the zone state");
+    tracing::info!(
+        from,
+        to,
+        "replaying the recorded set-points to rebuild the zone state"
+    );
     for slot in from..to {
         let rows = retry("read set-points", || {
             bridge::setpoints_for_slot(db, slot as i64, ids)

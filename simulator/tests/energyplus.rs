@@ -115,8 +115,19 @@ fn a_setpoint_change_shows_in_the_zone_of_the_same_slot() {
         let held = engine.step(sp(22.0, 50.0)).unwrap();
         assert!((held.next.t_in_c - 22.0).abs() < 0.2, "{:?}", held.next);
     }
+    // Warmer: the lab has no heating, so the room floats up toward the new set-point on its own
+    // gains and the coil idles, as in the RC model.
     let warmer = engine.step(sp(25.0, 60.0)).unwrap();
-    assert!((warmer.next.t_in_c - 25.0).abs() < 0.3, "{:?}", warmer.next);
+    assert!(
+        warmer.next.t_in_c > 22.3 && warmer.next.t_in_c < 25.3,
+        "{:?}",
+        warmer.next
+    );
+    assert_eq!(warmer.heating_kwh, 0.0, "{warmer:?}");
+    assert!(
+        warmer.cooling_sensible_kwh < 0.2 * cooler.cooling_sensible_kwh,
+        "{warmer:?}"
+    );
     assert_eq!(warmer.next.slot_idx, AFTERNOON + 10);
 }
 
@@ -379,7 +390,9 @@ fn a_night_setback_in_singapore_spends_no_heating_and_off_slots_no_energy_in_eit
         return;
     };
     let Some(epw) = data_path::singapore_epw() else {
-        eprintln!("SKIPPED: {test}: the Singapore IWEC file is not in the data directory (set SETPOINT_DATA_DIR)");
+        eprintln!(
+            "SKIPPED: {test}: the Singapore IWEC file is not in the data directory (set SETPOINT_DATA_DIR)"
+        );
         return;
     };
     let lab = BuildingConfig::paper_lab();
@@ -395,7 +408,10 @@ fn a_night_setback_in_singapore_spends_no_heating_and_off_slots_no_energy_in_eit
         let report = engine.step(command).unwrap();
         let rc_report = rc.step_command(command);
         assert_eq!(report.applied, command, "slot {slot}");
-        assert_eq!(report.heating_kwh, 0.0, "slot {slot}: EnergyPlus heated: {report:?}");
+        assert_eq!(
+            report.heating_kwh, 0.0,
+            "slot {slot}: EnergyPlus heated: {report:?}"
+        );
         assert_eq!(rc_report.heating_kwh, 0.0, "slot {slot}: the RC model heated");
         if command.is_none() {
             let energies = [
@@ -404,7 +420,10 @@ fn a_night_setback_in_singapore_spends_no_heating_and_off_slots_no_energy_in_eit
                 report.fan_kwh,
                 report.cooling_load_kwh(),
             ];
-            assert!(energies.iter().all(|&e| e == 0.0), "slot {slot} is off: {report:?}");
+            assert!(
+                energies.iter().all(|&e| e == 0.0),
+                "slot {slot} is off: {report:?}"
+            );
         }
         if command.is_some_and(|c| c.t_set_c == 30.0) {
             eplus_cooling_at_setback += report.cooling_load_kwh();

@@ -23,7 +23,9 @@ fn energyplus_and_singapore(test: &str) -> Option<PathBuf> {
     }
     let epw = data_path::singapore_epw();
     if epw.is_none() {
-        eprintln!("SKIPPED: {test}: the Singapore IWEC file is not in the data directory (set SETPOINT_DATA_DIR)");
+        eprintln!(
+            "SKIPPED: {test}: the Singapore IWEC file is not in the data directory (set SETPOINT_DATA_DIR)"
+        );
     }
     epw
 }
@@ -86,9 +88,21 @@ async fn run_steps_an_energyplus_zone_in_lockstep_over_sqlite_and_resumes_by_rep
     let run = |hours: u64| {
         let mut command = tokio::process::Command::new(env!("CARGO_BIN_EXE_setpoint-sim"));
         command
-            .args(["run", "--engine", "energyplus", "--database-url", &url, "--weather"])
+            .args([
+                "run",
+                "--engine",
+                "energyplus",
+                "--database-url",
+                &url,
+                "--weather",
+            ])
             .arg(&epw)
-            .args(["--start-hour", &START_HOUR.to_string(), "--hours", &hours.to_string()])
+            .args([
+                "--start-hour",
+                &START_HOUR.to_string(),
+                "--hours",
+                &hours.to_string(),
+            ])
             .args(["--setpoint-timeout-s", "120", "--json"]);
         async move {
             let out = tokio::time::timeout(Duration::from_secs(300), command.output())
@@ -115,7 +129,9 @@ async fn run_steps_an_energyplus_zone_in_lockstep_over_sqlite_and_resumes_by_rep
     );
     assert_eq!(second["first_slot"], START_HOUR * 2 + 4);
     let _ = stop_tx.send(true);
-    assert_eq!(controller.await.unwrap(), 8, "one answer per slot");
+    // One answer per state row: the 8 slots stepped, and the final state if it came in time.
+    let answers = controller.await.unwrap();
+    assert!((8..=9).contains(&answers), "{answers} answers");
 
     let zones = bridge::list_zones(&db).await.unwrap();
     assert_eq!(zones.len(), 1, "{zones:?}");
@@ -124,7 +140,12 @@ async fn run_steps_an_energyplus_zone_in_lockstep_over_sqlite_and_resumes_by_rep
     let (mut states, mut setpoints) = bridge::zone_history(&db, "zone-001", 100).await.unwrap();
     states.reverse();
     setpoints.reverse();
-    assert_eq!((states.len(), setpoints.len()), (9, 8), "slots 76..=84 and their answers");
+    setpoints.retain(|sp| sp.slot_idx < (START_HOUR * 2 + 8) as i64);
+    assert_eq!(
+        (states.len(), setpoints.len()),
+        (9, 8),
+        "slots 76..=84 and their answers"
+    );
     for (k, sp) in setpoints.iter().enumerate() {
         assert_eq!(sp.slot_idx, states[k].slot_idx);
         let after = &states[k + 1];
@@ -179,26 +200,54 @@ fn calibrate_writes_a_building_the_rc_engine_loads_and_reports_guideline_14_stat
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     for period in ["base_fit", "base_validation", "fit", "validation"] {
         let p = &report[period];
-        assert_eq!(p["hours"], if period.ends_with("fit") { 72 } else { 48 }, "{report}");
-        for key in ["cooling_cv_rmse_pct", "cooling_nmbe_pct", "t_rmse_k", "rh_rmse_pct"] {
-            assert!(p[key].as_f64().is_some_and(f64::is_finite), "{period}.{key}: {report}");
+        assert_eq!(
+            p["hours"],
+            if period.ends_with("fit") { 72 } else { 48 },
+            "{report}"
+        );
+        for key in [
+            "cooling_cv_rmse_pct",
+            "cooling_nmbe_pct",
+            "t_rmse_k",
+            "rh_rmse_pct",
+        ] {
+            assert!(
+                p[key].as_f64().is_some_and(f64::is_finite),
+                "{period}.{key}: {report}"
+            );
         }
-        assert!(p["heating_cv_rmse_pct"].is_null(), "the lab never heats: {report}");
+        assert!(
+            p["heating_cv_rmse_pct"].is_null(),
+            "the lab never heats: {report}"
+        );
     }
     let (base, fitted) = (
         report["objective_base"].as_f64().unwrap(),
         report["objective_fitted"].as_f64().unwrap(),
     );
-    assert!(fitted <= base, "the fit cannot end worse than its start: {report}");
+    assert!(
+        fitted <= base,
+        "the fit cannot end worse than its start: {report}"
+    );
     assert!(report["evaluations"].as_u64().unwrap() <= 130, "{report}");
     let building = BuildingConfig::from_file(&out_toml).unwrap();
-    assert!(!building.occupancy.stochastic, "EnergyPlus's schedules are deterministic");
+    assert!(
+        !building.occupancy.stochastic,
+        "EnergyPlus's schedules are deterministic"
+    );
     let text = std::fs::read_to_string(&out_toml).unwrap();
-    assert!(text.starts_with("# Calibrated by") && text.contains("paper_lab.idf"), "{text}");
+    assert!(
+        text.starts_with("# Calibrated by") && text.contains("paper_lab.idf"),
+        "{text}"
+    );
     let simulated = sim()
         .args(["simulate", "--hours", "24", "--json", "--building"])
         .arg(&out_toml)
         .output()
         .unwrap();
-    assert!(simulated.status.success(), "{}", String::from_utf8_lossy(&simulated.stderr));
+    assert!(
+        simulated.status.success(),
+        "{}",
+        String::from_utf8_lossy(&simulated.stderr)
+    );
 }

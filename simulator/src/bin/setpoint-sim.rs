@@ -276,7 +276,9 @@ fn main() -> std::process::ExitCode {
         Err(error) => {
             eprintln!("error: {error:#}");
             // A model, file or installation to fix is bad input (status 2), like a bad flag.
-            let bad_input = error.chain().any(|e| e.is::<EnergyPlusError>() || e.is::<EngineError>());
+            let bad_input = error
+                .chain()
+                .any(|e| e.is::<EnergyPlusError>() || e.is::<EngineError>());
             std::process::ExitCode::from(if bad_input { 2 } else { 1 })
         }
     }
@@ -372,9 +374,15 @@ fn calibrate_command(args: &CalibrateArgs) -> anyhow::Result<()> {
         fit_days: args.fit_days,
         validation_days: args.validation_days,
     };
-    let (building, report) =
-        setpoint_sim::calibrate::calibrate(&mut eplus, &base, &weather, &periods, args.seed, args.max_evaluations)
-            .context("while calibrating")?;
+    let (building, report) = setpoint_sim::calibrate::calibrate(
+        &mut eplus,
+        &base,
+        &weather,
+        &periods,
+        args.seed,
+        args.max_evaluations,
+    )
+    .context("while calibrating")?;
     drop(eplus);
     let idf_name = args
         .idf
@@ -449,7 +457,9 @@ async fn run_command(args: RunArgs) -> anyhow::Result<()> {
     tracing::info!(zones = config.zones, slots = config.slots, "simulating");
     let lockstep = async {
         match zones {
-            Zones::Rc(template) => run::run(&db, &template, &config).await.map_err(run::RunError::from),
+            Zones::Rc(template) => run::run(&db, &template, &config)
+                .await
+                .map_err(run::RunError::from),
             Zones::EnergyPlus(zone) => run::run_zones(&db, vec![zone], &config).await,
         }
     };

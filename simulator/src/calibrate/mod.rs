@@ -92,13 +92,13 @@ pub fn excitation(seed: u64, slots: u64) -> Vec<Option<SetPoint>> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut out = Vec::with_capacity(slots as usize);
     while (out.len() as u64) < slots {
-        let hold = rng.gen_range(2..=8);
-        let command = if rng.gen_bool(0.125) {
+        let hold = rng.random_range(2..=8);
+        let command = if rng.random_bool(0.125) {
             None
         } else {
             Some(SetPoint {
-                t_set_c: 21.0 + 0.5 * f64::from(rng.gen_range(0..=16u32)),
-                rh_set_pct: 50.0 + 5.0 * f64::from(rng.gen_range(0..=4u32)),
+                t_set_c: 21.0 + 0.5 * f64::from(rng.random_range(0..=16u32)),
+                rh_set_pct: 50.0 + 5.0 * f64::from(rng.random_range(0..=4u32)),
             })
         };
         for _ in 0..hold {
@@ -110,7 +110,11 @@ pub fn excitation(seed: u64, slots: u64) -> Vec<Option<SetPoint>> {
 }
 
 /// Drives `engine` from `start_slot` with `commands` and records what each slot did.
-pub fn record(engine: &mut dyn Engine, start_slot: u64, commands: &[Option<SetPoint>]) -> Result<Series, EngineError> {
+pub fn record(
+    engine: &mut dyn Engine,
+    start_slot: u64,
+    commands: &[Option<SetPoint>],
+) -> Result<Series, EngineError> {
     engine.reset(start_slot)?;
     let mut series = Series::default();
     for &command in commands {
@@ -151,7 +155,9 @@ pub const PARAMETERS: [Parameter; 8] = [
     Parameter {
         name: "thermal_mass.heat_capacity_j_m2k",
         get: |b| b.thermal_mass.heat_capacity_j_m2k,
-        set: |b, base, t| b.thermal_mass.heat_capacity_j_m2k = base.thermal_mass.heat_capacity_j_m2k * t.exp(),
+        set: |b, base, t| {
+            b.thermal_mass.heat_capacity_j_m2k = base.thermal_mass.heat_capacity_j_m2k * t.exp()
+        },
     },
     Parameter {
         name: "thermal_mass.effective_mass_area_factor",
@@ -164,7 +170,8 @@ pub const PARAMETERS: [Parameter; 8] = [
         name: "thermal_mass.air_capacity_multiplier",
         get: |b| b.thermal_mass.air_capacity_multiplier,
         set: |b, base, t| {
-            b.thermal_mass.air_capacity_multiplier = (base.thermal_mass.air_capacity_multiplier * t.exp()).max(1.0)
+            b.thermal_mass.air_capacity_multiplier =
+                (base.thermal_mass.air_capacity_multiplier * t.exp()).max(1.0)
         },
     },
     Parameter {
@@ -276,7 +283,8 @@ pub fn objective(s: &PeriodStatistics) -> f64 {
         + (s.t_rmse_k / stats::GOAL_T_RMSE_K).powi(2)
         + (s.rh_rmse_pct / 5.0).powi(2);
     if s.heating_cv_rmse_pct.is_some() || s.heating_nmbe_pct.is_some() {
-        j += sq(s.heating_cv_rmse_pct, stats::GOAL_CV_RMSE_PCT) + sq(s.heating_nmbe_pct, stats::GOAL_ABS_NMBE_PCT);
+        j += sq(s.heating_cv_rmse_pct, stats::GOAL_CV_RMSE_PCT)
+            + sq(s.heating_nmbe_pct, stats::GOAL_ABS_NMBE_PCT);
     }
     j
 }
@@ -309,7 +317,11 @@ pub fn calibrate(
     let started = std::time::Instant::now();
     let reference = record(eplus, periods.start_slot(), &commands)?;
     let energyplus_s = started.elapsed().as_secs_f64();
-    tracing::info!(slots = commands.len(), seconds = energyplus_s, "EnergyPlus ran the excitation");
+    tracing::info!(
+        slots = commands.len(),
+        seconds = energyplus_s,
+        "EnergyPlus ran the excitation"
+    );
 
     let (ref_fit, ref_val) = (
         slice(&reference, periods.fit_range()),
@@ -330,8 +342,9 @@ pub fn calibrate(
             .map_or(f64::INFINITY, |s| objective(&s))
     };
     let zero = vec![0.0; PARAMETERS.len()];
-    let base_model = simulate(&zero)
-        .ok_or_else(|| CalibrationError::Building("the RC model of the base building does not build".into()))?;
+    let base_model = simulate(&zero).ok_or_else(|| {
+        CalibrationError::Building("the RC model of the base building does not build".into())
+    })?;
     let base_fit = PeriodStatistics::of(&ref_fit, &slice(&base_model, periods.fit_range()))?;
     let base_validation = PeriodStatistics::of(&ref_val, &slice(&base_model, periods.validation_range()))?;
 
@@ -346,7 +359,11 @@ pub fn calibrate(
         1e-7,
         max_evaluations.saturating_sub(first.evaluations),
     );
-    let best = if second.value <= first.value { &second } else { &first };
+    let best = if second.value <= first.value {
+        &second
+    } else {
+        &first
+    };
     let fit_s = started.elapsed().as_secs_f64();
     let fitted = building_at(base, &best.x);
     let model = simulate(&best.x).expect("the best point was simulated");
@@ -379,7 +396,11 @@ pub fn calibrate(
 
 /// The calibrated building as a TOML file, with a header that says where it came from and how
 /// well it fits.
-pub fn to_toml(building: &BuildingConfig, report: &CalibrationReport, idf_name: &str) -> Result<String, toml::ser::Error> {
+pub fn to_toml(
+    building: &BuildingConfig,
+    report: &CalibrationReport,
+    idf_name: &str,
+) -> Result<String, toml::ser::Error> {
     let v = &report.validation;
     let pct = |x: Option<f64>| x.map_or("n/a".to_owned(), |x| format!("{x:.1} %"));
     let header = format!(
@@ -429,9 +450,13 @@ mod tests {
         theta[5] = 2f64.ln();
         let doubled = building_at(&base, &theta);
         assert!((doubled.windows[0].u_w_m2k - 2.0 * base.windows[0].u_w_m2k).abs() < 1e-12);
-        assert!((doubled.roof.unwrap().u_w_m2k - 2.0 * base.roof.unwrap().u_w_m2k).abs() < 1e-12);
+        assert!((doubled.roof.unwrap().u_w_m2k - 2.0 * base.roof.as_ref().unwrap().u_w_m2k).abs() < 1e-12);
         theta[6] = 1.0;
-        assert_eq!(building_at(&base, &theta).windows[0].shading_factor, 1.0, "at most 1");
+        assert_eq!(
+            building_at(&base, &theta).windows[0].shading_factor,
+            1.0,
+            "at most 1"
+        );
     }
 
     #[test]
@@ -452,9 +477,18 @@ mod tests {
             validation_days: 2,
         };
         let (fitted, report) = calibrate(&mut reference, &base, &weather, &periods, 5, 300).unwrap();
-        assert!(report.objective_fitted < 0.5 * report.objective_base, "{report:#?}");
-        assert!(report.validation.t_rmse_k <= report.base_validation.t_rmse_k, "{report:#?}");
-        assert!(report.validation.cooling_cv_rmse_pct.unwrap() < 15.0, "{report:#?}");
+        assert!(
+            report.objective_fitted < 0.5 * report.objective_base,
+            "{report:#?}"
+        );
+        assert!(
+            report.validation.t_rmse_k <= report.base_validation.t_rmse_k,
+            "{report:#?}"
+        );
+        assert!(
+            report.validation.cooling_cv_rmse_pct.unwrap() < 15.0,
+            "{report:#?}"
+        );
         let text = to_toml(&fitted, &report, "model.idf").unwrap();
         let back = BuildingConfig::from_toml_str(&text, "calibrated.toml").unwrap();
         assert_eq!(back, fitted);

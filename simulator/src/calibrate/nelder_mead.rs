@@ -23,9 +23,9 @@ pub fn minimize(
     max_evaluations: usize,
 ) -> Minimum {
     let n = start.len();
-    let mut evaluations = 0;
+    let evaluations = std::cell::Cell::new(0);
     let mut eval = |x: &[f64]| {
-        evaluations += 1;
+        evaluations.set(evaluations.get() + 1);
         let v = f(x);
         if v.is_nan() {
             f64::INFINITY
@@ -44,7 +44,7 @@ pub fn minimize(
     let point = |base: &[f64], toward: &[f64], t: f64| -> Vec<f64> {
         base.iter().zip(toward).map(|(b, c)| b + t * (c - b)).collect()
     };
-    while evaluations < max_evaluations {
+    while evaluations.get() < max_evaluations {
         simplex.sort_by(|a, b| a.1.total_cmp(&b.1));
         let (best, worst) = (simplex[0].1, simplex[n].1);
         if (worst - best).abs() <= tolerance * (1.0 + best.abs()) {
@@ -92,7 +92,11 @@ pub fn minimize(
     }
     simplex.sort_by(|a, b| a.1.total_cmp(&b.1));
     let (x, value) = simplex.swap_remove(0);
-    Minimum { x, value, evaluations }
+    Minimum {
+        x,
+        value,
+        evaluations: evaluations.get(),
+    }
 }
 
 #[cfg(test)]
@@ -103,7 +107,10 @@ mod tests {
     fn it_finds_the_minimum_of_the_rosenbrock_valley() {
         let rosenbrock = |x: &[f64]| (1.0 - x[0]).powi(2) + 100.0 * (x[1] - x[0] * x[0]).powi(2);
         let m = minimize(rosenbrock, &[-1.2, 1.0], 0.5, 1e-14, 5_000);
-        assert!((m.x[0] - 1.0).abs() < 1e-3 && (m.x[1] - 1.0).abs() < 1e-3, "{m:?}");
+        assert!(
+            (m.x[0] - 1.0).abs() < 1e-3 && (m.x[1] - 1.0).abs() < 1e-3,
+            "{m:?}"
+        );
         assert!(m.evaluations < 5_000);
     }
 
@@ -120,7 +127,13 @@ mod tests {
 
     #[test]
     fn a_nan_objective_counts_as_infinitely_bad() {
-        let f = |x: &[f64]| if x[0] < 0.0 { f64::NAN } else { (x[0] - 2.0).powi(2) };
+        let f = |x: &[f64]| {
+            if x[0] < 0.0 {
+                f64::NAN
+            } else {
+                (x[0] - 2.0).powi(2)
+            }
+        };
         let m = minimize(f, &[0.5], 0.5, 1e-12, 500);
         assert!((m.x[0] - 2.0).abs() < 1e-4, "{m:?}");
     }

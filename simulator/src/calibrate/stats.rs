@@ -150,11 +150,20 @@ pub struct Series {
 impl PeriodStatistics {
     /// Compares `model` with `reference` hour by hour.
     pub fn of(reference: &Series, model: &Series) -> Result<Self, StatsError> {
-        let (q_ref, q_mod) = (hourly_sums(&reference.cooling_kwh), hourly_sums(&model.cooling_kwh));
-        let (h_ref, h_mod) = (hourly_sums(&reference.heating_kwh), hourly_sums(&model.heating_kwh));
+        let (q_ref, q_mod) = (
+            hourly_sums(&reference.cooling_kwh),
+            hourly_sums(&model.cooling_kwh),
+        );
+        let (h_ref, h_mod) = (
+            hourly_sums(&reference.heating_kwh),
+            hourly_sums(&model.heating_kwh),
+        );
         let heats = h_ref.iter().sum::<f64>() > 1e-9;
         let t_rmse_k = rmse(&hourly_means(&reference.t_in_c), &hourly_means(&model.t_in_c))?;
-        let rh_rmse_pct = rmse(&hourly_means(&reference.rh_in_pct), &hourly_means(&model.rh_in_pct))?;
+        let rh_rmse_pct = rmse(
+            &hourly_means(&reference.rh_in_pct),
+            &hourly_means(&model.rh_in_pct),
+        )?;
         let p = GUIDELINE_14_P;
         Ok(Self {
             hours: q_ref.len(),
@@ -178,7 +187,9 @@ impl PeriodStatistics {
             (None, None) => true,
             (cv, nmbe) => relative(cv, nmbe),
         };
-        relative(self.cooling_cv_rmse_pct, self.cooling_nmbe_pct) && heating_ok && self.t_rmse_k <= GOAL_T_RMSE_K
+        relative(self.cooling_cv_rmse_pct, self.cooling_nmbe_pct)
+            && heating_ok
+            && self.t_rmse_k <= GOAL_T_RMSE_K
     }
 }
 
@@ -205,7 +216,10 @@ mod tests {
         // A model 10 % low everywhere: NMBE = 100·Σ0.1y / ((n − 1)ȳ) = 10·n/(n − 1) %.
         let low: Vec<f64> = y.iter().map(|v| 0.9 * v).collect();
         assert!((nmbe_pct(&y, &low, 1).unwrap() - 10.0 * 4.0 / 3.0).abs() < 1e-9);
-        assert!(nmbe_pct(&y, &low, 0).unwrap() > 0.0, "under-prediction is positive");
+        assert!(
+            nmbe_pct(&y, &low, 0).unwrap() > 0.0,
+            "under-prediction is positive"
+        );
         let high: Vec<f64> = y.iter().map(|v| 1.1 * v).collect();
         assert!((nmbe_pct(&y, &high, 0).unwrap() + 10.0).abs() < 1e-9);
     }
@@ -214,9 +228,15 @@ mod tests {
     fn bad_series_are_named() {
         assert_eq!(
             cv_rmse_pct(&[1.0, 2.0], &[1.0], 1),
-            Err(StatsError::Length { reference: 2, model: 1 })
+            Err(StatsError::Length {
+                reference: 2,
+                model: 1
+            })
         );
-        assert_eq!(nmbe_pct(&[1.0], &[1.0], 1), Err(StatsError::TooFew { n: 1, p: 1 }));
+        assert_eq!(
+            nmbe_pct(&[1.0], &[1.0], 1),
+            Err(StatsError::TooFew { n: 1, p: 1 })
+        );
         assert!(matches!(
             cv_rmse_pct(&[0.0, 0.0, 0.0], &[1.0, 0.0, 0.0], 1),
             Err(StatsError::ZeroMean { .. })
@@ -242,10 +262,16 @@ mod tests {
         assert!(exact.meets_goals(), "{exact:?}");
         assert_eq!((exact.hours, exact.heating_cv_rmse_pct), (3, None));
         model.t_in_c = vec![24.6; 6];
-        assert!(!PeriodStatistics::of(&reference, &model).unwrap().meets_goals(), "0.6 K off");
+        assert!(
+            !PeriodStatistics::of(&reference, &model).unwrap().meets_goals(),
+            "0.6 K off"
+        );
         model.t_in_c = reference.t_in_c.clone();
         model.cooling_kwh = reference.cooling_kwh.iter().map(|q| 0.9 * q).collect();
         let low = PeriodStatistics::of(&reference, &model).unwrap();
-        assert!(low.cooling_nmbe_pct.unwrap() > 5.0 && !low.meets_goals(), "{low:?}");
+        assert!(
+            low.cooling_nmbe_pct.unwrap() > 5.0 && !low.meets_goals(),
+            "{low:?}"
+        );
     }
 }

@@ -637,7 +637,11 @@ mod tests {
             (HEATING_OFF_C, 30.0, 55.0)
         );
         plant.heating_capacity_kw = 10.0;
-        assert_eq!(actuation(&plant, sp(24.0)).heating_c, 21.0, "the default dead band");
+        assert_eq!(
+            actuation(&plant, sp(24.0)).heating_c,
+            21.0,
+            "the default dead band"
+        );
         plant.heating_setpoint = HeatingSetpoint::FixedC(20.0);
         assert_eq!(actuation(&plant, sp(30.0)).heating_c, 20.0);
         assert_eq!(actuation(&plant, sp(18.0)).heating_c, 18.0, "never above cooling");
