@@ -77,6 +77,10 @@ struct CalibrateArgs {
     /// Folder for EnergyPlus's own files; a temporary one when absent.
     #[arg(long)]
     eplus_out: Option<PathBuf>,
+    /// Also write the per-slot series of both engines (commands, loads, temperature, humidity)
+    /// to this CSV file.
+    #[arg(long)]
+    series: Option<PathBuf>,
 }
 
 /// Where the building and the weather come from.
@@ -374,7 +378,7 @@ fn calibrate_command(args: &CalibrateArgs) -> anyhow::Result<()> {
         fit_days: args.fit_days,
         validation_days: args.validation_days,
     };
-    let (building, report) = setpoint_sim::calibrate::calibrate(
+    let calibration = setpoint_sim::calibrate::calibrate(
         &mut eplus,
         &base,
         &weather,
@@ -384,12 +388,22 @@ fn calibrate_command(args: &CalibrateArgs) -> anyhow::Result<()> {
     )
     .context("while calibrating")?;
     drop(eplus);
+    if let Some(path) = &args.series {
+        let file =
+            std::fs::File::create(path).with_context(|| format!("while creating {}", path.display()))?;
+        let mut out = std::io::BufWriter::new(file);
+        calibration
+            .write_csv(&mut out)
+            .and_then(|()| out.flush())
+            .with_context(|| format!("while writing {}", path.display()))?;
+    }
+    let (building, report) = (&calibration.building, &calibration.report);
     let idf_name = args
         .idf
         .as_ref()
         .and_then(|p| p.file_name())
         .map_or("paper_lab.idf".to_owned(), |n| n.to_string_lossy().into_owned());
-    let text = setpoint_sim::calibrate::to_toml(&building, &report, &idf_name)
+    let text = setpoint_sim::calibrate::to_toml(building, report, &idf_name)
         .context("while writing the calibrated building as TOML")?;
     std::fs::write(&args.out, text).with_context(|| format!("while writing {}", args.out.display()))?;
     tracing::info!(
@@ -433,12 +447,15 @@ async fn run_command(args: RunArgs) -> anyhow::Result<()> {
     }
     let scratch = tempfile::tempdir().context("while creating a temporary directory")?;
     let zones = match args.engine {
-        EngineKind::Rc => Zones::Rc(args.source.environment()?),
-        EngineKind::Energyplus => Zones::EnergyPlus(run::EnergyPlusZone::new(args.energyplus.engine(
-            args.source.weather.as_ref(),
-            &args.source.building()?,
-            scratch.path(),
-        )?)),
+        EngineKind::Rc => Zones::Rc(Box::new(args.source.environment()?)),
+        EngineKind::Energyplus => {
+            let engine = args.energyplus.engine(
+                args.source.weather.as_ref(),
+                &args.source.building()?,
+                scratch.path(),
+            )?;
+            Zones::EnergyPlus(Box::new(run::EnergyPlusZone::new(engine)))
+        }
     };
     tracing::info!(url = %redact(&args.database_url), "connecting to the bridge database");
     let db = bridge::connect_with_retry(&args.database_url)
@@ -460,7 +477,7 @@ async fn run_command(args: RunArgs) -> anyhow::Result<()> {
             Zones::Rc(template) => run::run(&db, &template, &config)
                 .await
                 .map_err(run::RunError::from),
-            Zones::EnergyPlus(zone) => run::run_zones(&db, vec![zone], &config).await,
+            Zones::EnergyPlus(zone) => run::run_zones(&db, vec![*zone], &config).await,
         }
     };
     let outcome = tokio::select! {
@@ -483,9 +500,9 @@ async fn run_command(args: RunArgs) -> anyhow::Result<()> {
 /// The zones of `run`.
 enum Zones {
     /// RC zones cloned from this one.
-    Rc(Environment),
+    Rc(Box<Environment>),
     /// One EnergyPlus zone.
-    EnergyPlus(run::EnergyPlusZone),
+    EnergyPlus(Box<run::EnergyPlusZone>),
 }
 
 /// `bench --engine energyplus`: a year of EnergyPlus lockstep at 24 °C / 60 % and the RC model on

@@ -289,6 +289,62 @@ pub fn objective(s: &PeriodStatistics) -> f64 {
     j
 }
 
+/// The outcome of a calibration: the fitted building, the report, and the series behind it.
+#[derive(Debug, Clone)]
+pub struct Calibration {
+    /// The fitted building.
+    pub building: BuildingConfig,
+    /// The statistics and knobs.
+    pub report: CalibrationReport,
+    /// The excitation, one command per slot from the start of the warm-up days.
+    pub commands: Vec<Option<SetPoint>>,
+    /// What EnergyPlus did under it.
+    pub reference: Series,
+    /// What the fitted RC building did under it.
+    pub model: Series,
+}
+
+impl Calibration {
+    /// Writes the per-slot series as CSV: slot, period, commands, then EnergyPlus's and the
+    /// fitted RC model's cooling, heating, zone temperature and humidity.
+    pub fn write_csv(&self, out: &mut impl std::io::Write) -> std::io::Result<()> {
+        let p = &self.report.periods;
+        writeln!(
+            out,
+            "slot_idx,period,t_set_c,rh_set_pct,eplus_cooling_kwh,rc_cooling_kwh,eplus_heating_kwh,rc_heating_kwh,\
+             eplus_t_in_c,rc_t_in_c,eplus_rh_in_pct,rc_rh_in_pct"
+        )?;
+        let (fit, validation) = (p.fit_range(), p.validation_range());
+        for (i, command) in self.commands.iter().enumerate() {
+            let period = if fit.contains(&i) {
+                "fit"
+            } else if validation.contains(&i) {
+                "validation"
+            } else {
+                "warmup"
+            };
+            let (t, rh) = command.map_or((String::new(), String::new()), |c| {
+                (c.t_set_c.to_string(), c.rh_set_pct.to_string())
+            });
+            let (r, m) = (&self.reference, &self.model);
+            writeln!(
+                out,
+                "{},{period},{t},{rh},{:.4},{:.4},{:.4},{:.4},{:.3},{:.3},{:.2},{:.2}",
+                p.start_slot() + i as u64,
+                r.cooling_kwh[i],
+                m.cooling_kwh[i],
+                r.heating_kwh[i],
+                m.heating_kwh[i],
+                r.t_in_c[i],
+                m.t_in_c[i],
+                r.rh_in_pct[i],
+                m.rh_in_pct[i],
+            )?;
+        }
+        Ok(())
+    }
+}
+
 /// Fits `base` to EnergyPlus (`eplus`, already set up for the input file and weather) and
 /// returns the fitted building with the report. `weather` is the weather file's year for the RC
 /// model.
@@ -299,7 +355,7 @@ pub fn calibrate(
     periods: &Periods,
     seed: u64,
     max_evaluations: usize,
-) -> Result<(BuildingConfig, CalibrationReport), CalibrationError> {
+) -> Result<Calibration, CalibrationError> {
     if periods.fit_days == 0 || periods.validation_days == 0 {
         return Err(CalibrationError::Periods(
             "the fitting and validation periods need at least one day each".into(),
@@ -391,7 +447,13 @@ pub fn calibrate(
         energyplus_s,
         fit_s,
     };
-    Ok((fitted, report))
+    Ok(Calibration {
+        building: fitted,
+        report,
+        commands,
+        reference,
+        model,
+    })
 }
 
 /// The calibrated building as a TOML file, with a header that says where it came from and how
@@ -476,7 +538,8 @@ mod tests {
             fit_days: 3,
             validation_days: 2,
         };
-        let (fitted, report) = calibrate(&mut reference, &base, &weather, &periods, 5, 300).unwrap();
+        let calibration = calibrate(&mut reference, &base, &weather, &periods, 5, 300).unwrap();
+        let (fitted, report) = (&calibration.building, &calibration.report);
         assert!(
             report.objective_fitted < 0.5 * report.objective_base,
             "{report:#?}"
@@ -489,9 +552,14 @@ mod tests {
             report.validation.cooling_cv_rmse_pct.unwrap() < 15.0,
             "{report:#?}"
         );
-        let text = to_toml(&fitted, &report, "model.idf").unwrap();
+        let text = to_toml(fitted, report, "model.idf").unwrap();
         let back = BuildingConfig::from_toml_str(&text, "calibrated.toml").unwrap();
-        assert_eq!(back, fitted);
+        assert_eq!(&back, fitted);
+        let mut csv = Vec::new();
+        calibration.write_csv(&mut csv).unwrap();
+        let csv = String::from_utf8(csv).unwrap();
+        assert_eq!(csv.lines().count(), 1 + 6 * 48, "a header and a row per slot");
+        assert_eq!(csv.lines().filter(|l| l.contains(",validation,")).count(), 2 * 48);
         assert!(text.starts_with("# Calibrated by"));
     }
 }
