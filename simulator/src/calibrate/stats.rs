@@ -274,4 +274,33 @@ mod tests {
             "{low:?}"
         );
     }
+
+    #[test]
+    fn heating_counts_only_where_the_reference_heats() {
+        let reference = Series {
+            cooling_kwh: vec![1.0; 6],
+            heating_kwh: vec![0.5, 0.5, 1.0, 1.0, 0.0, 0.0],
+            t_in_c: vec![21.0; 6],
+            rh_in_pct: vec![50.0; 6],
+        };
+        let mut model = reference.clone();
+        let exact = PeriodStatistics::of(&reference, &model).unwrap();
+        assert_eq!(
+            (exact.heating_cv_rmse_pct, exact.heating_nmbe_pct),
+            (Some(0.0), Some(0.0))
+        );
+        assert!(exact.meets_goals());
+        // Hourly heating 1, 2, 0 against 1, 1, 0: mean 1, CV(RMSE) = 100·√(1/2), NMBE = 100·1/2.
+        model.heating_kwh = vec![0.5, 0.5, 0.5, 0.5, 0.0, 0.0];
+        let under = PeriodStatistics::of(&reference, &model).unwrap();
+        assert!(
+            (under.heating_cv_rmse_pct.unwrap() - 100.0 * 0.5f64.sqrt()).abs() < 1e-9,
+            "{under:?}"
+        );
+        assert!((under.heating_nmbe_pct.unwrap() - 50.0).abs() < 1e-9, "{under:?}");
+        assert!(
+            !under.meets_goals(),
+            "the cooling is exact but the heating is not"
+        );
+    }
 }
