@@ -180,6 +180,37 @@ fn run_with_energyplus_steps_one_zone_and_says_so() {
 }
 
 #[test]
+fn run_names_the_zones_of_a_model_with_several_thermostats() {
+    let test = "run_names_the_zones_of_a_model_with_several_thermostats";
+    let Some(epw) = energyplus_and_singapore(test) else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let idf = dir.path().join("two_zones.idf");
+    let second = "ZoneControl:Thermostat, Office Thermostat, Office, Lab Thermostat Control Type, \
+                  ThermostatSetpoint:DualSetpoint, Lab Dual Setpoint;";
+    std::fs::write(
+        &idf,
+        format!("{}\n{second}\n", setpoint_sim::energyplus::PAPER_LAB_IDF),
+    )
+    .unwrap();
+    let out = sim()
+        .args(["run", "--engine", "energyplus", "--hours", "1", "--idf"])
+        .arg(&idf)
+        .arg("--weather")
+        .arg(&epw)
+        .args(["--database-url", "sqlite::memory:"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("Lab, Office") && stderr.contains("--zone NAME"),
+        "{stderr}"
+    );
+}
+
+#[test]
 fn calibrate_writes_a_building_the_rc_engine_loads_and_reports_guideline_14_statistics() {
     let test = "calibrate_writes_a_building_the_rc_engine_loads_and_reports_guideline_14_statistics";
     let Some(epw) = energyplus_and_singapore(test) else {

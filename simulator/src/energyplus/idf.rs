@@ -92,7 +92,8 @@ pub fn zone_controls(objects: &[IdfObject], zone: Option<&str>) -> Result<ZoneCo
             many => {
                 let zones: Vec<&str> = many.iter().map(|t| t.field(1)).collect();
                 return Err(format!(
-                    "several zones have a ZoneControl:Thermostat ({}): name the one to control",
+                    "several zones have a ZoneControl:Thermostat ({}): name the one to control (`--zone NAME`); \
+                     the engine drives one zone",
                     zones.join(", ")
                 ));
             }
