@@ -4,8 +4,9 @@
 
 use std::io::Write;
 
+use crate::building::BuildingConfig;
 use crate::energyplus::{EnergyPlusEngine, EnergyPlusError};
-use crate::env::{Environment, Observation, SetPoint, SlotReport};
+use crate::env::{Environment, Observation, SetPoint, SlotReport, SLOTS_PER_DAY};
 use crate::simulate::RunSummary;
 
 /// Why an engine could not reset or step.
@@ -77,12 +78,37 @@ pub fn run_fixed(
     start_slot: u64,
     slots: u64,
     setpoint: Option<SetPoint>,
+    on_slot: impl FnMut(&Observation, &SlotReport),
+) -> Result<RunSummary, EngineError> {
+    run_commands(engine, start_slot, slots, |_| setpoint, on_slot)
+}
+
+/// Whether `building`'s occupancy schedule has people in the hour that `slot_idx` starts in (its
+/// weekday or weekend profile above 0): the scheduled hours of a set-back rule.
+pub fn scheduled(building: &BuildingConfig, slot_idx: u64) -> bool {
+    let occupancy = &building.occupancy;
+    let weekday = (u64::from(occupancy.first_weekday) + slot_idx / SLOTS_PER_DAY) % 7;
+    let hour = ((slot_idx % SLOTS_PER_DAY) / 2) as usize;
+    let profile = if weekday < 5 {
+        &occupancy.weekday_profile
+    } else {
+        &occupancy.weekend_profile
+    };
+    profile.get(hour).is_some_and(|&f| f > 0.0)
+}
+
+/// Like [`run_fixed`], with the command of each slot given by `command(slot_idx)`.
+pub fn run_commands(
+    engine: &mut dyn Engine,
+    start_slot: u64,
+    slots: u64,
+    command: impl Fn(u64) -> Option<SetPoint>,
     mut on_slot: impl FnMut(&Observation, &SlotReport),
 ) -> Result<RunSummary, EngineError> {
     let mut obs = engine.reset(start_slot)?;
     let mut summary = RunSummary::default();
     for _ in 0..slots {
-        let report = engine.step(setpoint)?;
+        let report = engine.step(command(obs.slot_idx))?;
         summary.add(&report, obs.t_out_c);
         on_slot(&obs, &report);
         obs = report.next;
@@ -131,6 +157,35 @@ mod tests {
         let through_trait = run_fixed(&mut rc(), 96, 48, Some(sp), |_, _| {}).unwrap();
         let direct = crate::simulate::run_fixed(&mut rc(), 96, 48, Some(sp));
         assert_eq!(through_trait, direct);
+    }
+
+    #[test]
+    fn the_scheduled_hours_follow_the_occupancy_profiles() {
+        let lab = BuildingConfig::paper_lab();
+        // 1 January is a Sunday: 09-18 h at weekends; Monday 2 January 07-22 h.
+        let hours = |day: u64| -> Vec<u64> {
+            (0..24)
+                .filter(|h| scheduled(&lab, day * SLOTS_PER_DAY + 2 * h + 1))
+                .collect()
+        };
+        assert_eq!(hours(0), (9..18).collect::<Vec<_>>());
+        assert_eq!(hours(1), (7..22).collect::<Vec<_>>());
+        let sp = SetPoint {
+            t_set_c: 24.0,
+            rh_set_pct: 60.0,
+        };
+        let mut commands = Vec::new();
+        run_commands(
+            &mut rc(),
+            0,
+            96,
+            |slot| scheduled(&lab, slot).then_some(sp),
+            |_, r| commands.push(r.applied),
+        )
+        .unwrap();
+        assert_eq!(commands.iter().filter(|c| c.is_some()).count(), 2 * (9 + 15));
+        assert_eq!(commands[2 * 9], Some(sp));
+        assert_eq!(commands[2 * 9 - 1], None);
     }
 
     #[test]

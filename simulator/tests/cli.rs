@@ -106,3 +106,26 @@ fn run_over_sqlite_holds_without_a_controller() {
         (Some(true), Some(0))
     );
 }
+
+#[test]
+fn simulate_with_a_setback_saves_energy_and_a_bad_setback_is_named() {
+    let hvac_kwh = |extra: &[&str]| {
+        let out = sim()
+            .args(["simulate", "--hours", "72", "--json"])
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        (v["hvac_kwh"].as_f64().unwrap(), v["heating_kwh"].as_f64().unwrap())
+    };
+    let (held, _) = hvac_kwh(&[]);
+    let (warm, warm_heat) = hvac_kwh(&["--setback", "30/80"]);
+    let (off, off_heat) = hvac_kwh(&["--setback", "off"]);
+    assert!(off < warm && warm < held, "off {off}, 30/80 {warm}, held {held}");
+    assert_eq!((warm_heat, off_heat), (0.0, 0.0));
+    let out = sim().args(["simulate", "--setback", "30"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("T/RH") && err.contains("off"), "{err}");
+}

@@ -232,6 +232,10 @@ struct SimulateArgs {
     /// Let the building float with the HVAC off.
     #[arg(long)]
     hvac_off: bool,
+    /// A set-back rule: --t-set/--rh-set in the building's scheduled hours (its occupancy profile
+    /// above 0), and outside them `T/RH` (e.g. `30/80`) or `off`.
+    #[arg(long, value_parser = parse_setback, conflicts_with = "hvac_off")]
+    setback: Option<Setback>,
     /// Print one JSON object instead of an indented one.
     #[arg(long)]
     json: bool,
@@ -317,11 +321,16 @@ fn real_main() -> anyhow::Result<()> {
                 None => None,
             };
             let mut csv_error = None;
-            let summary = engine::run_fixed(
+            let building = args.source.building()?;
+            let setback = args.setback;
+            let summary = engine::run_commands(
                 engine.as_mut(),
                 args.start_hour * 2,
                 args.hours * 2,
-                setpoint,
+                |slot| match setback {
+                    Some(Setback(outside)) if !engine::scheduled(&building, slot) => outside,
+                    _ => setpoint,
+                },
                 |start, report| {
                     if let Some(out) = csv.as_mut() {
                         if let Err(e) = engine::write_csv_row(out, start, report) {
@@ -495,6 +504,25 @@ async fn run_command(args: RunArgs) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&outcome)?);
     }
     Ok(())
+}
+
+/// The command outside the scheduled hours of `simulate --setback`: a set-point, or off.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Setback(Option<SetPoint>);
+
+fn parse_setback(text: &str) -> Result<Setback, String> {
+    if text == "off" {
+        return Ok(Setback(None));
+    }
+    let parsed = text
+        .split_once('/')
+        .and_then(|(t, rh)| Some((t.trim().parse::<f64>().ok()?, rh.trim().parse::<f64>().ok()?)));
+    match parsed {
+        Some((t_set_c, rh_set_pct)) if t_set_c.is_finite() && rh_set_pct.is_finite() => {
+            Ok(Setback(Some(SetPoint { t_set_c, rh_set_pct })))
+        }
+        _ => Err(format!("expected T/RH (e.g. 30/80) or off, got {text:?}")),
+    }
 }
 
 /// The zones of `run`.
