@@ -117,7 +117,10 @@ fn simulate_with_a_setback_saves_energy_and_a_bad_setback_is_named() {
             .unwrap();
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-        (v["hvac_kwh"].as_f64().unwrap(), v["heating_kwh"].as_f64().unwrap())
+        (
+            v["hvac_kwh"].as_f64().unwrap(),
+            v["heating_kwh"].as_f64().unwrap(),
+        )
     };
     let (held, _) = hvac_kwh(&[]);
     let (warm, warm_heat) = hvac_kwh(&["--setback", "30/80"]);

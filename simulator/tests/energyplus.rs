@@ -424,6 +424,16 @@ fn a_night_setback_in_singapore_spends_no_heating_and_off_slots_no_energy_in_eit
                 energies.iter().all(|&e| e == 0.0),
                 "slot {slot} is off: {report:?}"
             );
+            assert_eq!(
+                engine.supply_air_max_kg_s(),
+                Some(0.0),
+                "slot {slot} is off: the ideal loads system supplies no air"
+            );
+        } else if report.cooling_load_kwh() > 0.1 {
+            assert!(
+                engine.supply_air_max_kg_s().is_some_and(|f| f > 0.0),
+                "slot {slot} cools with air"
+            );
         }
         if command.is_some_and(|c| c.t_set_c == 30.0) {
             eplus_cooling_at_setback += report.cooling_load_kwh();

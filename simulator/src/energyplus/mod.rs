@@ -297,7 +297,12 @@ impl EnergyPlusEngine {
             ),
             ideal_loads: self.controls.ideal_loads.clone(),
         };
-        for (variable, key) in names.sensors().into_iter().chain(names.energies()) {
+        for (variable, key) in names
+            .sensors()
+            .into_iter()
+            .chain(names.energies())
+            .chain(names.supply_flow())
+        {
             state.request_variable(variable, key);
         }
         state.register_callbacks(
@@ -382,6 +387,13 @@ impl EnergyPlusEngine {
     /// The zone at the start of the slot about to be simulated; `None` before the first reset.
     pub fn observe(&self) -> Option<Observation> {
         self.run.as_ref().map(|r| r.observation)
+    }
+
+    /// The highest supply air flow of the ideal loads system during the last slot, kg/s: 0 when
+    /// nothing ran (the fan of a real system would have stood still); `None` before the first
+    /// step and for a zone served by other equipment.
+    pub fn supply_air_max_kg_s(&self) -> Option<f64> {
+        self.run.as_ref().and_then(|r| r.last.supply_air_max_kg_s)
     }
 
     /// The set-points of the last slot with the HVAC on (24 °C / 60 % after a reset), as applied.

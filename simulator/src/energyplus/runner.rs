@@ -11,7 +11,7 @@
 //!    effect in this very step (a schedule actuator set after `SetCurrentWeather` would land a
 //!    step late).
 //! 2. *End of each system time step*: add the ideal loads' energies of the system step (the zone
-//!    step may be split into several).
+//!    step may be split into several) and keep its highest supply air flow.
 //! 3. *End of the zone time step* (after zone reporting): send the readings at the end of the
 //!    step with its energies and EnergyPlus's own clock, which the engine checks against its slot
 //!    count.
@@ -79,6 +79,9 @@ pub struct Readings {
     pub cooling_latent_j: f64,
     /// Heat added during the step, J.
     pub heating_j: f64,
+    /// The highest supply air flow of the ideal loads system over the step's system time steps,
+    /// kg/s; `None` for a zone served by other equipment.
+    pub supply_air_max_kg_s: Option<f64>,
     /// Day of the year at the end of the step, 1 for 1 January.
     pub day_of_year: i32,
     /// Day of the week at the end of the step, 1 Sunday … 7 Saturday.
@@ -117,6 +120,13 @@ impl Names {
         ]
     }
 
+    /// `(variable, key)` of the ideal loads system's supply air flow, when there is one.
+    pub fn supply_flow(&self) -> Option<(&'static str, &str)> {
+        self.ideal_loads
+            .as_deref()
+            .map(|ideal| ("Zone Ideal Loads Supply Air Mass Flow Rate", ideal))
+    }
+
     /// `(variable, key)` of sensible cooling, latent cooling and heating energy per system step.
     pub fn energies(&self) -> [(&'static str, &str); 3] {
         match &self.ideal_loads {
@@ -149,6 +159,7 @@ struct Handles {
     sensors: [i32; 6],
     /// Energy handles; latent is `None` for the zone air system fallback, which has none.
     energies: [Option<i32>; 3],
+    supply_flow: Option<i32>,
     heating: i32,
     cooling: i32,
     dehumidifying: i32,
@@ -172,6 +183,14 @@ impl Handles {
                 ));
             }
         }
+        let supply_flow = match names.supply_flow() {
+            Some((variable, key)) => Some(
+                state
+                    .variable_handle(variable, key)
+                    .ok_or_else(|| format!("EnergyPlus has no output variable {variable:?} for {key:?}"))?,
+            ),
+            None => None,
+        };
         let zone = names.zone.as_str();
         let thermostat = |control: &str| {
             state
@@ -192,6 +211,7 @@ impl Handles {
         Ok(Self {
             sensors,
             energies,
+            supply_flow,
             heating: thermostat("Heating Setpoint")?,
             cooling: thermostat("Cooling Setpoint")?,
             dehumidifying,
@@ -208,6 +228,7 @@ pub struct RunContext {
     handles: Option<Handles>,
     environment: i32,
     energies_j: [f64; 3],
+    supply_max_kg_s: f64,
     /// Set once the engine asked to stop or the run failed: the callbacks then do nothing.
     stopping: bool,
 }
@@ -222,6 +243,7 @@ impl RunContext {
             handles: None,
             environment: 0,
             energies_j: [0.0; 3],
+            supply_max_kg_s: 0.0,
             stopping: false,
         }
     }
@@ -305,7 +327,7 @@ fn fail(state: StateRef, run: &mut RunContext, message: String) {
     let _ = run.events.send(Event::Failed(message));
 }
 
-fn read(state: StateRef, handles: &Handles, energies_j: [f64; 3]) -> Readings {
+fn read(state: StateRef, handles: &Handles, energies_j: [f64; 3], supply_max_kg_s: f64) -> Readings {
     let s = handles.sensors.map(|h| state.variable(h));
     Readings {
         t_in_c: s[0],
@@ -317,6 +339,7 @@ fn read(state: StateRef, handles: &Handles, energies_j: [f64; 3]) -> Readings {
         cooling_sensible_j: energies_j[0],
         cooling_latent_j: energies_j[1],
         heating_j: energies_j[2],
+        supply_air_max_kg_s: handles.supply_flow.map(|_| supply_max_kg_s),
         day_of_year: state.day_of_year(),
         day_of_week: state.day_of_week(),
         time_h: end_of_step_h(state),
@@ -339,7 +362,9 @@ pub extern "C" fn begin_timestep(raw: *mut std::ffi::c_void) {
                 Ok(handles) => {
                     run.handles = Some(handles);
                     run.environment = state.environment_num();
-                    let _ = run.events.send(Event::Started(read(state, &handles, [0.0; 3])));
+                    let _ = run
+                        .events
+                        .send(Event::Started(read(state, &handles, [0.0; 3], 0.0)));
                 }
                 Err(message) => return fail(state, run, message),
             }
@@ -351,6 +376,7 @@ pub extern "C" fn begin_timestep(raw: *mut std::ffi::c_void) {
                 state.set_actuator(handles.cooling, a.cooling_c);
                 state.set_actuator(handles.dehumidifying, a.dehumidifying_rh_pct);
                 run.energies_j = [0.0; 3];
+                run.supply_max_kg_s = 0.0;
             }
             Ok(Command::Stop) | Err(_) => {
                 run.stopping = true;
@@ -369,6 +395,9 @@ pub extern "C" fn end_system_timestep(raw: *mut std::ffi::c_void) {
                 *sum += state.variable(h);
             }
         }
+        if let Some(h) = handles.supply_flow {
+            run.supply_max_kg_s = run.supply_max_kg_s.max(state.variable(h));
+        }
     });
 }
 
@@ -376,8 +405,11 @@ pub extern "C" fn end_system_timestep(raw: *mut std::ffi::c_void) {
 pub extern "C" fn end_zone_timestep(raw: *mut std::ffi::c_void) {
     in_run_period(raw, |state, run| {
         let Some(handles) = run.handles else { return };
-        let _ = run
-            .events
-            .send(Event::Stepped(read(state, &handles, run.energies_j)));
+        let _ = run.events.send(Event::Stepped(read(
+            state,
+            &handles,
+            run.energies_j,
+            run.supply_max_kg_s,
+        )));
     });
 }
