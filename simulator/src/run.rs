@@ -257,7 +257,8 @@ pub async fn run(
     })
 }
 
-/// Runs the lockstep loop over the bridge database with these zones, one per id of `config`.
+/// Runs the lockstep loop over the bridge database with these zones, one per id of `config`
+/// (`config.zones` of them: a programming error otherwise, which panics).
 pub async fn run_zones<Z: LockstepZone>(
     db: &Database,
     mut envs: Vec<Z>,
