@@ -270,15 +270,14 @@ pub async fn run_zones<Z: LockstepZone>(
     let end_slot = config.start_slot + config.slots;
     let (mut slot, mut state_written) = (config.start_slot, false);
     let resumed = resume_point(db, &ids, &mut envs).await?;
-    if let Some((k, replay_from)) = resumed {
+    if let Some((k, replay_from)) = &resumed {
+        let k = *k;
         tracing::info!(
             slot = k,
             zones = ids.len(),
             "resuming from the last committed slot"
         );
-        if let Some(from) = replay_from {
-            replay(db, &ids, &mut envs, from, k).await?;
-        }
+        replay(db, &ids, &mut envs, replay_from, k).await?;
         slot = k;
         state_written = true;
     } else {
@@ -377,13 +376,13 @@ fn engine_failed(zone_id: &str, slot_idx: u64, source: EngineError) -> RunError 
     }
 }
 
-/// Restores the zones from their checkpoints: the slot to continue at and, for zones that
-/// restarted instead (EnergyPlus), the slot to replay from; `None` for a new run.
+/// Restores the zones from their checkpoints: the slot to continue at and, for each zone, the
+/// slot to replay from when it restarted instead (EnergyPlus); `None` for a new run.
 async fn resume_point<Z: LockstepZone>(
     db: &Database,
     ids: &[String],
     envs: &mut [Z],
-) -> Result<Option<(u64, Option<u64>)>, RunError> {
+) -> Result<Option<(u64, Vec<Option<u64>>)>, RunError> {
     let rows = retry("read checkpoints", || bridge::checkpoints(db, ids)).await?;
     if rows.is_empty() {
         return Ok(None);
@@ -406,7 +405,7 @@ async fn resume_point<Z: LockstepZone>(
             ),
         )));
     }
-    let mut replay_from = None;
+    let mut replay_from = vec![None; ids.len()];
     for row in &rows {
         let i = ids
             .iter()
@@ -414,21 +413,25 @@ async fn resume_point<Z: LockstepZone>(
             .expect("queried by these ids");
         match envs[i].resume(&row.state_json, slot as u64) {
             Ok(Resumed::Restored) => {}
-            Ok(Resumed::Replay(from)) => replay_from = Some(from),
+            Ok(Resumed::Replay(from)) => replay_from[i] = Some(from),
             Err(reason) => return Err(inconsistent(&row.zone_id, reason).into()),
         }
     }
     Ok(Some((slot as u64, replay_from)))
 }
 
-/// Steps the zones from `from` to `to` with the set-point rows already recorded for those slots.
+/// Steps each zone that restarted from its `replay_from` slot up to `to` with the set-point rows
+/// already recorded for those slots; the restored zones are left as they are.
 async fn replay<Z: LockstepZone>(
     db: &Database,
     ids: &[String],
     envs: &mut [Z],
-    from: u64,
+    replay_from: &[Option<u64>],
     to: u64,
 ) -> Result<(), RunError> {
+    let Some(from) = replay_from.iter().flatten().min().copied() else {
+        return Ok(());
+    };
     tracing::info!(
         from,
         to,
@@ -439,7 +442,12 @@ async fn replay<Z: LockstepZone>(
             bridge::setpoints_for_slot(db, slot as i64, ids)
         })
         .await?;
-        for (id, env) in ids.iter().zip(envs.iter_mut()) {
+        for ((id, env), _) in ids
+            .iter()
+            .zip(envs.iter_mut())
+            .zip(replay_from)
+            .filter(|(_, start)| start.is_some_and(|start| start <= slot))
+        {
             let row = rows
                 .iter()
                 .find(|r| r.zone_id == *id)
