@@ -82,7 +82,34 @@ async fn run_steps_an_energyplus_zone_in_lockstep_over_sqlite_and_resumes_by_rep
     };
     let dir = tempfile::tempdir().unwrap();
     let url = format!("sqlite://{}", dir.path().join("bridge.db").display());
-    let db = Database::connect(&url).await.unwrap();
+    lockstep_and_resume(&url, &epw).await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn run_steps_an_energyplus_zone_in_lockstep_over_mariadb_and_resumes_by_replaying() {
+    let test = "run_steps_an_energyplus_zone_in_lockstep_over_mariadb_and_resumes_by_replaying";
+    let Some(epw) = energyplus_and_singapore(test) else {
+        return;
+    };
+    // The server of the integration tests (`SETPOINT_TEST_MYSQL_URL`), a fresh database on it.
+    let server = std::env::var("SETPOINT_TEST_MYSQL_URL")
+        .unwrap_or_else(|_| "mysql://root@127.0.0.1:3306/test".into());
+    let url = bridge::with_database_name(&server, &format!("setpoint_eplus_run_{}", std::process::id()));
+    if let Err(e) = bridge::create_database(&url).await {
+        eprintln!(
+            "SKIPPED: {test}: no MariaDB/MySQL server at {} ({e}); set SETPOINT_TEST_MYSQL_URL",
+            bridge::redact(&server)
+        );
+        return;
+    }
+    lockstep_and_resume(&url, &epw).await;
+    bridge::drop_database(&url).await.unwrap();
+}
+
+/// Two `run --engine energyplus` processes against `url` with the alternating controller: the
+/// second resumes where the first stopped.
+async fn lockstep_and_resume(url: &str, epw: &std::path::Path) {
+    let db = Database::connect(url).await.unwrap();
     let (stop_tx, stop_rx) = watch::channel(false);
     let controller = tokio::spawn(alternating_controller(db.clone(), stop_rx));
     let run = |hours: u64| {
@@ -93,10 +120,10 @@ async fn run_steps_an_energyplus_zone_in_lockstep_over_sqlite_and_resumes_by_rep
                 "--engine",
                 "energyplus",
                 "--database-url",
-                &url,
+                url,
                 "--weather",
             ])
-            .arg(&epw)
+            .arg(epw)
             .args([
                 "--start-hour",
                 &START_HOUR.to_string(),
