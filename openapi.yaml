@@ -233,6 +233,75 @@ components:
         decided_by: {type: string, description: "A policy's name@version, fallback, or simulator-hold"}
         is_fallback: {type: boolean}
         created_at_ms: {type: integer, description: "When the row was written, ms since the Unix epoch"}
+    FleetZone:
+      type: object
+      description: >-
+        One zone at a glance. The state fields are null before the zone's first state row, the
+        set-point fields before its first set-point row.
+      required: [zone_id, name, floor_area_m2, slot_idx, slot_start_unix_s, t_in_c, rh_in_pct, t_out_c, rh_out_pct, occupants, setpoint_slot_idx, t_set_c, rh_set_pct, decided_by, sensation, ppd, energy_today_kwh, state_age_s, stale, fallback]
+      properties:
+        zone_id: {type: string}
+        name: {type: string}
+        floor_area_m2: {type: number, description: "Conditioned floor area, m²"}
+        slot_idx: {type: [integer, "null"], description: "Slot of the newest state row"}
+        slot_start_unix_s: {type: [integer, "null"], description: "Its start, Unix seconds"}
+        t_in_c: {type: [number, "null"], description: "Indoor air temperature, °C"}
+        rh_in_pct: {type: [number, "null"], description: "Indoor relative humidity, %"}
+        t_out_c: {type: [number, "null"], description: "Outdoor temperature, °C"}
+        rh_out_pct: {type: [number, "null"], description: "Outdoor relative humidity, %"}
+        occupants: {type: [integer, "null"], description: "People present"}
+        setpoint_slot_idx: {type: [integer, "null"], description: "Slot of the newest set-point row"}
+        t_set_c: {type: [number, "null"], description: "Temperature set-point in force, °C"}
+        rh_set_pct: {type: [number, "null"], description: "Humidity set-point in force, %"}
+        decided_by: {type: [string, "null"], description: "A policy's name@version, fallback (with a reason), or simulator-hold"}
+        sensation: {type: [number, "null"], description: "The comfort model's predicted sensation at the newest state, -3..+3"}
+        ppd: {type: [number, "null"], description: "ISO 7730 predicted percentage of dissatisfied at the newest state, %"}
+        energy_today_kwh: {type: number, description: "HVAC electricity since the local midnight (bridge.utc_offset_h) of the fleet's newest slot, kWh"}
+        state_age_s: {type: [number, "null"], description: "Seconds since the newest state row was written"}
+        stale: {type: boolean, description: "No state row yet, or the newest lags the fleet's by stale_after_slots (or is older than bridge.stale_after_s when set)"}
+        fallback: {type: boolean, description: "The set-points in force are a fallback or a simulator hold, not the policy's answer"}
+    Fleet:
+      type: object
+      required: [generated_at_ms, newest_slot_idx, day_start_unix_s, stale_after_slots, comfort_model, zones]
+      properties:
+        generated_at_ms: {type: integer, description: "When the answer was made, ms since the Unix epoch"}
+        newest_slot_idx: {type: [integer, "null"], description: "The newest slot of any zone; null before the first state row"}
+        day_start_unix_s: {type: [integer, "null"], description: "Local midnight of the newest slot, Unix seconds: the start of energy_today_kwh"}
+        stale_after_slots: {type: integer, description: "A zone whose newest slot lags the fleet's by this many slots is stale"}
+        comfort_model: {type: string, description: "The comfort model behind sensation"}
+        zones: {type: array, items: {$ref: "#/components/schemas/FleetZone"}, description: "Every zone, by id"}
+    HistoryPoint:
+      type: object
+      description: One slot, or the mean of a bucket of consecutive slots
+      required: [slot_idx, slot_start_unix_s, t_in_c, rh_in_pct, t_out_c, rh_out_pct, occupants, occupied, t_set_c, rh_set_pct, fallback, hvac_kwh, sensation, ppd, rh_limit_pct]
+      properties:
+        slot_idx: {type: integer, description: "The (first) slot"}
+        slot_start_unix_s: {type: integer, description: "Its start, Unix seconds"}
+        t_in_c: {type: number, description: "Indoor air temperature at the start of the slot, °C"}
+        rh_in_pct: {type: number, description: "Indoor relative humidity, %"}
+        t_out_c: {type: number, description: "Outdoor temperature, °C"}
+        rh_out_pct: {type: number, description: "Outdoor relative humidity, %"}
+        occupants: {type: number, description: "People present (the mean over a bucket)"}
+        occupied: {type: boolean, description: "Whether anyone was present (in any slot of a bucket)"}
+        t_set_c: {type: [number, "null"], description: "Temperature set-point of the slot, °C; null before it is answered"}
+        rh_set_pct: {type: [number, "null"], description: "Humidity set-point of the slot, %; null before it is answered"}
+        fallback: {type: boolean, description: "Whether the set-points (of any slot of a bucket) were a fallback or a hold"}
+        hvac_kwh: {type: [number, "null"], description: "HVAC electricity the slot used, kWh per slot; null until the next state row, which carries it"}
+        sensation: {type: [number, "null"], description: "Predicted sensation at the start of the slot, -3..+3"}
+        ppd: {type: [number, "null"], description: "ISO 7730 PPD at the start of the slot, %"}
+        rh_limit_pct: {type: number, description: "The highest indoor RH within the humidity limit (control.humidity_limit) at t_in_c, %"}
+    HistoryWindow:
+      type: object
+      description: A zone's slots over a window, oldest first, averaged into buckets when longer than max_points
+      required: [from, to, window_slots, bucket_slots, comfort_threshold, comfort_model, points]
+      properties:
+        from: {type: [integer, "null"], description: "The window's start as asked, Unix seconds; null when open"}
+        to: {type: [integer, "null"], description: "The window's end as asked, Unix seconds; null when open"}
+        window_slots: {type: integer, description: "Slots with a state row in the window"}
+        bucket_slots: {type: integer, minimum: 1, description: "Consecutive slots averaged into each point (1: every slot is a point)"}
+        comfort_threshold: {type: number, description: "The comfort threshold D: comfortable when the sensation is within ±D"}
+        comfort_model: {type: string, description: "The comfort model behind sensation"}
+        points: {type: array, items: {$ref: "#/components/schemas/HistoryPoint"}}
   responses:
     TooLarge:
       description: The body is larger than http.body_limit_bytes
@@ -406,11 +475,19 @@ paths:
     parameters:
       - {name: id, in: path, required: true, schema: {type: string}}
       - {name: limit, in: query, required: false, schema: {type: integer, minimum: 1, maximum: 1000, default: 48}}
+      - {name: from, in: query, required: false, description: "Start of the window: slots starting at or after it, Unix seconds", schema: {type: integer}}
+      - {name: to, in: query, required: false, description: "End of the window: slots starting at or before it, Unix seconds", schema: {type: integer}}
+      - {name: max_points, in: query, required: false, description: "Most points of the window; a longer window is averaged into buckets of consecutive slots", schema: {type: integer, minimum: 2, maximum: 10000, default: 2000}}
     get:
-      summary: A zone's newest state and set-point rows
+      summary: A zone's newest state and set-point rows, and its slots over a window
+      description: >-
+        states and setpoints are the newest rows (at most limit of each), newest first. When the
+        query names from, to or max_points, window holds the zone's slots in that window (open
+        ends allowed), oldest first, each with its set-points, the HVAC electricity it used, the
+        predicted comfort and the humidity limit: what the dashboard's charts draw.
       responses:
         "200":
-          description: Rows, newest first
+          description: Rows, newest first, and the window when asked
           content:
             application/json:
               schema:
@@ -420,9 +497,56 @@ paths:
                   zone_id: {type: string}
                   states: {type: array, items: {$ref: "#/components/schemas/ZoneState"}}
                   setpoints: {type: array, items: {$ref: "#/components/schemas/ZoneSetpoint"}}
+                  window: {$ref: "#/components/schemas/HistoryWindow"}
         "404": {$ref: "#/components/responses/NotFound"}
         "422": {$ref: "#/components/responses/Invalid"}
         "503": {$ref: "#/components/responses/Unavailable"}
+  /fleet:
+    get:
+      summary: Every zone at a glance, for the dashboard's overview
+      description: >-
+        Each zone's newest state row, the set-points in force and who decided them, the predicted
+        comfort, the energy of the current local day and the age of the newest row, flagged stale
+        or on fallback. Two database statements for the whole fleet, whatever its size.
+      responses:
+        "200":
+          description: The fleet
+          content: {application/json: {schema: {$ref: "#/components/schemas/Fleet"}}}
+        "503": {$ref: "#/components/responses/Unavailable"}
+  /events:
+    get:
+      summary: Live events, as server-sent events
+      description: >-
+        A text/event-stream that opens with a hello event (data {"kind":"hello","policy":…,
+        "subscribers":…}) and then relays, as they happen, slots events (the bridge loop answered
+        a batch: {"kind":"slots","oldest_slot_idx":…,"newest_slot_idx":…,"rows":…,"fallbacks":…}),
+        policy events (the active policy changed: {"kind":"policy","label":…}) and job events (a
+        training job was queued or cancelled: {"kind":"job","id":…,"state":…}). Every data field
+        is one JSON object. A subscriber that falls more than 256 events behind gets a resync event
+        and should reload what it shows. A comment is sent every 15 s on an idle stream, and the
+        stream ends when the service stops. Clients without SSE can poll /fleet instead. Events are
+        published once into one broadcast shared by all subscribers: no subscriber reads the database.
+      responses:
+        "200":
+          description: The event stream
+          content: {text/event-stream: {schema: {type: string}}}
+  /:
+    get:
+      summary: The operator dashboard (HTML), which uses only this API
+      responses:
+        "200":
+          description: The page
+          content: {text/html: {schema: {type: string}}}
+  /assets/{file}:
+    parameters:
+      - {name: file, in: path, required: true, schema: {type: string}}
+    get:
+      summary: The dashboard's embedded scripts and styles (dashboard.js, dashboard.css, uPlot.iife.min.js, uPlot.min.css)
+      responses:
+        "200":
+          description: The asset (text/javascript or text/css)
+          content: {text/javascript: {schema: {type: string}}}
+        "404": {$ref: "#/components/responses/NotFound"}
   /health:
     get:
       summary: Process and database health, within a second whatever the database does

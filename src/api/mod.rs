@@ -4,8 +4,12 @@
 //! is the only module that knows HTTP: its bodies are its own types, mapped from the service's.
 
 pub mod comfort;
+pub mod dashboard;
 pub mod error;
+pub mod events;
+pub mod fleet;
 pub mod health;
+pub mod history;
 pub mod policies;
 pub mod server;
 pub mod setpoint;
@@ -42,8 +46,12 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("PUT", "/policies/active"),
     ("GET", "/zones"),
     ("GET", "/zones/{id}/history"),
+    ("GET", "/fleet"),
+    ("GET", "/events"),
     ("GET", "/health"),
     ("GET", "/metrics"),
+    ("GET", "/"),
+    ("GET", "/assets/{file}"),
 ];
 
 /// The whole API over `state`.
@@ -57,6 +65,9 @@ pub fn app(state: Arc<AppState>) -> Router {
         .merge(comfort::router())
         .merge(policies::router())
         .merge(zones::router())
+        .merge(fleet::router())
+        .merge(events::router())
+        .merge(dashboard::router())
         .merge(training::router())
         .merge(health::router())
         .merge(protected)

@@ -117,6 +117,9 @@ async fn activate(
     };
     let (info, label) = (PolicyInfo::from(new.info()), new.info().label());
     let old = state.policy.swap(new);
+    state
+        .events
+        .publish(&crate::service::events::ServiceEvent::Policy { label: label.clone() });
     tracing::info!(from = %old.info().label(), to = %label, "active policy swapped");
     Ok(Json(info))
 }

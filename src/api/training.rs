@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use super::error::{ApiError, ValidJson};
 use crate::service::jobs::{JobError, JobRequest, JobState, JobStatus};
+use crate::service::events::ServiceEvent;
 use crate::service::AppState;
 
 /// A training job to start; everything but the agent has a default.
@@ -170,6 +171,19 @@ async fn list(State(state): State<Arc<AppState>>) -> Json<JobList> {
     })
 }
 
+/// Tells the dashboards that a job changed.
+fn publish_job(state: &AppState, status: &JobStatus) {
+    let job = TrainingJob::from(status);
+    let state_name = serde_json::to_value(job.state)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_owned))
+        .unwrap_or_default();
+    state.events.publish(&ServiceEvent::Job {
+        id: job.id,
+        state: state_name,
+    });
+}
+
 fn parse_id(raw: &str) -> Result<u64, ApiError> {
     raw.parse()
         .map_err(|_| ApiError::invalid("id", format!("{raw:?} is not a job id")))
@@ -215,6 +229,7 @@ async fn start(
             full @ JobError::Full { .. } => ApiError::Conflict(full.to_string()),
         })?;
     tracing::info!(job = status.id, agent = %status.request.agent, "training job queued");
+    publish_job(&state, &status);
     Ok((StatusCode::ACCEPTED, Json(TrainingJob::from(&status))))
 }
 
@@ -227,5 +242,6 @@ async fn cancel(
         return Err(ApiError::NotFound(format!("no training job {id}")));
     }
     let status = state.jobs.get(id).expect("the job exists");
+    publish_job(&state, &status);
     Ok((StatusCode::ACCEPTED, Json(TrainingJob::from(&status))))
 }

@@ -1,4 +1,5 @@
-//! `GET /zones` and `GET /zones/{id}/history`: the bridge's zones and their recent rows.
+//! `GET /zones` and `GET /zones/{id}/history`: the bridge's zones and their recent rows, and a
+//! zone's slots over a window (`from`, `to`, `max_points`), joined and downsampled for charts.
 
 use std::future::Future;
 use std::sync::Arc;
@@ -29,6 +30,9 @@ pub struct ZoneHistory {
     pub states: Vec<ZoneState>,
     /// Its newest set-point rows.
     pub setpoints: Vec<ZoneSetpoint>,
+    /// The slots of the window, oldest first, when the query names `from`, `to` or `max_points`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub window: Option<super::history::HistoryWindow>,
 }
 
 /// A thermal zone (`Zone` in `openapi.yaml`).
@@ -139,12 +143,19 @@ impl From<&SetpointRow> for ZoneSetpoint {
     }
 }
 
-/// `?limit=` of the history.
+/// `?limit=&from=&to=&max_points=` of the history.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct HistoryQuery {
     /// Rows of each kind, 1..=1000 (default 48, a day).
     pub limit: Option<i64>,
+    /// Start of the window: slots starting at or after it, Unix seconds.
+    pub from: Option<i64>,
+    /// End of the window: slots starting at or before it, Unix seconds.
+    pub to: Option<i64>,
+    /// Most points of the window, 2..=10000 (default 2000); longer windows are averaged into
+    /// buckets of consecutive slots.
+    pub max_points: Option<usize>,
 }
 
 /// The routes of this resource.
@@ -157,7 +168,7 @@ pub fn router() -> Router<Arc<AppState>> {
 /// Runs a query, answering 503 when the database fails or does not answer within
 /// `http.database_timeout_ms` (well inside the request timeout, so that the answer is a 503 with
 /// a body rather than the request timing out).
-async fn from_db<T>(
+pub(crate) async fn from_db<T>(
     state: &AppState,
     query: impl Future<Output = Result<T, bridge::BridgeError>>,
 ) -> Result<T, ApiError> {
@@ -195,9 +206,15 @@ async fn history(
             return Err(ApiError::NotFound(format!("no zone {zone_id:?}")));
         }
     }
+    let window = if query.from.is_some() || query.to.is_some() || query.max_points.is_some() {
+        Some(super::history::window(&state, &zone_id, &query).await?)
+    } else {
+        None
+    };
     Ok(Json(ZoneHistory {
         zone_id,
         states: states.iter().map(ZoneState::from).collect(),
         setpoints: setpoints.iter().map(ZoneSetpoint::from).collect(),
+        window,
     }))
 }

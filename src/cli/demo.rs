@@ -151,7 +151,7 @@ impl DemoArgs {
         let mut serve = KillOnDrop(serve);
         let base = format!("http://{}", self.listen);
         wait_healthy(&base, &mut serve.0)?;
-        println!("demo: controller service up at {base}");
+        println!("demo: controller service up at {base}; the dashboard is at {base}/ (it updates live)");
 
         let hours = self.days * 24;
         let started = Instant::now();
@@ -264,6 +264,7 @@ impl DemoArgs {
             "The API is up at {base} (ctrl-c to stop). Bearer token for changes: {}",
             token.expose()
         );
+        println!("Dashboard: {base}/ (fleet, zone charts, policies, training, comfort explorer; enter the token there to switch policies)");
         println!("  curl -s -X POST {base}/setpoint -H 'content-type: application/json' \\");
         println!("       -d '{{\"t_in\":26,\"rh_in\":65,\"t_out\":31,\"rh_out\":80}}'");
         let status = serve.0.wait()?;

@@ -7,6 +7,7 @@ use std::time::{Duration, Instant};
 
 use tokio::sync::watch;
 
+use super::events::ServiceEvent;
 use super::policy::{constrain, PolicyInput};
 use super::AppState;
 use crate::sim::bridge::{
@@ -95,6 +96,12 @@ pub async fn run(state: Arc<AppState>, mut shutdown: watch::Receiver<bool>) {
         state.metrics.bridge_batches.inc();
         let slots = pending.iter().map(|p| key(p).1);
         let (oldest, newest) = (slots.clone().min().unwrap_or(0), slots.max().unwrap_or(0));
+        state.events.publish(&ServiceEvent::Slots {
+            oldest_slot_idx: oldest,
+            newest_slot_idx: newest,
+            rows: rows.len(),
+            fallbacks: rows.iter().filter(|r| r.is_fallback).count(),
+        });
         state.metrics.bridge_lag_slots.set(newest - oldest);
         let oldest_ms = pending
             .iter()

@@ -3,6 +3,7 @@
 //! HTTP server itself (`setpoint serve`) lives in the API module, `api::server`.
 
 pub mod bridge_loop;
+pub mod events;
 pub mod jobs;
 pub mod metrics;
 pub mod policy;
@@ -43,6 +44,8 @@ pub struct AppState {
     /// The last set-points answered per zone through the API (for the per-slot change limit),
     /// at most `http.max_api_zones` zones; apart from the bridge loop's memory of its zones.
     pub last_api_setpoints: Mutex<recent::RecentSetpoints>,
+    /// The live events of `GET /events`.
+    pub events: events::Events,
     /// When the process started.
     pub started: Instant,
 }
@@ -72,6 +75,7 @@ impl AppState {
             metrics: Arc::new(Metrics::new()),
             jobs: jobs::Jobs::with_limit(jobs_dir, max_jobs_kept),
             last_api_setpoints: Mutex::new(recent::RecentSetpoints::new(max_api_zones)),
+            events: events::Events::new(),
             started: Instant::now(),
         }
     }
@@ -101,6 +105,7 @@ impl Background {
         let cancel_jobs = tokio::spawn(async move {
             let _ = jobs_stop.wait_for(|stopped| *stopped).await;
             jobs_state.jobs.cancel_all();
+            jobs_state.events.close();
         });
         Self {
             state: Arc::clone(state),

@@ -73,6 +73,15 @@ async fn spec_and_router_agree() {
             .await
             .unwrap();
         let status = response.status();
+        if response
+            .headers()
+            .get("content-type")
+            .is_some_and(|t| t.as_bytes().starts_with(b"text/event-stream"))
+        {
+            // A stream that never ends: routed, as its answer shows.
+            assert_eq!(status, StatusCode::OK, "{method} {uri}");
+            continue;
+        }
         let body = response.into_body().collect().await.unwrap().to_bytes();
         let unrouted = status == StatusCode::METHOD_NOT_ALLOWED
             || (status == StatusCode::NOT_FOUND && String::from_utf8_lossy(&body).contains("no such route"));
@@ -624,6 +633,68 @@ async fn every_answer_the_tests_can_provoke_matches_its_schema() {
         invalid,
     )
     .await;
+
+    // The window of the history: every slot joined with its set-points, and its bounds checked.
+    let window = x
+        .exchange(
+            &s,
+            ("GET", history, "/zones/a/history?limit=1&max_points=100"),
+            None,
+            None,
+            ok,
+        )
+        .await;
+    let points = window["window"]["points"].as_array().unwrap();
+    assert_eq!(points.len(), 2, "{window}");
+    assert_eq!(points[0]["t_set_c"], 24.0);
+    assert_eq!(points[0]["hvac_kwh"], 2.0, "slot 0's energy comes with row 1");
+    assert!(points[1]["t_set_c"].is_null() && points[1]["hvac_kwh"].is_null());
+    x.exchange(
+        &s,
+        ("GET", history, "/zones/a/history?max_points=1"),
+        None,
+        None,
+        invalid,
+    )
+    .await;
+    x.exchange(
+        &s,
+        ("GET", history, "/zones/a/history?from=10&to=5"),
+        None,
+        None,
+        invalid,
+    )
+    .await;
+
+    // The fleet, the dashboard and its assets.
+    let fleet = x.exchange(&s, ("GET", "/fleet", "/fleet"), None, None, ok).await;
+    assert_eq!(fleet["zones"][0]["slot_idx"], 1, "{fleet}");
+    assert_eq!(fleet["zones"][0]["setpoint_slot_idx"], 0, "{fleet}");
+    let page = x.exchange(&s, ("GET", "/", "/"), None, None, ok).await;
+    assert!(page.as_str().unwrap().contains("assets/dashboard.js"));
+    let asset = "/assets/{file}";
+    x.exchange(&s, ("GET", asset, "/assets/dashboard.js"), None, None, ok)
+        .await;
+    x.exchange(&s, ("GET", asset, "/assets/secret.txt"), None, None, not_found)
+        .await;
+    // The event stream: documented type, and it opens with its hello event.
+    let response = setpoint::api::app(Arc::clone(&s))
+        .oneshot(Request::get("/events").body(Body::empty()).unwrap())
+        .await
+        .unwrap();
+    assert_eq!(response.status(), ok);
+    let documented = &x.spec.0["paths"]["/events"]["get"]["responses"]["200"]["content"];
+    let content_type = response.headers()["content-type"].to_str().unwrap().to_owned();
+    assert!(documented.get(&content_type).is_some(), "{content_type}");
+    let mut body = response.into_body();
+    let frame = tokio::time::timeout(Duration::from_secs(5), body.frame())
+        .await
+        .expect("the hello event comes at once")
+        .unwrap()
+        .unwrap();
+    let text = String::from_utf8(frame.into_data().unwrap().to_vec()).unwrap();
+    assert!(text.starts_with("event: hello\ndata: {"), "{text:?}");
+    x.seen.insert(("GET".into(), "/events".into()));
 
     // Set-points, one and many, with and without a zone.
     let single = ("POST", "/setpoint", "/setpoint");

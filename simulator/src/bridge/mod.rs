@@ -9,6 +9,7 @@
 //! (sqlx's `Any` driver); the few statements whose syntax differs are picked per [`Backend`].
 //! Both sides ride out an unreachable database with [`retry`] and poll with [`PollInterval`].
 
+mod fleet;
 mod queries;
 mod retry;
 mod rows;
@@ -19,6 +20,7 @@ use std::time::Duration;
 use sqlx::any::{AnyConnectOptions, AnyPoolOptions};
 use sqlx::{AnyPool, ConnectOptions, Executor};
 
+pub use fleet::*;
 pub use queries::*;
 pub use retry::{connect_with_retry, retry, PollInterval};
 pub use rows::*;

@@ -1,0 +1,585 @@
+//! The dashboard in a real browser: Debian's Chromium, driven over WebDriver (chromedriver) with
+//! reqwest, against a real `setpoint serve` that a `setpoint-sim run` feeds through SQLite. The
+//! tests check what an operator would: the overview shows the database's newest rows, a zone's
+//! chart has a point per slot and grows without a reload, a policy switch is refused with a wrong
+//! token and takes effect with the right one, the comfort explorer shows `POST /comfort/predict`'s
+//! numbers, and the console stays free of errors. They write a screenshot of each view to
+//! `target/browser-screens/` (and, with `SETPOINT_README_SCREENSHOT=1`, the README's
+//! `docs/img/dashboard.png`), and measure the overview's first meaningful paint at 100 and 1,000
+//! zones. Without chromium and chromedriver (`scripts/install-chromium.sh`) they skip, loudly.
+
+use crate::common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use common::{TestDb, TOKEN};
+use serde_json::{json, Value};
+use setpoint::sim::bridge::{self, SetpointRow, ZoneRow, ZoneStateRow};
+
+/// A child process killed when the test ends, however it ends.
+struct Proc(Child);
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// An executable on the `PATH`.
+fn which(name: &str) -> Option<PathBuf> {
+    std::env::var_os("PATH")?
+        .to_str()?
+        .split(':')
+        .map(|dir| Path::new(dir).join(name))
+        .find(|p| p.is_file())
+}
+
+/// Chromium and chromedriver, or `None` after saying loudly which is missing.
+fn browser_tools(test: &str) -> Option<(PathBuf, PathBuf)> {
+    let chromium = std::env::var_os("CHROME_BIN")
+        .map(PathBuf::from)
+        .or_else(|| which("chromium"))
+        .or_else(|| which("chromium-browser"));
+    let driver = which("chromedriver");
+    match (chromium, driver) {
+        (Some(c), Some(d)) => Some((c, d)),
+        (c, d) => {
+            let missing: Vec<&str> = [(c.is_none(), "chromium"), (d.is_none(), "chromedriver")]
+                .iter()
+                .filter(|(gone, _)| *gone)
+                .map(|(_, name)| *name)
+                .collect();
+            eprintln!(
+                "SKIPPED {test}: {} not found on PATH; install with scripts/install-chromium.sh \
+                 (Debian's chromium and chromium-driver). CI installs them.",
+                missing.join(" and ")
+            );
+            None
+        }
+    }
+}
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+fn screens_dir() -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/browser-screens");
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Standard base64, as WebDriver sends screenshots.
+fn base64_decode(text: &str) -> Vec<u8> {
+    let value = |c: u8| match c {
+        b'A'..=b'Z' => c - b'A',
+        b'a'..=b'z' => c - b'a' + 26,
+        b'0'..=b'9' => c - b'0' + 52,
+        b'+' => 62,
+        b'/' => 63,
+        other => panic!("not base64: {other}"),
+    };
+    let clean: Vec<u8> = text.bytes().filter(|c| !c.is_ascii_whitespace() && *c != b'=').collect();
+    let mut out = Vec::with_capacity(clean.len() * 3 / 4);
+    for chunk in clean.chunks(4) {
+        let v: Vec<u32> = chunk.iter().map(|&c| u32::from(value(c))).collect();
+        let n = v.iter().enumerate().fold(0u32, |n, (i, x)| n | x << (18 - 6 * i));
+        out.extend_from_slice(&n.to_be_bytes()[1..chunk.len()]);
+    }
+    out
+}
+
+/// A WebDriver session of a headless Chromium.
+struct Browser {
+    client: reqwest::Client,
+    session: String,
+    base: String,
+    _driver: Proc,
+}
+
+impl Browser {
+    async fn start(chromium: &Path, chromedriver: &Path) -> Browser {
+        let port = free_port();
+        let driver = Proc(
+            Command::new(chromedriver)
+                .arg(format!("--port={port}"))
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .spawn()
+                .expect("chromedriver starts"),
+        );
+        let base = format!("http://127.0.0.1:{port}");
+        let client = reqwest::Client::new();
+        let deadline = Instant::now() + Duration::from_secs(30);
+        while client.get(format!("{base}/status")).send().await.is_err() {
+            assert!(Instant::now() < deadline, "chromedriver did not answer within 30 s");
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+        let capabilities = json!({"capabilities": {"alwaysMatch": {
+            "browserName": "chrome",
+            "goog:loggingPrefs": {"browser": "ALL"},
+            "goog:chromeOptions": {
+                "binary": chromium.display().to_string(),
+                "args": ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+                         "--window-size=1280,800", "--hide-scrollbars", "--lang=en-GB"]
+            }
+        }}});
+        let answer: Value = client
+            .post(format!("{base}/session"))
+            .json(&capabilities)
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        let session = answer["value"]["sessionId"]
+            .as_str()
+            .unwrap_or_else(|| panic!("no WebDriver session: {answer}"))
+            .to_owned();
+        Browser {
+            client,
+            session,
+            base,
+            _driver: driver,
+        }
+    }
+
+    async fn command(&self, method: reqwest::Method, path: &str, body: Option<Value>) -> Value {
+        let url = format!("{}/session/{}{path}", self.base, self.session);
+        let mut request = self.client.request(method, url);
+        if let Some(body) = body {
+            request = request.json(&body);
+        }
+        let answer: Value = request.send().await.unwrap().json().await.unwrap();
+        if answer["value"]["error"].is_string() {
+            panic!("WebDriver {path}: {}", answer["value"]);
+        }
+        answer["value"].clone()
+    }
+
+    async fn goto(&self, url: &str) {
+        self.command(reqwest::Method::POST, "/url", Some(json!({"url": url})))
+            .await;
+    }
+
+    /// Runs `script` (a function body) with `args` in the page, and returns what it returns.
+    async fn js(&self, script: &str, args: Value) -> Value {
+        self.command(
+            reqwest::Method::POST,
+            "/execute/sync",
+            Some(json!({"script": script, "args": args})),
+        )
+        .await
+    }
+
+    /// Waits until `script` returns something truthy, and returns it.
+    async fn wait_for(&self, what: &str, script: &str, args: Value) -> Value {
+        let deadline = Instant::now() + Duration::from_secs(30);
+        loop {
+            let value = self.js(script, args.clone()).await;
+            if !(value.is_null() || value == false || value == 0 || value == "") {
+                return value;
+            }
+            assert!(Instant::now() < deadline, "timed out waiting for {what}");
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+    }
+
+    async fn resize(&self, width: u32, height: u32) {
+        self.command(
+            reqwest::Method::POST,
+            "/window/rect",
+            Some(json!({"width": width, "height": height})),
+        )
+        .await;
+    }
+
+    async fn screenshot(&self, name: &str) -> PathBuf {
+        let png = self
+            .command(reqwest::Method::GET, "/screenshot", None)
+            .await;
+        let path = screens_dir().join(format!("{name}.png"));
+        std::fs::write(&path, base64_decode(png.as_str().unwrap())).unwrap();
+        path
+    }
+
+    /// The browser's log since the last call (console messages, script errors, failed loads).
+    async fn logs(&self) -> Vec<Value> {
+        let logs = self
+            .command(reqwest::Method::POST, "/se/log", Some(json!({"type": "browser"})))
+            .await;
+        logs.as_array().cloned().unwrap_or_default()
+    }
+
+    async fn quit(self) {
+        let _ = self
+            .client
+            .delete(format!("{}/session/{}", self.base, self.session))
+            .send()
+            .await;
+    }
+}
+
+/// A `setpoint serve` on a free port over `db`, with the test token and the embedded comfort
+/// network; `bridge` runs the bridge loop.
+async fn serve(db: &TestDb, jobs: &Path, bridge: bool) -> (Proc, String) {
+    let port = free_port();
+    let model = jobs.join("comfort_bayes_net.json");
+    std::fs::create_dir_all(jobs).unwrap();
+    std::fs::write(&model, setpoint::comfort::EMBEDDED_MODEL_JSON).unwrap();
+    let mut command = Command::new(env!("CARGO_BIN_EXE_setpoint"));
+    command
+        .args(["serve", "--database-url", &db.url])
+        .args(["--listen", &format!("127.0.0.1:{port}")])
+        .arg("--comfort-model")
+        .arg(&model)
+        .env("SETPOINT_API_TOKEN", TOKEN)
+        .env("SETPOINT_JOBS_DIR", jobs.join("jobs"))
+        .env("SETPOINT_POLICY_DIRS", "[]")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null());
+    if !bridge {
+        command.arg("--no-bridge");
+    }
+    let mut child = Proc(command.spawn().unwrap());
+    let base = format!("http://127.0.0.1:{port}");
+    let client = reqwest::Client::new();
+    let deadline = Instant::now() + Duration::from_secs(60);
+    loop {
+        assert!(child.0.try_wait().unwrap().is_none(), "setpoint serve exited early");
+        if client.get(format!("{base}/health")).send().await.is_ok() {
+            break;
+        }
+        assert!(Instant::now() < deadline, "setpoint serve did not listen within 60 s");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    (child, base)
+}
+
+fn sim(db: &TestDb, args: &[&str]) -> Command {
+    let path = PathBuf::from(env!("CARGO_BIN_EXE_setpoint")).with_file_name("setpoint-sim");
+    assert!(path.is_file(), "{} is missing: build the workspace first", path.display());
+    let mut command = Command::new(path);
+    command.args(["run", "--database-url", &db.url]).args(args);
+    command
+}
+
+async fn wait_answered(db: &TestDb) {
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while bridge::pending_count(&db.db).await.unwrap() > 0 {
+        assert!(Instant::now() < deadline, "the service did not answer every row");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+}
+
+/// The browser log's errors, but for the refusals the test provoked on purpose (a 401 from
+/// `PUT /policies/active`, which Chromium logs as a failed load).
+fn unexpected_errors(logs: &[Value]) -> Vec<Value> {
+    logs.iter()
+        .filter(|e| e["level"] == "SEVERE")
+        .filter(|e| {
+            let m = e["message"].as_str().unwrap_or_default();
+            !(m.contains("/policies/active") && m.contains("401"))
+        })
+        .cloned()
+        .collect()
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn an_operator_watches_the_fleet_switches_the_policy_and_explores_comfort() {
+    let Some((chromium, chromedriver)) = browser_tools("the dashboard's browser test") else {
+        return;
+    };
+    let db = TestDb::sqlite().await;
+    let dir = tempfile::tempdir().unwrap();
+    let (_service, base) = serve(&db, dir.path(), true).await;
+    // A finished run of three zones, so that the overview can be compared with fixed rows.
+    let finished = sim(&db, &["--zones", "3", "--hours", "3"]).output().unwrap();
+    assert!(finished.status.success(), "{}", String::from_utf8_lossy(&finished.stderr));
+    wait_answered(&db).await;
+    let browser = Browser::start(&chromium, &chromedriver).await;
+    browser.goto(&format!("{base}/")).await;
+    browser
+        .wait_for("the overview", "return document.querySelectorAll('#fleet-body tr').length === 3", json!([]))
+        .await;
+
+    // The overview: each zone's values are its newest rows.
+    let fleet_rows = bridge::fleet_latest(&db.db).await.unwrap();
+    assert_eq!(fleet_rows.len(), 3);
+    for row in &fleet_rows {
+        let shown = browser
+            .js(
+                "const tr = document.querySelector(`#fleet-body tr[data-zone=\"${arguments[0]}\"]`);
+                 const out = {};
+                 for (const td of tr.querySelectorAll('td[data-field]')) out[td.dataset.field] = {text: td.textContent, value: td.dataset.value};
+                 return out;",
+                json!([row.zone.zone_id]),
+            )
+            .await;
+        let s = row.state.as_ref().unwrap();
+        let p = row.setpoint.as_ref().unwrap();
+        assert_eq!(p.slot_idx, s.slot_idx, "every row is answered");
+        for (field, value, digits) in [
+            ("t_in_c", s.t_in_c, 2),
+            ("rh_in_pct", s.rh_in_pct, 1),
+            ("t_set_c", p.t_set_c, 2),
+            ("rh_set_pct", p.rh_set_pct, 1),
+        ] {
+            assert_eq!(shown[field]["text"], format!("{value:.digits$}"), "{field}: {shown}");
+            let raw: f64 = shown[field]["value"].as_str().unwrap().parse().unwrap();
+            assert_eq!(raw, value, "{field}");
+        }
+        assert_eq!(shown["decided_by"]["text"], p.decided_by.as_str());
+    }
+    assert!(unexpected_errors(&browser.logs().await).is_empty());
+    browser.screenshot("overview").await;
+    if std::env::var_os("SETPOINT_README_SCREENSHOT").is_some() {
+        let readme = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("docs/img/dashboard.png");
+        std::fs::create_dir_all(readme.parent().unwrap()).unwrap();
+        std::fs::copy(screens_dir().join("overview.png"), readme).unwrap();
+    }
+
+    // A live run: a zone's chart has a point per slot and grows without a reload.
+    let _live = Proc(
+        sim(&db, &["--zones", "2", "--zone-prefix", "live-", "--hours", "48", "--speed", "900"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    browser.goto(&format!("{base}/#/zone/live-001")).await;
+    browser.js("window.__notReloaded = true; return true;", json!([])).await;
+    let count = "(() => { const u = window.setpointDashboard && window.setpointDashboard.charts['chart-temperature']; \
+                 return u ? u.data[0].length : 0; })()";
+    let points = format!("return {count};");
+    let mut seen = 0;
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while seen < 3 {
+        // Count the slots first: the chart may then be equal or one ahead, never behind for long.
+        let slots = bridge::zone_history(&db.db, "live-001", 1000).await.unwrap().0.len() as i64;
+        let drawn = browser.js(&points, json!([])).await.as_i64().unwrap();
+        if drawn == slots && slots > 0 {
+            seen = slots;
+        }
+        assert!(Instant::now() < deadline, "the chart never matched the slots ({drawn} vs {slots})");
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    }
+    let grown = browser
+        .wait_for(
+            "a new slot on the chart",
+            &format!("return window.__notReloaded === true && {count} > arguments[0] ? true : null"),
+            json!([seen]),
+        )
+        .await;
+    assert_eq!(grown, true);
+    browser.screenshot("zone").await;
+
+    // Training: a short job started from the page, with the token entered once.
+    browser.goto(&format!("{base}/#/training")).await;
+    let set_token = "document.getElementById('token').value = arguments[0];
+                     document.getElementById('token-form').requestSubmit(); return true;";
+    browser.js(set_token, json!([TOKEN])).await;
+    browser
+        .js(
+            "document.getElementById('train-agent').value = 'qlearning';
+             document.getElementById('train-hours').value = '48';
+             document.getElementById('train-comfort').value = 'pmv';
+             document.getElementById('training-form').requestSubmit(); return true;",
+            json!([]),
+        )
+        .await;
+    browser
+        .wait_for(
+            "the job to succeed",
+            "const td = document.querySelector('#training-list tr[data-job=\"1\"] td[data-field=state]');
+             return td && td.textContent.startsWith('succeeded');",
+            json!([]),
+        )
+        .await;
+    browser.screenshot("training").await;
+
+    // Policies: a wrong token is refused in the page, the right one takes effect.
+    browser.goto(&format!("{base}/#/policies")).await;
+    let activate = "const b = document.querySelector('button[data-activate=\"job-1-qlearning\"]');
+                    if (!b) return null; b.click(); return true;";
+    browser.js(set_token, json!(["not-the-token"])).await;
+    browser.wait_for("the trained policy", activate, json!([])).await;
+    let refused = browser
+        .wait_for(
+            "the refusal",
+            "const m = document.getElementById('policy-message'); \
+             return m.classList.contains('error') ? m.textContent : null;",
+            json!([]),
+        )
+        .await;
+    assert!(refused.as_str().unwrap().contains("401"), "{refused}");
+    let client = reqwest::Client::new();
+    let health = common::get_json(&client, &format!("{base}/health")).await;
+    assert!(health["policy"].as_str().unwrap().starts_with("fixed@"), "{health}");
+    browser.js(set_token, json!([TOKEN])).await;
+    browser.wait_for("the trained policy", activate, json!([])).await;
+    browser
+        .wait_for(
+            "the switch",
+            "const n = document.getElementById('policy-active-name'); \
+             return n && n.textContent === 'job-1-qlearning';",
+            json!([]),
+        )
+        .await;
+    let health = common::get_json(&client, &format!("{base}/health")).await;
+    assert!(health["policy"].as_str().unwrap().starts_with("job-1-qlearning@"), "{health}");
+    let url: Value = browser.command(reqwest::Method::GET, "/url", None).await;
+    assert!(!url.as_str().unwrap().contains(TOKEN), "the token never enters the URL");
+    browser.screenshot("policies").await;
+
+    // The comfort explorer shows what POST /comfort/predict answers.
+    browser.goto(&format!("{base}/#/comfort")).await;
+    let inputs = json!({"ta": 27.5, "tr": 28.0, "rh": 70.0, "vel": 0.2, "met": 1.2, "clo": 0.6, "t_out": 32.0, "rh_out": 80.0});
+    browser
+        .js(
+            "for (const [k, v] of Object.entries(arguments[0])) document.getElementById('in-' + k).value = String(v);
+             document.getElementById('comfort-form').dispatchEvent(new Event('input', {bubbles: true}));
+             return true;",
+            json!([inputs]),
+        )
+        .await;
+    let shown = browser
+        .wait_for(
+            "the prediction",
+            "const last = window.setpointDashboard.lastComfort;
+             if (!last || last.request.ta !== 27.5 || last.request.rh_out !== 80) return null;
+             const v = (id) => ({text: document.getElementById(id).textContent, value: document.getElementById(id).dataset.value});
+             return {sensation: v('out-sensation'), pmv: v('out-pmv'), ppd: v('out-ppd'), in_support: v('out-support')};",
+            json!([]),
+        )
+        .await;
+    let mut request = inputs.clone();
+    request["allow_out_of_range"] = json!(true);
+    let expected: Value = client
+        .post(format!("{base}/comfort/predict"))
+        .json(&request)
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    for (field, digits) in [("sensation", 3), ("pmv", 3), ("ppd", 2)] {
+        let want = expected[field].as_f64().unwrap();
+        let raw: f64 = shown[field]["value"].as_str().unwrap().parse().unwrap();
+        assert_eq!(raw, want, "{field}: {shown} vs {expected}");
+        assert_eq!(shown[field]["text"], format!("{want:.digits$}"), "{field}");
+    }
+    assert_eq!(shown["in_support"]["value"], expected["in_support"].to_string());
+    browser.screenshot("comfort").await;
+
+    // A phone's width: the page fits it (the tables scroll inside their frame).
+    browser.resize(390, 844).await;
+    browser.goto(&format!("{base}/")).await;
+    let fits = browser
+        .wait_for(
+            "the overview at phone width",
+            "return document.querySelectorAll('#fleet-body tr').length >= 3 ? \
+             {inner: window.innerWidth, scroll: document.documentElement.scrollWidth} : null;",
+            json!([]),
+        )
+        .await;
+    assert!(fits["scroll"].as_i64() <= fits["inner"].as_i64(), "{fits}");
+    browser.screenshot("overview-phone").await;
+
+    let errors = unexpected_errors(&browser.logs().await);
+    assert!(errors.is_empty(), "console errors: {errors:#?}");
+    browser.quit().await;
+    db.drop_db().await;
+}
+
+/// `n` zones with 48 answered slots each, written as a building and a controller would.
+async fn fleet_of(db: &TestDb, n: usize) {
+    let zones: Vec<ZoneRow> = (1..=n)
+        .map(|i| ZoneRow {
+            zone_id: format!("zone-{i:04}"),
+            name: format!("Floor {} room {}", i / 20 + 1, i % 20 + 1),
+            floor_area_m2: 120.0,
+            source: "test".into(),
+        })
+        .collect();
+    bridge::register_zones(&db.db, &zones).await.unwrap();
+    for k in 0..48 {
+        let states: Vec<ZoneStateRow> = zones
+            .iter()
+            .enumerate()
+            .map(|(i, z)| ZoneStateRow {
+                t_in_c: 23.0 + (i % 7) as f64 * 0.4,
+                ..common::state_row(&z.zone_id, k)
+            })
+            .collect();
+        let sps: Vec<SetpointRow> = zones
+            .iter()
+            .map(|z| SetpointRow {
+                zone_id: z.zone_id.clone(),
+                slot_idx: k,
+                t_set_c: 24.0,
+                rh_set_pct: 60.0,
+                decided_by: "fixed@24/60".into(),
+                is_fallback: false,
+                created_at_ms: bridge::now_ms(),
+            })
+            .collect();
+        bridge::write_states(&db.db, &states, &[]).await.unwrap();
+        bridge::write_setpoints(&db.db, &sps).await.unwrap();
+    }
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn the_overview_paints_quickly_at_a_hundred_and_a_thousand_zones() {
+    let Some((chromium, chromedriver)) = browser_tools("the dashboard's paint timing") else {
+        return;
+    };
+    let browser = Browser::start(&chromium, &chromedriver).await;
+    for (zones, goal_ms) in [(100, 300.0), (1000, 1000.0)] {
+        let db = TestDb::sqlite().await;
+        fleet_of(&db, zones).await;
+        let dir = tempfile::tempdir().unwrap();
+        let (_service, base) = serve(&db, dir.path(), false).await;
+        let mut paints = Vec::new();
+        for _ in 0..4 {
+            browser.goto(&format!("{base}/?{}", paints.len())).await;
+            let painted = browser
+                .wait_for(
+                    "the overview's paint",
+                    "const m = performance.getEntriesByName('fleet-painted'); return m.length ? m[0].startTime : null;",
+                    json!([]),
+                )
+                .await;
+            paints.push(painted.as_f64().unwrap());
+        }
+        let rows = browser
+            .js("return document.querySelectorAll('#fleet-body tr').length;", json!([]))
+            .await;
+        assert_eq!(rows, zones);
+        // The first load also warms Chromium's caches; the median of the others is the figure.
+        let mut warm = paints[1..].to_vec();
+        warm.sort_by(f64::total_cmp);
+        let median = warm[warm.len() / 2];
+        eprintln!(
+            "first meaningful paint of the overview, {zones} zones: {median:.0} ms (median of {:?} ms; goal {goal_ms} ms)",
+            warm.iter().map(|p| p.round()).collect::<Vec<_>>()
+        );
+        assert!(median <= goal_ms, "{zones} zones painted in {median:.0} ms, over {goal_ms} ms");
+        if zones == 1000 {
+            browser.screenshot("overview-1000").await;
+        }
+        let errors = unexpected_errors(&browser.logs().await);
+        assert!(errors.is_empty(), "console errors: {errors:#?}");
+        db.drop_db().await;
+    }
+    browser.quit().await;
+}

@@ -1,0 +1,218 @@
+//! The API the dashboard reads: `GET /fleet` (every zone's newest rows, the day's energy, the
+//! stale and fallback flags) on SQLite and MariaDB, the history's window with its downsampling,
+//! and `GET /events`, which announces each batch of the bridge loop to every subscriber.
+
+use crate::common;
+
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use axum::http::StatusCode;
+use common::{state_row, TestDb};
+use setpoint::service::events::ServiceEvent;
+use setpoint::service::AppState;
+use setpoint::sim::bridge::{self, SetpointRow, ZoneRow, ZoneStateRow};
+
+fn zone(id: &str) -> ZoneRow {
+    ZoneRow {
+        zone_id: id.into(),
+        name: format!("Zone {id}"),
+        floor_area_m2: 100.0,
+        source: "test".into(),
+    }
+}
+
+/// A state row whose values tell the slot: T = 20 + slot/10, hvac = slot/100.
+fn row(zone: &str, slot: i64) -> ZoneStateRow {
+    ZoneStateRow {
+        t_in_c: 20.0 + slot as f64 / 10.0,
+        rh_in_pct: 50.0 + (slot % 10) as f64,
+        hvac_kwh: slot as f64 / 100.0,
+        occupants: i64::from(slot % 2 == 0) * 5,
+        ..state_row(zone, slot)
+    }
+}
+
+fn setpoint(zone: &str, slot: i64, by: &str, is_fallback: bool) -> SetpointRow {
+    SetpointRow {
+        zone_id: zone.into(),
+        slot_idx: slot,
+        t_set_c: 23.0 + slot as f64 / 100.0,
+        rh_set_pct: 60.0,
+        decided_by: by.into(),
+        is_fallback,
+        created_at_ms: bridge::now_ms(),
+    }
+}
+
+#[tokio::test]
+async fn the_fleet_shows_each_zones_newest_rows_and_flags_on_every_backend() {
+    for db in TestDb::all("fleet").await {
+        let zones: Vec<ZoneRow> = ["a", "b", "c", "d"].iter().map(|z| zone(z)).collect();
+        bridge::register_zones(&db.db, &zones).await.unwrap();
+        // a and b reach slot 50 (01:00 on the second local day); c stops at 47; d has no rows.
+        let mut states: Vec<ZoneStateRow> = (0..=50).flat_map(|k| [row("a", k), row("b", k)]).collect();
+        states.extend((0..=47).map(|k| row("c", k)));
+        bridge::write_states(&db.db, &states, &[]).await.unwrap();
+        let mut sps: Vec<SetpointRow> = (0..=50).map(|k| setpoint("a", k, "fixed@24/60", false)).collect();
+        sps.extend((0..50).map(|k| setpoint("b", k, "fixed@24/60", false)));
+        sps.push(setpoint("b", 50, "fallback", true));
+        bridge::write_setpoints(&db.db, &sps).await.unwrap();
+
+        let s = Arc::new(AppState::new(common::service_config(&db), db.db.clone(), None, None));
+        let reply = common::call(&s, "GET", "/fleet", None, None).await;
+        assert_eq!(reply.status, StatusCode::OK, "{}", reply.body);
+        let fleet = &reply.body;
+        assert_eq!(fleet["newest_slot_idx"], 50, "{}", db.url);
+        assert_eq!(fleet["day_start_unix_s"], 1_767_196_800 + 48 * 1800);
+        let by_id = |id: &str| {
+            fleet["zones"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|z| z["zone_id"] == id)
+                .unwrap()
+                .clone()
+        };
+        let a = by_id("a");
+        assert_eq!(a["slot_idx"], 50);
+        assert_eq!(a["t_in_c"], 25.0);
+        assert_eq!(a["rh_in_pct"], 50.0);
+        assert_eq!(a["t_set_c"], 23.5);
+        assert_eq!(a["decided_by"], "fixed@24/60");
+        // Rows 49 and 50 carry the energy of slots 48 and 49, the day so far.
+        assert!((a["energy_today_kwh"].as_f64().unwrap() - 0.99).abs() < 1e-9, "{a}");
+        assert!(a["sensation"].is_number() && a["ppd"].as_f64().unwrap() >= 5.0);
+        assert_eq!((a["stale"].clone(), a["fallback"].clone()), (false.into(), false.into()));
+        let b = by_id("b");
+        assert_eq!((b["decided_by"].clone(), b["fallback"].clone()), ("fallback".into(), true.into()));
+        let c = by_id("c");
+        assert_eq!((c["slot_idx"].clone(), c["stale"].clone()), (47.into(), true.into()));
+        assert_eq!(c["energy_today_kwh"], 0.0, "c has no row of the second day");
+        let d = by_id("d");
+        assert!(d["slot_idx"].is_null() && d["t_set_c"].is_null() && d["stale"] == true, "{d}");
+        db.drop_db().await;
+    }
+}
+
+#[tokio::test]
+async fn the_fleet_of_a_thousand_zones_answers_in_two_statements() {
+    let db = TestDb::sqlite().await;
+    let zones: Vec<ZoneRow> = (0..1000).map(|i| zone(&format!("z{i:04}"))).collect();
+    bridge::register_zones(&db.db, &zones).await.unwrap();
+    for k in 0..48 {
+        let states: Vec<ZoneStateRow> = zones.iter().map(|z| row(&z.zone_id, k)).collect();
+        bridge::write_states(&db.db, &states, &[]).await.unwrap();
+    }
+    let s = Arc::new(AppState::new(common::service_config(&db), db.db.clone(), None, None));
+    let started = Instant::now();
+    let reply = common::call(&s, "GET", "/fleet", None, None).await;
+    let elapsed = started.elapsed();
+    assert_eq!(reply.status, StatusCode::OK);
+    assert_eq!(reply.body["zones"].as_array().unwrap().len(), 1000);
+    assert!(reply.body["zones"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|z| z["slot_idx"] == 47));
+    eprintln!(
+        "GET /fleet over 1000 zones x 48 slots (SQLite, unoptimized test build): {:.1} ms",
+        elapsed.as_secs_f64() * 1e3
+    );
+    assert!(elapsed < Duration::from_secs(5), "{elapsed:?}");
+    db.drop_db().await;
+}
+
+#[tokio::test]
+async fn a_long_window_is_averaged_into_buckets_and_a_short_one_is_not() {
+    let db = TestDb::sqlite().await;
+    bridge::register_zones(&db.db, &[zone("a")]).await.unwrap();
+    let states: Vec<ZoneStateRow> = (0..100).map(|k| row("a", k)).collect();
+    bridge::write_states(&db.db, &states, &[]).await.unwrap();
+    let s = Arc::new(AppState::new(common::service_config(&db), db.db.clone(), None, None));
+    let w = common::call(&s, "GET", "/zones/a/history?limit=1&max_points=10", None, None)
+        .await
+        .body;
+    let window = &w["window"];
+    assert_eq!((window["window_slots"].clone(), window["bucket_slots"].clone()), (100.into(), 10.into()));
+    let points = window["points"].as_array().unwrap();
+    assert_eq!(points.len(), 10);
+    // Slots 0..10 average to T = 20.45; each bucket holds occupied slots.
+    assert!((points[0]["t_in_c"].as_f64().unwrap() - 20.45).abs() < 1e-9);
+    assert!(points.iter().all(|p| p["occupied"] == true));
+    // Slot k used row k + 1's energy: slots 0..10 average (1 + … + 10) / 1000.
+    assert!((points[0]["hvac_kwh"].as_f64().unwrap() - 0.055).abs() < 1e-9);
+    let start = 1_767_196_800;
+    let day = format!(
+        "/zones/a/history?limit=1&from={}&to={}",
+        start + 10 * 1800,
+        start + 19 * 1800
+    );
+    let w = common::call(&s, "GET", &day, None, None).await.body;
+    let points = w["window"]["points"].as_array().unwrap();
+    assert_eq!(points.len(), 10, "{w}");
+    assert_eq!(points[0]["slot_idx"], 10);
+    assert_eq!(points[0]["occupied"], true);
+    assert_eq!(points[1]["occupied"], false);
+    assert!(points[0]["t_set_c"].is_null(), "no set-point answered yet");
+    db.drop_db().await;
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn the_bridge_loop_announces_each_batch_to_every_subscriber() {
+    let db = TestDb::sqlite().await;
+    bridge::register_zones(&db.db, &[zone("a"), zone("b")]).await.unwrap();
+    let state = Arc::new(AppState::new(common::service_config(&db), db.db.clone(), None, None));
+    let running = setpoint::api::start(Arc::clone(&state)).await.unwrap();
+    let url = format!("http://{}/events", running.addr);
+    let client = reqwest::Client::new();
+    let mut streams = Vec::new();
+    for _ in 0..2 {
+        let mut response = client.get(&url).send().await.unwrap();
+        assert!(response.headers()["content-type"]
+            .to_str()
+            .unwrap()
+            .starts_with("text/event-stream"));
+        let hello = response.chunk().await.unwrap().unwrap();
+        assert!(String::from_utf8_lossy(&hello).starts_with("event: hello\n"));
+        streams.push(response);
+    }
+    let mut direct = state.events.subscribe();
+    bridge::write_states(&db.db, &[row("a", 0), row("b", 0)], &[])
+        .await
+        .unwrap();
+    let frame = tokio::time::timeout(Duration::from_secs(10), direct.recv())
+        .await
+        .expect("the batch is announced")
+        .unwrap();
+    assert_eq!(frame.name, "slots");
+    let event: serde_json::Value = serde_json::from_str(&frame.json).unwrap();
+    assert_eq!(
+        event,
+        serde_json::to_value(ServiceEvent::Slots {
+            oldest_slot_idx: 0,
+            newest_slot_idx: 0,
+            rows: 2,
+            fallbacks: 0
+        })
+        .unwrap()
+    );
+    for response in &mut streams {
+        let mut text = String::new();
+        while !text.contains("\n\n") {
+            let chunk = tokio::time::timeout(Duration::from_secs(10), response.chunk())
+                .await
+                .expect("each stream relays the event")
+                .unwrap()
+                .unwrap();
+            text.push_str(&String::from_utf8_lossy(&chunk));
+        }
+        assert_eq!(text, format!("event: slots\ndata: {}\n\n", frame.json));
+    }
+    // The stop ends the streams, so that the graceful shutdown does not wait on them.
+    tokio::time::timeout(Duration::from_secs(20), running.shutdown())
+        .await
+        .expect("the service stops with streams open")
+        .unwrap();
+    db.drop_db().await;
+}
