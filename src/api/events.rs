@@ -50,9 +50,13 @@ async fn events(State(state): State<Arc<AppState>>) -> Sse<impl Stream<Item = Re
         if let Some(hello) = s.hello.take() {
             return Some((Ok(hello), s));
         }
+        if *s.closed.borrow_and_update() {
+            return None;
+        }
         let received = tokio::select! {
             received = s.events.recv() => received,
-            _ = s.closed.wait_for(|closed| *closed) => return None,
+            // Closed (or the service's state dropped): the service stops.
+            _ = s.closed.changed() => return None,
         };
         let event = match received {
             Ok(frame) => Event::default().event(frame.name).data(&*frame.json),

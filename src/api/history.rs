@@ -73,7 +73,11 @@ pub struct HistoryPoint {
 }
 
 /// The window the query names, read and downsampled.
-pub async fn window(state: &AppState, zone_id: &str, query: &HistoryQuery) -> Result<HistoryWindow, ApiError> {
+pub async fn window(
+    state: &AppState,
+    zone_id: &str,
+    query: &HistoryQuery,
+) -> Result<HistoryWindow, ApiError> {
     let (default_points, min_points, most_points) = MAX_POINTS;
     let max_points = query.max_points.unwrap_or(default_points);
     if !(min_points..=most_points).contains(&max_points) {
@@ -125,7 +129,8 @@ fn mean(values: impl Iterator<Item = Option<f64>>) -> Option<f64> {
 /// One point from a non-empty bucket of consecutive slots.
 fn point(state: &AppState, bucket: &[SlotRow], energy: &[Option<f64>]) -> HistoryPoint {
     let first = &bucket[0].state;
-    let avg = |f: fn(&ZoneStateRow) -> f64| mean(bucket.iter().map(|r| Some(f(&r.state)))).unwrap_or(f64::NAN);
+    let avg =
+        |f: fn(&ZoneStateRow) -> f64| mean(bucket.iter().map(|r| Some(f(&r.state)))).unwrap_or(f64::NAN);
     let mean_state = ZoneStateRow {
         t_in_c: avg(|s| s.t_in_c),
         rh_in_pct: avg(|s| s.rh_in_pct),

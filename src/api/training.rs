@@ -9,8 +9,8 @@ use axum::{Json, Router};
 use serde::{Deserialize, Serialize};
 
 use super::error::{ApiError, ValidJson};
-use crate::service::jobs::{JobError, JobRequest, JobState, JobStatus};
 use crate::service::events::ServiceEvent;
+use crate::service::jobs::{JobError, JobRequest, JobState, JobStatus};
 use crate::service::AppState;
 
 /// A training job to start; everything but the agent has a default.

@@ -145,6 +145,9 @@ mod tests {
             r#"{"kind":"slots","oldest_slot_idx":3,"newest_slot_idx":4,"rows":10,"fallbacks":1}"#
         );
         assert!(Arc::ptr_eq(&fa.json, &fb.json), "one serialization for all");
-        assert!(a.try_recv().is_err(), "nothing published before subscribing arrives");
+        assert!(
+            a.try_recv().is_err(),
+            "nothing published before subscribing arrives"
+        );
     }
 }

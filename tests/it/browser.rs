@@ -86,7 +86,10 @@ fn base64_decode(text: &str) -> Vec<u8> {
         b'/' => 63,
         other => panic!("not base64: {other}"),
     };
-    let clean: Vec<u8> = text.bytes().filter(|c| !c.is_ascii_whitespace() && *c != b'=').collect();
+    let clean: Vec<u8> = text
+        .bytes()
+        .filter(|c| !c.is_ascii_whitespace() && *c != b'=')
+        .collect();
     let mut out = Vec::with_capacity(clean.len() * 3 / 4);
     for chunk in clean.chunks(4) {
         let v: Vec<u32> = chunk.iter().map(|&c| u32::from(value(c))).collect();
@@ -119,7 +122,10 @@ impl Browser {
         let client = reqwest::Client::new();
         let deadline = Instant::now() + Duration::from_secs(30);
         while client.get(format!("{base}/status")).send().await.is_err() {
-            assert!(Instant::now() < deadline, "chromedriver did not answer within 30 s");
+            assert!(
+                Instant::now() < deadline,
+                "chromedriver did not answer within 30 s"
+            );
             tokio::time::sleep(Duration::from_millis(100)).await;
         }
         let capabilities = json!({"capabilities": {"alwaysMatch": {
@@ -203,9 +209,7 @@ impl Browser {
     }
 
     async fn screenshot(&self, name: &str) -> PathBuf {
-        let png = self
-            .command(reqwest::Method::GET, "/screenshot", None)
-            .await;
+        let png = self.command(reqwest::Method::GET, "/screenshot", None).await;
         let path = screens_dir().join(format!("{name}.png"));
         std::fs::write(&path, base64_decode(png.as_str().unwrap())).unwrap();
         path
@@ -254,11 +258,17 @@ async fn serve(db: &TestDb, jobs: &Path, bridge: bool) -> (Proc, String) {
     let client = reqwest::Client::new();
     let deadline = Instant::now() + Duration::from_secs(60);
     loop {
-        assert!(child.0.try_wait().unwrap().is_none(), "setpoint serve exited early");
+        assert!(
+            child.0.try_wait().unwrap().is_none(),
+            "setpoint serve exited early"
+        );
         if client.get(format!("{base}/health")).send().await.is_ok() {
             break;
         }
-        assert!(Instant::now() < deadline, "setpoint serve did not listen within 60 s");
+        assert!(
+            Instant::now() < deadline,
+            "setpoint serve did not listen within 60 s"
+        );
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
     (child, base)
@@ -266,7 +276,11 @@ async fn serve(db: &TestDb, jobs: &Path, bridge: bool) -> (Proc, String) {
 
 fn sim(db: &TestDb, args: &[&str]) -> Command {
     let path = PathBuf::from(env!("CARGO_BIN_EXE_setpoint")).with_file_name("setpoint-sim");
-    assert!(path.is_file(), "{} is missing: build the workspace first", path.display());
+    assert!(
+        path.is_file(),
+        "{} is missing: build the workspace first",
+        path.display()
+    );
     let mut command = Command::new(path);
     command.args(["run", "--database-url", &db.url]).args(args);
     command
@@ -303,12 +317,20 @@ async fn an_operator_watches_the_fleet_switches_the_policy_and_explores_comfort(
     let (_service, base) = serve(&db, dir.path(), true).await;
     // A finished run of three zones, so that the overview can be compared with fixed rows.
     let finished = sim(&db, &["--zones", "3", "--hours", "3"]).output().unwrap();
-    assert!(finished.status.success(), "{}", String::from_utf8_lossy(&finished.stderr));
+    assert!(
+        finished.status.success(),
+        "{}",
+        String::from_utf8_lossy(&finished.stderr)
+    );
     wait_answered(&db).await;
     let browser = Browser::start(&chromium, &chromedriver).await;
     browser.goto(&format!("{base}/")).await;
     browser
-        .wait_for("the overview", "return document.querySelectorAll('#fleet-body tr').length === 3", json!([]))
+        .wait_for(
+            "the overview",
+            "return document.querySelectorAll('#fleet-body tr').length === 3",
+            json!([]),
+        )
         .await;
 
     // The overview: each zone's values are its newest rows.
@@ -333,7 +355,11 @@ async fn an_operator_watches_the_fleet_switches_the_policy_and_explores_comfort(
             ("t_set_c", p.t_set_c, 2),
             ("rh_set_pct", p.rh_set_pct, 1),
         ] {
-            assert_eq!(shown[field]["text"], format!("{value:.digits$}"), "{field}: {shown}");
+            assert_eq!(
+                shown[field]["text"],
+                format!("{value:.digits$}"),
+                "{field}: {shown}"
+            );
             let raw: f64 = shown[field]["value"].as_str().unwrap().parse().unwrap();
             assert_eq!(raw, value, "{field}");
         }
@@ -349,14 +375,28 @@ async fn an_operator_watches_the_fleet_switches_the_policy_and_explores_comfort(
 
     // A live run: a zone's chart has a point per slot and grows without a reload.
     let _live = Proc(
-        sim(&db, &["--zones", "2", "--zone-prefix", "live-", "--hours", "48", "--speed", "900"])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap(),
+        sim(
+            &db,
+            &[
+                "--zones",
+                "2",
+                "--zone-prefix",
+                "live-",
+                "--hours",
+                "48",
+                "--speed",
+                "900",
+            ],
+        )
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap(),
     );
     browser.goto(&format!("{base}/#/zone/live-001")).await;
-    browser.js("window.__notReloaded = true; return true;", json!([])).await;
+    browser
+        .js("window.__notReloaded = true; return true;", json!([]))
+        .await;
     let count = "(() => { const u = window.setpointDashboard && window.setpointDashboard.charts['chart-temperature']; \
                  return u ? u.data[0].length : 0; })()";
     let points = format!("return {count};");
@@ -364,12 +404,19 @@ async fn an_operator_watches_the_fleet_switches_the_policy_and_explores_comfort(
     let deadline = Instant::now() + Duration::from_secs(60);
     while seen < 3 {
         // Count the slots first: the chart may then be equal or one ahead, never behind for long.
-        let slots = bridge::zone_history(&db.db, "live-001", 1000).await.unwrap().0.len() as i64;
+        let slots = bridge::zone_history(&db.db, "live-001", 1000)
+            .await
+            .unwrap()
+            .0
+            .len() as i64;
         let drawn = browser.js(&points, json!([])).await.as_i64().unwrap();
         if drawn == slots && slots > 0 {
             seen = slots;
         }
-        assert!(Instant::now() < deadline, "the chart never matched the slots ({drawn} vs {slots})");
+        assert!(
+            Instant::now() < deadline,
+            "the chart never matched the slots ({drawn} vs {slots})"
+        );
         tokio::time::sleep(Duration::from_millis(200)).await;
     }
     let grown = browser
@@ -423,7 +470,10 @@ async fn an_operator_watches_the_fleet_switches_the_policy_and_explores_comfort(
     assert!(refused.as_str().unwrap().contains("401"), "{refused}");
     let client = reqwest::Client::new();
     let health = common::get_json(&client, &format!("{base}/health")).await;
-    assert!(health["policy"].as_str().unwrap().starts_with("fixed@"), "{health}");
+    assert!(
+        health["policy"].as_str().unwrap().starts_with("fixed@"),
+        "{health}"
+    );
     browser.js(set_token, json!([TOKEN])).await;
     browser.wait_for("the trained policy", activate, json!([])).await;
     browser
@@ -435,9 +485,15 @@ async fn an_operator_watches_the_fleet_switches_the_policy_and_explores_comfort(
         )
         .await;
     let health = common::get_json(&client, &format!("{base}/health")).await;
-    assert!(health["policy"].as_str().unwrap().starts_with("job-1-qlearning@"), "{health}");
+    assert!(
+        health["policy"].as_str().unwrap().starts_with("job-1-qlearning@"),
+        "{health}"
+    );
     let url: Value = browser.command(reqwest::Method::GET, "/url", None).await;
-    assert!(!url.as_str().unwrap().contains(TOKEN), "the token never enters the URL");
+    assert!(
+        !url.as_str().unwrap().contains(TOKEN),
+        "the token never enters the URL"
+    );
     browser.screenshot("policies").await;
 
     // The comfort explorer shows what POST /comfort/predict answers.
@@ -562,7 +618,10 @@ async fn the_overview_paints_quickly_at_a_hundred_and_a_thousand_zones() {
             paints.push(painted.as_f64().unwrap());
         }
         let rows = browser
-            .js("return document.querySelectorAll('#fleet-body tr').length;", json!([]))
+            .js(
+                "return document.querySelectorAll('#fleet-body tr').length;",
+                json!([]),
+            )
             .await;
         assert_eq!(rows, zones);
         // The first load also warms Chromium's caches; the median of the others is the figure.
@@ -573,7 +632,10 @@ async fn the_overview_paints_quickly_at_a_hundred_and_a_thousand_zones() {
             "first meaningful paint of the overview, {zones} zones: {median:.0} ms (median of {:?} ms; goal {goal_ms} ms)",
             warm.iter().map(|p| p.round()).collect::<Vec<_>>()
         );
-        assert!(median <= goal_ms, "{zones} zones painted in {median:.0} ms, over {goal_ms} ms");
+        assert!(
+            median <= goal_ms,
+            "{zones} zones painted in {median:.0} ms, over {goal_ms} ms"
+        );
         if zones == 1000 {
             browser.screenshot("overview-1000").await;
         }

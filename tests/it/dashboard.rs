@@ -59,7 +59,12 @@ async fn the_fleet_shows_each_zones_newest_rows_and_flags_on_every_backend() {
         sps.push(setpoint("b", 50, "fallback", true));
         bridge::write_setpoints(&db.db, &sps).await.unwrap();
 
-        let s = Arc::new(AppState::new(common::service_config(&db), db.db.clone(), None, None));
+        let s = Arc::new(AppState::new(
+            common::service_config(&db),
+            db.db.clone(),
+            None,
+            None,
+        ));
         let reply = common::call(&s, "GET", "/fleet", None, None).await;
         assert_eq!(reply.status, StatusCode::OK, "{}", reply.body);
         let fleet = &reply.body;
@@ -81,16 +86,31 @@ async fn the_fleet_shows_each_zones_newest_rows_and_flags_on_every_backend() {
         assert_eq!(a["t_set_c"], 23.5);
         assert_eq!(a["decided_by"], "fixed@24/60");
         // Rows 49 and 50 carry the energy of slots 48 and 49, the day so far.
-        assert!((a["energy_today_kwh"].as_f64().unwrap() - 0.99).abs() < 1e-9, "{a}");
+        assert!(
+            (a["energy_today_kwh"].as_f64().unwrap() - 0.99).abs() < 1e-9,
+            "{a}"
+        );
         assert!(a["sensation"].is_number() && a["ppd"].as_f64().unwrap() >= 5.0);
-        assert_eq!((a["stale"].clone(), a["fallback"].clone()), (false.into(), false.into()));
+        assert_eq!(
+            (a["stale"].clone(), a["fallback"].clone()),
+            (false.into(), false.into())
+        );
         let b = by_id("b");
-        assert_eq!((b["decided_by"].clone(), b["fallback"].clone()), ("fallback".into(), true.into()));
+        assert_eq!(
+            (b["decided_by"].clone(), b["fallback"].clone()),
+            ("fallback".into(), true.into())
+        );
         let c = by_id("c");
-        assert_eq!((c["slot_idx"].clone(), c["stale"].clone()), (47.into(), true.into()));
+        assert_eq!(
+            (c["slot_idx"].clone(), c["stale"].clone()),
+            (47.into(), true.into())
+        );
         assert_eq!(c["energy_today_kwh"], 0.0, "c has no row of the second day");
         let d = by_id("d");
-        assert!(d["slot_idx"].is_null() && d["t_set_c"].is_null() && d["stale"] == true, "{d}");
+        assert!(
+            d["slot_idx"].is_null() && d["t_set_c"].is_null() && d["stale"] == true,
+            "{d}"
+        );
         db.drop_db().await;
     }
 }
@@ -104,7 +124,12 @@ async fn the_fleet_of_a_thousand_zones_answers_in_two_statements() {
         let states: Vec<ZoneStateRow> = zones.iter().map(|z| row(&z.zone_id, k)).collect();
         bridge::write_states(&db.db, &states, &[]).await.unwrap();
     }
-    let s = Arc::new(AppState::new(common::service_config(&db), db.db.clone(), None, None));
+    let s = Arc::new(AppState::new(
+        common::service_config(&db),
+        db.db.clone(),
+        None,
+        None,
+    ));
     let started = Instant::now();
     let reply = common::call(&s, "GET", "/fleet", None, None).await;
     let elapsed = started.elapsed();
@@ -129,12 +154,20 @@ async fn a_long_window_is_averaged_into_buckets_and_a_short_one_is_not() {
     bridge::register_zones(&db.db, &[zone("a")]).await.unwrap();
     let states: Vec<ZoneStateRow> = (0..100).map(|k| row("a", k)).collect();
     bridge::write_states(&db.db, &states, &[]).await.unwrap();
-    let s = Arc::new(AppState::new(common::service_config(&db), db.db.clone(), None, None));
+    let s = Arc::new(AppState::new(
+        common::service_config(&db),
+        db.db.clone(),
+        None,
+        None,
+    ));
     let w = common::call(&s, "GET", "/zones/a/history?limit=1&max_points=10", None, None)
         .await
         .body;
     let window = &w["window"];
-    assert_eq!((window["window_slots"].clone(), window["bucket_slots"].clone()), (100.into(), 10.into()));
+    assert_eq!(
+        (window["window_slots"].clone(), window["bucket_slots"].clone()),
+        (100.into(), 10.into())
+    );
     let points = window["points"].as_array().unwrap();
     assert_eq!(points.len(), 10);
     // Slots 0..10 average to T = 20.45; each bucket holds occupied slots.
@@ -161,8 +194,15 @@ async fn a_long_window_is_averaged_into_buckets_and_a_short_one_is_not() {
 #[tokio::test(flavor = "multi_thread")]
 async fn the_bridge_loop_announces_each_batch_to_every_subscriber() {
     let db = TestDb::sqlite().await;
-    bridge::register_zones(&db.db, &[zone("a"), zone("b")]).await.unwrap();
-    let state = Arc::new(AppState::new(common::service_config(&db), db.db.clone(), None, None));
+    bridge::register_zones(&db.db, &[zone("a"), zone("b")])
+        .await
+        .unwrap();
+    let state = Arc::new(AppState::new(
+        common::service_config(&db),
+        db.db.clone(),
+        None,
+        None,
+    ));
     let running = setpoint::api::start(Arc::clone(&state)).await.unwrap();
     let url = format!("http://{}/events", running.addr);
     let client = reqwest::Client::new();
@@ -214,5 +254,40 @@ async fn the_bridge_loop_announces_each_batch_to_every_subscriber() {
         .await
         .expect("the service stops with streams open")
         .unwrap();
+    db.drop_db().await;
+}
+
+#[tokio::test]
+async fn the_page_and_every_asset_it_names_are_served_from_the_binary() {
+    let db = TestDb::sqlite().await;
+    let s = Arc::new(AppState::new(
+        common::service_config(&db),
+        db.db.clone(),
+        None,
+        None,
+    ));
+    let page = common::call(&s, "GET", "/", None, None).await;
+    assert_eq!(page.status, StatusCode::OK);
+    assert!(page.content_type.unwrap().starts_with("text/html"));
+    let html = page.body.as_str().unwrap().to_owned();
+    let assets: Vec<&str> = html
+        .split("\"assets/")
+        .skip(1)
+        .map(|rest| rest.split('"').next().unwrap())
+        .collect();
+    assert_eq!(assets.len(), 4, "{assets:?}");
+    for asset in assets {
+        let reply = common::call(&s, "GET", &format!("/assets/{asset}"), None, None).await;
+        assert_eq!(reply.status, StatusCode::OK, "{asset}");
+        let kind = if asset.ends_with(".js") {
+            "text/javascript"
+        } else {
+            "text/css"
+        };
+        assert!(reply.content_type.unwrap().starts_with(kind), "{asset}");
+        assert!(reply.body.as_str().unwrap().len() > 500, "{asset}");
+    }
+    let missing = common::call(&s, "GET", "/assets/..%2Fmod.rs", None, None).await;
+    assert_eq!(missing.status, StatusCode::NOT_FOUND);
     db.drop_db().await;
 }

@@ -36,7 +36,8 @@ const STATE_SELECT: &str = "s.slot_idx AS s_slot_idx, s.slot_start_unix_s AS s_s
      s.cooling_load_kwh AS s_cooling_load_kwh, s.heating_kwh AS s_heating_kwh, s.created_at_ms AS s_created_at_ms";
 
 /// The set-point columns, prefixed for the joins (`p.`), in [`setpoint_from`]'s order.
-const SETPOINT_SELECT: &str = "p.slot_idx AS p_slot_idx, p.t_set_c AS p_t_set_c, p.rh_set_pct AS p_rh_set_pct, \
+const SETPOINT_SELECT: &str =
+    "p.slot_idx AS p_slot_idx, p.t_set_c AS p_t_set_c, p.rh_set_pct AS p_rh_set_pct, \
      p.decided_by AS p_decided_by, p.is_fallback AS p_is_fallback, p.created_at_ms AS p_created_at_ms";
 
 /// Every zone, by id, with its newest state and set-point rows: one statement, whose correlated
@@ -66,7 +67,11 @@ pub async fn fleet_latest(db: &Database) -> Result<Vec<FleetRow>, BridgeError> {
             // absent; the bridge loop has answered it with a labelled fallback.
             let state = state_from(r, &zone.zone_id).ok().flatten();
             let setpoint = setpoint_from(r, &zone.zone_id).ok().flatten();
-            Ok(FleetRow { zone, state, setpoint })
+            Ok(FleetRow {
+                zone,
+                state,
+                setpoint,
+            })
         })
         .collect()
 }
