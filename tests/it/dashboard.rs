@@ -116,7 +116,7 @@ async fn the_fleet_shows_each_zones_newest_rows_and_flags_on_every_backend() {
 }
 
 #[tokio::test]
-async fn the_fleet_of_a_thousand_zones_answers_in_two_statements() {
+async fn the_fleet_of_a_thousand_zones_answers_well_inside_a_second() {
     let db = TestDb::sqlite().await;
     let zones: Vec<ZoneRow> = (0..1000).map(|i| zone(&format!("z{i:04}"))).collect();
     bridge::register_zones(&db.db, &zones).await.unwrap();
