@@ -393,6 +393,12 @@ async fn an_operator_watches_the_fleet_switches_the_policy_and_explores_comfort(
         .spawn()
         .unwrap(),
     );
+    // Open the zone once the live run has registered it (before, the page would say 404).
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while bridge::zone_history(&db.db, "live-001", 1).await.unwrap().0.is_empty() {
+        assert!(Instant::now() < deadline, "the live run wrote no row");
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
     browser.goto(&format!("{base}/#/zone/live-001")).await;
     browser
         .js("window.__notReloaded = true; return true;", json!([]))
@@ -641,6 +647,8 @@ async fn the_overview_paints_quickly_at_a_hundred_and_a_thousand_zones() {
         }
         let errors = unexpected_errors(&browser.logs().await);
         assert!(errors.is_empty(), "console errors: {errors:#?}");
+        // Leave the page before the service goes, so that its event stream ends cleanly.
+        browser.goto("about:blank").await;
         db.drop_db().await;
     }
     browser.quit().await;
