@@ -293,7 +293,7 @@ components:
     HistoryWindow:
       type: object
       description: A zone's slots over a window, oldest first, averaged into buckets when longer than max_points
-      required: [from, to, window_slots, bucket_slots, comfort_threshold, comfort_model, points]
+      required: [from, to, window_slots, bucket_slots, comfort_threshold, comfort_model, utc_offset_h, points]
       properties:
         from: {type: [integer, "null"], description: "The window's start as asked, Unix seconds; null when open"}
         to: {type: [integer, "null"], description: "The window's end as asked, Unix seconds; null when open"}
@@ -301,6 +301,7 @@ components:
         bucket_slots: {type: integer, minimum: 1, description: "Consecutive slots averaged into each point (1: every slot is a point)"}
         comfort_threshold: {type: number, description: "The comfort threshold D: comfortable when the sensation is within ±D"}
         comfort_model: {type: string, description: "The comfort model behind sensation"}
+        utc_offset_h: {type: number, description: "The building's offset from UTC, hours (bridge.utc_offset_h): the clock the charts label"}
         points: {type: array, items: {$ref: "#/components/schemas/HistoryPoint"}}
   responses:
     TooLarge:

@@ -32,6 +32,8 @@ pub struct HistoryWindow {
     pub comfort_threshold: f64,
     /// The comfort model behind `sensation`.
     pub comfort_model: String,
+    /// The building's offset from UTC, hours (`bridge.utc_offset_h`): its local clock.
+    pub utc_offset_h: f64,
     /// The points, oldest first.
     pub points: Vec<HistoryPoint>,
 }
@@ -114,6 +116,7 @@ pub async fn window(
         bucket_slots,
         comfort_threshold: COMFORT_THRESHOLD,
         comfort_model: state.comfort.model_name().to_owned(),
+        utc_offset_h: state.config.bridge.utc_offset_h,
         points,
     })
 }

@@ -1,15 +1,17 @@
 //! The controller's side of the SQL bridge: answer every new `zone_state` row with a `setpoint`
 //! row, batched across zones, with the fallback for stale state or a failed inference.
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use tokio::sync::watch;
 
-use super::events::ServiceEvent;
+use super::events::{ServiceEvent, ZoneUpdate};
 use super::policy::{constrain, PolicyInput};
 use super::AppState;
+use crate::comfort::control::OutdoorAir;
+use crate::comfort::pmv::{self, RangePolicy};
 use crate::sim::bridge::{
     self, now_ms, retry, BadStateRow, PendingState, PollInterval, SetpointRow, ZoneStateRow,
 };
@@ -96,12 +98,15 @@ pub async fn run(state: Arc<AppState>, mut shutdown: watch::Receiver<bool>) {
         state.metrics.bridge_batches.inc();
         let slots = pending.iter().map(|p| key(p).1);
         let (oldest, newest) = (slots.clone().min().unwrap_or(0), slots.max().unwrap_or(0));
-        state.events.publish(&ServiceEvent::Slots {
-            oldest_slot_idx: oldest,
-            newest_slot_idx: newest,
-            rows: rows.len(),
-            fallbacks: rows.iter().filter(|r| r.is_fallback).count(),
-        });
+        if state.events.subscribers() > 0 {
+            state.events.publish(&ServiceEvent::Slots {
+                oldest_slot_idx: oldest,
+                newest_slot_idx: newest,
+                rows: rows.len(),
+                fallbacks: rows.iter().filter(|r| r.is_fallback).count(),
+                zones: zone_updates(&state, &pending, &rows),
+            });
+        }
         state.metrics.bridge_lag_slots.set(newest - oldest);
         let oldest_ms = pending
             .iter()
@@ -115,6 +120,56 @@ pub async fn run(state: Arc<AppState>, mut shutdown: watch::Receiver<bool>) {
             .set((now_ms() - oldest_ms).max(0) as f64 / 1000.0);
     }
     tracing::info!("bridge loop stopped");
+}
+
+/// Each zone's newest usable state row of a batch with its answer and the comfort at it, by zone.
+fn zone_updates(state: &AppState, pending: &[PendingState], rows: &[SetpointRow]) -> Vec<ZoneUpdate> {
+    let answers: HashMap<(&str, i64), &SetpointRow> = rows
+        .iter()
+        .map(|r| ((r.zone_id.as_str(), r.slot_idx), r))
+        .collect();
+    let mut newest: BTreeMap<&str, &ZoneStateRow> = BTreeMap::new();
+    for s in pending.iter().filter_map(|p| p.as_ref().ok()) {
+        let e = newest.entry(s.zone_id.as_str()).or_insert(s);
+        if s.slot_idx > e.slot_idx {
+            *e = s;
+        }
+    }
+    newest
+        .into_values()
+        .filter_map(|s| {
+            let answer = answers.get(&(s.zone_id.as_str(), s.slot_idx))?;
+            let outdoor = OutdoorAir {
+                t_c: s.t_out_c,
+                rh_pct: s.rh_out_pct,
+            };
+            let inputs = state
+                .comfort
+                .inputs(s.t_in_c, s.rh_in_pct, Some(s.t_mrt_c), outdoor);
+            let sensation = state
+                .comfort
+                .sensation(s.t_in_c, s.rh_in_pct, Some(s.t_mrt_c), outdoor);
+            let ppd = pmv::pmv_ppd(&inputs, RangePolicy::AllowOutOfRange).map(|i| i.ppd);
+            Some(ZoneUpdate {
+                zone_id: s.zone_id.clone(),
+                slot_idx: s.slot_idx,
+                slot_start_unix_s: s.slot_start_unix_s,
+                t_in_c: s.t_in_c,
+                rh_in_pct: s.rh_in_pct,
+                t_out_c: s.t_out_c,
+                rh_out_pct: s.rh_out_pct,
+                occupants: s.occupants,
+                hvac_kwh: s.hvac_kwh,
+                created_at_ms: s.created_at_ms,
+                t_set_c: answer.t_set_c,
+                rh_set_pct: answer.rh_set_pct,
+                decided_by: answer.decided_by.clone(),
+                is_fallback: answer.is_fallback,
+                sensation: Some(sensation).filter(|v| v.is_finite()),
+                ppd: ppd.ok().filter(|v| v.is_finite()),
+            })
+        })
+        .collect()
 }
 
 /// The zone and slot of a pending row, usable or not.

@@ -26,6 +26,9 @@ pub enum ServiceEvent {
         rows: usize,
         /// Of them, fallbacks.
         fallbacks: usize,
+        /// Each zone of the batch at its newest slot there, so that a dashboard can update its
+        /// overview without asking the service again (empty when no dashboard listens).
+        zones: Vec<ZoneUpdate>,
     },
     /// The active policy changed.
     Policy {
@@ -50,6 +53,44 @@ impl ServiceEvent {
             Self::Job { .. } => "job",
         }
     }
+}
+
+/// A zone's newest state row of a batch with the set-points that answered it and the comfort
+/// predicted at it: a row of the dashboard's overview (`GET /fleet`) as the bridge loop sees it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ZoneUpdate {
+    /// The zone.
+    pub zone_id: String,
+    /// The slot.
+    pub slot_idx: i64,
+    /// Its start, Unix seconds.
+    pub slot_start_unix_s: i64,
+    /// Indoor air temperature, °C.
+    pub t_in_c: f64,
+    /// Indoor relative humidity, %.
+    pub rh_in_pct: f64,
+    /// Outdoor temperature, °C.
+    pub t_out_c: f64,
+    /// Outdoor relative humidity, %.
+    pub rh_out_pct: f64,
+    /// People present.
+    pub occupants: i64,
+    /// HVAC electricity of the slot before, kWh.
+    pub hvac_kwh: f64,
+    /// When the state row was written, ms since the Unix epoch.
+    pub created_at_ms: i64,
+    /// Temperature set-point answered, °C.
+    pub t_set_c: f64,
+    /// Humidity set-point answered, %.
+    pub rh_set_pct: f64,
+    /// Who decided.
+    pub decided_by: String,
+    /// Whether the answer is a fallback.
+    pub is_fallback: bool,
+    /// Predicted sensation at the state (−3..+3), when finite.
+    pub sensation: Option<f64>,
+    /// ISO 7730 PPD at the state, %, when finite.
+    pub ppd: Option<f64>,
 }
 
 /// A published event: its name and its JSON, serialized once.
@@ -137,12 +178,13 @@ mod tests {
             newest_slot_idx: 4,
             rows: 10,
             fallbacks: 1,
+            zones: vec![],
         });
         let (fa, fb) = (a.recv().await.unwrap(), b.recv().await.unwrap());
         assert_eq!(fa.name, "slots");
         assert_eq!(
             &*fa.json,
-            r#"{"kind":"slots","oldest_slot_idx":3,"newest_slot_idx":4,"rows":10,"fallbacks":1}"#
+            r#"{"kind":"slots","oldest_slot_idx":3,"newest_slot_idx":4,"rows":10,"fallbacks":1,"zones":[]}"#
         );
         assert!(Arc::ptr_eq(&fa.json, &fb.json), "one serialization for all");
         assert!(

@@ -374,7 +374,7 @@ async fn an_operator_watches_the_fleet_switches_the_policy_and_explores_comfort(
     }
 
     // A live run: a zone's chart has a point per slot and grows without a reload.
-    let _live = Proc(
+    let live = Proc(
         sim(
             &db,
             &[
@@ -395,7 +395,12 @@ async fn an_operator_watches_the_fleet_switches_the_policy_and_explores_comfort(
     );
     // Open the zone once the live run has registered it (before, the page would say 404).
     let deadline = Instant::now() + Duration::from_secs(30);
-    while bridge::zone_history(&db.db, "live-001", 1).await.unwrap().0.is_empty() {
+    while bridge::zone_history(&db.db, "live-001", 1)
+        .await
+        .unwrap()
+        .0
+        .is_empty()
+    {
         assert!(Instant::now() < deadline, "the live run wrote no row");
         tokio::time::sleep(Duration::from_millis(100)).await;
     }
@@ -434,6 +439,46 @@ async fn an_operator_watches_the_fleet_switches_the_policy_and_explores_comfort(
         .await;
     assert_eq!(grown, true);
     browser.screenshot("zone").await;
+
+    // The overview follows the live run from the events alone: once the run stops, the page
+    // shows each live zone's newest rows without having asked for the fleet again.
+    browser.goto(&format!("{base}/#/")).await;
+    let shown_slot = "const td = document.querySelector('#fleet-body tr[data-zone=\"live-001\"] td[data-field=t_in_c]');
+                      return td ? window.setpointDashboard.state.fleet.zones.find(z => z.zone_id === 'live-001').slot_idx : null;";
+    let first = browser
+        .wait_for("the live zone in the overview", shown_slot, json!([]))
+        .await;
+    browser
+        .js("window.__fleetLoads = 0; const f = window.fetch; window.fetch = (u, o) => { if (String(u).startsWith('/fleet')) window.__fleetLoads++; return f(u, o); }; return true;", json!([]))
+        .await;
+    browser
+        .wait_for(
+            "two more slots in the overview",
+            &format!("const s = (() => {{ {shown_slot} }})(); return s !== null && s >= arguments[0] + 2;"),
+            json!([first]),
+        )
+        .await;
+    drop(live);
+    wait_answered(&db).await;
+    for zone in ["live-001", "live-002"] {
+        let (states, setpoints) = bridge::zone_history(&db.db, zone, 1).await.unwrap();
+        let (s, p) = (&states[0], &setpoints[0]);
+        let script = "const tr = document.querySelector(`#fleet-body tr[data-zone=\"${arguments[0]}\"]`);
+                      const v = (f) => tr.querySelector(`td[data-field=${f}]`).dataset.value;
+                      return v('t_in_c') === String(arguments[1]) && v('t_set_c') === String(arguments[2]) ? true : null;";
+        browser
+            .wait_for(
+                "the newest rows from the events",
+                script,
+                json!([zone, s.t_in_c, p.t_set_c]),
+            )
+            .await;
+    }
+    let loads = browser.js("return window.__fleetLoads;", json!([])).await;
+    assert_eq!(
+        loads, 0,
+        "the overview followed the events without reloading the fleet"
+    );
 
     // Training: a short job started from the page, with the token entered once.
     browser.goto(&format!("{base}/#/training")).await;

@@ -9,7 +9,6 @@ use std::time::{Duration, Instant};
 
 use axum::http::StatusCode;
 use common::{state_row, TestDb};
-use setpoint::service::events::ServiceEvent;
 use setpoint::service::AppState;
 use setpoint::sim::bridge::{self, SetpointRow, ZoneRow, ZoneStateRow};
 
@@ -228,15 +227,24 @@ async fn the_bridge_loop_announces_each_batch_to_every_subscriber() {
     assert_eq!(frame.name, "slots");
     let event: serde_json::Value = serde_json::from_str(&frame.json).unwrap();
     assert_eq!(
-        event,
-        serde_json::to_value(ServiceEvent::Slots {
-            oldest_slot_idx: 0,
-            newest_slot_idx: 0,
-            rows: 2,
-            fallbacks: 0
-        })
-        .unwrap()
+        (
+            &event["kind"],
+            &event["newest_slot_idx"],
+            &event["rows"],
+            &event["fallbacks"]
+        ),
+        (&"slots".into(), &0.into(), &2.into(), &0.into()),
+        "{event}"
     );
+    // Each zone comes with its newest row and answer, as the overview shows them.
+    let zones = event["zones"].as_array().unwrap();
+    let ids: Vec<&str> = zones.iter().map(|z| z["zone_id"].as_str().unwrap()).collect();
+    assert_eq!(ids, ["a", "b"]);
+    let (_, setpoints) = bridge::zone_history(&db.db, "a", 1).await.unwrap();
+    assert_eq!(zones[0]["t_in_c"], 20.0);
+    assert_eq!(zones[0]["t_set_c"], setpoints[0].t_set_c);
+    assert_eq!(zones[0]["decided_by"], setpoints[0].decided_by.as_str());
+    assert!(zones[0]["sensation"].is_number() && zones[0]["ppd"].is_number());
     for response in &mut streams {
         let mut text = String::new();
         while !text.contains("\n\n") {

@@ -78,7 +78,39 @@
   // ---- fleet ---------------------------------------------------------------------------------
   async function loadFleet() {
     state.fleet = await api("GET", "/fleet");
+    state.fleetLoadedAt = Date.now();
     renderFleet();
+  }
+
+  // Applies a slots event to the overview without asking the service: each zone's newest row
+  // and answer, its comfort, and the day's energy (a state row carries the slot before's). A zone
+  // the page does not know, or a new day, asks for the whole fleet again instead.
+  function applyUpdates(updates) {
+    const fleet = state.fleet;
+    const byId = new Map(fleet.zones.map((z) => [z.zone_id, z]));
+    let reload = false;
+    for (const u of updates) {
+      const z = byId.get(u.zone_id);
+      if (!z || (z.slot_idx !== null && u.slot_idx <= z.slot_idx)) { reload = reload || !z; continue; }
+      const intoDay = fleet.day_start_unix_s === null ? null : u.slot_start_unix_s - fleet.day_start_unix_s;
+      if (intoDay === null || intoDay >= 86400) { reload = true; continue; }
+      if (intoDay > 0) z.energy_today_kwh += u.hvac_kwh;
+      Object.assign(z, {
+        slot_idx: u.slot_idx, slot_start_unix_s: u.slot_start_unix_s, t_in_c: u.t_in_c, rh_in_pct: u.rh_in_pct,
+        t_out_c: u.t_out_c, rh_out_pct: u.rh_out_pct, occupants: u.occupants, setpoint_slot_idx: u.slot_idx,
+        t_set_c: u.t_set_c, rh_set_pct: u.rh_set_pct, decided_by: u.decided_by, sensation: u.sensation, ppd: u.ppd,
+        fallback: u.is_fallback || u.decided_by === "simulator-hold", created_at_ms: u.created_at_ms,
+      });
+    }
+    const newest = Math.max(...fleet.zones.map((z) => (z.slot_idx === null ? -Infinity : z.slot_idx)));
+    fleet.newest_slot_idx = Number.isFinite(newest) ? newest : null;
+    const now = Date.now();
+    for (const z of fleet.zones) {
+      if (z.created_at_ms !== undefined) z.state_age_s = Math.max(0, (now - z.created_at_ms) / 1000);
+      z.stale = z.slot_idx === null || fleet.newest_slot_idx - z.slot_idx >= fleet.stale_after_slots;
+    }
+    if (reload) refresh("fleet");
+    else renderFleet();
   }
 
   function flags(z) {
@@ -174,7 +206,13 @@
     };
   }
 
-  function chart(id, seriesSpec, data, yLabel, points, bucketS, band) {
+  // The building's clock: uPlot labels a Date's local fields, so shift by the browser's offset.
+  const buildingDate = (offsetH) => (ts) => {
+    const shifted = (ts + offsetH * 3600) * 1000;
+    return new Date(shifted + new Date(shifted).getTimezoneOffset() * 60000);
+  };
+
+  function chart(id, seriesSpec, data, yLabel, points, bucketS, band, offsetH) {
     const el = $(id);
     const existing = state.charts[id];
     if (existing && existing.series.length === seriesSpec.length + 1) {
@@ -187,9 +225,10 @@
     const holder = { points, bucketS };
     const u = new uPlot({
       width: Math.max(280, el.clientWidth || 600), height: 240, plugins: [shading(holder, band)],
+      tzDate: buildingDate(offsetH),
       scales: { x: { time: true } },
       axes: [
-        { label: "time (building clock)", stroke: COLORS.black },
+        { label: `building time (UTC${offsetH >= 0 ? "+" : ""}${offsetH} h)`, stroke: COLORS.black },
         { label: yLabel, stroke: COLORS.black, size: 60 },
       ],
       series: [{ label: "time" }].concat(seriesSpec),
@@ -224,19 +263,19 @@
       line("indoor, °C", COLORS.blue),
       line("outdoor, °C", COLORS.green),
       line("set-point, °C", COLORS.vermillion, Object.assign({ dash: [6, 4] }, step)),
-    ], [xs, col("t_in_c"), col("t_out_c"), col("t_set_c")], "°C", p, bucketS, null);
+    ], [xs, col("t_in_c"), col("t_out_c"), col("t_set_c")], "°C", p, bucketS, null, w.utc_offset_h);
     chart("chart-humidity", [
       line("indoor RH, %", COLORS.blue),
       line("RH set-point, %", COLORS.vermillion, Object.assign({ dash: [6, 4] }, step)),
       line("humidity limit, %", COLORS.purple, { dash: [2, 3] }),
-    ], [xs, col("rh_in_pct"), col("rh_set_pct"), col("rh_limit_pct")], "%", p, bucketS, null);
+    ], [xs, col("rh_in_pct"), col("rh_set_pct"), col("rh_limit_pct")], "%", p, bucketS, null, w.utc_offset_h);
     chart("chart-energy", [
       line("HVAC electricity, kWh per slot", COLORS.orange, { fill: "rgba(230,159,0,0.25)", paths: uPlot.paths.bars({ size: [0.9, 40] }) }),
-    ], [xs, col("hvac_kwh")], "kWh per slot", p, bucketS, null);
+    ], [xs, col("hvac_kwh")], "kWh per slot", p, bucketS, null, w.utc_offset_h);
     chart("chart-comfort", [
       line(`sensation (${w.comfort_model})`, COLORS.blue),
       line("PPD / 100", COLORS.purple, { dash: [4, 3], value: (u, v) => (v === null ? "—" : `${(v * 100).toFixed(1)} %`) }),
-    ], [xs, col("sensation"), p.map((q) => (q.ppd === null ? null : q.ppd / 100))], "sensation (−3 cold … +3 hot)", p, bucketS, w.comfort_threshold);
+    ], [xs, col("sensation"), p.map((q) => (q.ppd === null ? null : q.ppd / 100))], "sensation, −3..+3", p, bucketS, w.comfort_threshold, w.utc_offset_h);
     const bucket = w.bucket_slots > 1 ? `, averaged in buckets of ${w.bucket_slots} slots` : "";
     $("zone-summary").textContent = `${w.window_slots} slots, ${p.length} points${bucket}; band: |sensation| ≤ ${w.comfort_threshold}`;
     $("zone-summary").dataset.points = String(p.length);
@@ -372,9 +411,20 @@
     const source = new EventSource("/events");
     source.addEventListener("open", () => { stopPolling(); setLive("live", "on"); });
     source.addEventListener("error", () => startPolling());
-    const onSlots = () => { if (state.view === "fleet" || state.view === "zone") refresh(state.view); };
-    source.addEventListener("slots", onSlots);
-    source.addEventListener("resync", onSlots);
+    source.addEventListener("slots", (e) => {
+      let event = null;
+      try { event = JSON.parse(e.data); } catch (_) { event = null; }
+      if (state.view === "fleet") {
+        // The events carry each slot's rows; a full reload every ten minutes catches what they
+        // cannot (a slot that a lagging batch skipped).
+        const fresh = state.fleetLoadedAt && Date.now() - state.fleetLoadedAt < 600000;
+        if (event && state.fleet && fresh && !state.busy.has("fleet")) applyUpdates(event.zones);
+        else refresh("fleet");
+      } else if (state.view === "zone" && (!event || event.zones.some((z) => z.zone_id === state.zone))) {
+        refresh("zone");
+      }
+    });
+    source.addEventListener("resync", () => { if (state.view === "fleet" || state.view === "zone") refresh(state.view); });
     source.addEventListener("policy", () => { if (state.view === "policies") refresh("policies"); });
     source.addEventListener("job", () => { if (state.view === "training") refresh("training"); });
   }
