@@ -520,7 +520,11 @@ paths:
       description: >-
         A text/event-stream that opens with a hello event (data {"kind":"hello","policy":…,
         "subscribers":…}) and then relays, as they happen, slots events (the bridge loop answered
-        a batch: {"kind":"slots","oldest_slot_idx":…,"newest_slot_idx":…,"rows":…,"fallbacks":…}),
+        a batch: {"kind":"slots","oldest_slot_idx":…,"newest_slot_idx":…,"rows":…,"fallbacks":…,
+        "zones":[…]}, where each of zones is a zone's newest state row of the batch with its answer
+        and comfort: zone_id, slot_idx, slot_start_unix_s, t_in_c, rh_in_pct, t_out_c, rh_out_pct,
+        occupants, hvac_kwh, created_at_ms, t_set_c, rh_set_pct, decided_by, is_fallback,
+        sensation, ppd, as in FleetZone),
         policy events (the active policy changed: {"kind":"policy","label":…}) and job events (a
         training job was queued or cancelled: {"kind":"job","id":…,"state":…}). Every data field
         is one JSON object. A subscriber that falls more than 256 events behind gets a resync event

@@ -299,3 +299,120 @@ async fn the_page_and_every_asset_it_names_are_served_from_the_binary() {
     assert_eq!(missing.status, StatusCode::NOT_FOUND);
     db.drop_db().await;
 }
+
+/// CPU seconds a process has used (user and system), from `/proc/<pid>/stat`.
+fn cpu_seconds(pid: u32) -> f64 {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap();
+    let fields: Vec<&str> = stat.rsplit_once(") ").unwrap().1.split(' ').collect();
+    let ticks: f64 = fields[11].parse::<f64>().unwrap() + fields[12].parse::<f64>().unwrap();
+    let per_s = std::process::Command::new("getconf")
+        .arg("CLK_TCK")
+        .output()
+        .ok()
+        .and_then(|o| String::from_utf8(o.stdout).ok()?.trim().parse::<f64>().ok())
+        .unwrap_or(100.0);
+    ticks / per_s
+}
+
+/// Writes `slots` slots of every zone as a building would, each once the last is answered, with
+/// `dashboards` event streams open, and returns the CPU seconds the service used meanwhile.
+async fn cpu_of_slots(
+    db: &TestDb,
+    base: &str,
+    pid: u32,
+    zones: &[ZoneRow],
+    slots: std::ops::Range<i64>,
+    dashboards: usize,
+) -> f64 {
+    let client = reqwest::Client::new();
+    let received = Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    let mut readers = Vec::new();
+    for _ in 0..dashboards {
+        let mut response = client.get(format!("{base}/events")).send().await.unwrap();
+        response.chunk().await.unwrap().unwrap(); // hello
+        let received = Arc::clone(&received);
+        readers.push(tokio::spawn(async move {
+            let mut tail = Vec::new();
+            while let Ok(Some(chunk)) = response.chunk().await {
+                tail.extend_from_slice(&chunk);
+                let text = String::from_utf8_lossy(&tail);
+                let n = text.matches("event: slots\n").count();
+                received.fetch_add(n, std::sync::atomic::Ordering::Relaxed);
+                let keep = tail.len().saturating_sub(16);
+                tail.drain(..if n > 0 { tail.len() } else { keep });
+            }
+        }));
+    }
+    let n_slots = slots.end - slots.start;
+    let started = cpu_seconds(pid);
+    for k in slots {
+        let states: Vec<ZoneStateRow> = zones.iter().map(|z| row(&z.zone_id, k)).collect();
+        bridge::write_states(&db.db, &states, &[]).await.unwrap();
+        let deadline = Instant::now() + Duration::from_secs(30);
+        while bridge::pending_count(&db.db).await.unwrap() > 0 {
+            assert!(Instant::now() < deadline, "slot {k} was not answered");
+            tokio::time::sleep(Duration::from_millis(5)).await;
+        }
+    }
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let expected = dashboards * n_slots as usize;
+    while received.load(std::sync::atomic::Ordering::Relaxed) < expected {
+        assert!(Instant::now() < deadline, "the streams did not relay every slot");
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    let used = cpu_seconds(pid) - started;
+    for reader in readers {
+        reader.abort();
+    }
+    used
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_live_update_costs_the_service_little_per_connected_dashboard() {
+    if !std::path::Path::new("/proc/self/stat").exists() {
+        eprintln!("SKIPPED the live update's CPU cost: no /proc to read a process's CPU time from");
+        return;
+    }
+    let db = TestDb::sqlite().await;
+    let zones: Vec<ZoneRow> = (0..1000).map(|i| zone(&format!("z{i:04}"))).collect();
+    bridge::register_zones(&db.db, &zones).await.unwrap();
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let jobs = tempfile::tempdir().unwrap();
+    let mut service = std::process::Command::new(env!("CARGO_BIN_EXE_setpoint"))
+        .args(["serve", "--database-url", &db.url])
+        .args(["--listen", &format!("127.0.0.1:{port}")])
+        .env("SETPOINT_JOBS_DIR", jobs.path())
+        .env("SETPOINT_POLICY_DIRS", "[]")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let base = format!("http://127.0.0.1:{port}");
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while reqwest::get(format!("{base}/health")).await.is_err() {
+        assert!(Instant::now() < deadline, "setpoint serve did not listen");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    let (slots, dashboards) = (20, 50);
+    let pid = service.id();
+    let alone = cpu_of_slots(&db, &base, pid, &zones, 0..slots, 0).await;
+    let watched = cpu_of_slots(&db, &base, pid, &zones, slots..2 * slots, dashboards).await;
+    let per_dashboard_ms = 1e3 * (watched - alone).max(0.0) / (dashboards as f64 * slots as f64);
+    eprintln!(
+        "a slot of 1000 zones: the service used {:.1} ms of CPU with no dashboard, {:.1} ms with {dashboards}: \
+         {per_dashboard_ms:.3} ms per dashboard per slot (goal 1 ms)",
+        1e3 * alone / slots as f64,
+        1e3 * watched / slots as f64
+    );
+    let _ = service.kill();
+    let _ = service.wait();
+    assert!(
+        per_dashboard_ms <= 5.0,
+        "{per_dashboard_ms:.3} ms per dashboard per slot, over five times the goal of 1 ms"
+    );
+    db.drop_db().await;
+}

@@ -228,8 +228,8 @@
       tzDate: buildingDate(offsetH),
       scales: { x: { time: true } },
       axes: [
-        { label: `building time (UTC${offsetH >= 0 ? "+" : ""}${offsetH} h)`, stroke: COLORS.black },
-        { label: yLabel, stroke: COLORS.black, size: 60 },
+        { label: `building time (UTC${offsetH >= 0 ? "+" : ""}${offsetH} h)`, stroke: COLORS.black, space: 90 },
+        { label: yLabel, stroke: COLORS.black, size: 70 },
       ],
       series: [{ label: "time" }].concat(seriesSpec),
       legend: { live: true },
