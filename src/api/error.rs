@@ -249,3 +249,20 @@ pub fn check_range(field: &str, value: f64, lo: f64, hi: f64, unit: &str) -> Res
     }
     Ok(value)
 }
+
+/// Runs a query, answering 503 when the database fails or does not answer within
+/// `http.database_timeout_ms` (well inside the request timeout, so that the answer is a 503 with
+/// a body rather than the request timing out).
+pub async fn from_db<T>(
+    state: &crate::service::AppState,
+    query: impl std::future::Future<Output = Result<T, crate::sim::bridge::BridgeError>>,
+) -> Result<T, ApiError> {
+    let limit = std::time::Duration::from_millis(state.config.http.database_timeout_ms);
+    match tokio::time::timeout(limit, query).await {
+        Ok(result) => result.map_err(|e| ApiError::Unavailable(e.into())),
+        Err(_) => Err(ApiError::Unavailable(anyhow::anyhow!(
+            "the database did not answer within {} ms",
+            limit.as_millis()
+        ))),
+    }
+}

@@ -12,10 +12,8 @@ use axum::routing::get;
 use axum::{Json, Router};
 use serde::Serialize;
 
-use super::error::ApiError;
-use super::zones::from_db;
-use crate::comfort::control::OutdoorAir;
-use crate::comfort::pmv::{self, RangePolicy};
+use super::error::{from_db, ApiError};
+use super::history::comfort_at;
 use crate::service::AppState;
 use crate::sim::bridge::{self, now_ms, FleetRow, ZoneStateRow};
 
@@ -127,28 +125,6 @@ async fn fleet(State(state): State<Arc<AppState>>) -> Result<Json<Fleet>, ApiErr
         comfort_model: state.comfort.model_name().to_owned(),
         zones,
     }))
-}
-
-/// Comfort at a state row: the model's sensation and ISO 7730's PPD (computed outside the
-/// standard's ranges too), each null when not finite.
-pub fn comfort_at(state: &AppState, row: &ZoneStateRow) -> (Option<f64>, Option<f64>) {
-    let outdoor = OutdoorAir {
-        t_c: row.t_out_c,
-        rh_pct: row.rh_out_pct,
-    };
-    let sensation = state
-        .comfort
-        .sensation(row.t_in_c, row.rh_in_pct, Some(row.t_mrt_c), outdoor);
-    let inputs = state
-        .comfort
-        .inputs(row.t_in_c, row.rh_in_pct, Some(row.t_mrt_c), outdoor);
-    let ppd = pmv::pmv_ppd(&inputs, RangePolicy::AllowOutOfRange)
-        .ok()
-        .map(|i| i.ppd);
-    (
-        Some(sensation).filter(|s| s.is_finite()),
-        ppd.filter(|p| p.is_finite()),
-    )
 }
 
 fn fleet_zone(

@@ -3,11 +3,11 @@
 //! and the humidity limit, oldest first. A window longer than `max_points` slots is averaged into
 //! buckets of consecutive slots, so that a year of slots draws as fast as a day.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
-use super::error::ApiError;
-use super::fleet::comfort_at;
-use super::zones::{from_db, HistoryQuery};
+use super::error::{from_db, ApiError};
+use crate::comfort::control::OutdoorAir;
+use crate::comfort::pmv::{self, RangePolicy};
 use crate::service::AppState;
 use crate::sim::bridge::{self, SlotRow, ZoneStateRow};
 
@@ -16,6 +16,21 @@ pub const COMFORT_THRESHOLD: f64 = 0.5;
 
 /// Default and bounds of `max_points`.
 pub const MAX_POINTS: (usize, usize, usize) = (2_000, 2, 10_000);
+
+/// `?limit=&from=&to=&max_points=` of the history.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HistoryQuery {
+    /// Rows of each kind, 1..=1000 (default 48, a day).
+    pub limit: Option<i64>,
+    /// Start of the window: slots starting at or after it, Unix seconds.
+    pub from: Option<i64>,
+    /// End of the window: slots starting at or before it, Unix seconds.
+    pub to: Option<i64>,
+    /// Most points of the window, 2..=10000 (default 2000); longer windows are averaged into
+    /// buckets of consecutive slots.
+    pub max_points: Option<usize>,
+}
 
 /// A zone's slots over a window (`HistoryWindow` in `openapi.yaml`).
 #[derive(Debug, Serialize)]
@@ -72,6 +87,28 @@ pub struct HistoryPoint {
     pub ppd: Option<f64>,
     /// The highest indoor relative humidity within the humidity limit at `t_in_c`, %.
     pub rh_limit_pct: f64,
+}
+
+/// Comfort at a state row: the model's sensation and ISO 7730's PPD (computed outside the
+/// standard's ranges too), each null when not finite.
+pub fn comfort_at(state: &AppState, row: &ZoneStateRow) -> (Option<f64>, Option<f64>) {
+    let outdoor = OutdoorAir {
+        t_c: row.t_out_c,
+        rh_pct: row.rh_out_pct,
+    };
+    let sensation = state
+        .comfort
+        .sensation(row.t_in_c, row.rh_in_pct, Some(row.t_mrt_c), outdoor);
+    let inputs = state
+        .comfort
+        .inputs(row.t_in_c, row.rh_in_pct, Some(row.t_mrt_c), outdoor);
+    let ppd = pmv::pmv_ppd(&inputs, RangePolicy::AllowOutOfRange)
+        .ok()
+        .map(|i| i.ppd);
+    (
+        Some(sensation).filter(|s| s.is_finite()),
+        ppd.filter(|p| p.is_finite()),
+    )
 }
 
 /// The window the query names, read and downsampled.

@@ -1,16 +1,15 @@
 //! `GET /zones` and `GET /zones/{id}/history`: the bridge's zones and their recent rows, and a
 //! zone's slots over a window (`from`, `to`, `max_points`), joined and downsampled for charts.
 
-use std::future::Future;
 use std::sync::Arc;
-use std::time::Duration;
 
 use axum::extract::{Path, Query, State};
 use axum::routing::get;
 use axum::{Json, Router};
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
-use super::error::ApiError;
+use super::error::{from_db, ApiError};
+use super::history::HistoryQuery;
 use crate::service::AppState;
 use crate::sim::bridge::{self, SetpointRow, ZoneRow, ZoneStateRow};
 
@@ -143,43 +142,11 @@ impl From<&SetpointRow> for ZoneSetpoint {
     }
 }
 
-/// `?limit=&from=&to=&max_points=` of the history.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct HistoryQuery {
-    /// Rows of each kind, 1..=1000 (default 48, a day).
-    pub limit: Option<i64>,
-    /// Start of the window: slots starting at or after it, Unix seconds.
-    pub from: Option<i64>,
-    /// End of the window: slots starting at or before it, Unix seconds.
-    pub to: Option<i64>,
-    /// Most points of the window, 2..=10000 (default 2000); longer windows are averaged into
-    /// buckets of consecutive slots.
-    pub max_points: Option<usize>,
-}
-
 /// The routes of this resource.
 pub fn router() -> Router<Arc<AppState>> {
     Router::new()
         .route("/zones", get(list))
         .route("/zones/{id}/history", get(history))
-}
-
-/// Runs a query, answering 503 when the database fails or does not answer within
-/// `http.database_timeout_ms` (well inside the request timeout, so that the answer is a 503 with
-/// a body rather than the request timing out).
-pub(crate) async fn from_db<T>(
-    state: &AppState,
-    query: impl Future<Output = Result<T, bridge::BridgeError>>,
-) -> Result<T, ApiError> {
-    let limit = Duration::from_millis(state.config.http.database_timeout_ms);
-    match tokio::time::timeout(limit, query).await {
-        Ok(result) => result.map_err(|e| ApiError::Unavailable(e.into())),
-        Err(_) => Err(ApiError::Unavailable(anyhow::anyhow!(
-            "the database did not answer within {} ms",
-            limit.as_millis()
-        ))),
-    }
 }
 
 async fn list(State(state): State<Arc<AppState>>) -> Result<Json<ZoneList>, ApiError> {
