@@ -138,6 +138,9 @@ components:
               name: {type: string, description: "The name to pass to PUT /policies/active"}
               kind: {type: string}
               path: {type: string, description: "Where it is stored on the server; only with the bearer token, and absent for the built-in rule"}
+              seed: {type: integer, minimum: 0, description: "Provenance: the seed it was trained with (from its problem.json; absent for the built-in rule)"}
+              comfort: {type: string, description: "Provenance: the comfort model of its reward"}
+              features: {type: array, items: {type: string}, description: "Provenance: the optional state features it observes beyond the paper's four"}
     TrainingRequest:
       type: object
       additionalProperties: false

@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 use super::error::{ApiError, ValidJson};
 use crate::service::policy::{self, FixedPolicy};
 use crate::service::AppState;
+use crate::train::PolicyDir;
 
 /// The policies.
 #[derive(Debug, Serialize)]
@@ -56,6 +57,15 @@ pub struct AvailablePolicy {
     /// paths are not for anonymous callers).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub path: Option<String>,
+    /// The seed it was trained with, from its `problem.json` (absent for the built-in rule).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+    /// The comfort model of its reward, from its `problem.json`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub comfort: Option<String>,
+    /// The optional state features it observes beyond the paper's four.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub features: Option<Vec<String>>,
 }
 
 /// Which policy to activate.
@@ -82,12 +92,26 @@ async fn list(State(state): State<Arc<AppState>>, headers: axum::http::HeaderMap
         name: "fixed".into(),
         kind: "fixed".into(),
         path: None,
+        seed: None,
+        comfort: None,
+        features: None,
     }];
     for found in policy::discover(&state.config.policy_search_dirs()) {
+        // Provenance, where the directory records it (a policy trained before problem.json
+        // existed has none).
+        let spec = PolicyDir::new(&found.dir)
+            .read_problem_if_present()
+            .ok()
+            .flatten();
         available.push(AvailablePolicy {
             name: found.name,
             kind: found.kind,
             path: show_paths.then(|| found.dir.display().to_string()),
+            seed: spec.as_ref().map(|s| s.seed),
+            comfort: spec.as_ref().map(|s| s.comfort.clone()),
+            features: spec
+                .as_ref()
+                .map(|s| crate::env::observation::feature_names(&s.problem.features)),
         });
     }
     Json(PolicyList {

@@ -329,6 +329,16 @@ async fn an_operator_watches_the_fleet_switches_the_policy_and_explores_comfort(
         health["policy"].as_str().unwrap().starts_with("job-1-qlearning@"),
         "{health}"
     );
+    let provenance = browser
+        .js(
+            "return document.getElementById('policy-active').textContent;",
+            json!([]),
+        )
+        .await;
+    assert!(
+        provenance.as_str().unwrap().contains("seed 0 · comfort pmv"),
+        "the active policy's provenance: {provenance}"
+    );
     let url: Value = browser.command(reqwest::Method::GET, "/url", None).await;
     assert!(
         !url.as_str().unwrap().contains(TOKEN),

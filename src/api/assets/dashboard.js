@@ -289,8 +289,13 @@
       `<span class="muted">version ${esc(a.version)} · kind ${esc(a.kind)}` +
       `${a.features.length ? ` · features ${esc(a.features.join(", "))}` : ""}</span>`;
     $("policy-active").dataset.label = `${a.name}@${a.version}`;
+    const provenance = (p) => (p.seed === undefined ? "built-in rule" :
+      `seed ${p.seed} · comfort ${esc(p.comfort)}${p.features && p.features.length ? ` · features ${esc(p.features.join(", "))}` : ""}`);
+    const active = list.available.find((p) => p.name === a.name);
+    if (active) $("policy-active").innerHTML += `<div class="muted">trained: ${provenance(active)}</div>`;
     $("policy-list").innerHTML = list.available.map((p) =>
       `<tr><td>${esc(p.name)}${p.path ? ` <span class="muted">${esc(p.path)}</span>` : ""}</td><td>${esc(p.kind)}</td>` +
+      `<td class="muted">${provenance(p)}</td>` +
       `<td>${p.name === a.name ? '<span class="muted">active</span>' : `<button type="button" data-activate="${esc(p.name)}">Activate</button>`}</td></tr>`).join("");
   }
 
