@@ -154,6 +154,13 @@ async fn an_operator_watches_the_fleet_switches_the_policy_and_explores_comfort(
         }
         assert_eq!(shown["decided_by"]["text"], p.decided_by.as_str());
     }
+    // Sortable: a second click on a header reverses its order.
+    let order = "document.querySelector('#fleet-table th[data-key=zone_id] button').click();
+                 return [...document.querySelectorAll('#fleet-body tr')].map(tr => tr.dataset.zone);";
+    let reversed = browser.js(order, json!([])).await;
+    assert_eq!(reversed, json!(["zone-003", "zone-002", "zone-001"]));
+    let ascending = browser.js(order, json!([])).await;
+    assert_eq!(ascending, json!(["zone-001", "zone-002", "zone-003"]));
     assert!(unexpected_errors(&browser.logs().await).is_empty());
     browser.screenshot("overview").await;
     if std::env::var_os("SETPOINT_README_SCREENSHOT").is_some() {
@@ -400,6 +407,18 @@ async fn an_operator_watches_the_fleet_switches_the_policy_and_explores_comfort(
         .await;
     assert!(fits["scroll"].as_i64() <= fits["inner"].as_i64(), "{fits}");
     browser.screenshot("overview-phone").await;
+    browser.goto(&format!("{base}/#/zone/live-001")).await;
+    let fits = browser
+        .wait_for(
+            "a zone at phone width",
+            "const u = window.setpointDashboard.charts['chart-temperature']; \
+             return u && u.data[0].length > 0 ? \
+             {inner: window.innerWidth, scroll: document.documentElement.scrollWidth} : null;",
+            json!([]),
+        )
+        .await;
+    assert!(fits["scroll"].as_i64() <= fits["inner"].as_i64(), "{fits}");
+    browser.screenshot("zone-phone").await;
 
     let errors = unexpected_errors(&browser.logs().await);
     assert!(errors.is_empty(), "console errors: {errors:#?}");

@@ -334,7 +334,7 @@
       if (!state.charts["chart-reward"]) {
         state.charts["chart-reward"] = new uPlot({
           width: Math.max(280, el.clientWidth || 600), height: 220, scales: { x: { time: false } },
-          axes: [{ label: "episode" }, { label: "return (reward per episode)", size: 60 }],
+          axes: [{ label: "episode" }, { label: "return per episode", size: 70 }],
           series: [{ label: "episode" }, { label: "last return", stroke: COLORS.blue, width: 2 },
             { label: "moving average (20)", stroke: COLORS.orange, width: 2, dash: [5, 3] }],
         }, data, el);
