@@ -148,46 +148,47 @@ async fn the_fleet_of_a_thousand_zones_answers_well_inside_a_second() {
 }
 
 #[tokio::test]
-async fn a_long_window_is_averaged_into_buckets_and_a_short_one_is_not() {
-    let db = TestDb::sqlite().await;
-    bridge::register_zones(&db.db, &[zone("a")]).await.unwrap();
-    let states: Vec<ZoneStateRow> = (0..100).map(|k| row("a", k)).collect();
-    bridge::write_states(&db.db, &states, &[]).await.unwrap();
-    let s = Arc::new(AppState::new(
-        common::service_config(&db),
-        db.db.clone(),
-        None,
-        None,
-    ));
-    let w = common::call(&s, "GET", "/zones/a/history?limit=1&max_points=10", None, None)
-        .await
-        .body;
-    let window = &w["window"];
-    assert_eq!(
-        (window["window_slots"].clone(), window["bucket_slots"].clone()),
-        (100.into(), 10.into())
-    );
-    let points = window["points"].as_array().unwrap();
-    assert_eq!(points.len(), 10);
-    // Slots 0..10 average to T = 20.45; each bucket holds occupied slots.
-    assert!((points[0]["t_in_c"].as_f64().unwrap() - 20.45).abs() < 1e-9);
-    assert!(points.iter().all(|p| p["occupied"] == true));
-    // Slot k used row k + 1's energy: slots 0..10 average (1 + … + 10) / 1000.
-    assert!((points[0]["hvac_kwh"].as_f64().unwrap() - 0.055).abs() < 1e-9);
-    let start = 1_767_196_800;
-    let day = format!(
-        "/zones/a/history?limit=1&from={}&to={}",
-        start + 10 * 1800,
-        start + 19 * 1800
-    );
-    let w = common::call(&s, "GET", &day, None, None).await.body;
-    let points = w["window"]["points"].as_array().unwrap();
-    assert_eq!(points.len(), 10, "{w}");
-    assert_eq!(points[0]["slot_idx"], 10);
-    assert_eq!(points[0]["occupied"], true);
-    assert_eq!(points[1]["occupied"], false);
-    assert!(points[0]["t_set_c"].is_null(), "no set-point answered yet");
-    db.drop_db().await;
+async fn a_long_window_is_averaged_into_buckets_and_a_short_one_is_not_on_every_backend() {
+    for db in TestDb::all("window").await {
+        bridge::register_zones(&db.db, &[zone("a")]).await.unwrap();
+        let states: Vec<ZoneStateRow> = (0..100).map(|k| row("a", k)).collect();
+        bridge::write_states(&db.db, &states, &[]).await.unwrap();
+        let s = Arc::new(AppState::new(
+            common::service_config(&db),
+            db.db.clone(),
+            None,
+            None,
+        ));
+        let w = common::call(&s, "GET", "/zones/a/history?limit=1&max_points=10", None, None)
+            .await
+            .body;
+        let window = &w["window"];
+        assert_eq!(
+            (window["window_slots"].clone(), window["bucket_slots"].clone()),
+            (100.into(), 10.into())
+        );
+        let points = window["points"].as_array().unwrap();
+        assert_eq!(points.len(), 10);
+        // Slots 0..10 average to T = 20.45; each bucket holds occupied slots.
+        assert!((points[0]["t_in_c"].as_f64().unwrap() - 20.45).abs() < 1e-9);
+        assert!(points.iter().all(|p| p["occupied"] == true));
+        // Slot k used row k + 1's energy: slots 0..10 average (1 + … + 10) / 1000.
+        assert!((points[0]["hvac_kwh"].as_f64().unwrap() - 0.055).abs() < 1e-9);
+        let start = 1_767_196_800;
+        let day = format!(
+            "/zones/a/history?limit=1&from={}&to={}",
+            start + 10 * 1800,
+            start + 19 * 1800
+        );
+        let w = common::call(&s, "GET", &day, None, None).await.body;
+        let points = w["window"]["points"].as_array().unwrap();
+        assert_eq!(points.len(), 10, "{w}");
+        assert_eq!(points[0]["slot_idx"], 10);
+        assert_eq!(points[0]["occupied"], true);
+        assert_eq!(points[1]["occupied"], false);
+        assert!(points[0]["t_set_c"].is_null(), "no set-point answered yet");
+        db.drop_db().await;
+    }
 }
 
 #[tokio::test(flavor = "multi_thread")]
