@@ -212,11 +212,31 @@ impl Browser {
         logs.as_array().cloned().unwrap_or_default()
     }
 
+    /// Ends the session, which closes Chromium.
     pub async fn quit(self) {
-        let _ = self
-            .client
-            .delete(format!("{}/session/{}", self.base, self.session))
-            .send()
-            .await;
+        drop(self);
+    }
+}
+
+impl Drop for Browser {
+    /// Ends the session before chromedriver is killed, also when a test fails: killing the driver
+    /// alone would leave its Chromium running. A blocking request, as `drop` cannot wait on a
+    /// future; chromedriver answers once the browser has closed.
+    fn drop(&mut self) {
+        use std::io::{Read, Write};
+        let Some(address) = self.base.strip_prefix("http://") else {
+            return;
+        };
+        let Ok(mut stream) = std::net::TcpStream::connect(address) else {
+            return;
+        };
+        let _ = stream.set_read_timeout(Some(Duration::from_secs(10)));
+        let request = format!(
+            "DELETE /session/{} HTTP/1.1\r\nHost: {address}\r\nContent-Length: 0\r\nConnection: close\r\n\r\n",
+            self.session
+        );
+        if stream.write_all(request.as_bytes()).is_ok() {
+            let _ = stream.read(&mut [0u8; 1024]);
+        }
     }
 }
