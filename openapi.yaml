@@ -479,8 +479,8 @@ paths:
     parameters:
       - {name: id, in: path, required: true, schema: {type: string}}
       - {name: limit, in: query, required: false, schema: {type: integer, minimum: 1, maximum: 1000, default: 48}}
-      - {name: from, in: query, required: false, description: "Start of the window: slots starting at or after it, Unix seconds", schema: {type: integer}}
-      - {name: to, in: query, required: false, description: "End of the window: slots starting at or before it, Unix seconds", schema: {type: integer}}
+      - {name: from, in: query, required: false, description: "Start of the window: slots starting at or after it, Unix seconds (a 64-bit integer)", schema: {type: integer, minimum: -9223372036854775808, maximum: 9223372036854775807}}
+      - {name: to, in: query, required: false, description: "End of the window: slots starting at or before it, Unix seconds (a 64-bit integer)", schema: {type: integer, minimum: -9223372036854775808, maximum: 9223372036854775807}}
       - {name: max_points, in: query, required: false, description: "Most points of the window; a longer window is averaged into buckets of consecutive slots", schema: {type: integer, minimum: 2, maximum: 10000, default: 2000}}
     get:
       summary: A zone's newest state and set-point rows, and its slots over a window
