@@ -101,6 +101,7 @@ impl ProblemArgs {
             c.comfort_slots = s;
             if base.is_none() && s == ComfortSlots::Occupied {
                 c.humidity_weight = REALISTIC_HUMIDITY_WEIGHT;
+                c.enforce_humidity_limit = true;
             }
         }
         if let Some(w) = self.humidity_weight {

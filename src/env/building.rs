@@ -124,6 +124,12 @@ pub struct BuildingProblemConfig {
     /// paper's formulation, for problem files written before the term existed.
     #[serde(default)]
     pub humidity_weight: f64,
+    /// Whether the humidity set-point is clamped to the limit at the set-point temperature
+    /// ([`HumidityLimit::max_rh_set_pct`]), as the service's safety layer clamps it, so a policy
+    /// trains and is judged under the clamp it will be served with. Off in the paper's
+    /// formulation and for problem files written before it existed.
+    #[serde(default)]
+    pub enforce_humidity_limit: bool,
 }
 
 /// The humidity weight λ_H of the realistic problem (comfort in occupied slots). A room at
@@ -149,14 +155,15 @@ impl Default for BuildingProblemConfig {
             layout: DayLayout::default(),
             humidity_limit: HumidityLimit::default(),
             humidity_weight: 0.0,
+            enforce_humidity_limit: false,
         }
     }
 }
 
 impl BuildingProblemConfig {
     /// The realistic problem: comfort counts in occupied slots only (pre-cooling allowed), the
-    /// hour of day and the occupants present are observed, and the humidity limit counts in the
-    /// reward with [`REALISTIC_HUMIDITY_WEIGHT`].
+    /// hour of day and the occupants present are observed, the humidity limit counts in the
+    /// reward with [`REALISTIC_HUMIDITY_WEIGHT`] and clamps the humidity set-point.
     pub fn realistic() -> Self {
         Self {
             comfort_slots: ComfortSlots::Occupied,
@@ -166,6 +173,7 @@ impl BuildingProblemConfig {
                 forecast_slots: 0,
             },
             humidity_weight: REALISTIC_HUMIDITY_WEIGHT,
+            enforce_humidity_limit: true,
             ..Self::default()
         }
     }
@@ -447,9 +455,16 @@ impl BuildingProblem {
             .expect("a simulator observation has every feature")
     }
 
-    /// Maps an action vector to a set-point within the configured bounds ([`action_setpoint`]).
+    /// Maps an action vector to a set-point within the configured bounds ([`action_setpoint`]),
+    /// the humidity set-point clamped to the limit when the problem enforces it.
     pub fn setpoint(&self, action: &[f32]) -> SetPoint {
-        action_setpoint(self.config.t_set_bounds_c, self.config.rh_set_bounds_pct, action)
+        let mut sp = action_setpoint(self.config.t_set_bounds_c, self.config.rh_set_bounds_pct, action);
+        if self.config.enforce_humidity_limit {
+            sp.rh_set_pct = sp
+                .rh_set_pct
+                .min(self.config.humidity_limit.max_rh_set_pct(sp.t_set_c));
+        }
+        sp
     }
 
     /// Starts an episode at a given day of the year.
@@ -537,6 +552,33 @@ pub(crate) fn test_problem(config: BuildingProblemConfig) -> BuildingProblem {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_enforced_limit_clamps_the_humidity_set_point() {
+        let free = test_problem(BuildingProblemConfig::default());
+        let clamped = test_problem(BuildingProblemConfig {
+            enforce_humidity_limit: true,
+            ..BuildingProblemConfig::default()
+        });
+        // 26 °C / 80 %: beyond 65 % and beyond 0.012 kg/kg.
+        let action = [26.0, 80.0];
+        assert_eq!(free.setpoint(&action).rh_set_pct, 80.0);
+        let sp = clamped.setpoint(&action);
+        let limit = HumidityLimit::default();
+        assert!(
+            (sp.rh_set_pct - limit.max_rh_set_pct(26.0)).abs() < 1e-9,
+            "{sp:?}"
+        );
+        let w = crate::sim::psychro::humidity_ratio(
+            26.0,
+            sp.rh_set_pct / 100.0,
+            crate::sim::psychro::STANDARD_PRESSURE_PA,
+        );
+        assert!(w <= limit.max_humidity_ratio + 1e-9 && sp.rh_set_pct <= limit.max_rh_pct);
+        // Within the limit nothing changes.
+        assert_eq!(clamped.setpoint(&[24.0, 50.0]), free.setpoint(&[24.0, 50.0]));
+        assert!(BuildingProblemConfig::realistic().enforce_humidity_limit);
+    }
 
     #[test]
     fn bad_humidity_limits_are_named() {

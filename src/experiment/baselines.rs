@@ -28,7 +28,7 @@ use crate::agent::oracle::{Command, Oracle, OracleConfig};
 use crate::agent::setback::{self, SetbackConfig, SetbackRule};
 use crate::agent::Agent;
 use crate::comfort::ComfortModel;
-use crate::env::building::{BuildingProblem, ComfortSlots, SlotOutcome};
+use crate::env::building::{BuildingProblem, ComfortSlots, SlotOutcome, REALISTIC_HUMIDITY_WEIGHT};
 use crate::env::metrics::{BuildingMetrics, MetricsAccumulator};
 use crate::train::{LearnerKind, ProblemSpec};
 
@@ -123,10 +123,12 @@ fn setback_rule(problem: &BuildingProblem) -> anyhow::Result<(Actor, String)> {
 }
 
 /// The realistic problem of a seed: the paper's β and D, comfort in occupied slots, the hour and
-/// occupancy features.
+/// occupancy features, the humidity limit in the reward and clamping the humidity set-point.
 fn realistic_spec(settings: &Settings, seed: u64) -> ProblemSpec {
     let mut spec = problem_spec(settings, seed, PAPER_BETA, PAPER_THRESHOLD, true);
     spec.problem.comfort_slots = ComfortSlots::Occupied;
+    spec.problem.humidity_weight = REALISTIC_HUMIDITY_WEIGHT;
+    spec.problem.enforce_humidity_limit = true;
     spec
 }
 

@@ -141,11 +141,13 @@ pub(super) fn markdown(settings: &Settings, oracle: &OracleConfig, f: &Baselines
         "The realistic problem: comfort counted only in occupied slots (pre-cooling allowed), the hour of day \
          and the occupancy beside the four state variables for every learner, β = {PAPER_BETA}, D = \
          {PAPER_THRESHOLD}, Φ `{}`, the humidity limit of the problem (humidity ratio ≤ 0.012 kg/kg and RH ≤ \
-         65 % in occupied slots). Each learner trained on {} hours with seeds {:?} (DDPG with the tuned \
+         65 % in occupied slots) in the reward (weight 1) and clamping every humidity set-point, as the \
+         service's safety layer does. `setback` is the occupancy schedule with set-back or off and optimal \
+         start, tuned like `best-fixed`. Each learner trained on {} hours with seeds {:?} (DDPG with the tuned \
          settings: final exploration noise σ 0.05, three updates per slot); every controller scored on the same \
          {} test days. `best-fixed` is the constant pair with the best reward on 36 training days within the \
          humidity limit. The oracle plans on simulator clones with perfect knowledge: each test day it starts \
-         from the best of every other run's set-points that day and of a constant grid, and improves it by \
+         from the best of every other run's commands that day (the HVAC off included) and of a constant grid, and improves it by \
          receding-horizon CEM (horizon {}, population {}, {} iterations) scored to the end of the day. \
          Under `pmv` a slot is also uncomfortable when its humidity ratio is beyond the ASHRAE 55 bound. \
          Mean ± standard deviation over seeds.\n\n",
@@ -221,8 +223,7 @@ pub(super) fn markdown(settings: &Settings, oracle: &OracleConfig, f: &Baselines
         "\nThe best rule on the test days is `{}`; DDPG closes {:.0} % of the reward gap from it to the \
          oracle. Oracle slack per test day (its reward minus the best other run's, every seed): min {:.3}, \
          mean {:.3}, max {:.3}; {} of {} days beaten by a learned policy, {} by any controller; its search \
-         improved on the best warm start on {} days. The occupancy-scheduled set-back rule is not in this \
-         table yet.\n\n| goal | measured | holds |\n|---|---|---|\n",
+         improved on the best warm start on {} days.\n\n| goal | measured | holds |\n|---|---|---|\n",
         f.best_rule,
         100.0 * f.ddpg_gap_closed,
         s.min,
