@@ -132,6 +132,10 @@ pub struct BuildingProblemConfig {
     pub enforce_humidity_limit: bool,
 }
 
+/// How far below the humidity limit, % RH, an enforced limit clamps the humidity set-point, so
+/// that a room held a little off its set-points stays within the limit.
+pub const HUMIDITY_CLAMP_MARGIN_PCT: f64 = 1.0;
+
 /// The humidity weight λ_H of the realistic problem (comfort in occupied slots). A room at
 /// 25 °C / 80 % (about 0.016 kg/kg) is 0.56 beyond the limit and costs 0.56 per slot, several
 /// times the electricity term of a slot (β·P ≈ 0.15), while the latent electricity saved by
@@ -460,9 +464,10 @@ impl BuildingProblem {
     pub fn setpoint(&self, action: &[f32]) -> SetPoint {
         let mut sp = action_setpoint(self.config.t_set_bounds_c, self.config.rh_set_bounds_pct, action);
         if self.config.enforce_humidity_limit {
-            sp.rh_set_pct = sp
-                .rh_set_pct
-                .min(self.config.humidity_limit.max_rh_set_pct(sp.t_set_c));
+            let limit = &self.config.humidity_limit;
+            let highest =
+                limit.max_rh_set_pct_at(sp.t_set_c, self.sim.pressure_pa()) - HUMIDITY_CLAMP_MARGIN_PCT;
+            sp.rh_set_pct = sp.rh_set_pct.min(highest);
         }
         sp
     }
@@ -565,16 +570,15 @@ mod tests {
         assert_eq!(free.setpoint(&action).rh_set_pct, 80.0);
         let sp = clamped.setpoint(&action);
         let limit = HumidityLimit::default();
+        let pressure = clamped.simulator().pressure_pa();
+        let highest = limit.max_rh_set_pct_at(26.0, pressure);
         assert!(
-            (sp.rh_set_pct - limit.max_rh_set_pct(26.0)).abs() < 1e-9,
+            (sp.rh_set_pct - (highest - HUMIDITY_CLAMP_MARGIN_PCT)).abs() < 1e-9,
             "{sp:?}"
         );
-        let w = crate::sim::psychro::humidity_ratio(
-            26.0,
-            sp.rh_set_pct / 100.0,
-            crate::sim::psychro::STANDARD_PRESSURE_PA,
-        );
-        assert!(w <= limit.max_humidity_ratio + 1e-9 && sp.rh_set_pct <= limit.max_rh_pct);
+        // A room at the set-points is within the limit, at the building's own pressure.
+        let w = crate::sim::psychro::humidity_ratio(26.0, sp.rh_set_pct / 100.0, pressure);
+        assert!(!limit.is_exceeded(w, sp.rh_set_pct), "{sp:?} {w}");
         // Within the limit nothing changes.
         assert_eq!(clamped.setpoint(&[24.0, 50.0]), free.setpoint(&[24.0, 50.0]));
         assert!(BuildingProblemConfig::realistic().enforce_humidity_limit);

@@ -47,8 +47,13 @@ impl HumidityLimit {
     /// pressure): the lower of `max_rh_pct` and the relative humidity at which the humidity ratio
     /// reaches `max_humidity_ratio`.
     pub fn max_rh_set_pct(&self, t_c: f64) -> f64 {
-        let p = psychro::STANDARD_PRESSURE_PA;
-        let rh_at_ratio = 100.0 * psychro::relative_humidity(t_c, self.max_humidity_ratio, p);
+        self.max_rh_set_pct_at(t_c, psychro::STANDARD_PRESSURE_PA)
+    }
+
+    /// [`Self::max_rh_set_pct`] at the barometric pressure `pressure_pa`, Pa (a building above
+    /// sea level holds more water per kg of air at the same relative humidity).
+    pub fn max_rh_set_pct_at(&self, t_c: f64, pressure_pa: f64) -> f64 {
+        let rh_at_ratio = 100.0 * psychro::relative_humidity(t_c, self.max_humidity_ratio, pressure_pa);
         self.max_rh_pct.min(rh_at_ratio)
     }
 }

@@ -495,12 +495,19 @@ fn the_humidity_term_is_on_where_comfort_counts_when_occupied_and_off_in_the_pap
     occupied.extend(["--comfort-slots", "occupied"]);
     let mut unweighted = occupied.clone();
     unweighted.extend(["--humidity-weight", "0"]);
-    let (weighted, unweighted) = (evaluate(&occupied), evaluate(&unweighted));
+    let (weighted, unweighted, paper) = (evaluate(&occupied), evaluate(&unweighted), evaluate(&humid));
     assert_eq!(weighted.hvac_kwh, unweighted.hvac_kwh);
     assert!(
-        weighted.mean_reward < unweighted.mean_reward - 1.0,
+        weighted.mean_reward <= unweighted.mean_reward,
         "{weighted:?} {unweighted:?}"
     );
+    // The realistic problem clamps the humid rule's 80 % to the limit, as the service would: the
+    // room stays within it and pays for its dehumidification; the paper's problem does not clamp.
+    assert_eq!(paper.mean_rh_set_pct, 80.0);
+    assert!(paper.occupied_humidity_violation_share > 0.9, "{paper:?}");
+    assert!(weighted.mean_rh_set_pct < 65.0, "{weighted:?}");
+    assert!(weighted.occupied_humidity_violation_share < 0.01, "{weighted:?}");
+    assert!(weighted.hvac_kwh > paper.hvac_kwh, "{weighted:?} {paper:?}");
 }
 
 #[test]
