@@ -164,7 +164,14 @@ fn quick_baselines_table_has_every_controller_under_every_judge() {
             row.agent
         );
         assert!((0.0..=1.0).contains(&row.occupied_humidity_violation_share.0));
-        assert!(row.max_rh_in_pct.0 >= row.mean_rh_in_pct.0);
+        // A room held at one clamped humidity has a mean equal to its maximum up to rounding.
+        assert!(
+            row.max_rh_in_pct.0 >= row.mean_rh_in_pct.0 - 1e-9,
+            "{}: max {} < mean {}",
+            row.agent,
+            row.max_rh_in_pct.0,
+            row.mean_rh_in_pct.0
+        );
     }
     assert!(b
         .row("best-fixed")
