@@ -169,31 +169,40 @@ pub fn search(problem: &BuildingProblem, config: &BestFixedConfig) -> Result<Bes
             }
         })
         .collect();
-    let feasible =
-        |c: &&Candidate| c.occupied_humidity_violation_share <= config.max_occupied_humidity_violation_share;
-    // The first of equal rewards in grid order wins, so the choice does not depend on scheduling.
-    let chosen = candidates
+    let chosen = choose(&candidates, config.max_occupied_humidity_violation_share, |c| {
+        (c.mean_reward, c.occupied_humidity_violation_share)
+    })?;
+    Ok(BestFixed {
+        chosen,
+        candidates,
+        days,
+    })
+}
+
+/// The candidate with the best reward among those within the humidity limit (`score` gives a
+/// candidate's mean reward and occupied humidity-violation share): the one choice of every rule
+/// search. The first of equal rewards in grid order wins, so the choice does not depend on
+/// scheduling; with none within the limit, the error names the closest share.
+pub(super) fn choose<T: Copy>(
+    candidates: &[T],
+    max_share: f64,
+    score: impl Fn(&T) -> (f64, f64),
+) -> Result<T, BestFixedError> {
+    candidates
         .iter()
-        .filter(feasible)
-        .fold(None::<&Candidate>, |best, c| match best {
-            Some(b) if b.mean_reward >= c.mean_reward => Some(b),
+        .filter(|c| score(c).1 <= max_share)
+        .fold(None::<&T>, |best, c| match best {
+            Some(b) if score(b).0 >= score(c).0 => Some(b),
             _ => Some(c),
         })
-        .copied();
-    match chosen {
-        Some(chosen) => Ok(BestFixed {
-            chosen,
-            candidates,
-            days,
-        }),
-        None => Err(BestFixedError::NoneWithinHumidityLimit {
-            max_share: config.max_occupied_humidity_violation_share,
+        .copied()
+        .ok_or_else(|| BestFixedError::NoneWithinHumidityLimit {
+            max_share,
             best_share: candidates
                 .iter()
-                .map(|c| c.occupied_humidity_violation_share)
+                .map(|c| score(c).1)
                 .fold(f64::INFINITY, f64::min),
-        }),
-    }
+        })
 }
 
 #[cfg(test)]

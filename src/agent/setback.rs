@@ -12,7 +12,7 @@
 
 use rayon::prelude::*;
 
-use super::best_fixed::{grid, score_commands, BestFixedConfig, BestFixedError};
+use super::best_fixed::{choose, grid, score_commands, BestFixedConfig, BestFixedError};
 use crate::env::building::BuildingProblem;
 use crate::sim::env::SetPoint;
 use crate::sim::Environment as Simulator;
@@ -172,29 +172,16 @@ pub fn search(problem: &BuildingProblem, config: &SetbackConfig) -> Result<Setba
             }
         })
         .collect();
-    let max_share = config.occupied.max_occupied_humidity_violation_share;
-    let chosen = candidates
-        .iter()
-        .filter(|c| c.occupied_humidity_violation_share <= max_share)
-        .fold(None::<&SetbackCandidate>, |best, c| match best {
-            Some(b) if b.mean_reward >= c.mean_reward => Some(b),
-            _ => Some(c),
-        })
-        .copied();
-    match chosen {
-        Some(chosen) => Ok(Setback {
-            chosen,
-            candidates,
-            days,
-        }),
-        None => Err(BestFixedError::NoneWithinHumidityLimit {
-            max_share,
-            best_share: candidates
-                .iter()
-                .map(|c| c.occupied_humidity_violation_share)
-                .fold(f64::INFINITY, f64::min),
-        }),
-    }
+    let chosen = choose(
+        &candidates,
+        config.occupied.max_occupied_humidity_violation_share,
+        |c| (c.mean_reward, c.occupied_humidity_violation_share),
+    )?;
+    Ok(Setback {
+        chosen,
+        candidates,
+        days,
+    })
 }
 
 #[cfg(test)]
