@@ -53,10 +53,11 @@ components:
             can move.
     SetpointResponse:
       type: object
-      required: [t_set, rh_set, comfort, comfort_model, policy]
+      required: [t_set, rh_set, hvac_on, comfort, comfort_model, policy]
       properties:
         t_set: {type: number, description: "Temperature set-point, °C"}
         rh_set: {type: number, description: "Relative-humidity set-point, %"}
+        hvac_on: {type: boolean, description: "Whether the HVAC should run; false when the policy switches it off (a policy trained with an off action), the set-points then being what it would track"}
         comfort:
           type: [number, "null"]
           minimum: -3
@@ -227,7 +228,7 @@ components:
     ZoneSetpoint:
       type: object
       description: The set-points of a zone for a slot
-      required: [zone_id, slot_idx, t_set_c, rh_set_pct, decided_by, is_fallback, created_at_ms]
+      required: [zone_id, slot_idx, t_set_c, rh_set_pct, decided_by, is_fallback, hvac_on, created_at_ms]
       properties:
         zone_id: {type: string}
         slot_idx: {type: integer, description: "The slot the set-points apply to"}
@@ -235,6 +236,7 @@ components:
         rh_set_pct: {type: number, description: "Relative-humidity set-point, %"}
         decided_by: {type: string, description: "A policy's name@version, fallback, or simulator-hold"}
         is_fallback: {type: boolean}
+        hvac_on: {type: boolean, description: "Whether the HVAC runs during the slot; false when it is off (no fan, no coil) and the zone floats, the set-points then being what it would track"}
         created_at_ms: {type: integer, description: "When the row was written, ms since the Unix epoch"}
     FleetZone:
       type: object
@@ -527,7 +529,7 @@ paths:
         "zones":[…]}, where each of zones is a zone's newest state row of the batch with its answer
         and comfort: zone_id, slot_idx, slot_start_unix_s, t_in_c, rh_in_pct, t_out_c, rh_out_pct,
         occupants, hvac_kwh, created_at_ms, t_set_c, rh_set_pct, decided_by, is_fallback,
-        sensation, ppd, as in FleetZone),
+        hvac_on, sensation, ppd, as in FleetZone, hvac_on telling whether the HVAC runs),
         policy events (the active policy changed: {"kind":"policy","label":…}) and job events (a
         training job was queued or cancelled: {"kind":"job","id":…,"state":…}). Every data field
         is one JSON object. A subscriber that falls more than 256 events behind gets a resync event

@@ -88,6 +88,7 @@ pub async fn echo_controller(
                 rh_set_pct: setpoint.rh_set_pct,
                 decided_by: "echo".into(),
                 is_fallback: false,
+                hvac_on: true,
                 created_at_ms: now_ms(),
             })
             .collect();

@@ -21,7 +21,7 @@ use crate::bridge::{
     ZoneStateRow, SIMULATOR_HOLD,
 };
 use crate::energyplus::EnergyPlusEngine;
-use crate::engine::EngineError;
+use crate::engine::{Engine, EngineError};
 use crate::env::{Environment, Observation, SetPoint, SlotReport, ZoneState, SLOT_SECONDS};
 use crate::simulate::RunSummary;
 
@@ -35,10 +35,10 @@ pub trait LockstepZone: Send {
     fn start(&mut self, slot_idx: u64) -> Result<(), EngineError>;
     /// The sensors at the start of the slot about to be simulated.
     fn observe(&self) -> Observation;
-    /// The set-points of the last slot, for a hold row.
+    /// The set-points of the last slot the HVAC ran, for a hold row.
     fn last_setpoint(&self) -> SetPoint;
-    /// Simulates one slot.
-    fn step(&mut self, setpoint: SetPoint) -> Result<SlotReport, EngineError>;
+    /// Simulates one slot with the HVAC tracking `command`, or off when it is `None`.
+    fn step(&mut self, command: Option<SetPoint>) -> Result<SlotReport, EngineError>;
     /// The restart point written with each state row.
     fn checkpoint_json(&self) -> String;
     /// Resumes from `checkpoint_json`, the checkpoint of slot `slot_idx`; the error says why not.
@@ -76,8 +76,8 @@ impl LockstepZone for Environment {
         self.state().last_setpoint
     }
 
-    fn step(&mut self, setpoint: SetPoint) -> Result<SlotReport, EngineError> {
-        Ok(Environment::step(self, setpoint))
+    fn step(&mut self, command: Option<SetPoint>) -> Result<SlotReport, EngineError> {
+        Engine::step(self, command)
     }
 
     fn checkpoint_json(&self) -> String {
@@ -149,8 +149,8 @@ impl LockstepZone for EnergyPlusZone {
         self.engine.last_setpoint()
     }
 
-    fn step(&mut self, setpoint: SetPoint) -> Result<SlotReport, EngineError> {
-        Ok(self.engine.step(Some(setpoint))?)
+    fn step(&mut self, command: Option<SetPoint>) -> Result<SlotReport, EngineError> {
+        Ok(self.engine.step(command)?)
     }
 
     fn checkpoint_json(&self) -> String {
@@ -458,11 +458,7 @@ async fn replay<Z: LockstepZone>(
                     reason: "no set-point row to replay this slot with: cannot rebuild the zone's state"
                         .into(),
                 })?;
-            env.step(SetPoint {
-                t_set_c: row.t_set_c,
-                rh_set_pct: row.rh_set_pct,
-            })
-            .map_err(|e| engine_failed(id, slot, e))?;
+            env.step(row.command()).map_err(|e| engine_failed(id, slot, e))?;
         }
     }
     Ok(())
@@ -505,8 +501,10 @@ fn state_rows<Z: LockstepZone>(
     (states, checkpoints)
 }
 
-/// Polls for the set-points of `slot_idx`; after `timeout`, writes hold rows for the zones still
-/// missing and uses whatever the table then holds (a controller row that won the race included).
+/// Polls for the commands of `slot_idx` (set-points, or `None` for the HVAC off); after `timeout`,
+/// writes hold rows for the zones still missing, which keep the last set-points with the HVAC on
+/// (the safe side for comfort), and uses whatever the table then holds (a controller row that won
+/// the race included).
 async fn await_setpoints<Z: LockstepZone>(
     db: &Database,
     slot_idx: i64,
@@ -514,7 +512,7 @@ async fn await_setpoints<Z: LockstepZone>(
     envs: &[Z],
     timeout: Duration,
     held: &mut u64,
-) -> Result<Vec<SetPoint>, BridgeError> {
+) -> Result<Vec<Option<SetPoint>>, BridgeError> {
     let deadline = Instant::now() + timeout;
     let mut poll = PollInterval::new();
     let mut timed_out = false;
@@ -524,16 +522,13 @@ async fn await_setpoints<Z: LockstepZone>(
         })
         .await?;
         if rows.len() == ids.len() || timed_out {
-            let mut out: Vec<Option<SetPoint>> = vec![None; ids.len()];
+            let mut out: Vec<Option<Option<SetPoint>>> = vec![None; ids.len()];
             for row in rows {
                 if let Some(i) = ids.iter().position(|id| *id == row.zone_id) {
                     if row.decided_by == SIMULATOR_HOLD {
                         *held += 1;
                     }
-                    out[i] = Some(SetPoint {
-                        t_set_c: row.t_set_c,
-                        rh_set_pct: row.rh_set_pct,
-                    });
+                    out[i] = Some(row.command());
                 }
             }
             if let Some(i) = out.iter().position(Option::is_none) {
@@ -561,6 +556,7 @@ async fn await_setpoints<Z: LockstepZone>(
                         rh_set_pct: last.rh_set_pct,
                         decided_by: SIMULATOR_HOLD.into(),
                         is_fallback: true,
+                        hvac_on: true,
                         created_at_ms: now_ms(),
                     }
                 })

@@ -62,6 +62,7 @@ async fn alternating_controller(db: Database, mut stop: watch::Receiver<bool>) -
                 rh_set_pct: 60.0,
                 decided_by: "test".into(),
                 is_fallback: false,
+                hvac_on: true,
                 created_at_ms: now_ms(),
             })
             .collect();

@@ -2,6 +2,7 @@
 //! 18..30 °C in steps of 1 °C × RH_set 40..80 % in steps of 5 %) and state bins, both mapping
 //! between physical vectors and table indices.
 
+use crate::env::observation::HVAC_SWITCH_RANGE;
 use crate::env::Bounds;
 
 /// A Cartesian grid of actions, one list of values per action component.
@@ -27,6 +28,16 @@ impl ActionGrid {
     /// The paper's building grid: 13 temperatures × 9 humidities = 117 actions.
     pub fn paper() -> Self {
         Self::stepped(&[(18.0, 30.0, 1.0), (40.0, 80.0, 5.0)])
+    }
+
+    /// The paper's grid, with the HVAC switch (off, on) as a third axis when `hvac_off_action`
+    /// ([`HVAC_SWITCH_RANGE`]): 234 actions, of which the 117 off ones act alike.
+    pub fn paper_for(hvac_off_action: bool) -> Self {
+        let mut grid = Self::paper();
+        if hvac_off_action {
+            grid.axes.push(vec![HVAC_SWITCH_RANGE.0, HVAC_SWITCH_RANGE.1]);
+        }
+        grid
     }
 
     /// Number of actions.
@@ -115,6 +126,18 @@ mod tests {
         assert_eq!(grid.action(0), vec![18.0, 40.0]);
         assert_eq!(grid.action(116), vec![30.0, 80.0]);
         assert_eq!(grid.action(grid.nearest(&[24.2, 61.0])), vec![24.0, 60.0]);
+    }
+
+    #[test]
+    fn the_off_grid_adds_the_switch_as_its_last_axis() {
+        assert_eq!(ActionGrid::paper_for(false), ActionGrid::paper());
+        let grid = ActionGrid::paper_for(true);
+        assert_eq!(grid.len(), 234);
+        assert_eq!(grid.action(0), vec![18.0, 40.0, -1.0]);
+        assert_eq!(grid.action(1), vec![18.0, 40.0, 1.0]);
+        for k in 0..grid.len() {
+            assert_eq!(grid.nearest(&grid.action(k)), k);
+        }
     }
 
     #[test]

@@ -8,7 +8,7 @@ use axum::{Json, Router};
 use serde::{Deserialize, Serialize};
 
 use super::error::{check_range, ApiError, ValidJson};
-use crate::service::policy::{constrain, PolicyInput};
+use crate::service::policy::{constrain, Decision, PolicyInput};
 use crate::service::AppState;
 
 /// The state of one zone.
@@ -56,6 +56,8 @@ pub struct SetpointResponse {
     pub t_set: f64,
     /// Relative-humidity set-point, %.
     pub rh_set: f64,
+    /// Whether the HVAC should run (false: the policy switches it off).
+    pub hvac_on: bool,
     /// Predicted thermal sensation at the zone's current conditions on the seven-point scale,
     /// clamped to −3..+3 (PMV extrapolates beyond it, where it no longer means a vote); null if
     /// the model gave no finite value.
@@ -175,7 +177,7 @@ fn answer(
     let control = &state.config.control;
     let (decided, fallback) = match policy.decide(inputs) {
         Ok(sps) if sps.len() == inputs.len() => (sps, false),
-        Ok(_) | Err(_) => (vec![control.fallback; inputs.len()], true),
+        Ok(_) | Err(_) => (vec![Decision::on(control.fallback); inputs.len()], true),
     };
     state
         .metrics
@@ -191,7 +193,8 @@ fn answer(
         .iter()
         .zip(decided)
         .zip(requests)
-        .map(|((input, sp), request)| {
+        .map(|((input, decision), request)| {
+            let sp = decision.setpoint;
             let sp = match (&request.zone, last.as_mut()) {
                 (Some(zone), Some(last)) => {
                     let sp = constrain(sp, last.get(zone), control);
@@ -207,6 +210,7 @@ fn answer(
             SetpointResponse {
                 t_set: sp.t_set_c,
                 rh_set: sp.rh_set_pct,
+                hvac_on: decision.hvac_on,
                 comfort,
                 comfort_model: state.comfort.model_name().to_owned(),
                 policy: PolicyRef {

@@ -124,6 +124,8 @@ pub struct ZoneSetpoint {
     pub decided_by: String,
     /// Whether the set-points are a fallback rather than the policy's own answer.
     pub is_fallback: bool,
+    /// Whether the HVAC runs during the slot (false: off, the zone floats).
+    pub hvac_on: bool,
     /// When the row was written, ms since the Unix epoch.
     pub created_at_ms: i64,
 }
@@ -137,6 +139,7 @@ impl From<&SetpointRow> for ZoneSetpoint {
             rh_set_pct: row.rh_set_pct,
             decided_by: row.decided_by.clone(),
             is_fallback: row.is_fallback,
+            hvac_on: row.hvac_on,
             created_at_ms: row.created_at_ms,
         }
     }

@@ -256,6 +256,7 @@ fn bare_router() -> Router {
         Json(SetpointResponse {
             t_set: 24.0,
             rh_set: 60.0,
+            hvac_on: true,
             comfort: Some(0.0),
             comfort_model: "none".into(),
             policy: PolicyRef {

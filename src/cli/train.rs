@@ -34,6 +34,11 @@ pub struct ProblemArgs {
     /// the paper's formulation and 1 with --comfort-slots occupied.
     #[arg(long)]
     pub humidity_weight: Option<f64>,
+    /// Give the learners an HVAC switch (a third action component that turns the HVAC off, as a
+    /// set-back schedule does): by default false in the paper's formulation and true with
+    /// --comfort-slots occupied.
+    #[arg(long, value_name = "BOOL")]
+    pub hvac_off_action: Option<bool>,
     /// Add the hour of day to the observation.
     #[arg(long)]
     pub hour_feature: bool,
@@ -79,6 +84,7 @@ impl ProblemArgs {
             threshold,
             comfort_slots: None,
             humidity_weight: None,
+            hvac_off_action: None,
             hour_feature: false,
             occupancy_feature: false,
             forecast_slots: 0,
@@ -102,10 +108,16 @@ impl ProblemArgs {
             if base.is_none() && s == ComfortSlots::Occupied {
                 c.humidity_weight = REALISTIC_HUMIDITY_WEIGHT;
                 c.enforce_humidity_limit = true;
+                c.hvac_off_action = true;
             }
         }
         if let Some(w) = self.humidity_weight {
             c.humidity_weight = w;
+        }
+        if base.is_none() {
+            if let Some(off) = self.hvac_off_action {
+                c.hvac_off_action = off;
+            }
         }
         if base.is_none() {
             c.features = Features {

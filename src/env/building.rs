@@ -21,7 +21,9 @@
 
 pub use super::humidity::HumidityLimit;
 pub use super::observation::Features;
-use super::observation::{action_setpoint, observation_vector, PolicyInput};
+use super::observation::{
+    action_command, action_setpoint, observation_vector, PolicyInput, HVAC_SWITCH_RANGE,
+};
 use super::{Bounds, Environment, Step};
 use crate::comfort::{ComfortInputs, ComfortModel};
 use crate::sim::env::{SetPoint, SlotReport, SLOTS_PER_DAY};
@@ -130,6 +132,13 @@ pub struct BuildingProblemConfig {
     /// formulation and for problem files written before it existed.
     #[serde(default)]
     pub enforce_humidity_limit: bool,
+    /// Whether the learners' actions carry an HVAC switch, a third component in
+    /// [`HVAC_SWITCH_RANGE`] that turns the HVAC off (no fan, no coil) below
+    /// [`HVAC_OFF_BELOW`](super::observation::HVAC_OFF_BELOW), as the set-back rule and a
+    /// building's own schedule do. Off in the paper's formulation and for problem files written
+    /// before it existed.
+    #[serde(default)]
+    pub hvac_off_action: bool,
 }
 
 /// How far below the humidity limit, % RH, an enforced limit clamps the humidity set-point, so
@@ -160,6 +169,7 @@ impl Default for BuildingProblemConfig {
             humidity_limit: HumidityLimit::default(),
             humidity_weight: 0.0,
             enforce_humidity_limit: false,
+            hvac_off_action: false,
         }
     }
 }
@@ -167,7 +177,8 @@ impl Default for BuildingProblemConfig {
 impl BuildingProblemConfig {
     /// The realistic problem: comfort counts in occupied slots only (pre-cooling allowed), the
     /// hour of day and the occupants present are observed, the humidity limit counts in the
-    /// reward with [`REALISTIC_HUMIDITY_WEIGHT`] and clamps the humidity set-point.
+    /// reward with [`REALISTIC_HUMIDITY_WEIGHT`] and clamps the humidity set-point, and the
+    /// learners can switch the HVAC off.
     pub fn realistic() -> Self {
         Self {
             comfort_slots: ComfortSlots::Occupied,
@@ -178,6 +189,7 @@ impl BuildingProblemConfig {
             },
             humidity_weight: REALISTIC_HUMIDITY_WEIGHT,
             enforce_humidity_limit: true,
+            hvac_off_action: true,
             ..Self::default()
         }
     }
@@ -472,6 +484,13 @@ impl BuildingProblem {
         sp
     }
 
+    /// The command an action vector stands for ([`action_command`]): the HVAC off when the
+    /// problem has an off action and the action's switch says so, else [`Self::setpoint`].
+    pub fn command(&self, action: &[f32]) -> Option<SetPoint> {
+        let (t, rh) = (self.config.t_set_bounds_c, self.config.rh_set_bounds_pct);
+        action_command(t, rh, self.config.hvac_off_action, action).map(|_| self.setpoint(action))
+    }
+
     /// Starts an episode at a given day of the year.
     pub fn reset_to_day(&mut self, day: u64) -> Vec<f32> {
         self.current = self.sim.reset(day * SLOTS_PER_DAY);
@@ -504,7 +523,13 @@ impl Environment for BuildingProblem {
     fn action_bounds(&self) -> Bounds {
         let (tl, th) = self.config.t_set_bounds_c;
         let (hl, hh) = self.config.rh_set_bounds_pct;
-        Bounds::new(vec![tl as f32, hl as f32], vec![th as f32, hh as f32])
+        let mut low = vec![tl as f32, hl as f32];
+        let mut high = vec![th as f32, hh as f32];
+        if self.config.hvac_off_action {
+            low.push(HVAC_SWITCH_RANGE.0);
+            high.push(HVAC_SWITCH_RANGE.1);
+        }
+        Bounds::new(low, high)
     }
 
     fn reset(&mut self) -> Vec<f32> {
@@ -520,15 +545,15 @@ impl Environment for BuildingProblem {
     }
 
     fn step(&mut self, action: &[f32]) -> Step {
-        self.step_command(Some(self.setpoint(action)))
+        self.step_command(self.command(action))
     }
 }
 
 impl BuildingProblem {
     /// Simulates one slot with the HVAC tracking `setpoint` (already within the plant's range),
     /// or switched off with `None` (the zone floats), and scores it as [`Environment::step`]
-    /// does. Rule-based controllers with an off state step through here; the learners' actions
-    /// are always set-points.
+    /// does. Rule-based controllers with an off state step through here, and so does
+    /// [`Environment::step`] with the command of a learner's action.
     pub fn step_command(&mut self, setpoint: Option<SetPoint>) -> Step {
         let occupants = self.current.occupants;
         let report = self.sim.step_command(setpoint);
@@ -584,6 +609,52 @@ mod tests {
         assert!(BuildingProblemConfig::realistic().enforce_humidity_limit);
     }
 
+    /// With an off action, a learner's switch below zero steps the HVAC off exactly as a rule's
+    /// `None` does, and at or above zero it tracks the set-points; without one, actions have two
+    /// components and always mean set-points.
+    #[test]
+    fn the_off_action_switches_the_hvac_off_as_a_rule_does() {
+        let config = BuildingProblemConfig {
+            hvac_off_action: true,
+            ..BuildingProblemConfig::default()
+        };
+        let mut learner = test_problem(config.clone());
+        let mut rule = test_problem(config);
+        assert_eq!(learner.action_bounds().dim(), 3);
+        assert_eq!(
+            test_problem(BuildingProblemConfig::default())
+                .action_bounds()
+                .dim(),
+            2
+        );
+        learner.reset_to_day(10);
+        rule.reset_to_day(10);
+        for slot in 0..8 {
+            let (action, command) = if slot % 2 == 0 {
+                ([26.0, 60.0, -0.5], None)
+            } else {
+                (
+                    [26.0, 60.0, 0.5],
+                    Some(SetPoint {
+                        t_set_c: 26.0,
+                        rh_set_pct: 60.0,
+                    }),
+                )
+            };
+            assert_eq!(learner.command(&action), command);
+            let a = Environment::step(&mut learner, &action);
+            let b = rule.step_command(command);
+            assert_eq!(a.reward, b.reward, "slot {slot}");
+            let hvac = learner.last_outcome().unwrap().report.hvac_kwh;
+            if command.is_none() {
+                assert_eq!(hvac, 0.0, "slot {slot}: the HVAC is off");
+            } else {
+                assert!(hvac > 0.0, "slot {slot}: the fan runs");
+            }
+        }
+        assert!(BuildingProblemConfig::realistic().hvac_off_action);
+    }
+
     #[test]
     fn bad_humidity_limits_are_named() {
         let limit = HumidityLimit::default();
@@ -602,6 +673,8 @@ mod tests {
         let mut value = serde_json::to_value(BuildingProblemConfig::default()).unwrap();
         value.as_object_mut().unwrap().remove("humidity_limit");
         value.as_object_mut().unwrap().remove("humidity_weight");
+        value.as_object_mut().unwrap().remove("enforce_humidity_limit");
+        value.as_object_mut().unwrap().remove("hvac_off_action");
         let config: BuildingProblemConfig = serde_json::from_value(value).unwrap();
         assert_eq!(config.humidity_limit, HumidityLimit::default());
         assert_eq!(config, BuildingProblemConfig::default());

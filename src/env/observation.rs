@@ -1,8 +1,9 @@
 //! What a policy sees and what its actions mean, in one place for training and serving: the
-//! observation vector built from a zone's state ([`observation_vector`]) and the set-points an
-//! action vector stands for ([`action_setpoint`]). The building problem calls both while it
-//! trains; the service calls both while it serves; so a served policy gets exactly the inputs
-//! it was trained on, and a non-finite action means the same set-point in either.
+//! observation vector built from a zone's state ([`observation_vector`]) and the command an
+//! action vector stands for ([`action_command`]: set-points, or the HVAC off when the problem
+//! gives its learners an off switch). The building problem calls both while it trains; the
+//! service calls both while it serves; so a served policy gets exactly the inputs it was trained
+//! on, and a non-finite action means the same command in either.
 
 use crate::comfort::OutdoorAir;
 use crate::sim::SetPoint;
@@ -114,6 +115,28 @@ pub fn action_setpoint(
     }
 }
 
+/// The range of the HVAC switch, the third action component of a problem with an off action:
+/// below [`HVAC_OFF_BELOW`] the HVAC is off (no fan, no coil), otherwise it tracks the
+/// set-points of the first two components.
+pub const HVAC_SWITCH_RANGE: (f32, f32) = (-1.0, 1.0);
+
+/// The switch value below which the HVAC is off.
+pub const HVAC_OFF_BELOW: f32 = 0.0;
+
+/// The command an action vector stands for: `None` (the HVAC off) when the problem has an off
+/// action and the third component is below [`HVAC_OFF_BELOW`], else the set-points of
+/// [`action_setpoint`]. A missing or non-finite switch keeps the HVAC on, the safe side for
+/// comfort, so a two-component action (a rule's) always means set-points.
+pub fn action_command(
+    t_set_bounds_c: (f64, f64),
+    rh_set_bounds_pct: (f64, f64),
+    hvac_off_action: bool,
+    action: &[f32],
+) -> Option<SetPoint> {
+    let off = hvac_off_action && action.get(2).is_some_and(|&u| u < HVAC_OFF_BELOW);
+    (!off).then(|| action_setpoint(t_set_bounds_c, rh_set_bounds_pct, action))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -159,5 +182,17 @@ mod tests {
         assert_eq!((sp.t_set_c, sp.rh_set_pct), (30.0, 40.0));
         let sp = action_setpoint((18.0, 30.0), (40.0, 80.0), &[f32::NAN, f32::INFINITY]);
         assert_eq!((sp.t_set_c, sp.rh_set_pct), (18.0, 80.0));
+    }
+
+    #[test]
+    fn the_switch_turns_the_hvac_off_only_when_the_problem_has_one() {
+        let b = ((18.0, 30.0), (40.0, 80.0));
+        assert_eq!(action_command(b.0, b.1, true, &[24.0, 60.0, -0.2]), None);
+        let on = action_command(b.0, b.1, true, &[24.0, 60.0, 0.0]).unwrap();
+        assert_eq!((on.t_set_c, on.rh_set_pct), (24.0, 60.0));
+        // Without an off action the switch is ignored; a missing or non-finite one keeps it on.
+        assert!(action_command(b.0, b.1, false, &[24.0, 60.0, -1.0]).is_some());
+        assert!(action_command(b.0, b.1, true, &[24.0, 60.0]).is_some());
+        assert!(action_command(b.0, b.1, true, &[24.0, 60.0, f32::NAN]).is_some());
     }
 }

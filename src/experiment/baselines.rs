@@ -53,7 +53,7 @@ impl Actor {
         match self {
             Self::Agent(agent) => {
                 let a = agent.act(observation, false);
-                Some([a[0], a[1]])
+                problem.command(&a).map(|_| [a[0], a[1]])
             }
             Self::Setback(rule) => rule
                 .command_for(problem)
@@ -123,12 +123,14 @@ fn setback_rule(problem: &BuildingProblem) -> anyhow::Result<(Actor, String)> {
 }
 
 /// The realistic problem of a seed: the paper's β and D, comfort in occupied slots, the hour and
-/// occupancy features, the humidity limit in the reward and clamping the humidity set-point.
+/// occupancy features, the humidity limit in the reward and clamping the humidity set-point, and
+/// an HVAC switch for the learners, so that they can do what the set-back rule does.
 fn realistic_spec(settings: &Settings, seed: u64) -> ProblemSpec {
     let mut spec = problem_spec(settings, seed, PAPER_BETA, PAPER_THRESHOLD, true);
     spec.problem.comfort_slots = ComfortSlots::Occupied;
     spec.problem.humidity_weight = REALISTIC_HUMIDITY_WEIGHT;
     spec.problem.enforce_humidity_limit = true;
+    spec.problem.hvac_off_action = true;
     spec
 }
 

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 use tokio::sync::watch;
 
 use super::events::{ServiceEvent, ZoneUpdate};
-use super::policy::{constrain, PolicyInput};
+use super::policy::{constrain, Decision, PolicyInput};
 use super::AppState;
 use crate::comfort::control::OutdoorAir;
 use crate::comfort::pmv::{self, RangePolicy};
@@ -165,6 +165,7 @@ fn zone_updates(state: &AppState, pending: &[PendingState], rows: &[SetpointRow]
                 rh_set_pct: answer.rh_set_pct,
                 decided_by: answer.decided_by.clone(),
                 is_fallback: answer.is_fallback,
+                hvac_on: answer.hvac_on,
                 sensation: Some(sensation).filter(|v| v.is_finite()),
                 ppd: ppd.ok().filter(|v| v.is_finite()),
             })
@@ -255,13 +256,10 @@ fn decide(
     };
     let label = policy.info().label();
     let mut rows = Vec::with_capacity(pending.len());
-    let mut push = |zone_id: &str, slot_idx: i64, sp: Option<SetPoint>, by: Option<String>| {
-        let is_fallback = sp.is_none();
-        let chosen = constrain(
-            sp.unwrap_or(control.fallback),
-            previous.get(zone_id).copied(),
-            control,
-        );
+    let mut push = |zone_id: &str, slot_idx: i64, decision: Option<Decision>, by: Option<String>| {
+        let is_fallback = decision.is_none();
+        let decision = decision.unwrap_or(Decision::on(control.fallback));
+        let chosen = constrain(decision.setpoint, previous.get(zone_id).copied(), control);
         previous.insert(zone_id.to_owned(), chosen);
         rows.push(SetpointRow {
             zone_id: zone_id.to_owned(),
@@ -276,6 +274,7 @@ fn decide(
                 }
             }),
             is_fallback,
+            hvac_on: decision.hvac_on,
             created_at_ms: now,
         });
     };

@@ -87,6 +87,8 @@ pub struct ZoneUpdate {
     pub decided_by: String,
     /// Whether the answer is a fallback.
     pub is_fallback: bool,
+    /// Whether the HVAC runs during the slot (false: off, the zone floats).
+    pub hvac_on: bool,
     /// Predicted sensation at the state (−3..+3), when finite.
     pub sensation: Option<f64>,
     /// ISO 7730 PPD at the state, %, when finite.

@@ -1,12 +1,12 @@
 //! Control policies as the service uses them: a batched, thread-safe decision from the bridge's
-//! state features to set-points, swappable while requests are in flight.
+//! state features to set-points and the HVAC switch, swappable while requests are in flight.
 
 use std::sync::Arc;
 
 use arc_swap::ArcSwap;
 use serde::{Deserialize, Serialize};
 
-use crate::env::observation::{action_setpoint, feature_names, observation_vector};
+use crate::env::observation::{action_command, action_setpoint, feature_names, observation_vector};
 use crate::sim::SetPoint;
 use crate::train::PolicyDir;
 
@@ -53,13 +53,33 @@ pub enum PolicyError {
     },
 }
 
+/// What a policy decides for one zone and slot: the set-points, and whether the HVAC runs
+/// (tracking them) or is off (the zone floats; the set-points are then what it would track).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Decision {
+    /// The set-points.
+    pub setpoint: SetPoint,
+    /// Whether the HVAC runs.
+    pub hvac_on: bool,
+}
+
+impl Decision {
+    /// The HVAC tracking `setpoint`.
+    pub fn on(setpoint: SetPoint) -> Self {
+        Self {
+            setpoint,
+            hvac_on: true,
+        }
+    }
+}
+
 /// A control policy the service can run.
 pub trait Policy: Send + Sync {
     /// Its name and version.
     fn info(&self) -> &PolicyInfo;
 
-    /// Set-points for each input, in order.
-    fn decide(&self, inputs: &[PolicyInput]) -> Result<Vec<SetPoint>, PolicyError>;
+    /// A decision for each input, in order.
+    fn decide(&self, inputs: &[PolicyInput]) -> Result<Vec<Decision>, PolicyError>;
 }
 
 /// The fixed rule: the same set-points whatever the state (24 °C / 60 % by default).
@@ -87,8 +107,8 @@ impl Policy for FixedPolicy {
         &self.info
     }
 
-    fn decide(&self, inputs: &[PolicyInput]) -> Result<Vec<SetPoint>, PolicyError> {
-        Ok(vec![self.setpoint; inputs.len()])
+    fn decide(&self, inputs: &[PolicyInput]) -> Result<Vec<Decision>, PolicyError> {
+        Ok(vec![Decision::on(self.setpoint); inputs.len()])
     }
 }
 
@@ -227,7 +247,7 @@ impl Policy for AgentPolicy {
         &self.info
     }
 
-    fn decide(&self, inputs: &[PolicyInput]) -> Result<Vec<SetPoint>, PolicyError> {
+    fn decide(&self, inputs: &[PolicyInput]) -> Result<Vec<Decision>, PolicyError> {
         let observations = inputs
             .iter()
             .map(|i| self.features(i))
@@ -242,14 +262,12 @@ impl Policy for AgentPolicy {
                 observations.iter().map(|obs| agent.act(obs, false)).collect()
             }
         };
+        let (t, rh) = (self.problem.t_set_bounds_c, self.problem.rh_set_bounds_pct);
         Ok(actions
             .iter()
-            .map(|action| {
-                action_setpoint(
-                    self.problem.t_set_bounds_c,
-                    self.problem.rh_set_bounds_pct,
-                    action,
-                )
+            .map(|action| Decision {
+                setpoint: action_setpoint(t, rh, action),
+                hvac_on: action_command(t, rh, self.problem.hvac_off_action, action).is_some(),
             })
             .collect())
     }
@@ -337,6 +355,7 @@ mod tests {
                 occupancy: true,
                 forecast_slots: 0,
             },
+            hvac_off_action: true,
             ..BuildingProblemConfig::default()
         };
         let mut problem = test_problem(config.clone());
@@ -362,6 +381,9 @@ mod tests {
             vec![f32::INFINITY, f32::NEG_INFINITY],
             vec![99.0, -5.0],
             vec![25.5, 62.5],
+            vec![25.5, 62.5, -0.5],
+            vec![25.5, 62.5, 0.5],
+            vec![25.5, 62.5, f32::NAN],
         ] {
             let policy = AgentPolicy {
                 inference: Inference::Locked(std::sync::Mutex::new(Box::new(
@@ -374,10 +396,11 @@ mod tests {
             let served = policy.decide(&[served_input]).unwrap()[0];
             let trained = problem.setpoint(&action);
             assert_eq!(
-                (served.t_set_c, served.rh_set_pct),
+                (served.setpoint.t_set_c, served.setpoint.rh_set_pct),
                 (trained.t_set_c, trained.rh_set_pct),
                 "{action:?}"
             );
+            assert_eq!(served.hvac_on, problem.command(&action).is_some(), "{action:?}");
         }
         let no_hour = PolicyInput {
             hour_of_day: None,
@@ -448,7 +471,7 @@ mod tests {
             hour_of_day: None,
             occupants: None,
         };
-        assert_eq!(held.decide(&[input]).unwrap()[0].t_set_c, 24.0);
-        assert_eq!(active.get().decide(&[input]).unwrap()[0].t_set_c, 26.0);
+        assert_eq!(held.decide(&[input]).unwrap()[0].setpoint.t_set_c, 24.0);
+        assert_eq!(active.get().decide(&[input]).unwrap()[0].setpoint.t_set_c, 26.0);
     }
 }

@@ -111,14 +111,16 @@ impl AgentConfig {
         self
     }
 
-    /// Builds a fresh learner for a problem: DDPG acts on the problem's continuous set-point
-    /// bounds, the others on the paper's set-point grid.
+    /// Builds a fresh learner for a problem: DDPG acts on the problem's continuous action
+    /// bounds, the others on the paper's set-point grid (with the HVAC switch's two positions
+    /// when the problem has an off action).
     pub fn build(&self, problem: &BuildingProblem) -> Result<Box<dyn Agent>, AgentError> {
         let obs = problem.observation_bounds();
+        let grid = || ActionGrid::paper_for(problem.config().hvac_off_action);
         Ok(match self {
             Self::Ddpg(c) => Box::new(Ddpg::new(c.clone(), obs, problem.action_bounds())?),
-            Self::Dqn(c) => Box::new(Dqn::new(c.clone(), obs, ActionGrid::paper())?),
-            Self::Tabular(c) => Box::new(Tabular::new(c.clone(), obs, ActionGrid::paper())?),
+            Self::Dqn(c) => Box::new(Dqn::new(c.clone(), obs, grid())?),
+            Self::Tabular(c) => Box::new(Tabular::new(c.clone(), obs, grid())?),
         })
     }
 }

@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 use axum::http::StatusCode;
 use common::{TestDb, TOKEN};
 use serde_json::{json, Value};
-use setpoint::service::policy::{Policy, PolicyError, PolicyInfo, PolicyInput};
+use setpoint::service::policy::{Decision, Policy, PolicyError, PolicyInfo, PolicyInput};
 use setpoint::service::AppState;
 use setpoint::sim::SetPoint;
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
@@ -160,12 +160,14 @@ impl Policy for FollowTheRoom {
         &self.0
     }
 
-    fn decide(&self, inputs: &[PolicyInput]) -> Result<Vec<SetPoint>, PolicyError> {
+    fn decide(&self, inputs: &[PolicyInput]) -> Result<Vec<Decision>, PolicyError> {
         Ok(inputs
             .iter()
-            .map(|i| SetPoint {
-                t_set_c: i.t_in_c - 2.0,
-                rh_set_pct: 55.0,
+            .map(|i| {
+                Decision::on(SetPoint {
+                    t_set_c: i.t_in_c - 2.0,
+                    rh_set_pct: 55.0,
+                })
             })
             .collect())
     }

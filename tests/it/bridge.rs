@@ -6,6 +6,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use common::TestDb;
+use setpoint::service::policy::{Decision, Policy, PolicyError, PolicyInfo, PolicyInput};
 use setpoint::service::{bridge_loop, AppState};
 use setpoint::sim::bench::echo_controller;
 use setpoint::sim::bridge::{self, CheckpointRow, SetpointRow, ZoneRow, ZoneStateRow, SIMULATOR_HOLD};
@@ -43,6 +44,7 @@ fn setpoint(zone: &str, slot: i64, t: f64, by: &str) -> SetpointRow {
         rh_set_pct: 60.0,
         decided_by: by.into(),
         is_fallback: false,
+        hvac_on: true,
         created_at_ms: 1,
     }
 }
@@ -483,6 +485,72 @@ async fn a_bad_state_row_is_quarantined_with_a_fallback_and_the_other_zones_go_o
         )
         .await;
         assert_eq!(history.status, 200, "{}: {}", db.url, history.body);
+        controller.stop().await;
+        db.drop_db().await;
+    }
+}
+
+/// A policy that switches the HVAC off while nobody is in.
+struct OffWhenEmpty(PolicyInfo);
+
+impl Policy for OffWhenEmpty {
+    fn info(&self) -> &PolicyInfo {
+        &self.0
+    }
+
+    fn decide(&self, inputs: &[PolicyInput]) -> Result<Vec<Decision>, PolicyError> {
+        Ok(inputs
+            .iter()
+            .map(|i| Decision {
+                setpoint: SetPoint {
+                    t_set_c: 24.0,
+                    rh_set_pct: 60.0,
+                },
+                hvac_on: i.occupants.is_some_and(|n| n > 0.0),
+            })
+            .collect())
+    }
+}
+
+/// A served decision with the HVAC off reaches the building through `setpoint.hvac_on`, and the
+/// building runs neither fan nor coil in that slot; with it on, the HVAC runs.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_policy_that_switches_the_hvac_off_is_obeyed_by_the_building() {
+    for db in TestDb::all("hvac_off").await {
+        let controller = Controller::start(&db);
+        controller.state.policy.swap(Box::new(OffWhenEmpty(PolicyInfo {
+            name: "off-when-empty".into(),
+            version: "1".into(),
+            kind: "fixed".into(),
+            features: vec!["occupants".into()],
+        })));
+        let config = RunConfig {
+            zones: 1,
+            slots: 48,
+            setpoint_timeout: Duration::from_secs(10),
+            ..RunConfig::default()
+        };
+        let outcome = run::run(&db.db, &template(), &config).await.unwrap();
+        assert_eq!(outcome.held, 0, "{}", db.url);
+        all_answered(&db).await;
+        let (states, sps) = bridge::zone_history(&db.db, "zone-001", 100).await.unwrap();
+        let state_at = |slot: i64| states.iter().find(|s| s.slot_idx == slot).unwrap();
+        let (mut off, mut on) = (0, 0);
+        for sp in sps.iter().filter(|sp| sp.slot_idx < 48) {
+            let occupied = state_at(sp.slot_idx).occupants > 0;
+            assert_eq!(sp.hvac_on, occupied, "{}: slot {}", db.url, sp.slot_idx);
+            assert!(!sp.is_fallback);
+            // The next state row carries this slot's energy.
+            let kwh = state_at(sp.slot_idx + 1).hvac_kwh;
+            if sp.hvac_on {
+                on += 1;
+                assert!(kwh > 0.0, "{}: slot {} ran", db.url, sp.slot_idx);
+            } else {
+                off += 1;
+                assert_eq!(kwh, 0.0, "{}: slot {} was off", db.url, sp.slot_idx);
+            }
+        }
+        assert!(off > 0 && on > 0, "{}: {off} off and {on} on slots", db.url);
         controller.stop().await;
         db.drop_db().await;
     }

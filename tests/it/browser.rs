@@ -455,6 +455,7 @@ async fn fleet_of(db: &TestDb, n: usize) {
                 rh_set_pct: 60.0,
                 decided_by: "fixed@24/60".into(),
                 is_fallback: false,
+                hvac_on: true,
                 created_at_ms: bridge::now_ms(),
             })
             .collect();

@@ -40,6 +40,7 @@ fn setpoint(zone: &str, slot: i64, by: &str, is_fallback: bool) -> SetpointRow {
         rh_set_pct: 60.0,
         decided_by: by.into(),
         is_fallback,
+        hvac_on: true,
         created_at_ms: bridge::now_ms(),
     }
 }

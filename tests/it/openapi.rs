@@ -601,6 +601,7 @@ async fn every_answer_the_tests_can_provoke_matches_its_schema() {
         rh_set_pct: 60.0,
         decided_by: "fixed@24/60".into(),
         is_fallback: false,
+        hvac_on: true,
         created_at_ms: bridge::now_ms(),
     };
     bridge::write_setpoints(&db.db, &[answered]).await.unwrap();

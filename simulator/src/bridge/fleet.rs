@@ -38,7 +38,8 @@ const STATE_SELECT: &str = "s.slot_idx AS s_slot_idx, s.slot_start_unix_s AS s_s
 /// The set-point columns, prefixed for the joins (`p.`), in [`setpoint_from`]'s order.
 const SETPOINT_SELECT: &str =
     "p.slot_idx AS p_slot_idx, p.t_set_c AS p_t_set_c, p.rh_set_pct AS p_rh_set_pct, \
-     p.decided_by AS p_decided_by, p.is_fallback AS p_is_fallback, p.created_at_ms AS p_created_at_ms";
+     p.decided_by AS p_decided_by, p.is_fallback AS p_is_fallback, p.hvac_on AS p_hvac_on, \
+     p.created_at_ms AS p_created_at_ms";
 
 /// Every zone, by id, with its newest state and set-point rows: one statement, whose correlated
 /// `MAX(slot_idx)` lookups each read one end of a primary-key range.
@@ -164,6 +165,7 @@ fn setpoint_from(r: &AnyRow, zone_id: &str) -> Result<Option<SetpointRow>, Bridg
         rh_set_pct: r.try_get("p_rh_set_pct")?,
         decided_by: r.try_get("p_decided_by")?,
         is_fallback: r.try_get::<i64, _>("p_is_fallback")? != 0,
+        hvac_on: r.try_get::<i64, _>("p_hvac_on")? != 0,
         created_at_ms: r.try_get("p_created_at_ms")?,
     }))
 }

@@ -17,7 +17,7 @@ const STATE_COLUMNS: &str = "zone_id, slot_idx, slot_start_unix_s, t_in_c, rh_in
 
 /// The columns of `setpoint`, in the order [`write_setpoints`] binds them.
 const SETPOINT_COLUMNS: &str =
-    "zone_id, slot_idx, t_set_c, rh_set_pct, decided_by, is_fallback, created_at_ms";
+    "zone_id, slot_idx, t_set_c, rh_set_pct, decided_by, is_fallback, hvac_on, created_at_ms";
 
 /// Rows per multi-row INSERT: well under SQLite's 32,766 bound parameters with 13 columns.
 const INSERT_CHUNK: usize = 500;
@@ -155,6 +155,7 @@ pub async fn write_setpoints(db: &Database, setpoints: &[SetpointRow]) -> Result
                 .push_bind(s.rh_set_pct)
                 .push_bind(s.decided_by.clone())
                 .push_bind(i64::from(s.is_fallback))
+                .push_bind(i64::from(s.hvac_on))
                 .push_bind(s.created_at_ms);
         });
         q.push(on_duplicate_do_nothing(db.backend()));
@@ -387,6 +388,7 @@ fn setpoint_from_row(r: &AnyRow) -> Result<SetpointRow, BridgeError> {
         rh_set_pct: r.try_get("rh_set_pct")?,
         decided_by: r.try_get("decided_by")?,
         is_fallback: r.try_get::<i64, _>("is_fallback")? != 0,
+        hvac_on: r.try_get::<i64, _>("hvac_on")? != 0,
         created_at_ms: r.try_get("created_at_ms")?,
     };
     if !row.t_set_c.is_finite() || !row.rh_set_pct.is_finite() {

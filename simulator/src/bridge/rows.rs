@@ -1,5 +1,6 @@
 //! The rows of the table contract, as Rust types. Field names are the column names.
 
+use crate::env::SetPoint;
 use serde::{Deserialize, Serialize};
 
 /// A thermal zone (`zone` table).
@@ -119,8 +120,21 @@ pub struct SetpointRow {
     pub decided_by: String,
     /// Whether the set-points are a fallback rather than the policy's own answer.
     pub is_fallback: bool,
+    /// Whether the HVAC runs during the slot: tracking the set-points when true, off (no fan,
+    /// no coil, the zone floats) when false.
+    pub hvac_on: bool,
     /// When the row was written, ms since the Unix epoch.
     pub created_at_ms: i64,
+}
+
+impl SetpointRow {
+    /// The command the building applies: the set-points, or `None` for the HVAC off.
+    pub fn command(&self) -> Option<SetPoint> {
+        self.hvac_on.then_some(SetPoint {
+            t_set_c: self.t_set_c,
+            rh_set_pct: self.rh_set_pct,
+        })
+    }
 }
 
 /// `decided_by` of the rows the simulator writes when no set-point arrived in time and it kept the
