@@ -422,7 +422,7 @@ fn the_validator_rejects_bodies_that_break_the_schema() {
     let spec = Spec::load();
     let response = spec.schema("SetpointResponse");
     let good = json!({
-        "t_set": 24.0, "rh_set": 60.0, "comfort": 0.2, "comfort_model": "pmv",
+        "t_set": 24.0, "rh_set": 60.0, "hvac_on": true, "comfort": 0.2, "comfort_model": "pmv",
         "policy": {"name": "fixed", "version": "24/60"}, "zone": "a"
     });
     assert_eq!(spec.violations(response, &good), Vec::<String>::new());
