@@ -192,8 +192,12 @@ pub struct RunConfig {
     pub speed: Option<f64>,
     /// How long to wait for a slot's set-points before holding the previous ones.
     pub setpoint_timeout: Duration,
-    /// Unix time (UTC) of slot 0, for `slot_start_unix_s`.
-    pub origin_unix_s: i64,
+    /// Unix time (UTC) of slot 0, for `slot_start_unix_s`. `None`, the default: 1 January 00:00
+    /// at UTC+8 (the service's default `bridge.utc_offset_h`) of a recent year that starts on
+    /// the zone's own first weekday ([`calendar_origin_unix_s`]), so that the rows' local
+    /// calendar, from which the service derives its hour and working-day features, is the one
+    /// the zone's occupancy follows.
+    pub origin_unix_s: Option<i64>,
     /// Seed of the first zone's occupancy; zone i uses `seed + i`.
     pub seed: u64,
 }
@@ -207,8 +211,7 @@ impl Default for RunConfig {
             slots: 48 * 7,
             speed: None,
             setpoint_timeout: Duration::from_secs(10),
-            // 2026-01-01T00:00:00+08:00, a year starting on a Thursday; only labels the rows.
-            origin_unix_s: 1_767_196_800,
+            origin_unix_s: None,
             seed: 0,
         }
     }
@@ -464,6 +467,30 @@ async fn replay<Z: LockstepZone>(
     Ok(())
 }
 
+/// 1 January 00:00 at UTC+8 of a recent year starting on each weekday, 0 Monday … 6 Sunday:
+/// 2018, 2019, 2020, 2015, 2021, 2022 and 2023.
+const JANUARY_1_UTC8: [i64; 7] = [
+    1_514_736_000,
+    1_546_272_000,
+    1_577_808_000,
+    1_420_041_600,
+    1_609_430_400,
+    1_640_966_400,
+    1_672_502_400,
+];
+
+/// The default origin of a run's rows for a calendar whose 1 January is `first_weekday`
+/// (0 Monday … 6 Sunday): 1 January 00:00 at UTC+8 of a recent year that starts on that day.
+pub fn calendar_origin_unix_s(first_weekday: u32) -> i64 {
+    JANUARY_1_UTC8[(first_weekday % 7) as usize]
+}
+
+/// The weekday of 1 January in the calendar of an observation.
+fn first_weekday(o: &Observation) -> u32 {
+    let day = o.slot_idx / crate::env::SLOTS_PER_DAY;
+    ((u64::from(o.weekday) + 7 - day % 7) % 7) as u32
+}
+
 fn state_rows<Z: LockstepZone>(
     envs: &[Z],
     ids: &[String],
@@ -480,7 +507,10 @@ fn state_rows<Z: LockstepZone>(
         states.push(ZoneStateRow {
             zone_id: ids[i].clone(),
             slot_idx,
-            slot_start_unix_s: config.origin_unix_s + slot_idx * SLOT_SECONDS as i64,
+            slot_start_unix_s: config
+                .origin_unix_s
+                .unwrap_or_else(|| calendar_origin_unix_s(first_weekday(&o)))
+                + slot_idx * SLOT_SECONDS as i64,
             t_in_c: o.t_in_c,
             rh_in_pct: o.rh_in_pct,
             t_out_c: o.t_out_c,

@@ -27,6 +27,9 @@ pub struct SetpointRequest {
     pub hour_of_day: Option<f64>,
     /// People present (for policies that use it).
     pub occupants: Option<f64>,
+    /// Whether the day is a working day of the occupancy schedule, Monday to Friday (for policies
+    /// that use it).
+    pub workday: Option<bool>,
     /// The zone, to apply the per-slot change limit against its previous answer (null: none).
     /// Naming one needs the bearer token: the zone's memory is shared state.
     pub zone: Option<String>,
@@ -164,6 +167,7 @@ fn parse(r: &SetpointRequest, prefix: &str) -> Result<PolicyInput, ApiError> {
             .occupants
             .map(|n| check_range(&f("occupants"), n, 0.0, 100_000.0, "people"))
             .transpose()?,
+        workday: r.workday,
     })
 }
 

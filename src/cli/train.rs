@@ -45,6 +45,10 @@ pub struct ProblemArgs {
     /// Add the occupants present to the observation.
     #[arg(long)]
     pub occupancy_feature: bool,
+    /// Add whether the day is a working day of the occupancy schedule to the observation (on by
+    /// default with --comfort-slots occupied, which the optimal start of the set-back rule needs).
+    #[arg(long)]
+    pub workday_feature: bool,
     /// Add a perfect forecast of the next N slots' outdoor temperature and humidity.
     #[arg(long, default_value_t = 0)]
     pub forecast_slots: usize,
@@ -87,6 +91,7 @@ impl ProblemArgs {
             hvac_off_action: None,
             hour_feature: false,
             occupancy_feature: false,
+            workday_feature: false,
             forecast_slots: 0,
             t_set_bounds: None,
             rh_set_bounds: None,
@@ -123,6 +128,7 @@ impl ProblemArgs {
             c.features = Features {
                 hour_of_day: self.hour_feature,
                 occupancy: self.occupancy_feature,
+                workday: self.workday_feature || self.comfort_slots == Some(ComfortSlots::Occupied),
                 forecast_slots: self.forecast_slots,
             };
         }

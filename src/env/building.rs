@@ -22,7 +22,7 @@
 pub use super::humidity::HumidityLimit;
 pub use super::observation::Features;
 use super::observation::{
-    action_command, action_setpoint, observation_vector, PolicyInput, HVAC_SWITCH_RANGE,
+    action_command, action_setpoint, is_workday, observation_vector, PolicyInput, HVAC_SWITCH_RANGE,
 };
 use super::{Bounds, Environment, Step};
 use crate::comfort::{ComfortInputs, ComfortModel};
@@ -176,7 +176,7 @@ impl Default for BuildingProblemConfig {
 
 impl BuildingProblemConfig {
     /// The realistic problem: comfort counts in occupied slots only (pre-cooling allowed), the
-    /// hour of day and the occupants present are observed, the humidity limit counts in the
+    /// hour of day, the occupants present and the working day are observed, the humidity limit counts in the
     /// reward with [`REALISTIC_HUMIDITY_WEIGHT`] and clamps the humidity set-point, and the
     /// learners can switch the HVAC off.
     pub fn realistic() -> Self {
@@ -185,6 +185,7 @@ impl BuildingProblemConfig {
             features: Features {
                 hour_of_day: true,
                 occupancy: true,
+                workday: true,
                 forecast_slots: 0,
             },
             humidity_weight: REALISTIC_HUMIDITY_WEIGHT,
@@ -458,6 +459,7 @@ impl BuildingProblem {
             rh_out_pct: obs.rh_out_pct,
             hour_of_day: Some(obs.hour_of_day),
             occupants: Some(f64::from(obs.occupants)),
+            workday: Some(is_workday(obs.weekday)),
         }
     }
 
@@ -512,6 +514,10 @@ impl Environment for BuildingProblem {
         if f.occupancy {
             low.push(0.0);
             high.push(self.sim.building().occupancy.occupants.max(1) as f32);
+        }
+        if f.workday {
+            low.push(0.0);
+            high.push(1.0);
         }
         for _ in 0..f.forecast_slots {
             low.extend([T_OUT_RANGE_C.0, RH_RANGE_PCT.0]);

@@ -16,6 +16,10 @@ pub struct Features {
     pub hour_of_day: bool,
     /// Append the number of occupants present.
     pub occupancy: bool,
+    /// Append whether the day is a working day of the occupancy schedule (1, Monday to Friday)
+    /// or not (0), from the building's calendar: what an optimal start needs to know.
+    #[serde(default)]
+    pub workday: bool,
     /// Append the outdoor temperature and humidity of this many following slots.
     pub forecast_slots: usize,
 }
@@ -35,6 +39,8 @@ pub struct PolicyInput {
     pub hour_of_day: Option<f64>,
     /// People present, for policies that use it.
     pub occupants: Option<f64>,
+    /// Whether the day is a working day ([`is_workday`]), for policies that use it.
+    pub workday: Option<bool>,
 }
 
 impl PolicyInput {
@@ -61,20 +67,24 @@ pub fn feature_names(features: &Features) -> Vec<String> {
     if features.occupancy {
         names.push("occupants".to_owned());
     }
+    if features.workday {
+        names.push("workday".to_owned());
+    }
     if features.forecast_slots > 0 {
         names.push(format!("forecast_{}_slots", features.forecast_slots));
     }
     names
 }
 
-/// The observation vector: (T_in, H_in, T_out, H_out), then the hour of day and the occupants
-/// when the problem observes them, then the outdoor (temperature, humidity) of each forecast slot.
+/// The observation vector: (T_in, H_in, T_out, H_out), then the hour of day, the occupants and
+/// the working day (1 or 0) when the problem observes them, then the outdoor (temperature,
+/// humidity) of each forecast slot.
 pub fn observation_vector(
     features: &Features,
     input: &PolicyInput,
     forecast: &[(f64, f64)],
 ) -> Result<Vec<f32>, MissingFeature> {
-    let mut v = Vec::with_capacity(4 + 2 + 2 * features.forecast_slots);
+    let mut v = Vec::with_capacity(4 + 3 + 2 * features.forecast_slots);
     v.extend([
         input.t_in_c as f32,
         input.rh_in_pct as f32,
@@ -86,6 +96,9 @@ pub fn observation_vector(
     }
     if features.occupancy {
         v.push(input.occupants.ok_or(MissingFeature("occupants"))? as f32);
+    }
+    if features.workday {
+        v.push(f32::from(u8::from(input.workday.ok_or(MissingFeature("workday"))?)));
     }
     if forecast.len() < features.forecast_slots {
         return Err(MissingFeature("the outdoor forecast"));
@@ -113,6 +126,24 @@ pub fn action_setpoint(
         t_set_c: if t.is_finite() { t.clamp(tl, th) } else { tl },
         rh_set_pct: if h.is_finite() { h.clamp(hl, hh) } else { hh },
     }
+}
+
+/// Local hour of day, 0..24, of a Unix time in a building `utc_offset_h` hours ahead of UTC.
+pub fn local_hour(unix_s: i64, utc_offset_h: f64) -> f64 {
+    (unix_s as f64 / 3600.0 + utc_offset_h).rem_euclid(24.0)
+}
+
+/// Local weekday, 0 Monday … 6 Sunday (the simulator's convention), of a Unix time in a building
+/// `utc_offset_h` hours ahead of UTC. 1 January 1970 was a Thursday.
+pub fn local_weekday(unix_s: i64, utc_offset_h: f64) -> u32 {
+    let local_days = ((unix_s as f64 + utc_offset_h * 3600.0) / 86_400.0).floor() as i64;
+    (local_days + 3).rem_euclid(7) as u32
+}
+
+/// Whether a weekday (0 Monday … 6 Sunday) is a working day: the days the occupancy schedule's
+/// weekday profile applies to, Monday to Friday.
+pub fn is_workday(weekday: u32) -> bool {
+    weekday < 5
 }
 
 /// The range of the HVAC switch, the third action component of a problem with an off action:
@@ -149,6 +180,7 @@ mod tests {
             rh_out_pct: 79.0,
             hour_of_day: Some(13.5),
             occupants: Some(12.0),
+            workday: Some(true),
         }
     }
 
@@ -157,10 +189,20 @@ mod tests {
         let all = Features {
             hour_of_day: true,
             occupancy: true,
+            workday: true,
             forecast_slots: 1,
         };
         let v = observation_vector(&all, &input(), &[(32.0, 70.0)]).unwrap();
-        assert_eq!(v, [25.5, 61.0, 31.0, 79.0, 13.5, 12.0, 32.0, 70.0]);
+        assert_eq!(v, [25.5, 61.0, 31.0, 79.0, 13.5, 12.0, 1.0, 32.0, 70.0]);
+        let weekend = PolicyInput {
+            workday: Some(false),
+            ..input()
+        };
+        assert_eq!(observation_vector(&all, &weekend, &[(32.0, 70.0)]).unwrap()[6], 0.0);
+        assert_eq!(
+            observation_vector(&all, &PolicyInput { workday: None, ..input() }, &[(32.0, 70.0)]),
+            Err(MissingFeature("workday"))
+        );
         let no_hour = PolicyInput {
             hour_of_day: None,
             ..input()
@@ -172,7 +214,7 @@ mod tests {
         assert!(observation_vector(&all, &input(), &[]).is_err());
         assert_eq!(
             feature_names(&all),
-            ["hour_of_day", "occupants", "forecast_1_slots"]
+            ["hour_of_day", "occupants", "workday", "forecast_1_slots"]
         );
     }
 
@@ -182,6 +224,18 @@ mod tests {
         assert_eq!((sp.t_set_c, sp.rh_set_pct), (30.0, 40.0));
         let sp = action_setpoint((18.0, 30.0), (40.0, 80.0), &[f32::NAN, f32::INFINITY]);
         assert_eq!((sp.t_set_c, sp.rh_set_pct), (18.0, 80.0));
+    }
+
+    #[test]
+    fn the_calendar_of_a_unix_time_is_local() {
+        // 2023-01-01 00:00 at UTC+8 (2022-12-31 16:00 UTC) was a Sunday, 2026-01-01 a Thursday.
+        assert_eq!(local_weekday(1_672_502_400, 8.0), 6);
+        assert_eq!(local_hour(1_672_502_400, 8.0), 0.0);
+        assert_eq!(local_weekday(1_672_502_400 - 1, 8.0), 5);
+        assert_eq!(local_weekday(1_767_196_800, 8.0), 3);
+        assert_eq!(local_weekday(0, 0.0), 3);
+        assert_eq!(local_weekday(-1, 0.0), 2);
+        assert!(is_workday(0) && is_workday(4) && !is_workday(5) && !is_workday(6));
     }
 
     #[test]

@@ -124,13 +124,15 @@ fn setback_rule(problem: &BuildingProblem) -> anyhow::Result<(Actor, String)> {
 
 /// The realistic problem of a seed: the paper's β and D, comfort in occupied slots, the hour and
 /// occupancy features, the humidity limit in the reward and clamping the humidity set-point, and
-/// an HVAC switch for the learners, so that they can do what the set-back rule does.
+/// the working day and an HVAC switch for the learners, so that they can do what the set-back
+/// rule does (which knows its schedule).
 fn realistic_spec(settings: &Settings, seed: u64) -> ProblemSpec {
     let mut spec = problem_spec(settings, seed, PAPER_BETA, PAPER_THRESHOLD, true);
     spec.problem.comfort_slots = ComfortSlots::Occupied;
     spec.problem.humidity_weight = REALISTIC_HUMIDITY_WEIGHT;
     spec.problem.enforce_humidity_limit = true;
     spec.problem.hvac_off_action = true;
+    spec.problem.features.workday = true;
     spec
 }
 

@@ -11,6 +11,7 @@ use super::events::{ServiceEvent, ZoneUpdate};
 use super::policy::{constrain, Decision, PolicyInput};
 use super::AppState;
 use crate::comfort::control::OutdoorAir;
+use crate::env::observation::{is_workday, local_hour, local_weekday};
 use crate::comfort::pmv::{self, RangePolicy};
 use crate::sim::bridge::{
     self, now_ms, retry, BadStateRow, PendingState, PollInterval, SetpointRow, ZoneStateRow,
@@ -190,11 +191,6 @@ pub fn quarantined_by(reason: &str) -> String {
         .collect()
 }
 
-/// Local hour of day, 0..24, of a Unix time.
-pub fn local_hour(unix_s: i64, utc_offset_h: f64) -> f64 {
-    (unix_s as f64 / 3600.0 + utc_offset_h).rem_euclid(24.0)
-}
-
 async fn sleep_or_stop(shutdown: &mut watch::Receiver<bool>, wait: Duration) {
     tokio::select! {
         _ = tokio::time::sleep(wait) => {}
@@ -230,6 +226,7 @@ fn decide(
         good.into_iter().partition(|s| !is_stale(s));
 
     let policy = state.policy.get();
+    let utc_offset_h = state.config.bridge.utc_offset_h;
     let inputs: Vec<PolicyInput> = fresh
         .iter()
         .map(|s| PolicyInput {
@@ -237,8 +234,9 @@ fn decide(
             rh_in_pct: s.rh_in_pct,
             t_out_c: s.t_out_c,
             rh_out_pct: s.rh_out_pct,
-            hour_of_day: Some(local_hour(s.slot_start_unix_s, state.config.bridge.utc_offset_h)),
+            hour_of_day: Some(local_hour(s.slot_start_unix_s, utc_offset_h)),
             occupants: Some(s.occupants as f64),
+            workday: Some(is_workday(local_weekday(s.slot_start_unix_s, utc_offset_h))),
         })
         .collect();
     let decided = if inputs.is_empty() {

@@ -353,6 +353,7 @@ mod tests {
             features: Features {
                 hour_of_day: true,
                 occupancy: true,
+                workday: true,
                 forecast_slots: 0,
             },
             hvac_off_action: true,
@@ -374,6 +375,7 @@ mod tests {
             rh_out_pct: obs.rh_out_pct,
             hour_of_day: Some(obs.hour_of_day),
             occupants: Some(obs.occupants as f64),
+            workday: Some(obs.weekday < 5),
         };
         for action in [
             vec![f32::NAN, 55.0],
@@ -470,6 +472,7 @@ mod tests {
             rh_out_pct: 80.0,
             hour_of_day: None,
             occupants: None,
+            workday: None,
         };
         assert_eq!(held.decide(&[input]).unwrap()[0].setpoint.t_set_c, 24.0);
         assert_eq!(active.get().decide(&[input]).unwrap()[0].setpoint.t_set_c, 26.0);

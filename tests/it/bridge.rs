@@ -6,6 +6,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use common::TestDb;
+use setpoint::env::observation::{local_hour, local_weekday};
 use setpoint::service::policy::{Decision, Policy, PolicyError, PolicyInfo, PolicyInput};
 use setpoint::service::{bridge_loop, AppState};
 use setpoint::sim::bench::echo_controller;
@@ -554,4 +555,29 @@ async fn a_policy_that_switches_the_hvac_off_is_obeyed_by_the_building() {
         controller.stop().await;
         db.drop_db().await;
     }
+}
+
+/// The rows' timestamps carry the zone's own calendar: the local weekday and hour the service
+/// derives from `slot_start_unix_s` (its working-day and hour features) are the ones the
+/// simulator's occupancy followed.
+#[tokio::test]
+async fn the_rows_calendar_is_the_one_the_zone_lives_by() {
+    let db = TestDb::sqlite().await;
+    let config = RunConfig {
+        zones: 1,
+        slots: 48 * 3,
+        start_slot: 48 * 40,
+        ..RunConfig::default()
+    };
+    run_with_echo(&db, &config).await;
+    let (states, _) = bridge::zone_history(&db.db, "zone-001", 1000).await.unwrap();
+    let mut zone = template();
+    let offset = setpoint::config::ServiceConfig::default().bridge.utc_offset_h;
+    for row in &states {
+        let o = zone.reset(row.slot_idx as u64);
+        assert_eq!(local_weekday(row.slot_start_unix_s, offset), o.weekday, "{row:?}");
+        assert_eq!(local_hour(row.slot_start_unix_s, offset), o.hour_of_day, "{row:?}");
+    }
+    assert_eq!(states.len(), 48 * 3 + 1);
+    db.drop_db().await;
 }
