@@ -141,6 +141,12 @@ components:
               seed: {type: integer, minimum: 0, description: "Provenance: the seed it was trained with (from its problem.json; absent for the built-in rule)"}
               comfort: {type: string, description: "Provenance: the comfort model of its reward"}
               features: {type: array, items: {type: string}, description: "Provenance: the optional state features it observes beyond the paper's four"}
+              training_hours: {type: number, minimum: 0, description: "Provenance: simulated hours it was trained for (its training curve's last line; a slot is half an hour)"}
+              episodes: {type: integer, minimum: 0, description: "Provenance: episodes it was trained for"}
+              selection_score: {type: number, description: "Provenance: the deployed policy's selection score, its mean greedy return per validation (training) day (from selection.json; absent when no check was made)"}
+              selection_episode: {type: integer, minimum: 0, description: "Provenance: the episode after which the deployed policy was scored and chosen"}
+              validation_days: {type: integer, minimum: 0, description: "Provenance: validation days each selection check scored"}
+              expected_energy_saving_pct: {type: number, description: "Electricity it saved against the fixed rule on test days of its problem, in simulation, % (from evaluation.json; see GET /savings)"}
     TrainingRequest:
       type: object
       additionalProperties: false
@@ -181,6 +187,46 @@ components:
         finished_at_ms: {type: [integer, "null"]}
         error: {type: [string, "null"]}
         policy_dir: {type: string}
+    TrainingJobDetail:
+      type: object
+      description: A job's status (as TrainingJob) with its reward curve
+      required: [id, state, request, episode, slots, total_slots, last_return, moving_avg_return, best_moving_avg_return, created_at_ms, started_at_ms, finished_at_ms, error, policy_dir, reward_curve]
+      properties:
+        id: {type: integer}
+        state: {type: string, enum: [queued, running, succeeded, failed, cancelled]}
+        request: {$ref: "#/components/schemas/TrainingJobRequest"}
+        episode: {type: integer}
+        slots: {type: integer}
+        total_slots: {type: integer}
+        last_return: {type: [number, "null"]}
+        moving_avg_return: {type: [number, "null"]}
+        best_moving_avg_return: {type: [number, "null"]}
+        created_at_ms: {type: integer}
+        started_at_ms: {type: [integer, "null"]}
+        finished_at_ms: {type: [integer, "null"]}
+        error: {type: [string, "null"]}
+        policy_dir: {type: string}
+        reward_curve: {$ref: "#/components/schemas/TrainingRewardCurve"}
+    TrainingRewardCurve:
+      type: object
+      description: >-
+        A job's reward curve. The service keeps every episode; at most 500 are sent, sampled evenly
+        (the first and the last always), so every episode is sent while there are no more than 500.
+      required: [episodes, points]
+      properties:
+        episodes: {type: integer, minimum: 0, description: "Episodes completed"}
+        points:
+          type: array
+          maxItems: 500
+          items: {$ref: "#/components/schemas/TrainingCurvePoint"}
+    TrainingCurvePoint:
+      type: object
+      required: [episode, slots, episode_return, moving_avg_return]
+      properties:
+        episode: {type: integer, minimum: 1, description: "Episodes completed at its end (1-based)"}
+        slots: {type: integer, minimum: 0, description: "Slots trained at its end"}
+        episode_return: {type: number, description: "The episode's return"}
+        moving_avg_return: {type: number, description: "Moving average of the last 20 returns"}
     Health:
       type: object
       required: [status, down, uptime_s, database, policy, comfort_model, version]
@@ -293,6 +339,63 @@ components:
         sensation: {type: [number, "null"], description: "Predicted sensation at the start of the slot, -3..+3"}
         ppd: {type: [number, "null"], description: "ISO 7730 PPD at the start of the slot, %"}
         rh_limit_pct: {type: number, description: "The highest indoor RH within the humidity limit (control.humidity_limit) at t_in_c, %"}
+    MeasuredController:
+      type: object
+      description: One decider's slots in this run, measured
+      required: [decided_by, active, fixed_rule, zones, zone_slots, hvac_kwh, kwh_per_zone_day, occupied_slots, mean_abs_sensation, occupied_discomfort_share, mean_ppd]
+      properties:
+        decided_by: {type: string, description: "Who decided the slots (setpoint.decided_by): a policy's name@version, fallback..., simulator-hold"}
+        active: {type: boolean, description: "It is the active policy"}
+        fixed_rule: {type: boolean, description: "It is the fixed rule (fixed@...)"}
+        zones: {type: integer, minimum: 0, description: "Zones it decided at least one counted slot of"}
+        zone_slots: {type: integer, minimum: 0, description: "Zone-slots it decided whose next state row has arrived"}
+        hvac_kwh: {type: number, description: "HVAC electricity of those slots (each carried by the next state row), kWh"}
+        kwh_per_zone_day: {type: number, description: "HVAC electricity per zone-day (48 zone-slots), kWh"}
+        occupied_slots: {type: integer, minimum: 0, description: "Of them, slots with people present at their end"}
+        mean_abs_sensation: {type: [number, "null"], description: "Mean |sensation| at the end of the occupied slots (the service's comfort model)"}
+        occupied_discomfort_share: {type: [number, "null"], minimum: 0, maximum: 1, description: "Share of the occupied slots with |sensation| above comfort_threshold"}
+        mean_ppd: {type: [number, "null"], description: "Mean ISO 7730 PPD at the end of the occupied slots, %"}
+    ExpectedFigures:
+      type: object
+      description: One controller's figures over the simulated test days
+      required: [hvac_kwh, kwh_per_day, mean_abs_comfort, occupied_violation_share, mean_ppd, mean_reward]
+      properties:
+        hvac_kwh: {type: number, description: "HVAC electricity over the test days, kWh"}
+        kwh_per_day: {type: number, description: "HVAC electricity per day, kWh"}
+        mean_abs_comfort: {type: number, description: "Mean |sensation| over the slots the comfort term counts"}
+        occupied_violation_share: {type: number, minimum: 0, maximum: 1, description: "Share of occupied slots with |sensation| above the threshold"}
+        mean_ppd: {type: number, description: "Mean PPD over occupied slots, %"}
+        mean_reward: {type: number, description: "Mean return per day under the policy's reward"}
+    Savings:
+      type: object
+      required: [generated_at_ms, active_policy, comfort_model, comfort_threshold, measured, expected, expected_unavailable]
+      properties:
+        generated_at_ms: {type: integer, description: "When the answer was made, ms since the Unix epoch"}
+        active_policy: {type: string, description: "The active policy, name@version"}
+        comfort_model: {type: string, description: "The comfort model behind the measured sensation"}
+        comfort_threshold: {type: number, description: "Comfortable when |sensation| <= this"}
+        measured:
+          type: array
+          description: What the fleet did in this run, one entry per decider, the most slots first
+          items: {$ref: "#/components/schemas/MeasuredController"}
+        expected:
+          type: [object, "null"]
+          description: >-
+            Null when there is none to show (see expected_unavailable). The active policy and the fixed rule simulated on the same test days of the problem the
+            policy was trained on, recorded at the end of its training (evaluation.json). A paired
+            comparison of the simulated building, not a measurement of this fleet.
+          required: [policy, test_days, fixed_t_set_c, fixed_rh_set_pct, threshold, comfort_model, policy_figures, fixed_figures, energy_saving_pct]
+          properties:
+            policy: {type: string, description: "The policy, name@version"}
+            test_days: {type: integer, minimum: 1, description: "Test days simulated (the first ones in calendar order), the same for both"}
+            fixed_t_set_c: {type: number, description: "The fixed rule's temperature set-point, °C"}
+            fixed_rh_set_pct: {type: number, description: "The fixed rule's humidity set-point, %"}
+            threshold: {type: number, description: "The comfort threshold D of the policy's problem"}
+            comfort_model: {type: [string, "null"], description: "The comfort model of the policy's problem"}
+            policy_figures: {$ref: "#/components/schemas/ExpectedFigures"}
+            fixed_figures: {$ref: "#/components/schemas/ExpectedFigures"}
+            energy_saving_pct: {type: number, description: "Electricity saved against the fixed rule, % of the rule's (negative: the policy uses more)"}
+        expected_unavailable: {type: [string, "null"], description: "Why expected is null"}
     HistoryWindow:
       type: object
       description: A zone's slots over a window, oldest first, averaged into buckets when longer than max_points
@@ -414,11 +517,15 @@ paths:
     parameters:
       - {name: id, in: path, required: true, schema: {type: integer, minimum: 0, maximum: 9007199254740991}, description: "A job id; anything but a non-negative integer is answered 422"}
     get:
-      summary: One job's state, progress, reward summary, times and error
+      summary: One job's state, progress, reward summary and reward curve, times and error
+      description: >-
+        The job's status with its reward curve: every episode the job has finished, sampled evenly
+        down to at most 500. Its state changes and each finished episode are also pushed as job and
+        job_progress events on GET /events.
       responses:
         "200":
           description: The job
-          content: {application/json: {schema: {$ref: "#/components/schemas/TrainingJob"}}}
+          content: {application/json: {schema: {$ref: "#/components/schemas/TrainingJobDetail"}}}
         "404": {$ref: "#/components/responses/NotFound"}
         "422": {$ref: "#/components/responses/Invalid"}
     delete:
@@ -517,6 +624,24 @@ paths:
           description: The fleet
           content: {application/json: {schema: {$ref: "#/components/schemas/Fleet"}}}
         "503": {$ref: "#/components/responses/Unavailable"}
+  /savings:
+    get:
+      summary: Energy and comfort of the run so far, measured, beside the active policy's expected saving
+      description: >-
+        Two parts kept apart. measured: from the database, every answered slot whose next state row
+        has arrived, grouped by who decided it (that row carries the slot's HVAC electricity and the
+        indoor state it led to, whose comfort is predicted with the service's model). The deciders
+        ran at different hours with different weather and occupancy, so the entries are not a
+        like-for-like comparison; the fixed rule's counterfactual in the policy's hours is not
+        observed. expected: the active policy and the fixed rule simulated on the same test days of
+        the problem it was trained on, recorded at the end of training (evaluation.json in its
+        policy directory); null, with the reason, for the fixed rule or a policy without the record.
+        One statement reads the run's answered slots.
+      responses:
+        "200":
+          description: The savings
+          content: {application/json: {schema: {$ref: "#/components/schemas/Savings"}}}
+        "503": {$ref: "#/components/responses/Unavailable"}
   /events:
     get:
       summary: Live events, as server-sent events
@@ -528,8 +653,10 @@ paths:
         and comfort: zone_id, slot_idx, slot_start_unix_s, t_in_c, rh_in_pct, t_out_c, rh_out_pct,
         occupants, hvac_kwh, created_at_ms, t_set_c, rh_set_pct, decided_by, is_fallback,
         sensation, ppd, as in FleetZone),
-        policy events (the active policy changed: {"kind":"policy","label":…}) and job events (a
-        training job was queued or cancelled: {"kind":"job","id":…,"state":…}). Every data field
+        policy events (the active policy changed: {"kind":"policy","label":…}), job events (a
+        training job was queued, started, cancelled or ended: {"kind":"job","id":…,"state":…}) and
+        job_progress events (a training job finished an episode: {"kind":"job_progress","id":…,
+        "episode":…,"slots":…,"total_slots":…,"episode_return":…,"moving_avg_return":…}). Every data field
         is one JSON object. A subscriber that falls more than 256 events behind gets a resync event
         and should reload what it shows. A comment is sent every 15 s on an idle stream, and the
         stream ends when the service stops. Clients without SSE can poll /fleet instead. Events are

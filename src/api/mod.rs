@@ -11,6 +11,7 @@ pub mod fleet;
 pub mod health;
 pub mod history;
 pub mod policies;
+pub mod savings;
 pub mod server;
 pub mod setpoint;
 pub mod training;
@@ -47,6 +48,7 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("GET", "/zones"),
     ("GET", "/zones/{id}/history"),
     ("GET", "/fleet"),
+    ("GET", "/savings"),
     ("GET", "/events"),
     ("GET", "/health"),
     ("GET", "/metrics"),
@@ -66,6 +68,7 @@ pub fn app(state: Arc<AppState>) -> Router {
         .merge(policies::router())
         .merge(zones::router())
         .merge(fleet::router())
+        .merge(savings::router())
         .merge(events::router())
         .merge(dashboard::router())
         .merge(training::router())

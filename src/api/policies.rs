@@ -1,5 +1,6 @@
-//! `GET /policies` and `PUT /policies/active`: the policies the service can run, and swapping the
-//! active one without dropping a request.
+//! `GET /policies` and `PUT /policies/active`: the policies the service can run, each with the
+//! provenance its directory records (`train::PolicyDir::provenance`: seed, training hours, the
+//! selection score, the expected saving), and swapping the active one without dropping a request.
 
 use std::sync::Arc;
 
@@ -66,6 +67,76 @@ pub struct AvailablePolicy {
     /// The optional state features it observes beyond the paper's four.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub features: Option<Vec<String>>,
+    /// Simulated hours it was trained for, from its training curve.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub training_hours: Option<f64>,
+    /// Episodes it was trained for, from its training curve.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub episodes: Option<u64>,
+    /// The selection score of the deployed policy: its mean greedy return per validation
+    /// (training) day, from its `selection.json`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub selection_score: Option<f64>,
+    /// The episode after which the deployed policy was scored and chosen.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub selection_episode: Option<u64>,
+    /// Validation days each selection check scored.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub validation_days: Option<u64>,
+    /// Electricity it saved against the fixed rule on test days in simulation, %, from its
+    /// `evaluation.json` (`GET /savings` has the whole evaluation of the active one).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub expected_energy_saving_pct: Option<f64>,
+}
+
+impl AvailablePolicy {
+    /// The built-in rule, which has no provenance.
+    fn fixed_rule() -> Self {
+        Self {
+            name: "fixed".into(),
+            kind: "fixed".into(),
+            path: None,
+            seed: None,
+            comfort: None,
+            features: None,
+            training_hours: None,
+            episodes: None,
+            selection_score: None,
+            selection_episode: None,
+            validation_days: None,
+            expected_energy_saving_pct: None,
+        }
+    }
+
+    /// A trained policy with what its directory records about its training (a policy trained
+    /// before a file existed lacks what that file holds).
+    fn trained(found: policy::FoundPolicy, show_path: bool) -> Self {
+        let provenance = match PolicyDir::new(&found.dir).provenance() {
+            Ok(p) => Some(p),
+            Err(e) => {
+                tracing::warn!(policy = %found.name, error = %format!("{e:#}"), "a policy's provenance does not read");
+                None
+            }
+        };
+        let p = provenance.as_ref();
+        let spec = p.and_then(|p| p.problem.as_ref());
+        let selection = p.and_then(|p| p.selection.as_ref());
+        let chosen = selection.and_then(|s| s.chosen);
+        Self {
+            path: show_path.then(|| found.dir.display().to_string()),
+            seed: spec.map(|s| s.seed),
+            comfort: spec.map(|s| s.comfort.clone()),
+            features: spec.map(|s| crate::env::observation::feature_names(&s.problem.features)),
+            training_hours: p.and_then(|p| p.training_hours()),
+            episodes: p.and_then(|p| p.episodes).map(|e| e as u64),
+            selection_score: chosen.map(|c| c.mean_return),
+            selection_episode: chosen.map(|c| c.episode as u64),
+            validation_days: selection.map(|s| s.validation_days.len() as u64),
+            expected_energy_saving_pct: p.and_then(|p| p.evaluation.as_ref()).map(|e| e.energy_saving_pct),
+            name: found.name,
+            kind: found.kind,
+        }
+    }
 }
 
 /// Which policy to activate.
@@ -88,32 +159,19 @@ pub fn protected_router() -> Router<Arc<AppState>> {
 
 async fn list(State(state): State<Arc<AppState>>, headers: axum::http::HeaderMap) -> Json<PolicyList> {
     let show_paths = super::has_valid_token(&state, &headers);
-    let mut available = vec![AvailablePolicy {
-        name: "fixed".into(),
-        kind: "fixed".into(),
-        path: None,
-        seed: None,
-        comfort: None,
-        features: None,
-    }];
-    for found in policy::discover(&state.config.policy_search_dirs()) {
-        // Provenance, where the directory records it (a policy trained before problem.json
-        // existed has none).
-        let spec = PolicyDir::new(&found.dir)
-            .read_problem_if_present()
-            .ok()
-            .flatten();
-        available.push(AvailablePolicy {
-            name: found.name,
-            kind: found.kind,
-            path: show_paths.then(|| found.dir.display().to_string()),
-            seed: spec.as_ref().map(|s| s.seed),
-            comfort: spec.as_ref().map(|s| s.comfort.clone()),
-            features: spec
-                .as_ref()
-                .map(|s| crate::env::observation::feature_names(&s.problem.features)),
-        });
-    }
+    let dirs = state.config.policy_search_dirs();
+    // The directories are read off the async workers: a training curve can be long.
+    let trained = tokio::task::spawn_blocking(move || {
+        policy::discover(&dirs)
+            .into_iter()
+            .map(|found| AvailablePolicy::trained(found, show_paths))
+            .collect::<Vec<_>>()
+    })
+    .await
+    .unwrap_or_default();
+    let available = std::iter::once(AvailablePolicy::fixed_rule())
+        .chain(trained)
+        .collect();
     Json(PolicyList {
         active: PolicyInfo::from(state.policy.get().info()),
         available,

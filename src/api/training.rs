@@ -1,4 +1,7 @@
-//! `GET/POST /training`, `GET/DELETE /training/{id}`: background training jobs.
+//! `GET/POST /training`, `GET/DELETE /training/{id}`: background training jobs. `GET
+//! /training/{id}` carries the job's reward curve (at most 500 episodes, sampled evenly); its
+//! state changes and each episode are also pushed as `job` and `job_progress` events
+//! (`GET /events`).
 
 use std::sync::Arc;
 
@@ -10,7 +13,7 @@ use serde::{Deserialize, Deserializer, Serialize};
 
 use super::error::{ApiError, ValidJson};
 use crate::service::events::ServiceEvent;
-use crate::service::jobs::{JobError, JobRequest, JobState, JobStatus};
+use crate::service::jobs::{CurvePoint, JobError, JobRequest, JobState, JobStatus, MAX_CURVE_POINTS};
 use crate::service::AppState;
 
 /// A training job to start; everything but the agent has a default.
@@ -94,6 +97,50 @@ pub struct TrainingJob {
     pub error: Option<String>,
     /// Where the policy is (or will be) saved; its directory name is the policy's name.
     pub policy_dir: String,
+}
+
+/// One job with its reward curve (`TrainingJobDetail` in `openapi.yaml`).
+#[derive(Debug, Clone, Serialize)]
+pub struct TrainingJobDetail {
+    /// The job's status.
+    #[serde(flatten)]
+    pub job: TrainingJob,
+    /// Its reward curve.
+    pub reward_curve: TrainingRewardCurve,
+}
+
+/// A job's reward curve (`TrainingRewardCurve` in `openapi.yaml`).
+#[derive(Debug, Clone, Serialize)]
+pub struct TrainingRewardCurve {
+    /// Episodes completed.
+    pub episodes: u64,
+    /// At most 500 of them, sampled evenly, the first and the last always: every episode while
+    /// there are no more than 500.
+    pub points: Vec<TrainingCurvePoint>,
+}
+
+/// One episode of a reward curve (`TrainingCurvePoint` in `openapi.yaml`).
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct TrainingCurvePoint {
+    /// Episodes completed (1-based).
+    pub episode: u64,
+    /// Slots trained at its end.
+    pub slots: u64,
+    /// Its return.
+    pub episode_return: f64,
+    /// Moving average of the last 20 returns.
+    pub moving_avg_return: f64,
+}
+
+impl From<&CurvePoint> for TrainingCurvePoint {
+    fn from(p: &CurvePoint) -> Self {
+        Self {
+            episode: p.episode as u64,
+            slots: p.slots,
+            episode_return: p.episode_return,
+            moving_avg_return: p.moving_avg_return,
+        }
+    }
 }
 
 /// Where a job is.
@@ -216,13 +263,18 @@ fn parse_id(raw: &str) -> Result<u64, ApiError> {
 async fn show(
     State(state): State<Arc<AppState>>,
     Path(id): Path<String>,
-) -> Result<Json<TrainingJob>, ApiError> {
+) -> Result<Json<TrainingJobDetail>, ApiError> {
     let id = parse_id(&id)?;
-    state
-        .jobs
-        .get(id)
-        .map(|status| Json(TrainingJob::from(&status)))
-        .ok_or_else(|| ApiError::NotFound(format!("no training job {id}")))
+    let missing = || ApiError::NotFound(format!("no training job {id}"));
+    let status = state.jobs.get(id).ok_or_else(missing)?;
+    let curve = state.jobs.curve(id, MAX_CURVE_POINTS).ok_or_else(missing)?;
+    Ok(Json(TrainingJobDetail {
+        job: TrainingJob::from(&status),
+        reward_curve: TrainingRewardCurve {
+            episodes: curve.episodes as u64,
+            points: curve.points.iter().map(TrainingCurvePoint::from).collect(),
+        },
+    }))
 }
 
 async fn start(

@@ -287,7 +287,7 @@ impl TrainArgs {
         });
         bar.finish_and_clear();
         result?;
-        trainer.finish()?;
+        trainer.finish_evaluated()?;
         tracing::info!(
             slots,
             seconds = started.elapsed().as_secs_f64(),

@@ -1,5 +1,5 @@
 //! The service's live events (`GET /events`): one broadcast channel that the bridge loop, the
-//! policy swap and the training jobs publish to, and that every connected dashboard reads. An event
+//! policy swap and the training jobs (their states and each episode's progress) publish to, and that every connected dashboard reads. An event
 //! is serialized once, when published; each subscriber then only copies its text, so a slot costs
 //! the service the same serialization whatever the number of dashboards, and no subscriber polls
 //! the database.
@@ -42,6 +42,21 @@ pub enum ServiceEvent {
         /// Its state (`queued`, `running`, `succeeded`, `failed`, `cancelled`).
         state: String,
     },
+    /// A training job finished an episode: one more point of its reward curve.
+    JobProgress {
+        /// The job.
+        id: u64,
+        /// Episodes completed.
+        episode: usize,
+        /// Slots trained.
+        slots: u64,
+        /// Slots to train in all.
+        total_slots: u64,
+        /// Return of the episode.
+        episode_return: f64,
+        /// Moving average of the last 20 returns.
+        moving_avg_return: f64,
+    },
 }
 
 impl ServiceEvent {
@@ -51,6 +66,7 @@ impl ServiceEvent {
             Self::Slots { .. } => "slots",
             Self::Policy { .. } => "policy",
             Self::Job { .. } => "job",
+            Self::JobProgress { .. } => "job_progress",
         }
     }
 }

@@ -1,6 +1,8 @@
 //! Background training jobs of the service (`POST /training`): an agent trained on the simulator
 //! in a blocking thread, one job at a time, with progress, cancellation and a checkpoint when the
-//! service shuts down.
+//! service shuts down. Each job keeps its whole reward curve (one point per episode, read back
+//! evenly downsampled by [`Jobs::curve`]) and publishes its state changes and each episode to the
+//! live events.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -9,6 +11,7 @@ use std::sync::{Arc, Mutex};
 
 use serde::{Deserialize, Serialize};
 
+use super::events::{Events, ServiceEvent};
 use crate::agent::selection::SelectionConfig;
 use crate::agent::DeviceConfig;
 use crate::sim::bridge::now_ms;
@@ -83,6 +86,53 @@ pub struct JobStatus {
 struct Job {
     status: Mutex<JobStatus>,
     cancel: AtomicBool,
+    /// Every episode so far, oldest first.
+    curve: Mutex<Vec<CurvePoint>>,
+}
+
+/// One episode of a job's reward curve.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CurvePoint {
+    /// Episodes completed (1-based).
+    pub episode: usize,
+    /// Slots trained at its end.
+    pub slots: u64,
+    /// Its return.
+    pub episode_return: f64,
+    /// Moving average of the last 20 returns.
+    pub moving_avg_return: f64,
+}
+
+/// Most points of a reward curve as [`Jobs::curve`] returns it.
+pub const MAX_CURVE_POINTS: usize = 500;
+
+/// A job's reward curve, downsampled.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RewardCurve {
+    /// Episodes completed, every one of which the job keeps.
+    pub episodes: usize,
+    /// Episodes sampled evenly from them (the first and the last always), at most
+    /// [`MAX_CURVE_POINTS`]: every episode while there are no more.
+    pub points: Vec<CurvePoint>,
+}
+
+/// `n` evenly spread indices of `0..len` (`n ≤ len`), the first and the last among them.
+fn even_indices(len: usize, n: usize) -> impl Iterator<Item = usize> {
+    (0..n).map(move |k| {
+        if n <= 1 {
+            len.saturating_sub(1)
+        } else {
+            ((k as f64) * (len - 1) as f64 / (n - 1) as f64).round() as usize
+        }
+    })
+}
+
+/// The name of a state on the wire (`running`).
+fn state_name(state: JobState) -> String {
+    serde_json::to_value(state)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_owned))
+        .unwrap_or_default()
 }
 
 /// Largest energy weight β a job accepts, per kWh: beyond it the electricity term swamps the
@@ -100,6 +150,8 @@ pub struct Jobs {
     dir: PathBuf,
     /// One training at a time: libtorch already uses the cores.
     gate: Arc<tokio::sync::Semaphore>,
+    /// Where state changes and progress are published.
+    events: Arc<Events>,
 }
 
 impl Jobs {
@@ -116,7 +168,26 @@ impl Jobs {
             max_kept: max_kept.max(1),
             dir,
             gate: Arc::new(tokio::sync::Semaphore::new(1)),
+            events: Arc::new(Events::new()),
         }
+    }
+
+    /// The same jobs, publishing their state changes and progress to `events`.
+    pub fn publishing_to(mut self, events: Arc<Events>) -> Self {
+        self.events = events;
+        self
+    }
+
+    /// A job's reward curve, at most `max_points` points (at least 2) evenly sampled from its
+    /// episodes; `None` when there is no such job.
+    pub fn curve(&self, id: u64, max_points: usize) -> Option<RewardCurve> {
+        let job = self.jobs.lock().expect("never poisoned").get(&id).cloned()?;
+        let curve = job.curve.lock().expect("never poisoned");
+        let n = curve.len().min(max_points.max(2));
+        Some(RewardCurve {
+            episodes: curve.len(),
+            points: even_indices(curve.len(), n).map(|i| curve[i]).collect(),
+        })
     }
 
     /// Every job, oldest first.
@@ -226,9 +297,11 @@ impl Jobs {
         let job = Arc::new(Job {
             status: Mutex::new(status.clone()),
             cancel: AtomicBool::new(false),
+            curve: Mutex::new(Vec::new()),
         });
         jobs.insert(id, Arc::clone(&job));
         let gate = Arc::clone(&self.gate);
+        let events = Arc::clone(&self.events);
         tokio::spawn(async move {
             let Ok(_permit) = gate.acquire_owned().await else {
                 return;
@@ -236,8 +309,11 @@ impl Jobs {
             metrics.training_running.inc();
             let worker = Arc::clone(&job);
             let worker_metrics = Arc::clone(&metrics);
-            let result =
-                tokio::task::spawn_blocking(move || train(&worker, kind, &dir, &worker_metrics)).await;
+            let worker_events = Arc::clone(&events);
+            let result = tokio::task::spawn_blocking(move || {
+                train(&worker, kind, &dir, &worker_metrics, &worker_events)
+            })
+            .await;
             metrics.training_running.dec();
             let mut status = job.status.lock().expect("never poisoned");
             status.finished_at_ms = Some(now_ms());
@@ -259,6 +335,10 @@ impl Jobs {
                     status.error = Some(format!("the training thread stopped: {e}"));
                 }
             }
+            events.publish(&ServiceEvent::Job {
+                id: status.id,
+                state: state_name(status.state),
+            });
         });
         Ok(status)
     }
@@ -316,13 +396,19 @@ fn train(
     kind: LearnerKind,
     dir: &std::path::Path,
     metrics: &crate::service::metrics::Metrics,
+    events: &Events,
 ) -> anyhow::Result<bool> {
     let request = job.status.lock().expect("never poisoned").request.clone();
-    {
+    let (id, total_slots) = {
         let mut status = job.status.lock().expect("never poisoned");
         status.state = JobState::Running;
         status.started_at_ms = Some(now_ms());
-    }
+        (status.id, status.total_slots)
+    };
+    events.publish(&ServiceEvent::Job {
+        id,
+        state: state_name(JobState::Running),
+    });
     let spec = problem_spec(&request);
     let problem = spec.build_named()?;
     let agent = AgentConfig::defaults(kind)
@@ -349,14 +435,45 @@ fn train(
             .best_moving_avg_return
             .map_or(r.moving_avg_return, |b: f64| b.max(r.moving_avg_return));
         status.best_moving_avg_return = Some(best);
+        drop(status);
+        job.curve.lock().expect("never poisoned").push(CurvePoint {
+            episode: r.episode,
+            slots: r.slots,
+            episode_return: r.episode_return,
+            moving_avg_return: r.moving_avg_return,
+        });
+        events.publish(&ServiceEvent::JobProgress {
+            id,
+            episode: r.episode,
+            slots: r.slots,
+            total_slots,
+            episode_return: r.episode_return,
+            moving_avg_return: r.moving_avg_return,
+        });
         metrics.training_episodes.set(r.episode as i64);
     }
     // A cancelled job keeps its last policy, so that training can resume from where it stopped.
     if trainer.is_done() {
-        trainer.finish()?;
+        trainer.finish_evaluated()?;
         Ok(false)
     } else {
         trainer.stop()?;
         Ok(true)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_long_curve_is_sampled_evenly_with_its_ends() {
+        let picked: Vec<usize> = even_indices(1000, 500).collect();
+        assert_eq!(picked.len(), 500);
+        assert_eq!((picked[0], picked[499]), (0, 999));
+        assert!(picked.windows(2).all(|w| w[0] < w[1]), "distinct and in order");
+        assert_eq!(even_indices(3, 3).collect::<Vec<_>>(), vec![0, 1, 2]);
+        assert_eq!(even_indices(7, 1).collect::<Vec<_>>(), vec![6]);
+        assert_eq!(even_indices(0, 0).count(), 0);
     }
 }

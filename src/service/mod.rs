@@ -45,7 +45,7 @@ pub struct AppState {
     /// at most `http.max_api_zones` zones; apart from the bridge loop's memory of its zones.
     pub last_api_setpoints: Mutex<recent::RecentSetpoints>,
     /// The live events of `GET /events`.
-    pub events: events::Events,
+    pub events: Arc<events::Events>,
     /// When the process started.
     pub started: Instant,
 }
@@ -66,6 +66,7 @@ impl AppState {
         let jobs_dir = config.jobs_dir.clone();
         let (max_api_zones, max_jobs_kept) = (config.http.max_api_zones, config.max_jobs_kept);
         let policy = policy.unwrap_or_else(|| Box::new(FixedPolicy::new(config.control.fixed_rule)));
+        let events = Arc::new(events::Events::new());
         Self {
             config,
             db,
@@ -73,9 +74,9 @@ impl AppState {
             comfort,
             comfort_net,
             metrics: Arc::new(Metrics::new()),
-            jobs: jobs::Jobs::with_limit(jobs_dir, max_jobs_kept),
+            jobs: jobs::Jobs::with_limit(jobs_dir, max_jobs_kept).publishing_to(Arc::clone(&events)),
             last_api_setpoints: Mutex::new(recent::RecentSetpoints::new(max_api_zones)),
-            events: events::Events::new(),
+            events,
             started: Instant::now(),
         }
     }

@@ -77,3 +77,50 @@ impl CurveWriter {
         .with_context(|| format!("while writing the training curve {}", self.path.display()))
     }
 }
+
+/// Reads a training curve written by [`CurveWriter`]; an error naming the file and the line when
+/// it is malformed.
+pub fn read_curve(path: &Path) -> anyhow::Result<Vec<EpisodeRecord>> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("while reading {}", path.display()))?;
+    let mut lines = text.lines().enumerate();
+    match lines.next() {
+        Some((_, header)) if header == CURVE_HEADER => {}
+        _ => anyhow::bail!(
+            "{} does not start with the header {CURVE_HEADER:?}",
+            path.display()
+        ),
+    }
+    lines
+        .filter(|(_, line)| !line.trim().is_empty())
+        .map(|(i, line)| {
+            parse_record(line).with_context(|| format!("{} line {}: {line:?}", path.display(), i + 1))
+        })
+        .collect()
+}
+
+fn parse_record(line: &str) -> anyhow::Result<EpisodeRecord> {
+    let fields: Vec<&str> = line.split(',').collect();
+    anyhow::ensure!(
+        fields.len() == 7,
+        "{} fields where the header has 7",
+        fields.len()
+    );
+    let real = |i: usize| -> anyhow::Result<f64> {
+        fields[i]
+            .trim()
+            .parse()
+            .with_context(|| format!("field {} is not a number", i + 1))
+    };
+    Ok(EpisodeRecord {
+        episode: fields[0]
+            .trim()
+            .parse()
+            .context("the episode is not an integer")?,
+        slots: fields[1].trim().parse().context("the slots are not an integer")?,
+        episode_return: real(2)?,
+        moving_avg_return: real(3)?,
+        exploration: real(4)?,
+        hvac_kwh: real(5)?,
+        mean_abs_comfort: real(6)?,
+    })
+}

@@ -7,9 +7,12 @@
 //! * [`learner`]: [`LearnerKind`] and the typed [`AgentConfig`] a fresh learner is built from.
 //! * [`trainer`]: the resumable [`Trainer`] loop, with one moving average and one timing path;
 //!   [`curve`]: the training curve it writes.
-//! * [`policy_dir`]: [`PolicyDir`], the only code that reads or writes a policy directory.
+//! * [`evaluation`]: the trained policy against the fixed rule on test days (`evaluation.json`).
+//! * [`policy_dir`]: [`PolicyDir`], the only code that reads or writes a policy directory, and
+//!   [`policy_dir::Provenance`], what it records about how its policy was trained.
 
 pub mod curve;
+pub mod evaluation;
 pub mod learner;
 pub mod policy_dir;
 pub mod problem;

@@ -8,20 +8,64 @@
 //! | `training_curve.csv` | one [`EpisodeRecord`] a line | every episode |
 //! | `selection.json` | the policy-selection checks and the chosen one | at the end, with selection on |
 //! | `agent.json` (+ the agent's weights) | the checkpoint with its hyper-parameters | at the end or on stop |
+//! | `evaluation.json` | [`PolicyEvaluation`]: the policy against the fixed rule on test days | at the end |
+//!
+//! [`PolicyDir::provenance`] reads back what these files say about how the policy was trained.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 
-use super::curve::{CurveWriter, CURVE_FILE};
+use super::curve::{read_curve, CurveWriter, EpisodeRecord, CURVE_FILE};
+use super::evaluation::PolicyEvaluation;
 use super::problem::ProblemSpec;
-use crate::agent::selection::PolicySelector;
+use crate::agent::selection::{PolicySelector, SelectionConfig, SelectionPoint};
 use crate::agent::{Agent, AgentError, CHECKPOINT_FILE};
 
 /// File name of the [`ProblemSpec`] in a policy directory.
 pub const PROBLEM_FILE: &str = "problem.json";
 /// File name of the policy-selection record.
 pub const SELECTION_FILE: &str = "selection.json";
+/// File name of the evaluation against the fixed rule.
+pub const EVALUATION_FILE: &str = "evaluation.json";
+
+/// The policy-selection record (`selection.json`) as [`PolicyDir::write_selection`] writes it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SelectionRecord {
+    /// The selection's settings.
+    pub config: SelectionConfig,
+    /// The validation days (training days).
+    pub validation_days: Vec<u64>,
+    /// Every check, in order.
+    pub checks: Vec<SelectionPoint>,
+    /// The check whose policy was deployed; `None` when no check was made.
+    pub chosen: Option<SelectionPoint>,
+}
+
+/// What a policy directory records about how its policy was trained; each part is `None` when
+/// its file is absent (a policy trained before the file existed, or stopped before the end).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Provenance {
+    /// The agent kind of the checkpoint (`ddpg`, `dqn`, `qlearning`, `sarsa`).
+    pub agent: Option<String>,
+    /// The problem it was trained on.
+    pub problem: Option<ProblemSpec>,
+    /// Episodes trained, from the training curve's last line.
+    pub episodes: Option<usize>,
+    /// Slots trained, from the training curve's last line.
+    pub trained_slots: Option<u64>,
+    /// The policy selection.
+    pub selection: Option<SelectionRecord>,
+    /// The policy against the fixed rule on test days.
+    pub evaluation: Option<PolicyEvaluation>,
+}
+
+impl Provenance {
+    /// Simulated hours trained (a slot is half an hour).
+    pub fn training_hours(&self) -> Option<f64> {
+        self.trained_slots.map(|s| s as f64 / 2.0)
+    }
+}
 
 /// A directory holding (or about to hold) a trained policy.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -110,6 +154,48 @@ impl PolicyDir {
         std::fs::write(&path, text).with_context(|| format!("while writing {}", path.display()))
     }
 
+    /// The policy-selection record when the directory has one; an error naming the file when it
+    /// is malformed.
+    pub fn read_selection(&self) -> anyhow::Result<Option<SelectionRecord>> {
+        read_json_if_present(&self.path.join(SELECTION_FILE))
+    }
+
+    /// The training curve, one record per episode; empty when the directory has none.
+    pub fn read_curve(&self) -> anyhow::Result<Vec<EpisodeRecord>> {
+        let path = self.path.join(CURVE_FILE);
+        if path.exists() {
+            read_curve(&path)
+        } else {
+            Ok(Vec::new())
+        }
+    }
+
+    /// Writes the evaluation against the fixed rule.
+    pub fn write_evaluation(&self, evaluation: &PolicyEvaluation) -> anyhow::Result<()> {
+        let path = self.path.join(EVALUATION_FILE);
+        let text = serde_json::to_string_pretty(evaluation).context("while encoding the evaluation")?;
+        std::fs::write(&path, text).with_context(|| format!("while writing {}", path.display()))
+    }
+
+    /// The evaluation against the fixed rule when the directory has one.
+    pub fn read_evaluation(&self) -> anyhow::Result<Option<PolicyEvaluation>> {
+        read_json_if_present(&self.path.join(EVALUATION_FILE))
+    }
+
+    /// What the directory records about how its policy was trained. A file that is present but
+    /// malformed is an error naming it.
+    pub fn provenance(&self) -> anyhow::Result<Provenance> {
+        let last = self.read_curve()?.last().copied();
+        Ok(Provenance {
+            agent: self.trained_kind(),
+            problem: self.read_problem_if_present()?,
+            episodes: last.map(|r| r.episode),
+            trained_slots: last.map(|r| r.slots),
+            selection: self.read_selection()?,
+            evaluation: self.read_evaluation()?,
+        })
+    }
+
     /// Writes the agent's checkpoint.
     pub fn save_agent(&self, agent: &dyn Agent) -> anyhow::Result<()> {
         agent
@@ -128,6 +214,17 @@ impl PolicyDir {
         let checkpoint = std::fs::read(self.path.join(CHECKPOINT_FILE)).unwrap_or_default();
         hex::encode(&sha2::Sha256::digest(&checkpoint)[..6])
     }
+}
+
+/// A JSON file decoded, `None` when absent.
+fn read_json_if_present<T: serde::de::DeserializeOwned>(path: &Path) -> anyhow::Result<Option<T>> {
+    if !path.exists() {
+        return Ok(None);
+    }
+    let text = std::fs::read_to_string(path).with_context(|| format!("while reading {}", path.display()))?;
+    serde_json::from_str(&text)
+        .map(Some)
+        .with_context(|| format!("while parsing {}", path.display()))
 }
 
 #[cfg(test)]
@@ -161,5 +258,49 @@ mod tests {
         assert!(format!("{err:#}").contains("is not a trained policy"), "{err:#}");
         policy.write_problem(&ProblemSpec::paper(3, "pmv")).unwrap();
         assert_eq!(policy.read_problem().unwrap(), ProblemSpec::paper(3, "pmv"));
+    }
+
+    #[test]
+    fn the_provenance_reads_back_what_training_wrote_and_names_a_bad_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let policy = PolicyDir::new(dir.path());
+        assert_eq!(policy.provenance().unwrap().training_hours(), None, "nothing yet");
+        policy.write_problem(&ProblemSpec::paper(7, "pmv")).unwrap();
+        let mut curve = policy.curve_writer(false).unwrap();
+        for episode in 1..=3 {
+            let record = EpisodeRecord {
+                episode,
+                slots: 48 * episode as u64,
+                episode_return: -1.5 * episode as f64,
+                ..EpisodeRecord::default()
+            };
+            curve.append(&record).unwrap();
+        }
+        let record = SelectionRecord {
+            config: SelectionConfig::on(),
+            validation_days: vec![0, 5],
+            checks: vec![SelectionPoint {
+                episode: 2,
+                mean_return: -0.25,
+            }],
+            chosen: Some(SelectionPoint {
+                episode: 2,
+                mean_return: -0.25,
+            }),
+        };
+        let text = serde_json::to_string(&record).unwrap();
+        std::fs::write(dir.path().join(SELECTION_FILE), text).unwrap();
+        let p = policy.provenance().unwrap();
+        assert_eq!(p.problem.as_ref().map(|s| s.seed), Some(7));
+        assert_eq!(
+            (p.episodes, p.trained_slots, p.training_hours()),
+            (Some(3), Some(144), Some(72.0))
+        );
+        assert_eq!(p.selection, Some(record));
+        assert_eq!(policy.read_curve().unwrap()[2].episode_return, -4.5);
+        assert_eq!(p.evaluation, None);
+        std::fs::write(dir.path().join(EVALUATION_FILE), "{").unwrap();
+        let err = policy.provenance().unwrap_err();
+        assert!(format!("{err:#}").contains(EVALUATION_FILE), "{err:#}");
     }
 }

@@ -7,6 +7,7 @@ use std::collections::VecDeque;
 
 use super::curve::CurveWriter;
 use super::curve::{EpisodeRecord, MOVING_AVERAGE_EPISODES};
+use super::evaluation::{against_fixed, EVALUATION_DAYS};
 use super::policy_dir::PolicyDir;
 use super::problem::ProblemSpec;
 use crate::agent::selection::{PolicySelector, SelectionConfig, SelectionPoint};
@@ -185,6 +186,20 @@ impl Trainer {
             selector: self.selector,
             chosen,
         })
+    }
+
+    /// [`Trainer::finish`], then the deployed policy against the fixed rule on the first
+    /// [`EVALUATION_DAYS`] test days, written as `evaluation.json` where the run writes: the end
+    /// of `setpoint train` and of the service's training jobs.
+    pub fn finish_evaluated(self) -> anyhow::Result<Trained> {
+        let mut problem = self.problem.clone();
+        let dir = self.output.as_ref().map(|o| o.dir.clone());
+        let mut trained = self.finish()?;
+        if let Some(dir) = dir {
+            let evaluation = against_fixed(&mut problem, trained.agent.as_mut(), EVALUATION_DAYS);
+            dir.write_evaluation(&evaluation)?;
+        }
+        Ok(trained)
     }
 
     /// Stops the run early: the agent keeps its last policy (no selection, so that training can

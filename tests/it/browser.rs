@@ -282,6 +282,9 @@ async fn an_operator_watches_the_fleet_switches_the_policy_and_explores_comfort(
                      document.getElementById('token-form').requestSubmit(); return true;";
     browser.js(set_token, json!([TOKEN])).await;
     browser
+        .js("window.__trainingPage = true; return true;", json!([]))
+        .await;
+    browser
         .js(
             "document.getElementById('train-agent').value = 'qlearning';
              document.getElementById('train-hours').value = '48';
@@ -298,6 +301,28 @@ async fn an_operator_watches_the_fleet_switches_the_policy_and_explores_comfort(
             json!([]),
         )
         .await;
+    // The whole curve is drawn, as many points as the API gives, and each episode was pushed
+    // to the open page as it ended.
+    let client = reqwest::Client::new();
+    let job = common::get_json(&client, &format!("{base}/training/1")).await;
+    let api_points = job["reward_curve"]["points"].as_array().unwrap().len();
+    assert_eq!(job["reward_curve"]["episodes"], 2, "48 h are two episodes: {job}");
+    let drawn = browser
+        .wait_for(
+            "the reward curve",
+            "const u = window.setpointDashboard.charts['chart-reward'];
+             const n = u ? u.data[0].length : 0;
+             return n === arguments[0] ? {n, caption: document.getElementById('reward-caption').dataset.points,
+               pushed: window.setpointDashboard.progressEvents || 0, same_page: window.__trainingPage === true} : null;",
+            json!([api_points]),
+        )
+        .await;
+    assert_eq!(drawn["caption"], api_points.to_string(), "{drawn}");
+    assert_eq!(
+        drawn["pushed"], 2,
+        "a job_progress event per episode, without a reload: {drawn}"
+    );
+    assert_eq!(drawn["same_page"], true);
     browser.screenshot("training").await;
 
     // Policies: a wrong token is refused in the page, the right one takes effect.
@@ -315,7 +340,6 @@ async fn an_operator_watches_the_fleet_switches_the_policy_and_explores_comfort(
         )
         .await;
     assert!(refused.as_str().unwrap().contains("401"), "{refused}");
-    let client = reqwest::Client::new();
     let health = common::get_json(&client, &format!("{base}/health")).await;
     assert!(
         health["policy"].as_str().unwrap().starts_with("fixed@"),
@@ -336,15 +360,43 @@ async fn an_operator_watches_the_fleet_switches_the_policy_and_explores_comfort(
         health["policy"].as_str().unwrap().starts_with("job-1-qlearning@"),
         "{health}"
     );
-    let provenance = browser
+    // Provenance: what GET /policies says, which is what the policy directory records.
+    let policies = common::get_json(&client, &format!("{base}/policies")).await;
+    let listed = policies["available"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == "job-1-qlearning")
+        .unwrap()
+        .clone();
+    assert_eq!(listed["training_hours"], 48.0, "{listed}");
+    let shown = browser
         .js(
-            "return document.getElementById('policy-active').textContent;",
+            "const tr = document.querySelector('#policy-list tr[data-policy=\"job-1-qlearning\"]');
+             const out = {};
+             for (const td of tr.querySelectorAll('td[data-field]')) out[td.dataset.field] = {text: td.textContent, value: td.dataset.value};
+             out.active = document.getElementById('policy-active-provenance').textContent;
+             return out;",
             json!([]),
         )
         .await;
+    assert_eq!(shown["kind"]["text"], "qlearning", "{shown}");
+    assert_eq!(shown["seed"]["text"], listed["seed"].to_string());
+    assert_eq!(shown["training_hours"]["value"], "48");
+    let score = listed["selection_score"].as_f64();
+    assert_eq!(
+        shown["selection_score"]["text"],
+        score.map_or("—".to_owned(), |v| format!("{v:.3}"))
+    );
+    let saving = listed["expected_energy_saving_pct"].as_f64().unwrap();
+    assert_eq!(
+        shown["expected_energy_saving_pct"]["text"],
+        format!("{saving:.1}")
+    );
+    let active = shown["active"].as_str().unwrap();
     assert!(
-        provenance.as_str().unwrap().contains("seed 0 · comfort pmv"),
-        "the active policy's provenance: {provenance}"
+        active.contains("qlearning · 48 h (2 episodes) · seed 0"),
+        "the active policy's provenance: {active}"
     );
     let url: Value = browser.command(reqwest::Method::GET, "/url", None).await;
     assert!(
@@ -352,6 +404,71 @@ async fn an_operator_watches_the_fleet_switches_the_policy_and_explores_comfort(
         "the token never enters the URL"
     );
     browser.screenshot("policies").await;
+
+    // Savings: the page shows GET /savings's numbers, and says what they compare.
+    browser.goto(&format!("{base}/#/savings")).await;
+    browser
+        .wait_for(
+            "the savings",
+            "return document.getElementById('savings-expected-pct') && window.setpointDashboard.lastSavings ? true : null;",
+            json!([]),
+        )
+        .await;
+    let savings = common::get_json(&client, &format!("{base}/savings")).await;
+    let expected = &savings["expected"];
+    assert!(
+        expected["policy"]
+            .as_str()
+            .unwrap()
+            .starts_with("job-1-qlearning@"),
+        "{savings}"
+    );
+    let page = browser
+        .js(
+            "const rows = {};
+             for (const tr of document.querySelectorAll('#savings-measured-body tr[data-decider]')) {
+               const out = {};
+               for (const td of tr.querySelectorAll('td[data-field]')) out[td.dataset.field] = td.dataset.value;
+               rows[tr.dataset.decider] = out;
+             }
+             return {rows, pct: document.getElementById('savings-expected-pct').dataset.value,
+                     note: document.querySelector('#view-savings .note').textContent};",
+            json!([]),
+        )
+        .await;
+    let pct: f64 = page["pct"].as_str().unwrap().parse().unwrap();
+    assert_eq!(pct, expected["energy_saving_pct"].as_f64().unwrap(), "{page}");
+    assert!(
+        page["note"].as_str().unwrap().contains("not"),
+        "the page says what is not compared"
+    );
+    let measured = savings["measured"].as_array().unwrap();
+    assert!(!measured.is_empty(), "{savings}");
+    assert_eq!(page["rows"].as_object().unwrap().len(), measured.len());
+    for m in measured {
+        let row = &page["rows"][m["decided_by"].as_str().unwrap()];
+        for field in [
+            "zones",
+            "zone_slots",
+            "hvac_kwh",
+            "kwh_per_zone_day",
+            "occupied_slots",
+            "mean_abs_sensation",
+            "mean_ppd",
+        ] {
+            let shown = row[field].as_str().unwrap();
+            match m[field].as_f64() {
+                Some(want) => assert_eq!(
+                    shown.parse::<f64>().unwrap(),
+                    want,
+                    "{field} of {}",
+                    m["decided_by"]
+                ),
+                None => assert_eq!(shown, "", "{field} of {}", m["decided_by"]),
+            }
+        }
+    }
+    browser.screenshot("savings").await;
 
     // The comfort explorer shows what POST /comfort/predict answers.
     browser.goto(&format!("{base}/#/comfort")).await;

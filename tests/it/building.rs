@@ -397,6 +397,7 @@ async fn a_training_job_writes_the_policy_directory_that_train_writes() {
         "selection.json",
         "training_curve.csv",
         "agent.json",
+        "evaluation.json",
     ] {
         assert!(from_cli.contains_key(name), "{name} is written");
     }

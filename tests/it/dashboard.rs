@@ -417,3 +417,273 @@ async fn a_live_update_costs_the_service_little_per_connected_dashboard() {
     );
     db.drop_db().await;
 }
+
+/// The savings' measured figures of one decider, computed here from the database's rows and the
+/// zone history's comfort (a second read path): slot k's electricity and the comfort it led to
+/// are those of the state row of slot k + 1.
+async fn measured_from_db(s: &Arc<AppState>, db: &TestDb, decider: &str) -> serde_json::Value {
+    let (mut zones, mut slots, mut kwh, mut occupied, mut abs, mut bad, mut ppd) =
+        (0, 0, 0.0, 0, 0.0, 0, 0.0);
+    for zone_id in ["a", "b"] {
+        let (states, setpoints) = bridge::zone_history(&db.db, zone_id, 1000).await.unwrap();
+        let history = common::call(
+            s,
+            "GET",
+            &format!("/zones/{zone_id}/history?max_points=10000"),
+            None,
+            None,
+        )
+        .await;
+        let points = history.body["window"]["points"].as_array().unwrap().clone();
+        let mut counted = false;
+        for p in setpoints.iter().filter(|p| p.decided_by == decider) {
+            let Some(next) = states.iter().find(|r| r.slot_idx == p.slot_idx + 1) else {
+                continue;
+            };
+            counted = true;
+            slots += 1;
+            kwh += next.hvac_kwh;
+            if next.occupants > 0 {
+                occupied += 1;
+                let point = points.iter().find(|q| q["slot_idx"] == next.slot_idx).unwrap();
+                let sensation = point["sensation"].as_f64().unwrap();
+                abs += sensation.abs();
+                bad += usize::from(sensation.abs() > 0.5);
+                ppd += point["ppd"].as_f64().unwrap();
+            }
+        }
+        zones += usize::from(counted);
+    }
+    serde_json::json!({
+        "zones": zones, "zone_slots": slots, "hvac_kwh": kwh, "kwh_per_zone_day": kwh / (slots as f64 / 48.0),
+        "occupied_slots": occupied, "mean_abs_sensation": abs / occupied as f64,
+        "occupied_discomfort_share": bad as f64 / occupied as f64, "mean_ppd": ppd / occupied as f64,
+    })
+}
+
+#[tokio::test]
+async fn the_savings_measure_each_decider_from_the_database_on_every_backend() {
+    for db in TestDb::all("savings").await {
+        bridge::register_zones(&db.db, &[zone("a"), zone("b")])
+            .await
+            .unwrap();
+        // a: the rule for slots 0..5, a policy for 5..10; b: the rule throughout, and a fallback
+        // at slot 10, whose next state row has not arrived (so it is not counted yet).
+        let states: Vec<ZoneStateRow> = (0..=10).flat_map(|k| [row("a", k), row("b", k)]).collect();
+        bridge::write_states(&db.db, &states, &[]).await.unwrap();
+        let mut sps: Vec<SetpointRow> = (0..5)
+            .map(|k| setpoint("a", k, "fixed@24C-60pct", false))
+            .collect();
+        sps.extend((5..10).map(|k| setpoint("a", k, "trained@abc", false)));
+        sps.extend((0..10).map(|k| setpoint("b", k, "fixed@24C-60pct", false)));
+        sps.push(setpoint("b", 10, "fallback", true));
+        bridge::write_setpoints(&db.db, &sps).await.unwrap();
+        let s = Arc::new(AppState::new(
+            common::service_config(&db),
+            db.db.clone(),
+            None,
+            None,
+        ));
+
+        let reply = common::call(&s, "GET", "/savings", None, None).await;
+        assert_eq!(reply.status, StatusCode::OK, "{}", reply.body);
+        let savings = &reply.body;
+        let measured = savings["measured"].as_array().unwrap();
+        let deciders: Vec<&str> = measured
+            .iter()
+            .map(|m| m["decided_by"].as_str().unwrap())
+            .collect();
+        assert_eq!(
+            deciders,
+            ["fixed@24C-60pct", "trained@abc"],
+            "the most slots first: {savings}"
+        );
+        assert_eq!(measured[0]["fixed_rule"], true);
+        assert_eq!(measured[1]["fixed_rule"], false);
+        assert_eq!(
+            savings["active_policy"], measured[0]["decided_by"],
+            "the rule is active"
+        );
+        assert_eq!(
+            (&measured[0]["active"], &measured[1]["active"]),
+            (&true.into(), &false.into())
+        );
+        for m in measured {
+            let want = measured_from_db(&s, &db, m["decided_by"].as_str().unwrap()).await;
+            for (field, value) in want.as_object().unwrap() {
+                let (got, want) = (m[field].as_f64().unwrap(), value.as_f64().unwrap());
+                assert!(
+                    (got - want).abs() <= 1e-9 * want.abs().max(1.0),
+                    "{field}: {got} vs {want} ({})",
+                    db.url
+                );
+            }
+        }
+        assert_eq!(measured[0]["zone_slots"], 15);
+        assert_eq!(measured[1]["zone_slots"], 5);
+        // The rule is active: nothing trained to compare with, and the page is told why.
+        assert!(savings["expected"].is_null());
+        assert!(
+            savings["expected_unavailable"]
+                .as_str()
+                .unwrap()
+                .contains("fixed rule"),
+            "{savings}"
+        );
+        db.drop_db().await;
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_trained_policys_provenance_and_expected_saving_are_what_its_directory_records() {
+    use setpoint::cli::{Cli, Command};
+    let root = tempfile::tempdir().unwrap();
+    let dir = root.path().join("q96");
+    let out = dir.to_str().unwrap().to_owned();
+    let args = [
+        "setpoint",
+        "train",
+        "--agent",
+        "qlearning",
+        "--hours",
+        "96",
+        "--seed",
+        "3",
+        "--comfort",
+        "pmv",
+        "--select-every",
+        "1",
+        "--select-from",
+        "1",
+        "--select-days",
+        "2",
+        "--out",
+        &out,
+    ];
+    let Command::Train(train) = <Cli as clap::Parser>::try_parse_from(args).unwrap().command else {
+        panic!("not train");
+    };
+    tokio::task::spawn_blocking(move || train.run())
+        .await
+        .unwrap()
+        .unwrap();
+    let policy_dir = setpoint::train::PolicyDir::new(&dir);
+    let provenance = policy_dir.provenance().unwrap();
+    let evaluation = provenance
+        .evaluation
+        .clone()
+        .expect("train records the evaluation");
+    assert_eq!(evaluation.test_days, setpoint::train::evaluation::EVALUATION_DAYS);
+    assert_eq!(provenance.training_hours(), Some(96.0));
+    let chosen = provenance
+        .selection
+        .as_ref()
+        .unwrap()
+        .chosen
+        .expect("a check was made");
+
+    let db = TestDb::sqlite().await;
+    let mut config = common::service_config(&db);
+    config.policy_dirs = vec![root.path().to_path_buf()];
+    let policy = setpoint::service::policy::load_trained(&dir).unwrap();
+    let s = Arc::new(AppState::new(config, db.db.clone(), Some(policy), None));
+
+    let policies = common::call(&s, "GET", "/policies", None, None).await.body;
+    let listed = policies["available"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == "q96")
+        .unwrap()
+        .clone();
+    assert_eq!(listed["kind"], "qlearning");
+    assert_eq!(listed["seed"], 3);
+    assert_eq!(listed["training_hours"], 96.0);
+    assert_eq!(listed["episodes"], provenance.episodes.unwrap());
+    assert_eq!(listed["selection_score"], chosen.mean_return);
+    assert_eq!(listed["selection_episode"], chosen.episode);
+    assert_eq!(listed["validation_days"], 2);
+    assert_eq!(listed["expected_energy_saving_pct"], evaluation.energy_saving_pct);
+
+    let savings = common::call(&s, "GET", "/savings", None, None).await.body;
+    let expected = &savings["expected"];
+    assert_eq!(expected["policy"], savings["active_policy"], "{savings}");
+    assert_eq!(expected["test_days"], evaluation.test_days);
+    assert_eq!(expected["energy_saving_pct"], evaluation.energy_saving_pct);
+    assert_eq!(expected["comfort_model"], "pmv");
+    for (side, figures) in [
+        ("policy_figures", &evaluation.policy),
+        ("fixed_figures", &evaluation.fixed),
+    ] {
+        assert_eq!(expected[side]["kwh_per_day"], figures.kwh_per_day, "{side}");
+        assert_eq!(
+            expected[side]["mean_abs_comfort"], figures.mean_abs_comfort,
+            "{side}"
+        );
+        assert_eq!(
+            expected[side]["occupied_violation_share"],
+            figures.occupied_violation_share
+        );
+    }
+    let saving = 100.0 * (evaluation.fixed.hvac_kwh - evaluation.policy.hvac_kwh) / evaluation.fixed.hvac_kwh;
+    assert!((saving - evaluation.energy_saving_pct).abs() < 1e-9);
+    assert_ne!(
+        evaluation.policy, evaluation.fixed,
+        "a learned table is not the rule"
+    );
+    db.drop_db().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_jobs_whole_reward_curve_is_served_and_each_episode_is_pushed() {
+    let db = TestDb::sqlite().await;
+    let root = tempfile::tempdir().unwrap();
+    let mut config = common::service_config(&db);
+    config.jobs_dir = root.path().join("jobs");
+    let s = Arc::new(AppState::new(config, db.db.clone(), None, None));
+    let mut events = s.events.subscribe();
+    let body = serde_json::json!({"agent": "qlearning", "hours": 144, "seed": 1, "comfort": "pmv"});
+    let reply = common::call(&s, "POST", "/training", Some(&body), Some(common::TOKEN)).await;
+    assert_eq!(reply.status, StatusCode::ACCEPTED, "{}", reply.body);
+    let id = reply.body["id"].as_u64().unwrap();
+    let (mut progress, mut states) = (Vec::new(), Vec::new());
+    while !states.iter().any(|s: &String| s == "succeeded" || s == "failed") {
+        let frame = tokio::time::timeout(Duration::from_secs(120), events.recv())
+            .await
+            .expect("the job reports")
+            .unwrap();
+        let event: serde_json::Value = serde_json::from_str(&frame.json).unwrap();
+        match frame.name {
+            "job_progress" => progress.push(event),
+            "job" => states.push(event["state"].as_str().unwrap().to_owned()),
+            _ => {}
+        }
+    }
+    // `queued` is published by the handler, `running` by the job's thread: either may come first.
+    assert_eq!(states.last().unwrap(), "succeeded", "{states:?}");
+    assert!(
+        states.contains(&"queued".into()) && states.contains(&"running".into()),
+        "{states:?}"
+    );
+    let job = common::call(&s, "GET", &format!("/training/{id}"), None, None)
+        .await
+        .body;
+    let curve = setpoint::train::PolicyDir::new(job["policy_dir"].as_str().unwrap())
+        .read_curve()
+        .unwrap();
+    assert_eq!(curve.len(), 6, "144 h are six one-day episodes");
+    assert_eq!(job["reward_curve"]["episodes"], curve.len());
+    let points = job["reward_curve"]["points"].as_array().unwrap();
+    assert_eq!(points.len(), curve.len(), "every episode while there are few");
+    assert_eq!(progress.len(), curve.len(), "one event per episode");
+    for ((point, event), record) in points.iter().zip(&progress).zip(&curve) {
+        assert_eq!(point["episode"], record.episode);
+        assert_eq!(point["slots"], record.slots);
+        // The file rounds to six digits; the service keeps the full value.
+        assert!((point["episode_return"].as_f64().unwrap() - record.episode_return).abs() < 1e-6);
+        assert_eq!(event["episode_return"], point["episode_return"]);
+        assert_eq!(event["moving_avg_return"], point["moving_avg_return"]);
+        assert_eq!(event["total_slots"], 288);
+    }
+    db.drop_db().await;
+}

@@ -670,6 +670,10 @@ async fn every_answer_the_tests_can_provoke_matches_its_schema() {
     let fleet = x.exchange(&s, ("GET", "/fleet", "/fleet"), None, None, ok).await;
     assert_eq!(fleet["zones"][0]["slot_idx"], 1, "{fleet}");
     assert_eq!(fleet["zones"][0]["setpoint_slot_idx"], 0, "{fleet}");
+    let savings = x
+        .exchange(&s, ("GET", "/savings", "/savings"), None, None, ok)
+        .await;
+    assert!(savings["expected"].is_null(), "{savings}");
     let page = x.exchange(&s, ("GET", "/", "/"), None, None, ok).await;
     assert!(page.as_str().unwrap().contains("assets/dashboard.js"));
     let asset = "/assets/{file}";

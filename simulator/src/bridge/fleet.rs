@@ -1,6 +1,7 @@
 //! The read-side queries of an operator's dashboard: every zone's latest rows in one statement,
-//! the energy of every zone since a slot in another, and one zone's slots over a window with
-//! their set-points joined. Each statement reads through the `(zone_id, slot_idx)` keys, so the
+//! the energy of every zone since a slot in another, one zone's slots over a window with
+//! their set-points joined, and every answered slot with the state that followed it (the
+//! savings view). Each statement reads through the `(zone_id, slot_idx)` keys, so the
 //! fleet costs two statements whatever the number of zones, never one per zone.
 
 use sqlx::any::AnyRow;
@@ -27,6 +28,16 @@ pub struct SlotRow {
     pub state: ZoneStateRow,
     /// The set-point row of the slot, if any yet.
     pub setpoint: Option<SetpointRow>,
+}
+
+/// A slot's set-points with the state row that followed them (the next slot's), which carries
+/// the HVAC electricity the slot used and the indoor conditions it led to.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AnsweredSlot {
+    /// The set-point row of the slot.
+    pub setpoint: SetpointRow,
+    /// The state row of the slot after.
+    pub next: ZoneStateRow,
 }
 
 /// The state columns, prefixed for the joins (`s.`), in [`state_from`]'s order.
@@ -126,6 +137,28 @@ pub async fn zone_slots(
             let state = state_from(r, zone_id).ok().flatten()?;
             let setpoint = setpoint_from(r, zone_id).ok().flatten();
             Some(SlotRow { state, setpoint })
+        })
+        .collect())
+}
+
+/// Every answered slot of every zone whose next state row has arrived, by zone and slot (one
+/// statement: each set-point row joined to the state row keyed one slot later; rows that do not
+/// decode are left out).
+#[tracing::instrument(skip(db))]
+pub async fn answered_slots(db: &Database) -> Result<Vec<AnsweredSlot>, BridgeError> {
+    let sql = format!(
+        "SELECT p.zone_id AS zone_id, {STATE_SELECT}, {SETPOINT_SELECT} \
+         FROM setpoint p JOIN zone_state s ON s.zone_id = p.zone_id AND s.slot_idx = p.slot_idx + 1 \
+         ORDER BY p.zone_id, p.slot_idx"
+    );
+    let rows = sqlx::query(&sql).fetch_all(db.pool()).await?;
+    Ok(rows
+        .iter()
+        .filter_map(|r| {
+            let zone_id: String = r.try_get("zone_id").ok()?;
+            let next = state_from(r, &zone_id).ok().flatten()?;
+            let setpoint = setpoint_from(r, &zone_id).ok().flatten()?;
+            Some(AnsweredSlot { setpoint, next })
         })
         .collect())
 }

@@ -1,5 +1,5 @@
-// The operator dashboard of `setpoint serve`: fleet overview, zone charts, policies, training
-// jobs and the comfort explorer, over the public API only. Live updates come from the service's
+// The operator dashboard of `setpoint serve`: fleet overview, zone charts, savings, policies,
+// training jobs and the comfort explorer, over the public API only. Live updates come from the service's
 // server-sent events (GET /events); while they are unavailable the page polls. The bearer token is
 // kept in this tab's sessionStorage and sent as an Authorization header, never in a URL.
 "use strict";
@@ -50,7 +50,7 @@
   function route() {
     const hash = location.hash || "#/";
     const zone = hash.match(/^#\/zone\/(.+)$/);
-    const view = zone ? "zone" : ({ "#/policies": "policies", "#/training": "training", "#/comfort": "comfort" })[hash] || "fleet";
+    const view = zone ? "zone" : ({ "#/savings": "savings", "#/policies": "policies", "#/training": "training", "#/comfort": "comfort" })[hash] || "fleet";
     state.view = view;
     state.zone = zone ? decodeURIComponent(zone[1]) : null;
     for (const section of document.querySelectorAll(".view")) section.hidden = section.id !== `view-${view}`;
@@ -60,7 +60,7 @@
 
   // Runs the loader of a view; a refresh asked while one is running runs once it ends.
   function refresh(view) {
-    const loaders = { fleet: loadFleet, zone: loadZone, policies: loadPolicies, training: loadTraining, comfort: loadComfort };
+    const loaders = { fleet: loadFleet, zone: loadZone, savings: loadSavings, policies: loadPolicies, training: loadTraining, comfort: loadComfort };
     if (state.busy.has(view)) { state.pending.add(view); return; }
     state.busy.add(view);
     Promise.resolve(loaders[view]()).catch((e) => showError(view, e)).finally(() => {
@@ -70,7 +70,7 @@
   }
 
   function showError(view, e) {
-    const target = { policies: "policy-message", training: "training-message", comfort: "comfort-message" }[view];
+    const target = { savings: "savings-message", policies: "policy-message", training: "training-message", comfort: "comfort-message" }[view];
     if (target) message(target, e.message, false);
     else $(view === "zone" ? "zone-summary" : "fleet-count").textContent = `could not load: ${e.message}`;
   }
@@ -281,6 +281,42 @@
     $("zone-summary").dataset.points = String(p.length);
   }
 
+  // ---- savings -------------------------------------------------------------------------------
+  async function loadSavings() {
+    const s = await api("GET", "/savings");
+    const pct = (v) => (v === null ? null : 100 * v);
+    const cell = (field, v, digits) => `<td class="num" data-field="${field}" data-value="${v === null ? "" : v}">${fmt(v, digits)}</td>`;
+    $("savings-measured-body").innerHTML = s.measured.map((m) => {
+      const who = `${esc(m.decided_by)}${m.active ? ' <span class="muted">(active)</span>' : ""}${m.fixed_rule ? ' <span class="muted">(fixed rule)</span>' : ""}`;
+      return `<tr data-decider="${esc(m.decided_by)}" class="${m.active ? "active-policy" : ""}"><td>${who}</td>` +
+        cell("zones", m.zones, 0) + cell("zone_slots", m.zone_slots, 0) + cell("hvac_kwh", m.hvac_kwh, 2) +
+        cell("kwh_per_zone_day", m.kwh_per_zone_day, 2) + cell("occupied_slots", m.occupied_slots, 0) +
+        cell("mean_abs_sensation", m.mean_abs_sensation, 3) + cell("occupied_discomfort_share", pct(m.occupied_discomfort_share), 1) +
+        cell("mean_ppd", m.mean_ppd, 1) + "</tr>";
+    }).join("") || '<tr><td colspan="9" class="muted">no answered slot with its next state row yet</td></tr>';
+    const e = s.expected;
+    if (!e) {
+      $("savings-expected").innerHTML = `<p class="muted" id="savings-expected-none">${esc(s.expected_unavailable || "none")}</p>`;
+    } else {
+      const row = (label, f) => `<tr data-controller="${label}"><td>${label}</td>` +
+        cell("kwh_per_day", f.kwh_per_day, 2) + cell("mean_abs_comfort", f.mean_abs_comfort, 3) +
+        cell("occupied_violation_share", 100 * f.occupied_violation_share, 1) + cell("mean_ppd", f.mean_ppd, 1) +
+        cell("mean_reward", f.mean_reward, 2) + "</tr>";
+      $("savings-expected").innerHTML =
+        `<p><span class="big" id="savings-expected-pct" data-value="${e.energy_saving_pct}">${fmt(e.energy_saving_pct, 1)} %</span> ` +
+        `electricity saved by <strong>${esc(e.policy)}</strong> against the fixed rule (${fmt(e.fixed_t_set_c, 1)} °C, ` +
+        `${fmt(e.fixed_rh_set_pct, 0)} %) on the same ${e.test_days} simulated test days of its training problem` +
+        `${e.comfort_model ? ` (comfort model ${esc(e.comfort_model)}, threshold D = ${e.threshold})` : ""}.</p>` +
+        '<table class="grid" id="savings-expected-table"><thead><tr><th>Controller</th><th class="num">kWh per day</th>' +
+        '<th class="num">Mean |sensation|</th><th class="num">Uncomfortable, % of occupied</th><th class="num">Mean PPD, %</th>' +
+        '<th class="num">Mean return per day</th></tr></thead><tbody>' +
+        row("policy", e.policy_figures) + row("fixed rule", e.fixed_figures) + "</tbody></table>";
+    }
+    $("savings-message").textContent = `comfort measured with ${s.comfort_model}; uncomfortable: |sensation| > ${s.comfort_threshold}`;
+    $("savings-message").className = "message muted";
+    window.setpointDashboard.lastSavings = s;
+  }
+
   // ---- policies ------------------------------------------------------------------------------
   async function loadPolicies() {
     const list = await api("GET", "/policies");
@@ -289,13 +325,23 @@
       `<span class="muted">version ${esc(a.version)} · kind ${esc(a.kind)}` +
       `${a.features.length ? ` · features ${esc(a.features.join(", "))}` : ""}</span>`;
     $("policy-active").dataset.label = `${a.name}@${a.version}`;
+    const num = (v, digits) => (v === undefined ? "—" : fmt(v, digits));
+    const context = (p) => (p.seed === undefined ? "built-in rule" :
+      `${esc(p.comfort || "—")}${p.features && p.features.length ? ` · ${esc(p.features.join(", "))}` : ""}`);
     const provenance = (p) => (p.seed === undefined ? "built-in rule" :
-      `seed ${p.seed} · comfort ${esc(p.comfort)}${p.features && p.features.length ? ` · features ${esc(p.features.join(", "))}` : ""}`);
+      `${esc(p.kind)} · ${num(p.training_hours, 0)} h (${p.episodes === undefined ? "—" : p.episodes} episodes) · seed ${p.seed} · ` +
+      `selection score ${num(p.selection_score, 3)}${p.selection_episode === undefined ? "" : ` at episode ${p.selection_episode}`} · ` +
+      `expected saving ${num(p.expected_energy_saving_pct, 1)} %`);
     const active = list.available.find((p) => p.name === a.name);
-    if (active) $("policy-active").innerHTML += `<div class="muted">trained: ${provenance(active)}</div>`;
+    if (active) $("policy-active").innerHTML += `<div class="muted" id="policy-active-provenance">trained: ${provenance(active)}</div>`;
     $("policy-list").innerHTML = list.available.map((p) =>
-      `<tr><td>${esc(p.name)}${p.path ? ` <span class="muted">${esc(p.path)}</span>` : ""}</td><td>${esc(p.kind)}</td>` +
-      `<td class="muted">${provenance(p)}</td>` +
+      `<tr data-policy="${esc(p.name)}"><td>${esc(p.name)}${p.path ? ` <span class="muted">${esc(p.path)}</span>` : ""}</td>` +
+      `<td data-field="kind">${esc(p.kind)}</td>` +
+      `<td class="num" data-field="training_hours" data-value="${p.training_hours === undefined ? "" : p.training_hours}">${num(p.training_hours, 0)}</td>` +
+      `<td class="num" data-field="seed">${p.seed === undefined ? "—" : p.seed}</td>` +
+      `<td class="num" data-field="selection_score" data-value="${p.selection_score === undefined ? "" : p.selection_score}">${num(p.selection_score, 3)}</td>` +
+      `<td class="num" data-field="expected_energy_saving_pct">${num(p.expected_energy_saving_pct, 1)}</td>` +
+      `<td class="muted">${context(p)}</td>` +
       `<td>${p.name === a.name ? '<span class="muted">active</span>' : `<button type="button" data-activate="${esc(p.name)}">Activate</button>`}</td></tr>`).join("");
   }
 
@@ -311,36 +357,71 @@
   }
 
   // ---- training ------------------------------------------------------------------------------
+  // A job's curve: the points GET /training/{id} gave (at most 500, sampled evenly) and the
+  // episodes pushed since as job_progress events.
+  function curveOf(id) {
+    return state.rewards[id] || (state.rewards[id] = { points: new Map(), episodes: 0, loaded: false });
+  }
+
+  function drawReward(id) {
+    const curve = state.rewards[id];
+    if (!curve) return;
+    const entries = [...curve.points.entries()].sort((x, y) => x[0] - y[0]);
+    const shown = entries.length < curve.episodes ? `${entries.length} of ${curve.episodes} episodes, sampled evenly` : `${entries.length} episodes`;
+    $("reward-caption").textContent = `Reward curve of job ${id} (${shown})`;
+    $("reward-caption").dataset.points = String(entries.length);
+    $("reward-caption").dataset.job = String(id);
+    const data = [entries.map((e) => e[0]), entries.map((e) => e[1][0]), entries.map((e) => e[1][1])];
+    const el = $("chart-reward");
+    if (!state.charts["chart-reward"]) {
+      state.charts["chart-reward"] = new uPlot({
+        width: Math.max(280, el.clientWidth || 600), height: 220, scales: { x: { time: false } },
+        axes: [{ label: "episode" }, { label: "return per episode", size: 70 }],
+        series: [{ label: "episode" }, { label: "episode return", stroke: COLORS.blue, width: 2 },
+          { label: "moving average (20)", stroke: COLORS.orange, width: 2, dash: [5, 3] }],
+      }, data, el);
+    } else state.charts["chart-reward"].setData(data);
+  }
+
+  // A job_progress event: one more episode, drawn without asking the service.
+  function applyProgress(p) {
+    window.setpointDashboard.progressEvents = (window.setpointDashboard.progressEvents || 0) + 1;
+    const curve = curveOf(p.id);
+    curve.points.set(p.episode, [p.episode_return, p.moving_avg_return]);
+    curve.episodes = Math.max(curve.episodes, p.episode);
+    if (state.view !== "training") return;
+    const row = document.querySelector(`#training-list tr[data-job="${p.id}"]`);
+    if (row) {
+      row.querySelector('[data-field="progress"]').textContent = `${((100 * p.slots) / p.total_slots).toFixed(0)} %`;
+      row.querySelector('[data-field="last_return"]').textContent = fmt(p.episode_return, 2);
+      row.querySelector('[data-field="moving_avg_return"]').textContent = fmt(p.moving_avg_return, 2);
+    }
+    if ((state.selectedJob || state.newestJob) === p.id) drawReward(p.id);
+  }
+
   async function loadTraining() {
     const list = await api("GET", "/training");
-    for (const job of list.jobs) {
-      const curve = state.rewards[job.id] || (state.rewards[job.id] = new Map());
-      if (job.last_return !== null && job.episode > 0) curve.set(job.episode, [job.last_return, job.moving_avg_return]);
-    }
     $("training-list").innerHTML = list.jobs.slice().reverse().map((j) => {
       const progress = j.total_slots ? `${((100 * j.slots) / j.total_slots).toFixed(0)} %` : "—";
       const live = j.state === "queued" || j.state === "running";
       return `<tr data-job="${j.id}"><td>${j.id}</td><td>${esc(j.request.agent)} · ${j.request.hours} h · seed ${j.request.seed}</td>` +
-        `<td data-field="state">${esc(j.state)}${j.error ? ` <span class="muted">${esc(j.error)}</span>` : ""}</td><td class="num">${progress}</td>` +
-        `<td class="num">${fmt(j.last_return, 2)}</td><td class="num">${fmt(j.moving_avg_return, 2)}</td>` +
+        `<td data-field="state">${esc(j.state)}${j.error ? ` <span class="muted">${esc(j.error)}</span>` : ""}</td><td class="num" data-field="progress">${progress}</td>` +
+        `<td class="num" data-field="last_return">${fmt(j.last_return, 2)}</td><td class="num" data-field="moving_avg_return">${fmt(j.moving_avg_return, 2)}</td>` +
         `<td>${live ? `<button type="button" data-cancel="${j.id}">Cancel</button>` : ""}</td></tr>`;
     }).join("");
-    const selected = state.selectedJob || (list.jobs.length ? list.jobs[list.jobs.length - 1].id : null);
-    if (selected !== null && state.rewards[selected]) {
-      const entries = [...state.rewards[selected].entries()].sort((x, y) => x[0] - y[0]);
-      $("reward-caption").textContent = `Reward curve of job ${selected} (episodes seen since this page opened)`;
-      const data = [entries.map((e) => e[0]), entries.map((e) => e[1][0]), entries.map((e) => e[1][1])];
-      const el = $("chart-reward");
-      if (!state.charts["chart-reward"]) {
-        state.charts["chart-reward"] = new uPlot({
-          width: Math.max(280, el.clientWidth || 600), height: 220, scales: { x: { time: false } },
-          axes: [{ label: "episode" }, { label: "return per episode", size: 70 }],
-          series: [{ label: "episode" }, { label: "last return", stroke: COLORS.blue, width: 2 },
-            { label: "moving average (20)", stroke: COLORS.orange, width: 2, dash: [5, 3] }],
-        }, data, el);
-      } else state.charts["chart-reward"].setData(data);
+    state.newestJob = list.jobs.length ? list.jobs[list.jobs.length - 1].id : null;
+    const selected = state.selectedJob || state.newestJob;
+    if (selected !== null) {
+      // The whole curve as the service keeps it; events pushed since add to it.
+      const detail = await api("GET", `/training/${selected}`);
+      const curve = curveOf(selected);
+      curve.points = new Map(detail.reward_curve.points.map((q) => [q.episode, [q.episode_return, q.moving_avg_return]]));
+      curve.episodes = detail.reward_curve.episodes;
+      curve.loaded = true;
+      drawReward(selected);
     }
-    if (list.jobs.some((j) => j.state === "queued" || j.state === "running")) {
+    // Polling is the fallback while the events are down.
+    if (!state.live && list.jobs.some((j) => j.state === "queued" || j.state === "running")) {
       clearTimeout(state.trainingTimer);
       state.trainingTimer = setTimeout(() => state.view === "training" && refresh("training"), 2000);
     }
@@ -407,15 +488,15 @@
   function startPolling() {
     if (pollTimer) return;
     setLive("polling", "poll");
-    pollTimer = setInterval(() => { if (state.view === "fleet" || state.view === "zone") refresh(state.view); }, POLL_MS);
+    pollTimer = setInterval(() => { if (["fleet", "zone", "savings"].includes(state.view)) refresh(state.view); }, POLL_MS);
   }
   function stopPolling() { clearInterval(pollTimer); pollTimer = null; }
 
   function connect() {
     if (!window.EventSource) { startPolling(); return; }
     const source = new EventSource("/events");
-    source.addEventListener("open", () => { stopPolling(); setLive("live", "on"); });
-    source.addEventListener("error", () => startPolling());
+    source.addEventListener("open", () => { state.live = true; stopPolling(); setLive("live", "on"); });
+    source.addEventListener("error", () => { state.live = false; startPolling(); });
     source.addEventListener("slots", (e) => {
       let event = null;
       try { event = JSON.parse(e.data); } catch (_) { event = null; }
@@ -427,11 +508,20 @@
         else refresh("fleet");
       } else if (state.view === "zone" && (!event || event.zones.some((z) => z.zone_id === state.zone))) {
         refresh("zone");
+      } else if (state.view === "savings" && Date.now() - (state.savingsAt || 0) > 5000) {
+        // The savings read the whole run: at most once every five seconds.
+        state.savingsAt = Date.now();
+        refresh("savings");
       }
     });
     source.addEventListener("resync", () => { if (state.view === "fleet" || state.view === "zone") refresh(state.view); });
     source.addEventListener("policy", () => { if (state.view === "policies") refresh("policies"); });
     source.addEventListener("job", () => { if (state.view === "training") refresh("training"); });
+    source.addEventListener("job_progress", (e) => {
+      let p = null;
+      try { p = JSON.parse(e.data); } catch (_) { p = null; }
+      if (p) applyProgress(p);
+    });
   }
 
   // ---- wiring --------------------------------------------------------------------------------
