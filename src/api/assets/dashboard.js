@@ -306,7 +306,10 @@
         `<p><span class="big" id="savings-expected-pct" data-value="${e.energy_saving_pct}">${fmt(e.energy_saving_pct, 1)} %</span> ` +
         `electricity saved by <strong>${esc(e.policy)}</strong> against the fixed rule (${fmt(e.fixed_t_set_c, 1)} °C, ` +
         `${fmt(e.fixed_rh_set_pct, 0)} %) on the same ${e.test_days} simulated test days of its training problem` +
-        `${e.comfort_model ? ` (comfort model ${esc(e.comfort_model)}, threshold D = ${e.threshold})` : ""}.</p>` +
+        `${e.comfort_model ? ` (comfort model ${esc(e.comfort_model)}, threshold D = ${e.threshold})` : ""}, ` +
+        `with ${fmt(100 * e.policy_figures.occupied_violation_share, 1)} % of occupied slots uncomfortable against the rule's ` +
+        `${fmt(100 * e.fixed_figures.occupied_violation_share, 1)} %` +
+        `${e.policy_figures.occupied_violation_share > e.fixed_figures.occupied_violation_share ? ": the saving is bought with comfort" : ""}.</p>` +
         '<table class="grid" id="savings-expected-table"><thead><tr><th>Controller</th><th class="num">kWh per day</th>' +
         '<th class="num">Mean |sensation|</th><th class="num">Uncomfortable, % of occupied</th><th class="num">Mean PPD, %</th>' +
         '<th class="num">Mean return per day</th></tr></thead><tbody>' +
@@ -376,7 +379,8 @@
     if (!state.charts["chart-reward"]) {
       state.charts["chart-reward"] = new uPlot({
         width: Math.max(280, el.clientWidth || 600), height: 220, scales: { x: { time: false } },
-        axes: [{ label: "episode" }, { label: "return per episode", size: 70 }],
+        axes: [{ label: "episode", incrs: [1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000] },
+          { label: "return per episode", size: 70 }],
         series: [{ label: "episode" }, { label: "episode return", stroke: COLORS.blue, width: 2 },
           { label: "moving average (20)", stroke: COLORS.orange, width: 2, dash: [5, 3] }],
       }, data, el);
