@@ -13,7 +13,6 @@ use axum::{Json, Router};
 use serde::Serialize;
 
 use super::error::{from_db, ApiError};
-use super::history::comfort_at;
 use crate::service::AppState;
 use crate::sim::bridge::{self, now_ms, FleetRow, ZoneStateRow};
 
@@ -135,7 +134,7 @@ fn fleet_zone(
 ) -> FleetZone {
     let s = row.state.as_ref();
     let p = row.setpoint.as_ref();
-    let (sensation, ppd) = s.map_or((None, None), |s| comfort_at(state, s));
+    let (sensation, ppd) = s.map_or((None, None), |s| state.comfort_at(s));
     let now = now_ms();
     let stale_after_ms = (state.config.bridge.stale_after_s * 1000.0) as i64;
     let stale = match (s, newest_slot_idx) {

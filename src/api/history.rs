@@ -6,8 +6,6 @@
 use serde::{Deserialize, Serialize};
 
 use super::error::{from_db, ApiError};
-use crate::comfort::control::OutdoorAir;
-use crate::comfort::pmv::{self, RangePolicy};
 use crate::service::AppState;
 use crate::sim::bridge::{self, SlotRow, ZoneStateRow};
 
@@ -89,28 +87,6 @@ pub struct HistoryPoint {
     pub rh_limit_pct: f64,
 }
 
-/// Comfort at a state row: the model's sensation and ISO 7730's PPD (computed outside the
-/// standard's ranges too), each null when not finite.
-pub fn comfort_at(state: &AppState, row: &ZoneStateRow) -> (Option<f64>, Option<f64>) {
-    let outdoor = OutdoorAir {
-        t_c: row.t_out_c,
-        rh_pct: row.rh_out_pct,
-    };
-    let sensation = state
-        .comfort
-        .sensation(row.t_in_c, row.rh_in_pct, Some(row.t_mrt_c), outdoor);
-    let inputs = state
-        .comfort
-        .inputs(row.t_in_c, row.rh_in_pct, Some(row.t_mrt_c), outdoor);
-    let ppd = pmv::pmv_ppd(&inputs, RangePolicy::AllowOutOfRange)
-        .ok()
-        .map(|i| i.ppd);
-    (
-        Some(sensation).filter(|s| s.is_finite()),
-        ppd.filter(|p| p.is_finite()),
-    )
-}
-
 /// The window the query names, read and downsampled.
 pub async fn window(
     state: &AppState,
@@ -179,7 +155,7 @@ fn point(state: &AppState, bucket: &[SlotRow], energy: &[Option<f64>]) -> Histor
         t_mrt_c: avg(|s| s.t_mrt_c),
         ..first.clone()
     };
-    let (sensation, ppd) = comfort_at(state, &mean_state);
+    let (sensation, ppd) = state.comfort_at(&mean_state);
     let limit = state.config.control.humidity_limit;
     HistoryPoint {
         slot_idx: first.slot_idx,

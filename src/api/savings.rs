@@ -24,7 +24,7 @@ use serde::Serialize;
 
 use super::error::{from_db, ApiError};
 use super::fleet::SLOT_S;
-use super::history::{comfort_at, COMFORT_THRESHOLD};
+use super::history::COMFORT_THRESHOLD;
 use crate::service::policy;
 use crate::service::AppState;
 use crate::sim::bridge::{self, now_ms};
@@ -166,7 +166,7 @@ async fn savings(State(state): State<Arc<AppState>>) -> Result<Json<Savings>, Ap
         t.hvac_kwh += row.next.hvac_kwh;
         if row.next.occupants > 0 {
             t.occupied += 1;
-            let (sensation, ppd) = comfort_at(&state, &row.next);
+            let (sensation, ppd) = state.comfort_at(&row.next);
             if let Some(s) = sensation {
                 t.sensed += 1;
                 t.sum_abs_sensation += s.abs();

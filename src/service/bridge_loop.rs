@@ -10,8 +10,6 @@ use tokio::sync::watch;
 use super::events::{ServiceEvent, ZoneUpdate};
 use super::policy::{constrain, PolicyInput};
 use super::AppState;
-use crate::comfort::control::OutdoorAir;
-use crate::comfort::pmv::{self, RangePolicy};
 use crate::sim::bridge::{
     self, now_ms, retry, BadStateRow, PendingState, PollInterval, SetpointRow, ZoneStateRow,
 };
@@ -139,17 +137,7 @@ fn zone_updates(state: &AppState, pending: &[PendingState], rows: &[SetpointRow]
         .into_values()
         .filter_map(|s| {
             let answer = answers.get(&(s.zone_id.as_str(), s.slot_idx))?;
-            let outdoor = OutdoorAir {
-                t_c: s.t_out_c,
-                rh_pct: s.rh_out_pct,
-            };
-            let inputs = state
-                .comfort
-                .inputs(s.t_in_c, s.rh_in_pct, Some(s.t_mrt_c), outdoor);
-            let sensation = state
-                .comfort
-                .sensation(s.t_in_c, s.rh_in_pct, Some(s.t_mrt_c), outdoor);
-            let ppd = pmv::pmv_ppd(&inputs, RangePolicy::AllowOutOfRange).map(|i| i.ppd);
+            let (sensation, ppd) = state.comfort_at(s);
             Some(ZoneUpdate {
                 zone_id: s.zone_id.clone(),
                 slot_idx: s.slot_idx,
@@ -165,8 +153,8 @@ fn zone_updates(state: &AppState, pending: &[PendingState], rows: &[SetpointRow]
                 rh_set_pct: answer.rh_set_pct,
                 decided_by: answer.decided_by.clone(),
                 is_fallback: answer.is_fallback,
-                sensation: Some(sensation).filter(|v| v.is_finite()),
-                ppd: ppd.ok().filter(|v| v.is_finite()),
+                sensation,
+                ppd,
             })
         })
         .collect()

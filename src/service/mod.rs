@@ -16,11 +16,11 @@ use anyhow::Context;
 use tokio::sync::watch;
 
 use crate::comfort::bayes_net::BayesNet;
-use crate::comfort::control::ControlComfort;
-use crate::comfort::pmv::Pmv;
+use crate::comfort::control::{ControlComfort, OutdoorAir};
+use crate::comfort::pmv::{self, Pmv, RangePolicy};
 use crate::comfort::ComfortModel;
 use crate::config::ServiceConfig;
-use crate::sim::bridge::Database;
+use crate::sim::bridge::{Database, ZoneStateRow};
 use metrics::Metrics;
 use policy::{ActivePolicy, FixedPolicy, Policy};
 
@@ -79,6 +79,29 @@ impl AppState {
             events,
             started: Instant::now(),
         }
+    }
+
+    /// The predicted comfort at a state row, as the overview, the charts, the savings and the live
+    /// events all show it: the service's model's sensation and ISO 7730's PPD (computed outside
+    /// the standard's ranges too), each `None` when not finite.
+    pub fn comfort_at(&self, row: &ZoneStateRow) -> (Option<f64>, Option<f64>) {
+        let outdoor = OutdoorAir {
+            t_c: row.t_out_c,
+            rh_pct: row.rh_out_pct,
+        };
+        let sensation = self
+            .comfort
+            .sensation(row.t_in_c, row.rh_in_pct, Some(row.t_mrt_c), outdoor);
+        let inputs = self
+            .comfort
+            .inputs(row.t_in_c, row.rh_in_pct, Some(row.t_mrt_c), outdoor);
+        let ppd = pmv::pmv_ppd(&inputs, RangePolicy::AllowOutOfRange)
+            .ok()
+            .map(|i| i.ppd);
+        (
+            Some(sensation).filter(|s| s.is_finite()),
+            ppd.filter(|p| p.is_finite()),
+        )
     }
 }
 

@@ -377,11 +377,7 @@ async fn a_live_update_costs_the_service_little_per_connected_dashboard() {
     let db = TestDb::sqlite().await;
     let zones: Vec<ZoneRow> = (0..1000).map(|i| zone(&format!("z{i:04}"))).collect();
     bridge::register_zones(&db.db, &zones).await.unwrap();
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
+    let port = common::free_port();
     let jobs = tempfile::tempdir().unwrap();
     let mut service = std::process::Command::new(env!("CARGO_BIN_EXE_setpoint"))
         .args(["serve", "--database-url", &db.url])
