@@ -636,7 +636,8 @@ paths:
         observed. expected: the active policy and the fixed rule simulated on the same test days of
         the problem it was trained on, recorded at the end of training (evaluation.json in its
         policy directory); null, with the reason, for the fixed rule or a policy without the record.
-        One statement reads the run's answered slots.
+        Two statements read the run's answered slots (totals summed in the database; the occupied
+        slots, whose comfort is predicted), so the cost grows with the run.
       responses:
         "200":
           description: The savings

@@ -138,13 +138,9 @@ pub fn router() -> Router<Arc<AppState>> {
     Router::new().route("/savings", get(savings))
 }
 
-/// Sums of one decider's slots.
+/// Comfort sums of one decider's occupied slots.
 #[derive(Default)]
-struct Tally {
-    zones: std::collections::BTreeSet<String>,
-    zone_slots: usize,
-    hvac_kwh: f64,
-    occupied: usize,
+struct ComfortTally {
     sum_abs_sensation: f64,
     sensed: usize,
     uncomfortable: usize,
@@ -153,46 +149,44 @@ struct Tally {
 }
 
 async fn savings(State(state): State<Arc<AppState>>) -> Result<Json<Savings>, ApiError> {
-    let rows = from_db(&state, bridge::answered_slots(&state.db)).await?;
+    let totals = from_db(&state, bridge::answered_totals(&state.db)).await?;
+    let occupied = from_db(&state, bridge::occupied_answered_slots(&state.db)).await?;
     let active = state.policy.get().info().clone();
     let active_label = active.label();
-    let mut tallies: BTreeMap<String, Tally> = BTreeMap::new();
-    for row in &rows {
-        let t = tallies.entry(row.setpoint.decided_by.clone()).or_default();
-        if !t.zones.contains(&row.next.zone_id) {
-            t.zones.insert(row.next.zone_id.clone());
+    let mut comfort: BTreeMap<&str, ComfortTally> = BTreeMap::new();
+    for row in &occupied {
+        let t = comfort.entry(row.setpoint.decided_by.as_str()).or_default();
+        let (sensation, ppd) = state.comfort_at(&row.next);
+        if let Some(s) = sensation {
+            t.sensed += 1;
+            t.sum_abs_sensation += s.abs();
+            t.uncomfortable += usize::from(s.abs() > COMFORT_THRESHOLD);
         }
-        t.zone_slots += 1;
-        t.hvac_kwh += row.next.hvac_kwh;
-        if row.next.occupants > 0 {
-            t.occupied += 1;
-            let (sensation, ppd) = state.comfort_at(&row.next);
-            if let Some(s) = sensation {
-                t.sensed += 1;
-                t.sum_abs_sensation += s.abs();
-                t.uncomfortable += usize::from(s.abs() > COMFORT_THRESHOLD);
-            }
-            if let Some(p) = ppd {
-                t.ppds += 1;
-                t.sum_ppd += p;
-            }
+        if let Some(p) = ppd {
+            t.ppds += 1;
+            t.sum_ppd += p;
         }
     }
     let ratio = |a: f64, n: usize| (n > 0).then(|| a / n as f64);
-    let mut measured: Vec<MeasuredController> = tallies
+    let empty = ComfortTally::default();
+    let mut measured: Vec<MeasuredController> = totals
         .into_iter()
-        .map(|(decided_by, t)| MeasuredController {
-            active: decided_by == active_label,
-            fixed_rule: decided_by.starts_with("fixed@"),
-            zones: t.zones.len(),
-            zone_slots: t.zone_slots,
-            hvac_kwh: t.hvac_kwh,
-            kwh_per_zone_day: t.hvac_kwh / (t.zone_slots as f64 / SLOTS_PER_DAY),
-            occupied_slots: t.occupied,
-            mean_abs_sensation: ratio(t.sum_abs_sensation, t.sensed),
-            occupied_discomfort_share: ratio(t.uncomfortable as f64, t.sensed),
-            mean_ppd: ratio(t.sum_ppd, t.ppds),
-            decided_by,
+        .map(|t| {
+            let c = comfort.get(t.decided_by.as_str()).unwrap_or(&empty);
+            let zone_slots = usize::try_from(t.zone_slots).unwrap_or(0);
+            MeasuredController {
+                active: t.decided_by == active_label,
+                fixed_rule: t.decided_by.starts_with("fixed@"),
+                zones: usize::try_from(t.zones).unwrap_or(0),
+                zone_slots,
+                hvac_kwh: t.hvac_kwh,
+                kwh_per_zone_day: t.hvac_kwh / (zone_slots as f64 / SLOTS_PER_DAY),
+                occupied_slots: usize::try_from(t.occupied_slots).unwrap_or(0),
+                mean_abs_sensation: ratio(c.sum_abs_sensation, c.sensed),
+                occupied_discomfort_share: ratio(c.uncomfortable as f64, c.sensed),
+                mean_ppd: ratio(c.sum_ppd, c.ppds),
+                decided_by: t.decided_by,
+            }
         })
         .collect();
     measured.sort_by(|a, b| {

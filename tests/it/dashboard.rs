@@ -191,6 +191,46 @@ async fn a_long_window_is_averaged_into_buckets_and_a_short_one_is_not_on_every_
     }
 }
 
+#[tokio::test]
+async fn the_savings_of_a_thousand_zones_over_a_day_answer_within_seconds() {
+    let db = TestDb::sqlite().await;
+    let zones: Vec<ZoneRow> = (0..1000).map(|i| zone(&format!("z{i:04}"))).collect();
+    bridge::register_zones(&db.db, &zones).await.unwrap();
+    for k in 0..48 {
+        let states: Vec<ZoneStateRow> = zones.iter().map(|z| row(&z.zone_id, k)).collect();
+        bridge::write_states(&db.db, &states, &[]).await.unwrap();
+        let sps: Vec<SetpointRow> = zones
+            .iter()
+            .map(|z| setpoint(&z.zone_id, k, "fixed@24C-60pct", false))
+            .collect();
+        bridge::write_setpoints(&db.db, &sps).await.unwrap();
+    }
+    let s = Arc::new(AppState::new(
+        common::service_config(&db),
+        db.db.clone(),
+        None,
+        None,
+    ));
+    let started = Instant::now();
+    let reply = common::call(&s, "GET", "/savings", None, None).await;
+    let elapsed = started.elapsed();
+    assert_eq!(reply.status, StatusCode::OK);
+    let measured = &reply.body["measured"][0];
+    assert_eq!(
+        measured["zone_slots"],
+        1000 * 47,
+        "the last slot awaits its next row"
+    );
+    // Next rows 1..=47, occupied at the even slots.
+    assert_eq!(measured["occupied_slots"], 1000 * 23, "{measured}");
+    eprintln!(
+        "GET /savings over 1000 zones x 48 slots (SQLite, unoptimized test build): {:.1} ms",
+        elapsed.as_secs_f64() * 1e3
+    );
+    assert!(elapsed < Duration::from_secs(5), "{elapsed:?}");
+    db.drop_db().await;
+}
+
 #[tokio::test(flavor = "multi_thread")]
 async fn the_bridge_loop_announces_each_batch_to_every_subscriber() {
     let db = TestDb::sqlite().await;

@@ -1,7 +1,7 @@
 //! The read-side queries of an operator's dashboard: every zone's latest rows in one statement,
 //! the energy of every zone since a slot in another, one zone's slots over a window with
-//! their set-points joined, and every answered slot with the state that followed it (the
-//! savings view). Each statement reads through the `(zone_id, slot_idx)` keys, so the
+//! their set-points joined, and the answered slots with the state that followed them (the
+//! savings view: totals by decider in one statement, the occupied slots in another). Each statement reads through the `(zone_id, slot_idx)` keys, so the
 //! fleet costs two statements whatever the number of zones, never one per zone.
 
 use sqlx::any::AnyRow;
@@ -141,15 +141,63 @@ pub async fn zone_slots(
         .collect())
 }
 
-/// Every answered slot of every zone whose next state row has arrived, by zone and slot (one
-/// statement: each set-point row joined to the state row keyed one slot later; rows that do not
-/// decode are left out).
+/// The answered slots of one decider (`setpoint.decided_by`) whose next state row has arrived.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DeciderTotals {
+    /// Who decided.
+    pub decided_by: String,
+    /// Zones it decided at least one such slot of.
+    pub zones: i64,
+    /// Such zone-slots.
+    pub zone_slots: i64,
+    /// Their HVAC electricity (carried by the next state rows), kWh.
+    pub hvac_kwh: f64,
+    /// Of them, slots whose next state row has people present.
+    pub occupied_slots: i64,
+}
+
+/// The join of each set-point row to the state row one slot later.
+const ANSWERED_JOIN: &str =
+    "FROM setpoint p JOIN zone_state s ON s.zone_id = p.zone_id AND s.slot_idx = p.slot_idx + 1";
+
+/// Every decider's answered slots whose next state row has arrived, summed in the database (one
+/// statement), by `decided_by`.
 #[tracing::instrument(skip(db))]
-pub async fn answered_slots(db: &Database) -> Result<Vec<AnsweredSlot>, BridgeError> {
+pub async fn answered_totals(db: &Database) -> Result<Vec<DeciderTotals>, BridgeError> {
     let sql = format!(
-        "SELECT p.zone_id AS zone_id, {STATE_SELECT}, {SETPOINT_SELECT} \
-         FROM setpoint p JOIN zone_state s ON s.zone_id = p.zone_id AND s.slot_idx = p.slot_idx + 1 \
-         ORDER BY p.zone_id, p.slot_idx"
+        "SELECT p.decided_by AS decided_by, COUNT(DISTINCT p.zone_id) AS zones, COUNT(*) AS zone_slots, \
+         SUM(s.hvac_kwh) AS kwh, COUNT(CASE WHEN s.occupants > 0 THEN 1 END) AS occupied \
+         {ANSWERED_JOIN} GROUP BY p.decided_by ORDER BY p.decided_by"
+    );
+    let rows = sqlx::query(&sql).fetch_all(db.pool()).await?;
+    // A sum over a column SQLite typed loosely may come back as an integer. (The occupied slots
+    // are a COUNT, not a SUM of a CASE, which MySQL would type DECIMAL, beyond the Any driver.)
+    let real = |r: &AnyRow, c: &str| {
+        r.try_get::<f64, _>(c)
+            .or_else(|_| r.try_get::<i64, _>(c).map(|k| k as f64))
+            .unwrap_or(f64::NAN)
+    };
+    rows.iter()
+        .map(|r| {
+            Ok(DeciderTotals {
+                decided_by: r.try_get("decided_by")?,
+                zones: r.try_get("zones")?,
+                zone_slots: r.try_get("zone_slots")?,
+                hvac_kwh: real(r, "kwh"),
+                occupied_slots: r.try_get("occupied")?,
+            })
+        })
+        .collect()
+}
+
+/// Every answered slot whose next state row has arrived with people present, by zone and slot:
+/// the slots whose comfort the savings view predicts (one statement; rows that do not decode are
+/// left out).
+#[tracing::instrument(skip(db))]
+pub async fn occupied_answered_slots(db: &Database) -> Result<Vec<AnsweredSlot>, BridgeError> {
+    let sql = format!(
+        "SELECT p.zone_id AS zone_id, {STATE_SELECT}, {SETPOINT_SELECT} {ANSWERED_JOIN} \
+         WHERE s.occupants > 0 ORDER BY p.zone_id, p.slot_idx"
     );
     let rows = sqlx::query(&sql).fetch_all(db.pool()).await?;
     Ok(rows
