@@ -518,8 +518,8 @@
         refresh("savings");
       }
     });
-    source.addEventListener("resync", () => { if (state.view === "fleet" || state.view === "zone") refresh(state.view); });
-    source.addEventListener("policy", () => { if (state.view === "policies") refresh("policies"); });
+    source.addEventListener("resync", () => { if (["fleet", "zone", "savings", "training"].includes(state.view)) refresh(state.view); });
+    source.addEventListener("policy", () => { if (state.view === "policies" || state.view === "savings") refresh(state.view); });
     source.addEventListener("job", () => { if (state.view === "training") refresh("training"); });
     source.addEventListener("job_progress", (e) => {
       let p = null;
