@@ -13,7 +13,6 @@ use axum::{Json, Router};
 use serde::Serialize;
 
 use super::error::{from_db, ApiError};
-use super::history::comfort_at;
 use crate::service::AppState;
 use crate::sim::bridge::{self, now_ms, FleetRow, ZoneStateRow};
 
@@ -70,6 +69,8 @@ pub struct FleetZone {
     pub rh_set_pct: Option<f64>,
     /// Who decided it: a policy's `name@version`, `fallback…`, or `simulator-hold`.
     pub decided_by: Option<String>,
+    /// Whether the HVAC runs in the slot of the newest set-point row (false: switched off).
+    pub hvac_on: Option<bool>,
     /// The comfort model's predicted sensation at the newest state (−3..+3).
     pub sensation: Option<f64>,
     /// ISO 7730 predicted percentage of dissatisfied at the newest state, %.
@@ -135,7 +136,7 @@ fn fleet_zone(
 ) -> FleetZone {
     let s = row.state.as_ref();
     let p = row.setpoint.as_ref();
-    let (sensation, ppd) = s.map_or((None, None), |s| comfort_at(state, s));
+    let (sensation, ppd) = s.map_or((None, None), |s| state.comfort_at(s));
     let now = now_ms();
     let stale_after_ms = (state.config.bridge.stale_after_s * 1000.0) as i64;
     let stale = match (s, newest_slot_idx) {
@@ -158,6 +159,7 @@ fn fleet_zone(
         occupants: s.map(|s| s.occupants),
         setpoint_slot_idx: p.map(|p| p.slot_idx),
         t_set_c: p.map(|p| p.t_set_c),
+        hvac_on: p.map(|p| p.hvac_on),
         rh_set_pct: p.map(|p| p.rh_set_pct),
         decided_by: p.map(|p| p.decided_by.clone()),
         sensation,

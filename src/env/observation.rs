@@ -98,7 +98,9 @@ pub fn observation_vector(
         v.push(input.occupants.ok_or(MissingFeature("occupants"))? as f32);
     }
     if features.workday {
-        v.push(f32::from(u8::from(input.workday.ok_or(MissingFeature("workday"))?)));
+        v.push(f32::from(u8::from(
+            input.workday.ok_or(MissingFeature("workday"))?,
+        )));
     }
     if forecast.len() < features.forecast_slots {
         return Err(MissingFeature("the outdoor forecast"));
@@ -198,9 +200,19 @@ mod tests {
             workday: Some(false),
             ..input()
         };
-        assert_eq!(observation_vector(&all, &weekend, &[(32.0, 70.0)]).unwrap()[6], 0.0);
         assert_eq!(
-            observation_vector(&all, &PolicyInput { workday: None, ..input() }, &[(32.0, 70.0)]),
+            observation_vector(&all, &weekend, &[(32.0, 70.0)]).unwrap()[6],
+            0.0
+        );
+        assert_eq!(
+            observation_vector(
+                &all,
+                &PolicyInput {
+                    workday: None,
+                    ..input()
+                },
+                &[(32.0, 70.0)]
+            ),
             Err(MissingFeature("workday"))
         );
         let no_hour = PolicyInput {

@@ -16,11 +16,11 @@ use anyhow::Context;
 use tokio::sync::watch;
 
 use crate::comfort::bayes_net::BayesNet;
-use crate::comfort::control::ControlComfort;
-use crate::comfort::pmv::Pmv;
+use crate::comfort::control::{ControlComfort, OutdoorAir};
+use crate::comfort::pmv::{self, Pmv, RangePolicy};
 use crate::comfort::ComfortModel;
 use crate::config::ServiceConfig;
-use crate::sim::bridge::Database;
+use crate::sim::bridge::{Database, ZoneStateRow};
 use metrics::Metrics;
 use policy::{ActivePolicy, FixedPolicy, Policy};
 
@@ -45,7 +45,7 @@ pub struct AppState {
     /// at most `http.max_api_zones` zones; apart from the bridge loop's memory of its zones.
     pub last_api_setpoints: Mutex<recent::RecentSetpoints>,
     /// The live events of `GET /events`.
-    pub events: events::Events,
+    pub events: Arc<events::Events>,
     /// When the process started.
     pub started: Instant,
 }
@@ -66,6 +66,7 @@ impl AppState {
         let jobs_dir = config.jobs_dir.clone();
         let (max_api_zones, max_jobs_kept) = (config.http.max_api_zones, config.max_jobs_kept);
         let policy = policy.unwrap_or_else(|| Box::new(FixedPolicy::new(config.control.fixed_rule)));
+        let events = Arc::new(events::Events::new());
         Self {
             config,
             db,
@@ -73,11 +74,34 @@ impl AppState {
             comfort,
             comfort_net,
             metrics: Arc::new(Metrics::new()),
-            jobs: jobs::Jobs::with_limit(jobs_dir, max_jobs_kept),
+            jobs: jobs::Jobs::with_limit(jobs_dir, max_jobs_kept).publishing_to(Arc::clone(&events)),
             last_api_setpoints: Mutex::new(recent::RecentSetpoints::new(max_api_zones)),
-            events: events::Events::new(),
+            events,
             started: Instant::now(),
         }
+    }
+
+    /// The predicted comfort at a state row, as the overview, the charts, the savings and the live
+    /// events all show it: the service's model's sensation and ISO 7730's PPD (computed outside
+    /// the standard's ranges too), each `None` when not finite.
+    pub fn comfort_at(&self, row: &ZoneStateRow) -> (Option<f64>, Option<f64>) {
+        let outdoor = OutdoorAir {
+            t_c: row.t_out_c,
+            rh_pct: row.rh_out_pct,
+        };
+        let sensation = self
+            .comfort
+            .sensation(row.t_in_c, row.rh_in_pct, Some(row.t_mrt_c), outdoor);
+        let inputs = self
+            .comfort
+            .inputs(row.t_in_c, row.rh_in_pct, Some(row.t_mrt_c), outdoor);
+        let ppd = pmv::pmv_ppd(&inputs, RangePolicy::AllowOutOfRange)
+            .ok()
+            .map(|i| i.ppd);
+        (
+            Some(sensation).filter(|s| s.is_finite()),
+            ppd.filter(|p| p.is_finite()),
+        )
     }
 }
 

@@ -576,7 +576,11 @@ async fn the_rows_calendar_is_the_one_the_zone_lives_by() {
     for row in &states {
         let o = zone.reset(row.slot_idx as u64);
         assert_eq!(local_weekday(row.slot_start_unix_s, offset), o.weekday, "{row:?}");
-        assert_eq!(local_hour(row.slot_start_unix_s, offset), o.hour_of_day, "{row:?}");
+        assert_eq!(
+            local_hour(row.slot_start_unix_s, offset),
+            o.hour_of_day,
+            "{row:?}"
+        );
     }
     assert_eq!(states.len(), 48 * 3 + 1);
     db.drop_db().await;
