@@ -436,7 +436,7 @@ impl EnergyPlusEngine {
 
     fn next_event(&mut self) -> Event {
         let run = self.run.as_mut().expect("a run is in progress");
-        run.events.recv().unwrap_or(Event::Finished(-1))
+        runner::recv_soon(&run.events).unwrap_or(Event::Finished(-1))
     }
 
     /// The error for an unexpected event; the run is over.

@@ -17,8 +17,9 @@
 //!    count.
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{Receiver, Sender};
+use std::sync::mpsc::{Receiver, RecvError, Sender, TryRecvError};
 use std::sync::{Mutex, MutexGuard, PoisonError};
+use std::time::{Duration, Instant};
 
 use super::ffi::StateRef;
 
@@ -249,6 +250,33 @@ impl RunContext {
     }
 }
 
+/// How long a side of the lockstep polls for the other's message before it sleeps.
+const POLL_BEFORE_SLEEP: Duration = Duration::from_micros(200);
+
+/// Receives the next message, polling for [`POLL_BEFORE_SLEEP`] (yielding the core between polls)
+/// before blocking. The two sides answer each other within tens of microseconds a slot, and a
+/// blocking receive pays a sleep and a wake-up on each of the two hand-offs of every slot, which
+/// costs more than EnergyPlus's own step.
+pub fn recv_soon<T>(rx: &Receiver<T>) -> Result<T, RecvError> {
+    let started = Instant::now();
+    let mut polls = 0u32;
+    loop {
+        match rx.try_recv() {
+            Ok(message) => return Ok(message),
+            Err(TryRecvError::Disconnected) => return Err(RecvError),
+            Err(TryRecvError::Empty) => {}
+        }
+        polls += 1;
+        if polls < 64 {
+            std::hint::spin_loop();
+        } else if started.elapsed() < POLL_BEFORE_SLEEP {
+            std::thread::yield_now();
+        } else {
+            return rx.recv();
+        }
+    }
+}
+
 static CONTEXT: Mutex<Option<RunContext>> = Mutex::new(None);
 static CLAIMED: AtomicBool = AtomicBool::new(false);
 
@@ -370,7 +398,7 @@ pub extern "C" fn begin_timestep(raw: *mut std::ffi::c_void) {
             }
         }
         let Some(handles) = run.handles else { return };
-        match run.commands.recv() {
+        match recv_soon(&run.commands) {
             Ok(Command::Apply(a)) => {
                 state.set_actuator(handles.heating, a.heating_c);
                 state.set_actuator(handles.cooling, a.cooling_c);
