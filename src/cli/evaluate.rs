@@ -1,8 +1,9 @@
 //! `setpoint evaluate`: runs a controller (the fixed rule, the best constant rule or the
 //! occupancy-scheduled set-back rule tuned on the training days, the CEM-MPC oracle or a trained
 //! policy) on the test days and prints its
-//! electricity and comfort figures.
+//! electricity and comfort figures, in the RC model or (`--engine energyplus`) in EnergyPlus.
 
+use super::engine::{EnergyPlusSetup, EngineArgs};
 use super::train::ProblemArgs;
 use crate::agent::best_fixed::{self, BestFixedConfig};
 use crate::agent::fixed::FixedRule;
@@ -10,6 +11,7 @@ use crate::agent::oracle::{Oracle, OracleConfig};
 use crate::agent::setback::{self, SetbackConfig};
 use crate::agent::Agent;
 use crate::comfort::ComfortModel;
+use crate::env::energyplus::evaluate_energyplus;
 use crate::env::metrics::{evaluate_building_judged, evaluate_commands_judged, BuildingMetrics};
 use crate::train::{PolicyDir, ProblemSpec};
 use anyhow::{bail, Context};
@@ -68,6 +70,9 @@ pub struct EvaluateArgs {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
+    /// The building engine.
+    #[command(flatten)]
+    pub engine: EngineArgs,
 }
 
 impl EvaluateArgs {
@@ -129,24 +134,23 @@ impl EvaluateArgs {
         }
         let record = self.record()?;
         let config = self.problem.problem_config(record.as_ref().map(|r| &r.problem));
-        let mut problem = self.problem.spec(config).build(comfort)?;
-        let episodes = ((self.hours / 24.0).floor() as usize).min(problem.test_episodes());
         // Independent judges: ISO 7730 PMV and the committed network, whatever Φ the policy
         // trained with.
         let judges: Vec<Arc<dyn ComfortModel>> = vec![
             Arc::new(crate::comfort::Pmv),
             Arc::new(crate::comfort::embedded_model()?),
         ];
+        if self.engine.is_energyplus() {
+            return self.run_energyplus(&self.problem.spec(config), comfort, agent, &judges);
+        }
+        let mut problem = self.problem.spec(config).build(comfort)?;
+        let episodes = ((self.hours / 24.0).floor() as usize).min(problem.test_episodes());
         if let Some(a) = &agent {
             tracing::debug!(agent = a.name(), episodes, "evaluating");
         }
         let metrics = match self.agent {
             ControllerKind::Fixed => {
-                let (t, rh) = self
-                    .fixed_setpoint
-                    .split_once(',')
-                    .and_then(|(a, b)| Some((a.trim().parse::<f32>().ok()?, b.trim().parse::<f32>().ok()?)))
-                    .context("--fixed-setpoint must look like 24,60")?;
+                let (t, rh) = self.fixed_setpoint()?;
                 let mut rule = FixedRule::new(vec![t, rh]);
                 evaluate_building_judged(&mut problem, "fixed", episodes, &judges, |_, obs, _| {
                     rule.act(obs, false)
@@ -205,6 +209,94 @@ impl EvaluateArgs {
                 })
             }
         };
+        Ok(metrics)
+    }
+}
+
+impl EvaluateArgs {
+    /// The set-points of `--fixed-setpoint`.
+    fn fixed_setpoint(&self) -> anyhow::Result<(f32, f32)> {
+        self.fixed_setpoint
+            .split_once(',')
+            .and_then(|(a, b)| Some((a.trim().parse::<f32>().ok()?, b.trim().parse::<f32>().ok()?)))
+            .context("--fixed-setpoint must look like 24,60")
+    }
+
+    /// `--engine energyplus`: the controller on the test days in one EnergyPlus run
+    /// ([`crate::env::energyplus`]), scored as in the RC model. The tuned rules are tuned on the
+    /// training days of the RC model on the same weather, as a rule designed on the fast model
+    /// and deployed on the building would be.
+    fn run_energyplus(
+        &self,
+        spec: &ProblemSpec,
+        comfort: Arc<dyn ComfortModel>,
+        mut agent: Option<Box<dyn Agent>>,
+        judges: &[Arc<dyn ComfortModel>],
+    ) -> anyhow::Result<BuildingMetrics> {
+        let EnergyPlusSetup {
+            mut problem, scratch, ..
+        } = self.engine.energyplus_problem(spec, comfort)?;
+        let episodes = ((self.hours / 24.0).floor() as usize).min(problem.test_episodes());
+        let started = std::time::Instant::now();
+        let metrics = match self.agent {
+            ControllerKind::Fixed => {
+                let (t, rh) = self.fixed_setpoint()?;
+                let mut rule = FixedRule::new(vec![t, rh]);
+                evaluate_energyplus(&mut problem, "fixed", episodes, judges, |p, obs, _| {
+                    p.command(&rule.act(obs, false))
+                })
+            }
+            ControllerKind::BestFixed => {
+                let found = best_fixed::search(problem.definition(), &BestFixedConfig::default())
+                    .context("while tuning the best constant set-points on the RC model's training days")?;
+                let c = found.chosen;
+                tracing::info!(
+                    t_set_c = c.t_set_c,
+                    rh_set_pct = c.rh_set_pct,
+                    "best constant set-points on the RC model's training days"
+                );
+                let mut rule = FixedRule::new(vec![c.t_set_c as f32, c.rh_set_pct as f32]);
+                evaluate_energyplus(&mut problem, "best-fixed", episodes, judges, |p, obs, _| {
+                    p.command(&rule.act(obs, false))
+                })
+            }
+            ControllerKind::Setback => {
+                let found = setback::search(problem.definition(), &SetbackConfig::default())
+                    .context("while tuning the set-back rule on the RC model's training days")?;
+                let rule = found.chosen.rule;
+                tracing::info!(?rule, "set-back rule tuned on the RC model's training days");
+                evaluate_energyplus(&mut problem, "setback", episodes, judges, |p, _, _| {
+                    let slot_idx = p.current().map_or(0, |o| o.slot_idx);
+                    rule.command(p.definition().simulator(), slot_idx)
+                })
+            }
+            ControllerKind::Oracle => bail!(
+                "--agent oracle plans on clones of the RC model, and an EnergyPlus run cannot be cloned: \
+                 evaluate it with --engine rc"
+            ),
+            _ => {
+                let agent = agent.as_mut().expect("loaded for a learned controller");
+                let name = agent.name();
+                evaluate_energyplus(&mut problem, name, episodes, judges, |p, obs, _| {
+                    p.command(&agent.act(obs, false))
+                })
+            }
+        }
+        .with_context(|| {
+            format!(
+                "while evaluating in EnergyPlus ({})",
+                problem.engine().err_file().display()
+            )
+        })?;
+        tracing::info!(
+            episodes,
+            runs = problem.runs(),
+            slots_simulated = problem.slots_simulated(),
+            seconds = started.elapsed().as_secs_f64(),
+            "evaluated in EnergyPlus"
+        );
+        drop(problem);
+        drop(scratch);
         Ok(metrics)
     }
 }

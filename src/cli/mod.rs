@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod bench_service;
 pub mod bench_soak;
+pub mod engine;
 pub mod evaluate;
 pub mod experiment;
 pub mod train;
@@ -46,14 +47,17 @@ pub enum Command {
     Demo(demo::DemoArgs),
 }
 
-/// Whether an error, anywhere in its chain of causes, is input that failed validation; the
-/// binary exits with status 2 for those, as clap does for bad usage.
+/// Whether an error, anywhere in its chain of causes, is input that failed validation or an
+/// EnergyPlus model that cannot run as asked (a missing control, a severe error, a failed run);
+/// the binary exits with status 2 for those, as clap does for bad usage and `setpoint-sim` for
+/// EnergyPlus.
 pub fn is_invalid_input(error: &anyhow::Error) -> bool {
     error.chain().any(|cause| {
         cause
             .downcast_ref::<crate::comfort::pmv::PmvError>()
             .is_some_and(crate::comfort::pmv::PmvError::is_invalid_input)
             || cause.downcast_ref::<crate::comfort::InvalidInput>().is_some()
+            || cause.is::<crate::sim::energyplus::EnergyPlusError>()
     })
 }
 

@@ -1,7 +1,9 @@
 //! `setpoint train`: trains an agent on the building decision problem into a policy directory
-//! ([`crate::train::PolicyDir`]). Also the shared options that define the problem, used by
+//! ([`crate::train::PolicyDir`]), in the RC model or (`--engine energyplus`, fine-tuning a policy
+//! with `--init-from`) in EnergyPlus. Also the shared options that define the problem, used by
 //! `evaluate`, `bench` and `demo`.
 
+use super::engine::{EnergyPlusSetup, EngineArgs};
 use crate::agent::selection::SelectionConfig;
 use crate::agent::DeviceConfig;
 use crate::comfort::ComfortModel;
@@ -165,6 +167,13 @@ pub struct TrainArgs {
     /// Output directory: policy checkpoint, problem.json, training_curve.csv.
     #[arg(long)]
     pub out: PathBuf,
+    /// Start from the policy in this directory (a `setpoint train` output), on its problem, and
+    /// train it for --hours more: fine-tuning, e.g. in EnergyPlus a policy trained on the RC model.
+    #[arg(long, conflicts_with = "resume")]
+    pub init_from: Option<PathBuf>,
+    /// The building engine.
+    #[command(flatten)]
+    pub engine: EngineArgs,
 }
 
 /// Options of policy selection ([`SelectionConfig`]).
@@ -235,13 +244,28 @@ impl TrainArgs {
             threads: 1,
             resume: false,
             out,
+            init_from: None,
+            engine: EngineArgs::default(),
         }
     }
 
-    /// Runs `train` with the comfort model named by `--comfort`.
+    /// Runs `train` with the comfort model named by `--comfort` (the initial policy's with
+    /// `--init-from`).
     pub fn run(self) -> anyhow::Result<()> {
-        let comfort = crate::comfort::by_name(&self.problem.comfort)?;
+        let name = match self.init_record()? {
+            Some(record) => record.comfort,
+            None => self.problem.comfort.clone(),
+        };
+        let comfort = crate::comfort::by_name(&name)?;
         self.run_with(comfort)
+    }
+
+    /// The problem of the `--init-from` policy, when there is one.
+    fn init_record(&self) -> anyhow::Result<Option<ProblemSpec>> {
+        match &self.init_from {
+            Some(dir) => PolicyDir::new(dir).read_problem_if_present(),
+            None => Ok(None),
+        }
     }
 
     /// Runs `train` with a given comfort model.
@@ -253,6 +277,9 @@ impl TrainArgs {
         let selection = SelectionConfig::from(self.selection);
         if let Err(e) = selection.validate() {
             bail!("{e}");
+        }
+        if self.engine.is_energyplus() || self.init_from.is_some() {
+            return self.fine_tune(comfort, slots, selection);
         }
         let spec = self.problem.spec(self.problem.problem_config(None));
         let problem = spec.build(comfort)?;
@@ -294,6 +321,116 @@ impl TrainArgs {
             out = %self.out.display(),
             "training finished"
         );
+        Ok(())
+    }
+}
+
+impl TrainArgs {
+    /// `--init-from` and `--engine energyplus`: the policy of `--init-from` (a fresh agent without
+    /// it, a resumed one with `--resume`) trained for `slots` more slots on its own problem, in
+    /// the engine asked for. In EnergyPlus the training days are swept in calendar order in one
+    /// run ([`crate::env::energyplus`]) and policy selection is off (a run cannot be replayed).
+    fn fine_tune(
+        self,
+        comfort: Arc<dyn ComfortModel>,
+        slots: u64,
+        selection: SelectionConfig,
+    ) -> anyhow::Result<()> {
+        let record = self.init_record()?;
+        let spec = self
+            .problem
+            .spec(self.problem.problem_config(record.as_ref().map(|r| &r.problem)));
+        let out = PolicyDir::new(&self.out);
+        let load = |dir: &PathBuf, what: &str| {
+            PolicyDir::new(dir)
+                .load_agent()
+                .with_context(|| format!("while loading the policy to {what} in {}", dir.display()))
+        };
+        let agent = match (&self.init_from, self.resume) {
+            (Some(dir), _) => Some(load(dir, "fine-tune")?),
+            (None, true) => Some(load(&self.out, "resume")?),
+            (None, false) => None,
+        };
+        if let Some(agent) = &agent {
+            if agent.name() != self.agent.name() {
+                bail!(
+                    "the policy to start from is {}, not --agent {}",
+                    agent.name(),
+                    self.agent.name()
+                );
+            }
+        }
+        let started = Instant::now();
+        if self.engine.is_energyplus() {
+            let EnergyPlusSetup {
+                problem,
+                spec,
+                scratch,
+            } = self.engine.energyplus_problem(&spec, comfort)?;
+            let agent = match agent {
+                Some(agent) => agent,
+                None => self.fresh_agent(problem.definition())?,
+            };
+            self.train_for(problem, agent, &spec, slots, selection)?;
+            drop(scratch);
+        } else {
+            let problem = spec.build(comfort)?;
+            let agent = match agent {
+                Some(agent) => agent,
+                None => self.fresh_agent(&problem)?,
+            };
+            self.train_for(problem, agent, &spec, slots, selection)?;
+        }
+        tracing::info!(
+            slots,
+            engine = ?self.engine.engine,
+            seconds = started.elapsed().as_secs_f64(),
+            out = %out.path().display(),
+            "training finished"
+        );
+        Ok(())
+    }
+
+    fn fresh_agent(
+        &self,
+        problem: &crate::env::building::BuildingProblem,
+    ) -> anyhow::Result<Box<dyn crate::agent::Agent>> {
+        Ok(AgentConfig::load(self.agent, self.agent_config.as_deref())?
+            .for_run(self.problem.seed, self.device.into(), self.threads)
+            .build(problem)?)
+    }
+
+    /// Trains `agent` for `slots` more slots (counted from the episodes it has done) into `--out`.
+    fn train_for<P: crate::train::TrainingProblem>(
+        &self,
+        problem: P,
+        agent: Box<dyn crate::agent::Agent>,
+        spec: &ProblemSpec,
+        slots: u64,
+        selection: SelectionConfig,
+    ) -> anyhow::Result<()> {
+        let start_slots = (agent.episodes_done() * spec.problem.episode_slots) as u64;
+        let total = if self.resume { slots } else { start_slots + slots };
+        let mut trainer =
+            Trainer::new(problem, agent, total, selection).writing_to(PolicyDir::new(&self.out), spec)?;
+        let bar = indicatif::ProgressBar::new(total);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} slots {msg}")
+                .expect("static template"),
+        );
+        bar.set_position(start_slots);
+        let started = Instant::now();
+        let result = trainer.run(|r| {
+            let rate = (r.slots - start_slots) as f64 / started.elapsed().as_secs_f64().max(1e-9);
+            bar.set_position(r.slots);
+            bar.set_message(format!(
+                "episode {} | avg reward {:.2} | {rate:.0} slots/s",
+                r.episode, r.moving_avg_return
+            ));
+        });
+        bar.finish_and_clear();
+        result?;
+        trainer.finish()?;
         Ok(())
     }
 }

@@ -1,9 +1,11 @@
 //! Environments the agents learn in: a seam trait, [`Environment`], with `reset`/`step` over plain
 //! observation and action vectors, and its implementations: the Gymnasium Pendulum-v1 port
 //! ([`pendulum`]) used to check the learners, and the building decision problem ([`building`])
-//! with its humidity limit ([`humidity`]).
+//! with its humidity limit ([`humidity`]), and the same problem on an EnergyPlus model
+//! ([`energyplus`]).
 
 pub mod building;
+pub mod energyplus;
 pub mod humidity;
 pub mod metrics;
 pub mod observation;

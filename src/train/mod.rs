@@ -19,4 +19,4 @@ pub use curve::EpisodeRecord;
 pub use learner::{AgentConfig, LearnerKind};
 pub use policy_dir::PolicyDir;
 pub use problem::ProblemSpec;
-pub use trainer::Trainer;
+pub use trainer::{Trainer, TrainingProblem};

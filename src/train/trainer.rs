@@ -2,6 +2,8 @@
 //! timings of each part, a moving average of the returns, policy selection on validation days,
 //! and (when given a [`PolicyDir`]) the problem, the training curve, the selection record and the
 //! checkpoint written as it goes. Resumable: a loaded agent continues from its episode count.
+//! The problem is the RC [`BuildingProblem`] or the same problem in EnergyPlus
+//! ([`EnergyPlusProblem`], fine-tuning a policy there), behind [`TrainingProblem`].
 
 use std::collections::VecDeque;
 
@@ -11,8 +13,60 @@ use super::policy_dir::PolicyDir;
 use super::problem::ProblemSpec;
 use crate::agent::selection::{PolicySelector, SelectionConfig, SelectionPoint};
 use crate::agent::{timed_step, Agent, LoopTimings};
-use crate::env::building::BuildingProblem;
+use crate::env::building::{BuildingProblem, SlotOutcome};
+use crate::env::energyplus::EnergyPlusProblem;
 use crate::env::Environment;
+
+/// A building problem the trainer steps: an [`Environment`] that says what its last slot did.
+pub trait TrainingProblem: Environment {
+    /// What the last step did (`None` before the first step of an episode, and after a step
+    /// that failed).
+    fn last_outcome(&self) -> Option<&SlotOutcome>;
+
+    /// Slots per episode.
+    fn episode_slots(&self) -> usize;
+
+    /// The RC problem policy selection replays validation days on; `None` where the problem
+    /// cannot be replayed (an EnergyPlus run cannot be cloned).
+    fn selection_problem(&self) -> Option<&BuildingProblem>;
+
+    /// Why the problem stopped, taken once; the RC model never fails.
+    fn take_failure(&mut self) -> Option<anyhow::Error> {
+        None
+    }
+}
+
+impl TrainingProblem for BuildingProblem {
+    fn last_outcome(&self) -> Option<&SlotOutcome> {
+        BuildingProblem::last_outcome(self)
+    }
+
+    fn episode_slots(&self) -> usize {
+        self.config().episode_slots
+    }
+
+    fn selection_problem(&self) -> Option<&BuildingProblem> {
+        Some(self)
+    }
+}
+
+impl TrainingProblem for EnergyPlusProblem {
+    fn last_outcome(&self) -> Option<&SlotOutcome> {
+        EnergyPlusProblem::last_outcome(self)
+    }
+
+    fn episode_slots(&self) -> usize {
+        self.definition().config().episode_slots
+    }
+
+    fn selection_problem(&self) -> Option<&BuildingProblem> {
+        None
+    }
+
+    fn take_failure(&mut self) -> Option<anyhow::Error> {
+        self.take_error().map(anyhow::Error::from)
+    }
+}
 
 /// Where the trainer writes, when it writes.
 struct Output {
@@ -21,8 +75,8 @@ struct Output {
 }
 
 /// A training run of one agent on one problem, for a budget of slots.
-pub struct Trainer {
-    problem: BuildingProblem,
+pub struct Trainer<P: TrainingProblem = BuildingProblem> {
+    problem: P,
     agent: Box<dyn Agent>,
     selector: Option<PolicySelector>,
     total_slots: u64,
@@ -43,20 +97,24 @@ pub struct Trained {
     pub chosen: Option<SelectionPoint>,
 }
 
-impl Trainer {
+impl<P: TrainingProblem> Trainer<P> {
     /// Trains `agent` on `problem` up to `total_slots` slots. A resumed agent (one that has
     /// completed episodes) continues from the slots those episodes took. With `selection` on, the
-    /// greedy policy is scored on validation days after episodes and the best one is deployed.
-    pub fn new(
-        problem: BuildingProblem,
-        agent: Box<dyn Agent>,
-        total_slots: u64,
-        selection: SelectionConfig,
-    ) -> Self {
-        let start_slots = (agent.episodes_done() * problem.config().episode_slots) as u64;
-        let selector = selection
-            .is_on()
-            .then(|| PolicySelector::new(selection, &problem));
+    /// greedy policy is scored on validation days after episodes and the best one is deployed
+    /// (on a problem that can be replayed: selection is off in EnergyPlus).
+    pub fn new(problem: P, agent: Box<dyn Agent>, total_slots: u64, selection: SelectionConfig) -> Self {
+        let start_slots = (agent.episodes_done() * problem.episode_slots()) as u64;
+        let selector = match problem.selection_problem() {
+            Some(replayed) => selection
+                .is_on()
+                .then(|| PolicySelector::new(selection, replayed)),
+            None => {
+                if selection.is_on() {
+                    tracing::warn!("policy selection is off: this problem cannot replay validation days");
+                }
+                None
+            }
+        };
         Self {
             problem,
             agent,
@@ -117,6 +175,9 @@ impl Trainer {
         }
         let exploration = self.agent.exploration();
         let mut observation = self.problem.reset();
+        if let Some(failure) = self.problem.take_failure() {
+            return Err(failure.context("while starting a training episode"));
+        }
         let (mut ret, mut kwh, mut abs_m, mut n) = (0.0, 0.0, 0.0, 0usize);
         loop {
             let budget_ends = self.slots_done + 1 >= self.total_slots;
@@ -128,7 +189,10 @@ impl Trainer {
                 budget_ends,
                 &mut self.timings,
             );
-            let outcome = self.problem.last_outcome().copied().expect("stepped");
+            let Some(outcome) = self.problem.last_outcome().copied() else {
+                let failure = self.problem.take_failure();
+                return Err(failure.unwrap_or_else(|| anyhow::anyhow!("a training step left no outcome")));
+            };
             self.slots_done += 1;
             ret += f64::from(step.reward);
             kwh += outcome.report.hvac_kwh;
@@ -197,7 +261,7 @@ impl Trainer {
     }
 }
 
-impl std::fmt::Debug for Trainer {
+impl<P: TrainingProblem> std::fmt::Debug for Trainer<P> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Trainer")
             .field("agent", &self.agent.name())

@@ -13,6 +13,7 @@ mod comfort;
 mod common;
 mod dashboard;
 mod e2e;
+mod energyplus;
 mod experiments;
 mod fault;
 mod openapi;
