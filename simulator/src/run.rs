@@ -21,7 +21,7 @@ use crate::bridge::{
     ZoneStateRow, SIMULATOR_HOLD,
 };
 use crate::energyplus::EnergyPlusEngine;
-use crate::engine::EngineError;
+use crate::engine::{Engine, EngineError};
 use crate::env::{Environment, Observation, SetPoint, SlotReport, ZoneState, SLOT_SECONDS};
 use crate::simulate::RunSummary;
 
@@ -35,10 +35,10 @@ pub trait LockstepZone: Send {
     fn start(&mut self, slot_idx: u64) -> Result<(), EngineError>;
     /// The sensors at the start of the slot about to be simulated.
     fn observe(&self) -> Observation;
-    /// The set-points of the last slot, for a hold row.
+    /// The set-points of the last slot the HVAC ran, for a hold row.
     fn last_setpoint(&self) -> SetPoint;
-    /// Simulates one slot.
-    fn step(&mut self, setpoint: SetPoint) -> Result<SlotReport, EngineError>;
+    /// Simulates one slot with the HVAC tracking `command`, or off when it is `None`.
+    fn step(&mut self, command: Option<SetPoint>) -> Result<SlotReport, EngineError>;
     /// The restart point written with each state row.
     fn checkpoint_json(&self) -> String;
     /// Resumes from `checkpoint_json`, the checkpoint of slot `slot_idx`; the error says why not.
@@ -76,8 +76,8 @@ impl LockstepZone for Environment {
         self.state().last_setpoint
     }
 
-    fn step(&mut self, setpoint: SetPoint) -> Result<SlotReport, EngineError> {
-        Ok(Environment::step(self, setpoint))
+    fn step(&mut self, command: Option<SetPoint>) -> Result<SlotReport, EngineError> {
+        Engine::step(self, command)
     }
 
     fn checkpoint_json(&self) -> String {
@@ -149,8 +149,8 @@ impl LockstepZone for EnergyPlusZone {
         self.engine.last_setpoint()
     }
 
-    fn step(&mut self, setpoint: SetPoint) -> Result<SlotReport, EngineError> {
-        Ok(self.engine.step(Some(setpoint))?)
+    fn step(&mut self, command: Option<SetPoint>) -> Result<SlotReport, EngineError> {
+        Ok(self.engine.step(command)?)
     }
 
     fn checkpoint_json(&self) -> String {
@@ -192,8 +192,12 @@ pub struct RunConfig {
     pub speed: Option<f64>,
     /// How long to wait for a slot's set-points before holding the previous ones.
     pub setpoint_timeout: Duration,
-    /// Unix time (UTC) of slot 0, for `slot_start_unix_s`.
-    pub origin_unix_s: i64,
+    /// Unix time (UTC) of slot 0, for `slot_start_unix_s`. `None`, the default: 1 January 00:00
+    /// at UTC+8 (the service's default `bridge.utc_offset_h`) of a recent year that starts on
+    /// the zone's own first weekday ([`calendar_origin_unix_s`]), so that the rows' local
+    /// calendar, from which the service derives its hour and working-day features, is the one
+    /// the zone's occupancy follows.
+    pub origin_unix_s: Option<i64>,
     /// Seed of the first zone's occupancy; zone i uses `seed + i`.
     pub seed: u64,
 }
@@ -207,8 +211,7 @@ impl Default for RunConfig {
             slots: 48 * 7,
             speed: None,
             setpoint_timeout: Duration::from_secs(10),
-            // 2026-01-01T00:00:00+08:00, a year starting on a Thursday; only labels the rows.
-            origin_unix_s: 1_767_196_800,
+            origin_unix_s: None,
             seed: 0,
         }
     }
@@ -458,14 +461,34 @@ async fn replay<Z: LockstepZone>(
                     reason: "no set-point row to replay this slot with: cannot rebuild the zone's state"
                         .into(),
                 })?;
-            env.step(SetPoint {
-                t_set_c: row.t_set_c,
-                rh_set_pct: row.rh_set_pct,
-            })
-            .map_err(|e| engine_failed(id, slot, e))?;
+            env.step(row.command()).map_err(|e| engine_failed(id, slot, e))?;
         }
     }
     Ok(())
+}
+
+/// 1 January 00:00 at UTC+8 of a recent year starting on each weekday, 0 Monday … 6 Sunday:
+/// 2018, 2019, 2020, 2015, 2021, 2022 and 2023.
+const JANUARY_1_UTC8: [i64; 7] = [
+    1_514_736_000,
+    1_546_272_000,
+    1_577_808_000,
+    1_420_041_600,
+    1_609_430_400,
+    1_640_966_400,
+    1_672_502_400,
+];
+
+/// The default origin of a run's rows for a calendar whose 1 January is `first_weekday`
+/// (0 Monday … 6 Sunday): 1 January 00:00 at UTC+8 of a recent year that starts on that day.
+pub fn calendar_origin_unix_s(first_weekday: u32) -> i64 {
+    JANUARY_1_UTC8[(first_weekday % 7) as usize]
+}
+
+/// The weekday of 1 January in the calendar of an observation.
+fn first_weekday(o: &Observation) -> u32 {
+    let day = o.slot_idx / crate::env::SLOTS_PER_DAY;
+    ((u64::from(o.weekday) + 7 - day % 7) % 7) as u32
 }
 
 fn state_rows<Z: LockstepZone>(
@@ -484,7 +507,10 @@ fn state_rows<Z: LockstepZone>(
         states.push(ZoneStateRow {
             zone_id: ids[i].clone(),
             slot_idx,
-            slot_start_unix_s: config.origin_unix_s + slot_idx * SLOT_SECONDS as i64,
+            slot_start_unix_s: config
+                .origin_unix_s
+                .unwrap_or_else(|| calendar_origin_unix_s(first_weekday(&o)))
+                + slot_idx * SLOT_SECONDS as i64,
             t_in_c: o.t_in_c,
             rh_in_pct: o.rh_in_pct,
             t_out_c: o.t_out_c,
@@ -505,8 +531,10 @@ fn state_rows<Z: LockstepZone>(
     (states, checkpoints)
 }
 
-/// Polls for the set-points of `slot_idx`; after `timeout`, writes hold rows for the zones still
-/// missing and uses whatever the table then holds (a controller row that won the race included).
+/// Polls for the commands of `slot_idx` (set-points, or `None` for the HVAC off); after `timeout`,
+/// writes hold rows for the zones still missing, which keep the last set-points with the HVAC on
+/// (the safe side for comfort), and uses whatever the table then holds (a controller row that won
+/// the race included).
 async fn await_setpoints<Z: LockstepZone>(
     db: &Database,
     slot_idx: i64,
@@ -514,7 +542,7 @@ async fn await_setpoints<Z: LockstepZone>(
     envs: &[Z],
     timeout: Duration,
     held: &mut u64,
-) -> Result<Vec<SetPoint>, BridgeError> {
+) -> Result<Vec<Option<SetPoint>>, BridgeError> {
     let deadline = Instant::now() + timeout;
     let mut poll = PollInterval::new();
     let mut timed_out = false;
@@ -524,16 +552,13 @@ async fn await_setpoints<Z: LockstepZone>(
         })
         .await?;
         if rows.len() == ids.len() || timed_out {
-            let mut out: Vec<Option<SetPoint>> = vec![None; ids.len()];
+            let mut out: Vec<Option<Option<SetPoint>>> = vec![None; ids.len()];
             for row in rows {
                 if let Some(i) = ids.iter().position(|id| *id == row.zone_id) {
                     if row.decided_by == SIMULATOR_HOLD {
                         *held += 1;
                     }
-                    out[i] = Some(SetPoint {
-                        t_set_c: row.t_set_c,
-                        rh_set_pct: row.rh_set_pct,
-                    });
+                    out[i] = Some(row.command());
                 }
             }
             if let Some(i) = out.iter().position(Option::is_none) {
@@ -561,6 +586,7 @@ async fn await_setpoints<Z: LockstepZone>(
                         rh_set_pct: last.rh_set_pct,
                         decided_by: SIMULATOR_HOLD.into(),
                         is_fallback: true,
+                        hvac_on: true,
                         created_at_ms: now_ms(),
                     }
                 })

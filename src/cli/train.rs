@@ -36,12 +36,21 @@ pub struct ProblemArgs {
     /// the paper's formulation and 1 with --comfort-slots occupied.
     #[arg(long)]
     pub humidity_weight: Option<f64>,
+    /// Give the learners an HVAC switch (a third action component that turns the HVAC off, as a
+    /// set-back schedule does): by default false in the paper's formulation and true with
+    /// --comfort-slots occupied.
+    #[arg(long, value_name = "BOOL")]
+    pub hvac_off_action: Option<bool>,
     /// Add the hour of day to the observation.
     #[arg(long)]
     pub hour_feature: bool,
     /// Add the occupants present to the observation.
     #[arg(long)]
     pub occupancy_feature: bool,
+    /// Add whether the day is a working day of the occupancy schedule to the observation (on by
+    /// default with --comfort-slots occupied, which the optimal start of the set-back rule needs).
+    #[arg(long)]
+    pub workday_feature: bool,
     /// Add a perfect forecast of the next N slots' outdoor temperature and humidity.
     #[arg(long, default_value_t = 0)]
     pub forecast_slots: usize,
@@ -81,8 +90,10 @@ impl ProblemArgs {
             threshold,
             comfort_slots: None,
             humidity_weight: None,
+            hvac_off_action: None,
             hour_feature: false,
             occupancy_feature: false,
+            workday_feature: false,
             forecast_slots: 0,
             t_set_bounds: None,
             rh_set_bounds: None,
@@ -104,15 +115,22 @@ impl ProblemArgs {
             if base.is_none() && s == ComfortSlots::Occupied {
                 c.humidity_weight = REALISTIC_HUMIDITY_WEIGHT;
                 c.enforce_humidity_limit = true;
+                c.hvac_off_action = true;
             }
         }
         if let Some(w) = self.humidity_weight {
             c.humidity_weight = w;
         }
         if base.is_none() {
+            if let Some(off) = self.hvac_off_action {
+                c.hvac_off_action = off;
+            }
+        }
+        if base.is_none() {
             c.features = Features {
                 hour_of_day: self.hour_feature,
                 occupancy: self.occupancy_feature,
+                workday: self.workday_feature || self.comfort_slots == Some(ComfortSlots::Occupied),
                 forecast_slots: self.forecast_slots,
             };
         }

@@ -8,9 +8,10 @@ use std::time::{Duration, Instant};
 use tokio::sync::watch;
 
 use super::events::{ServiceEvent, ZoneUpdate};
-use super::policy::{constrain, PolicyInput};
+use super::policy::{constrain, Decision, PolicyInput};
 use super::AppState;
 use crate::comfort::control::OutdoorAir;
+use crate::env::observation::{is_workday, local_hour, local_weekday};
 use crate::comfort::pmv::{self, RangePolicy};
 use crate::sim::bridge::{
     self, now_ms, retry, BadStateRow, PendingState, PollInterval, SetpointRow, ZoneStateRow,
@@ -165,6 +166,7 @@ fn zone_updates(state: &AppState, pending: &[PendingState], rows: &[SetpointRow]
                 rh_set_pct: answer.rh_set_pct,
                 decided_by: answer.decided_by.clone(),
                 is_fallback: answer.is_fallback,
+                hvac_on: answer.hvac_on,
                 sensation: Some(sensation).filter(|v| v.is_finite()),
                 ppd: ppd.ok().filter(|v| v.is_finite()),
             })
@@ -187,11 +189,6 @@ pub fn quarantined_by(reason: &str) -> String {
         .chars()
         .take(128)
         .collect()
-}
-
-/// Local hour of day, 0..24, of a Unix time.
-pub fn local_hour(unix_s: i64, utc_offset_h: f64) -> f64 {
-    (unix_s as f64 / 3600.0 + utc_offset_h).rem_euclid(24.0)
 }
 
 async fn sleep_or_stop(shutdown: &mut watch::Receiver<bool>, wait: Duration) {
@@ -229,6 +226,7 @@ fn decide(
         good.into_iter().partition(|s| !is_stale(s));
 
     let policy = state.policy.get();
+    let utc_offset_h = state.config.bridge.utc_offset_h;
     let inputs: Vec<PolicyInput> = fresh
         .iter()
         .map(|s| PolicyInput {
@@ -236,8 +234,9 @@ fn decide(
             rh_in_pct: s.rh_in_pct,
             t_out_c: s.t_out_c,
             rh_out_pct: s.rh_out_pct,
-            hour_of_day: Some(local_hour(s.slot_start_unix_s, state.config.bridge.utc_offset_h)),
+            hour_of_day: Some(local_hour(s.slot_start_unix_s, utc_offset_h)),
             occupants: Some(s.occupants as f64),
+            workday: Some(is_workday(local_weekday(s.slot_start_unix_s, utc_offset_h))),
         })
         .collect();
     let decided = if inputs.is_empty() {
@@ -255,13 +254,10 @@ fn decide(
     };
     let label = policy.info().label();
     let mut rows = Vec::with_capacity(pending.len());
-    let mut push = |zone_id: &str, slot_idx: i64, sp: Option<SetPoint>, by: Option<String>| {
-        let is_fallback = sp.is_none();
-        let chosen = constrain(
-            sp.unwrap_or(control.fallback),
-            previous.get(zone_id).copied(),
-            control,
-        );
+    let mut push = |zone_id: &str, slot_idx: i64, decision: Option<Decision>, by: Option<String>| {
+        let is_fallback = decision.is_none();
+        let decision = decision.unwrap_or(Decision::on(control.fallback));
+        let chosen = constrain(decision.setpoint, previous.get(zone_id).copied(), control);
         previous.insert(zone_id.to_owned(), chosen);
         rows.push(SetpointRow {
             zone_id: zone_id.to_owned(),
@@ -276,6 +272,7 @@ fn decide(
                 }
             }),
             is_fallback,
+            hvac_on: decision.hvac_on,
             created_at_ms: now,
         });
     };

@@ -422,7 +422,7 @@ fn the_validator_rejects_bodies_that_break_the_schema() {
     let spec = Spec::load();
     let response = spec.schema("SetpointResponse");
     let good = json!({
-        "t_set": 24.0, "rh_set": 60.0, "comfort": 0.2, "comfort_model": "pmv",
+        "t_set": 24.0, "rh_set": 60.0, "hvac_on": true, "comfort": 0.2, "comfort_model": "pmv",
         "policy": {"name": "fixed", "version": "24/60"}, "zone": "a"
     });
     assert_eq!(spec.violations(response, &good), Vec::<String>::new());
@@ -601,6 +601,7 @@ async fn every_answer_the_tests_can_provoke_matches_its_schema() {
         rh_set_pct: 60.0,
         decided_by: "fixed@24/60".into(),
         is_fallback: false,
+        hvac_on: true,
         created_at_ms: bridge::now_ms(),
     };
     bridge::write_setpoints(&db.db, &[answered]).await.unwrap();
