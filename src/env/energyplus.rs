@@ -139,9 +139,10 @@ impl EnergyPlusProblem {
         self.error.is_some()
     }
 
-    /// The command of an action vector, as the RC problem maps it.
+    /// The command of an action vector, as the RC problem maps it ([`BuildingProblem::command`]:
+    /// the HVAC off where the problem has an off action and the action's switch says so).
     pub fn command(&self, action: &[f32]) -> Option<SetPoint> {
-        Some(self.definition.setpoint(action))
+        self.definition.command(action)
     }
 
     /// Starts an episode at a day of the year: steps the days in between at
