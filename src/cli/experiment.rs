@@ -21,7 +21,7 @@ const RUN_FILE: &str = "run.json";
 /// Options of `setpoint experiment`.
 #[derive(Debug, clap::Args)]
 pub struct ExperimentArgs {
-    /// comfort, convergence, threshold, weight, methods, baselines, all (which also writes
+    /// comfort, convergence, threshold, weight, methods, baselines, transfer, all (which also writes
     /// REPORT.md), or report (REPORT.md from the experiments already in --out).
     pub name: String,
     /// Output directory (one sub-directory per experiment).
@@ -59,7 +59,7 @@ impl ExperimentArgs {
         match <ExperimentName as clap::ValueEnum>::from_str(&self.name, true) {
             Ok(name) => Ok(vec![name]),
             Err(_) => bail!(
-                "unknown experiment {:?}: use comfort, convergence, threshold, weight, methods, baselines, all or report",
+                "unknown experiment {:?}: use comfort, convergence, threshold, weight, methods, baselines, transfer, all or report",
                 self.name
             ),
         }

@@ -126,7 +126,7 @@ fn setback_rule(problem: &BuildingProblem) -> anyhow::Result<(Actor, String)> {
 /// occupancy features, the humidity limit in the reward and clamping the humidity set-point, and
 /// the working day and an HVAC switch for the learners, so that they can do what the set-back
 /// rule does (which knows its schedule).
-fn realistic_spec(settings: &Settings, seed: u64) -> ProblemSpec {
+pub(super) fn realistic_spec(settings: &Settings, seed: u64) -> ProblemSpec {
     let mut spec = problem_spec(settings, seed, PAPER_BETA, PAPER_THRESHOLD, true);
     spec.problem.comfort_slots = ComfortSlots::Occupied;
     spec.problem.humidity_weight = REALISTIC_HUMIDITY_WEIGHT;

@@ -9,11 +9,14 @@
 //! 5. [`control::methods`]: DDPG against Q-learning, SARSA, DQN, the fixed rule and the oracle.
 //! 6. [`baselines`]: every controller against the rule baselines a building engineer would use and
 //!    the tight oracle, on the realistic problem (comfort in occupied slots), under every judge.
+//! 7. [`transfer`]: DDPG trained on the RC model, in EnergyPlus as trained and fine-tuned there,
+//!    in its own climate and two others.
 
 pub mod baselines;
 pub mod comfort;
 pub mod control;
 pub mod report;
+pub mod transfer;
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -39,17 +42,20 @@ pub enum ExperimentName {
     Methods,
     /// Every controller against the rule baselines and the tight oracle, on the realistic problem.
     Baselines,
+    /// DDPG trained on the RC model, evaluated and fine-tuned in EnergyPlus.
+    Transfer,
 }
 
 impl ExperimentName {
     /// Every experiment, in report order.
-    pub const ALL: [ExperimentName; 6] = [
+    pub const ALL: [ExperimentName; 7] = [
         ExperimentName::Comfort,
         ExperimentName::Convergence,
         ExperimentName::Threshold,
         ExperimentName::Weight,
         ExperimentName::Methods,
         ExperimentName::Baselines,
+        ExperimentName::Transfer,
     ];
 
     /// The name on the command line and of the output directory.
@@ -61,6 +67,7 @@ impl ExperimentName {
             ExperimentName::Weight => "weight",
             ExperimentName::Methods => "methods",
             ExperimentName::Baselines => "baselines",
+            ExperimentName::Transfer => "transfer",
         }
     }
 }
@@ -208,6 +215,8 @@ pub enum Findings {
     Methods(control::MethodsFindings),
     /// The baselines on the realistic problem.
     Baselines(baselines::BaselinesFindings),
+    /// The transfer to EnergyPlus.
+    Transfer(transfer::TransferFindings),
 }
 
 /// Runs one experiment and writes `section.md` and `findings.json` beside its data.
@@ -221,6 +230,7 @@ pub fn run(settings: &Settings, name: ExperimentName) -> anyhow::Result<(Section
         ExperimentName::Weight => control::weight(settings, &dir)?,
         ExperimentName::Methods => control::methods(settings, &dir)?,
         ExperimentName::Baselines => baselines::baselines(settings, &dir)?,
+        ExperimentName::Transfer => transfer::transfer(settings, &dir)?,
     };
     let section = Section {
         name,

@@ -284,6 +284,21 @@ pub fn claims(findings: &[Findings]) -> Vec<Claim> {
             });
         }
     }
+    if let Some((transferred, tuned)) = find(findings, |f| match f {
+        Findings::Transfer(t) => t.kept_share.as_ref(),
+        _ => None,
+    }) {
+        claims.push(Claim {
+            claim: "DDPG trained on the RC model keeps its saving in EnergyPlus".into(),
+            paper: "not in the paper (goal: 80 % as transferred, 95 % after fine-tuning)".into(),
+            ours: format!(
+                "{:.0} % as transferred, {:.0} % after fine-tuning (section \"Transfer\")",
+                100.0 * transferred,
+                100.0 * tuned
+            ),
+            holds: Some(*transferred >= 0.8 && *tuned >= 0.95),
+        });
+    }
     claims
 }
 

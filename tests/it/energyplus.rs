@@ -221,3 +221,73 @@ fn a_policy_trained_on_the_rc_model_fine_tunes_in_energyplus() {
     .unwrap_err();
     assert!(format!("{error:#}").contains("not --agent dqn"), "{error:#}");
 }
+
+#[test]
+fn the_transfer_experiment_trains_on_rc_and_evaluates_and_fine_tunes_in_energyplus() {
+    let test = "the_transfer_experiment_trains_on_rc_and_evaluates_and_fine_tunes_in_energyplus";
+    let Some((_turn, weather)) = energyplus(test) else {
+        return;
+    };
+    use setpoint::experiment::{self, transfer::TransferFindings, ExperimentName, Findings, Scale, Settings};
+    let dir = tempfile::tempdir().unwrap();
+    let settings = Settings {
+        out: dir.path().to_path_buf(),
+        scale: Scale {
+            train_hours: 200.0,
+            test_hours: 48.0,
+            ..Scale::quick()
+        },
+        weather: Some(weather),
+        comfort_data: None,
+        comfort: support::comfort(),
+        seed: 0,
+    };
+    let (section, findings) = experiment::run(&settings, ExperimentName::Transfer).unwrap();
+    let Findings::Transfer(TransferFindings {
+        skipped,
+        rows,
+        kept_share,
+    }) = findings
+    else {
+        panic!("{findings:?}")
+    };
+    assert_eq!(skipped, None);
+    // RC: fixed and DDPG; EnergyPlus: four controllers in each of three climates; the fine-tuned.
+    assert_eq!(rows.len(), 2 + 4 * 3 + 1, "{rows:?}");
+    let fixed: Vec<_> = rows.iter().filter(|r| r.controller == "fixed").collect();
+    assert_eq!(fixed.len(), 4);
+    assert!(
+        fixed
+            .iter()
+            .all(|r| r.saving_pct.unwrap_or(0.0) == 0.0 && r.hvac_kwh >= 0.0),
+        "{fixed:?}"
+    );
+    // The lab has no heating: in a cold climate's winter the fixed rule spends nothing, and no
+    // saving is computed against it.
+    assert!(rows
+        .iter()
+        .all(|r| r.saving_pct.is_some() || r.climate.starts_with("Chicago")));
+    assert!(fixed[0].saving_pct == Some(0.0) && fixed[0].hvac_kwh > 0.0);
+    let climates: std::collections::BTreeSet<_> = rows.iter().map(|r| r.climate.as_str()).collect();
+    assert_eq!(climates.len(), 3, "{climates:?}");
+    assert!(
+        rows.last()
+            .unwrap()
+            .controller
+            .starts_with("ddpg fine-tuned 100 h"),
+        "{rows:?}"
+    );
+    let (transferred, tuned) = kept_share.unwrap();
+    assert!(transferred.is_finite() && tuned.is_finite());
+    let csv = std::fs::read_to_string(dir.path().join("transfer/transfer.csv")).unwrap();
+    assert_eq!(csv.lines().count(), rows.len() + 1);
+    assert!(
+        section.markdown.contains("| energyplus | setback |"),
+        "{}",
+        section.markdown
+    );
+    assert!(dir
+        .path()
+        .join("transfer/policy-ddpg-tuned/training_curve.csv")
+        .is_file());
+}
