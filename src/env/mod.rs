@@ -1,13 +1,16 @@
 //! Environments the agents learn in: a seam trait, [`Environment`], with `reset`/`step` over plain
 //! observation and action vectors, and its implementations: the Gymnasium Pendulum-v1 port
 //! ([`pendulum`]) used to check the learners, and the building decision problem ([`building`])
-//! with its humidity limit ([`humidity`]).
+//! with its humidity limit ([`humidity`]), and the same problem on an EnergyPlus model
+//! ([`energyplus`]).
 
 pub mod building;
+pub mod energyplus;
 pub mod humidity;
 pub mod metrics;
 pub mod observation;
 pub mod pendulum;
+pub mod problem;
 
 /// Lower and upper bounds of every component of a vector space (observations or actions), in the
 /// environment's physical units.
