@@ -83,9 +83,19 @@ pub struct StateBins {
 }
 
 impl StateBins {
-    /// The same number of bins on every component.
+    /// The same number of bins on every component, except that a flag (a component bounded by
+    /// exactly 0..1, such as the working day) gets two, one per value.
     pub fn uniform(bounds: Bounds, bins_per_dim: usize) -> Self {
-        let bins = vec![bins_per_dim.max(1); bounds.dim()];
+        let bins = (0..bounds.dim())
+            .map(|k| {
+                let flag = bounds.low[k] == 0.0 && bounds.high[k] == 1.0;
+                if flag {
+                    2.min(bins_per_dim.max(1))
+                } else {
+                    bins_per_dim.max(1)
+                }
+            })
+            .collect();
         Self { bounds, bins }
     }
 
@@ -141,11 +151,19 @@ mod tests {
     }
 
     #[test]
+    fn a_flag_gets_one_bin_per_value() {
+        let bins = StateBins::uniform(Bounds::new(vec![0.0, 0.0], vec![10.0, 1.0]), 6);
+        assert_eq!(bins.bins, [6, 2]);
+        assert_eq!(bins.index(&[0.0, 0.0]), 0);
+        assert_eq!(bins.index(&[0.0, 1.0]), 1);
+    }
+
+    #[test]
     fn bins_clamp_and_cover() {
-        let bins = StateBins::uniform(Bounds::new(vec![0.0, 0.0], vec![1.0, 10.0]), 4);
+        let bins = StateBins::uniform(Bounds::new(vec![0.0, 0.0], vec![2.0, 10.0]), 4);
         assert_eq!(bins.len(), 16);
         assert_eq!(bins.index(&[-5.0, -5.0]), 0);
         assert_eq!(bins.index(&[5.0, 50.0]), 15);
-        assert_eq!(bins.index(&[0.3, 9.0]), 4 + 3);
+        assert_eq!(bins.index(&[0.6, 9.0]), 4 + 3);
     }
 }

@@ -134,19 +134,21 @@ impl Tabular {
         grid: ActionGrid,
     ) -> Result<Self, AgentError> {
         config.validate()?;
-        let cells = (0..observation_bounds.dim())
-            .try_fold(grid.len(), |n, _| n.checked_mul(config.bins_per_dim))
+        let bins = StateBins::uniform(observation_bounds, config.bins_per_dim);
+        let cells = bins
+            .bins
+            .iter()
+            .try_fold(grid.len(), |n, &b| n.checked_mul(b))
             .filter(|&n| n <= super::MAX_TABLE_CELLS);
         if cells.is_none() {
             return Err(AgentError::InvalidConfig(format!(
                 "tabular: {} bins on each of {} dimensions times {} actions exceed {} Q-table cells",
                 config.bins_per_dim,
-                observation_bounds.dim(),
+                bins.bins.len(),
                 grid.len(),
                 super::MAX_TABLE_CELLS
             )));
         }
-        let bins = StateBins::uniform(observation_bounds, config.bins_per_dim);
         let q = vec![0.0; bins.len() * grid.len()];
         Ok(Self {
             rng: ChaCha8Rng::seed_from_u64(config.seed),

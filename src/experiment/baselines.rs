@@ -19,7 +19,7 @@ use std::sync::Arc;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::control::{problem_spec, train_all, Job, PAPER_BETA, PAPER_THRESHOLD};
+use super::control::{realistic_spec, train_all, Job, PAPER_BETA, PAPER_THRESHOLD};
 use super::{Findings, Settings};
 use crate::agent::best_fixed::{self, BestFixedConfig};
 use crate::agent::fixed::FixedRule;
@@ -28,9 +28,9 @@ use crate::agent::oracle::{Command, Oracle, OracleConfig};
 use crate::agent::setback::{self, SetbackConfig, SetbackRule};
 use crate::agent::Agent;
 use crate::comfort::ComfortModel;
-use crate::env::building::{BuildingProblem, ComfortSlots, SlotOutcome, REALISTIC_HUMIDITY_WEIGHT};
+use crate::env::building::{BuildingProblem, SlotOutcome};
 use crate::env::metrics::{BuildingMetrics, MetricsAccumulator};
-use crate::train::{LearnerKind, ProblemSpec};
+use crate::train::LearnerKind;
 
 mod table;
 use table::{goals, markdown, write_csv};
@@ -120,20 +120,6 @@ fn setback_rule(problem: &BuildingProblem) -> anyhow::Result<(Actor, String)> {
         rule.t_set_c, rule.rh_set_pct, rule.lead_slots
     );
     Ok((Actor::Setback(rule), note))
-}
-
-/// The realistic problem of a seed: the paper's β and D, comfort in occupied slots, the hour and
-/// occupancy features, the humidity limit in the reward and clamping the humidity set-point, and
-/// the working day and an HVAC switch for the learners, so that they can do what the set-back
-/// rule does (which knows its schedule).
-pub(super) fn realistic_spec(settings: &Settings, seed: u64) -> ProblemSpec {
-    let mut spec = problem_spec(settings, seed, PAPER_BETA, PAPER_THRESHOLD, true);
-    spec.problem.comfort_slots = ComfortSlots::Occupied;
-    spec.problem.humidity_weight = REALISTIC_HUMIDITY_WEIGHT;
-    spec.problem.enforce_humidity_limit = true;
-    spec.problem.hvac_off_action = true;
-    spec.problem.features.workday = true;
-    spec
 }
 
 /// The independent judges of `setpoint evaluate`: ISO 7730 PMV and the committed network.
@@ -396,7 +382,7 @@ pub fn baselines(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Str
                         beta: PAPER_BETA,
                         threshold: PAPER_THRESHOLD,
                         timetable: true,
-                        occupied_comfort: true,
+                        realistic: true,
                         tuned: agent == LearnerKind::Ddpg,
                         dir: dir.join(format!("policy-{name}-seed{seed}")),
                     },

@@ -49,7 +49,7 @@ pub fn convergence(settings: &Settings, dir: &Path) -> anyhow::Result<(String, S
         beta: PAPER_BETA,
         threshold: PAPER_THRESHOLD,
         timetable: false,
-        occupied_comfort: false,
+        realistic: false,
         tuned: false,
         dir: dir.join("policy-ddpg"),
     };

@@ -169,7 +169,7 @@ fn train_and_score(settings: &Settings, dir: &Path) -> anyhow::Result<Vec<Scored
                 beta: PAPER_BETA,
                 threshold: PAPER_THRESHOLD,
                 timetable,
-                occupied_comfort: false,
+                realistic: false,
                 tuned,
                 dir: dir.join(format!("policy-{name}-seed{seed}")),
             });

@@ -50,9 +50,10 @@ pub(super) struct Job {
     pub(super) threshold: f64,
     /// The hour-of-day and occupancy features beside the paper's four state variables.
     pub(super) timetable: bool,
-    /// Comfort counted only in occupied slots (`--comfort-slots occupied`) instead of in every
-    /// slot, as the paper does.
-    pub(super) occupied_comfort: bool,
+    /// The realistic problem ([`realistic_spec`]: comfort in occupied slots, the humidity limit
+    /// in the reward and clamping the set-point, the working day and the HVAC switch) instead of
+    /// the paper's.
+    pub(super) realistic: bool,
     /// DDPG's tuned settings ([`tune`]) instead of the paper's.
     pub(super) tuned: bool,
     pub(super) dir: PathBuf,
@@ -61,12 +62,28 @@ pub(super) struct Job {
 impl Job {
     /// The problem the job trains on.
     pub(super) fn spec(&self, settings: &Settings) -> ProblemSpec {
-        let mut spec = problem_spec(settings, self.seed, self.beta, self.threshold, self.timetable);
-        if self.occupied_comfort {
-            spec.problem.comfort_slots = crate::env::building::ComfortSlots::Occupied;
+        if self.realistic {
+            let mut spec = realistic_spec(settings, self.seed);
+            spec.problem.beta = self.beta;
+            spec.problem.threshold = self.threshold;
+            return spec;
         }
-        spec
+        problem_spec(settings, self.seed, self.beta, self.threshold, self.timetable)
     }
+}
+
+/// The realistic problem of a seed: the paper's β and D, comfort in occupied slots, the hour and
+/// occupancy features, the humidity limit in the reward and clamping the humidity set-point, and
+/// the working day and an HVAC switch for the learners, so that they can do what the set-back
+/// rule does (which knows its schedule).
+pub(super) fn realistic_spec(settings: &Settings, seed: u64) -> ProblemSpec {
+    let mut spec = problem_spec(settings, seed, PAPER_BETA, PAPER_THRESHOLD, true);
+    spec.problem.comfort_slots = crate::env::building::ComfortSlots::Occupied;
+    spec.problem.humidity_weight = crate::env::building::REALISTIC_HUMIDITY_WEIGHT;
+    spec.problem.enforce_humidity_limit = true;
+    spec.problem.hvac_off_action = true;
+    spec.problem.features.workday = true;
+    spec
 }
 
 /// A trained agent and its training curve.

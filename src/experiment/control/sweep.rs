@@ -72,7 +72,7 @@ fn sweep(
                 beta,
                 threshold,
                 timetable: false,
-                occupied_comfort: false,
+                realistic: false,
                 tuned: false,
                 dir: dir.join(format!("policy-{parameter}-{v}-seed{seed}")),
             });
