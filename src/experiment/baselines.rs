@@ -2,9 +2,10 @@
 //! realistic problem, under every judge.
 //!
 //! The problem is the paper's with comfort counted only in occupied slots (`--comfort-slots
-//! occupied`, so pre-cooling before arrival is allowed and free) and the hour of day and the
-//! occupancy beside the four state variables for every learner (`--hour-feature
-//! --occupancy-feature`). Each controller is one entry of [`CONTROLLERS`]: rules are built, and
+//! occupied`, so pre-cooling before arrival is allowed and free), the humidity limit in the
+//! reward and clamping the set-point, the hour of day, the occupancy and the working day beside
+//! the four state variables for every learner, and an HVAC switch in the learners' actions
+//! ([`super::control::realistic_spec`]). Each controller is one entry of [`CONTROLLERS`]: rules are built, and
 //! tuned on training days where they are tuned, from the evaluation problem; learners train on
 //! every seed; the oracle comes last, warm-started on each test day from the set-points every
 //! other controller (every seed) applied that day, so its slack over each of them is measured,

@@ -138,8 +138,9 @@ pub(super) fn write_csv(dir: &Path, runs: &[Run]) -> anyhow::Result<()> {
 /// The report's section: the table under every judge, the oracle's slack and the goals.
 pub(super) fn markdown(settings: &Settings, oracle: &OracleConfig, f: &BaselinesFindings) -> String {
     let mut md = format!(
-        "The realistic problem: comfort counted only in occupied slots (pre-cooling allowed), the hour of day \
-         and the occupancy beside the four state variables for every learner, β = {PAPER_BETA}, D = \
+        "The realistic problem: comfort counted only in occupied slots (pre-cooling allowed), the hour of day\
+         , the occupancy and the working day beside the four state variables for every learner, and an HVAC \
+         switch in every learner's action (off below 0, as `setback` turns it off), β = {PAPER_BETA}, D = \
          {PAPER_THRESHOLD}, Φ `{}`, the humidity limit of the problem (humidity ratio ≤ 0.012 kg/kg and RH ≤ \
          65 % in occupied slots) in the reward (weight 1) and clamping every humidity set-point, as the \
          service's safety layer does. `setback` is the occupancy schedule with set-back or off and optimal \
