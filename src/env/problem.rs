@@ -1,7 +1,7 @@
 //! What defines the building decision problem, saved with every policy as `problem.json`: the
 //! reward's weights and threshold, which slots count comfort, the set-point bounds, the observed
 //! features, the humidity limit and its enforcement, the HVAC switch, the train/test day layout
-//! ([`BuildingProblemConfig`]), and its validation. [`super::building`] is the problem itself.
+//! ([`BuildingProblemConfig`]), and its validation. `building.rs` is the problem itself.
 
 pub use super::humidity::HumidityLimit;
 pub use super::observation::Features;
