@@ -106,7 +106,10 @@ impl ExperimentArgs {
                 let run: RunRecord = serde_json::from_str(&text)
                     .with_context(|| format!("while reading {}", recorded.display()))?;
                 settings.scale = run.scale;
-                settings.weather = run.weather;
+                settings.weather = run.weather.map(|w| {
+                    let path = crate::sim::data_path::resolve(&w);
+                    path.canonicalize().unwrap_or(path)
+                });
                 settings.seed = run.seed;
                 settings.comfort = crate::comfort::by_name(&run.comfort)?;
             }
@@ -135,7 +138,7 @@ impl ExperimentArgs {
             .with_context(|| format!("while creating {}", settings.out.display()))?;
         let record = RunRecord {
             scale: settings.scale.clone(),
-            weather: settings.weather.clone(),
+            weather: settings.weather.as_deref().map(crate::sim::data_path::portable),
             seed: settings.seed,
             comfort: self.comfort.clone(),
         };
