@@ -315,22 +315,10 @@ impl TrainArgs {
         };
         let mut trainer = Trainer::new(problem, agent, slots, selection).writing_to(out, &spec)?;
         let start_slots = trainer.start_slots();
-        let bar = indicatif::ProgressBar::new(slots);
-        bar.set_style(
-            indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} slots {msg}")
-                .expect("static template"),
-        );
-        bar.set_position(start_slots);
         let started = Instant::now();
-        let result = trainer.run(|r| {
-            let rate = (r.slots - start_slots) as f64 / started.elapsed().as_secs_f64().max(1e-9);
-            bar.set_position(r.slots);
-            bar.set_message(format!(
-                "episode {} | avg reward {:.2} | noise {:.2} | {rate:.0} slots/s",
-                r.episode, r.moving_avg_return, r.exploration
-            ));
-        });
-        bar.finish_and_clear();
+        let bar = ProgressBar::new(slots, start_slots, started);
+        let result = trainer.run(|r| bar.episode(r, true));
+        bar.finish();
         result?;
         trainer.finish_evaluated()?;
         tracing::info!(
@@ -431,24 +419,54 @@ impl TrainArgs {
         let total = if self.resume { slots } else { start_slots + slots };
         let mut trainer =
             Trainer::new(problem, agent, total, selection).writing_to(PolicyDir::new(&self.out), spec)?;
+        let started = Instant::now();
+        let bar = ProgressBar::new(total, start_slots, started);
+        let result = trainer.run(|r| bar.episode(r, false));
+        bar.finish();
+        result?;
+        trainer.finish()?;
+        Ok(())
+    }
+}
+
+/// The progress bar of a training run: slots done, the episode, its moving average reward (and
+/// exploration noise, where the learner anneals one) and the rate since the run started.
+struct ProgressBar {
+    bar: indicatif::ProgressBar,
+    start_slots: u64,
+    started: Instant,
+}
+
+impl ProgressBar {
+    fn new(total: u64, start_slots: u64, started: Instant) -> Self {
         let bar = indicatif::ProgressBar::new(total);
         bar.set_style(
             indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} slots {msg}")
                 .expect("static template"),
         );
         bar.set_position(start_slots);
-        let started = Instant::now();
-        let result = trainer.run(|r| {
-            let rate = (r.slots - start_slots) as f64 / started.elapsed().as_secs_f64().max(1e-9);
-            bar.set_position(r.slots);
-            bar.set_message(format!(
-                "episode {} | avg reward {:.2} | {rate:.0} slots/s",
-                r.episode, r.moving_avg_return
-            ));
-        });
-        bar.finish_and_clear();
-        result?;
-        trainer.finish()?;
-        Ok(())
+        Self {
+            bar,
+            start_slots,
+            started,
+        }
+    }
+
+    fn episode(&self, r: &crate::train::EpisodeRecord, noise: bool) {
+        let rate = (r.slots - self.start_slots) as f64 / self.started.elapsed().as_secs_f64().max(1e-9);
+        self.bar.set_position(r.slots);
+        let noise = if noise {
+            format!(" | noise {:.2}", r.exploration)
+        } else {
+            String::new()
+        };
+        self.bar.set_message(format!(
+            "episode {} | avg reward {:.2}{noise} | {rate:.0} slots/s",
+            r.episode, r.moving_avg_return
+        ));
+    }
+
+    fn finish(self) {
+        self.bar.finish_and_clear();
     }
 }
