@@ -108,6 +108,14 @@ pub struct Envelope {
     pub external_surface_resistance_m2k_w: f64,
     /// Albedo of the ground in front of the facades, 0..1.
     pub ground_reflectance: f64,
+    /// Mean difference Δθ_er between the outdoor air and the apparent sky temperature, K, for the
+    /// envelope's long-wave loss to the sky (ISO 13790 §11.3.5, eq. 46):
+    /// Φ_r = F_r·R_se·U·A·h_r·Δθ_er, with h_r = 5ε W/(m²·K) (ε = 0.9) and the form factor F_r 1
+    /// for the roof and 0.5 for walls and windows. ISO 13790 §11.4.6 gives 11 K in intermediate
+    /// zones, 13 K in the tropics and 9 K in sub-polar zones. 0, the default and `paper_lab.toml`'s
+    /// (which the reported figures were made with), leaves the term out.
+    #[serde(default)]
+    pub sky_temperature_difference_k: f64,
 }
 
 /// Internal thermal mass (ISO 13790 §12.3).
@@ -363,6 +371,10 @@ impl BuildingConfig {
             self.envelope.external_surface_resistance_m2k_w,
         )?;
         fraction("envelope.ground_reflectance", self.envelope.ground_reflectance)?;
+        non_negative(
+            "envelope.sky_temperature_difference_k",
+            self.envelope.sky_temperature_difference_k,
+        )?;
         positive(
             "thermal_mass.heat_capacity_j_m2k",
             self.thermal_mass.heat_capacity_j_m2k,

@@ -165,7 +165,8 @@ struct SlotDrivers {
     w_out: f64,
     /// Solar heat through the windows, W.
     solar_windows_w: f64,
-    /// Solar heat absorbed by the opaque envelope and conducted in (sol-air), W.
+    /// Solar heat absorbed by the opaque envelope and conducted in (sol-air), less the long-wave
+    /// loss of the whole envelope to the sky, W.
     solar_opaque_w: f64,
     /// Scheduled fraction of the occupants present.
     occupancy_fraction: f64,
@@ -584,6 +585,7 @@ impl Model {
         let moisture_decay = (-substep.dt_s * infiltration_kg_s / moisture_mass).exp();
         let coil_min_w =
             psychro::saturation_humidity_ratio(building.hvac.coil_apparatus_dew_point_c, pressure_pa);
+        let sky_w = sky_loss_w(&building);
 
         let drivers = (0..SLOTS_PER_YEAR)
             .map(|slot| {
@@ -608,8 +610,8 @@ impl Model {
                     .iter()
                     .map(|w| w.area_m2 * w.shgc * w.shading_factor * irradiance(90.0, w.azimuth_deg))
                     .sum();
-                // Sol-air gain of opaque elements, α·R_se·U·A·I (ISO 13790 eq. 44 without the
-                // long-wave exchange with the sky).
+                // Sol-air gain of opaque elements, α·R_se·U·A·I (ISO 13790 eq. 44), and the
+                // long-wave loss to the sky (eq. 46; none with the default Δθ_er = 0).
                 let r_se = building.envelope.external_surface_resistance_m2k_w;
                 let walls_w: f64 = building
                     .walls
@@ -634,7 +636,7 @@ impl Model {
                     rh_out_pct: wx.rh_pct,
                     w_out: wx.humidity_ratio(),
                     solar_windows_w,
-                    solar_opaque_w: walls_w + roof_w,
+                    solar_opaque_w: walls_w + roof_w - sky_w,
                     occupancy_fraction: profile[hour_of_day as usize],
                     hour_of_day,
                     weekday,
@@ -659,4 +661,19 @@ impl Model {
             * AIR_DENSITY_KG_M3
             * self.building.volume_m3()
     }
+}
+
+/// The envelope's long-wave loss to the sky, W (ISO 13790 eq. 46, with the constant Δθ_er of
+/// [`crate::building::Envelope::sky_temperature_difference_k`]): F_r·R_se·U·A·h_r·Δθ_er summed
+/// over the roof (F_r = 1) and the walls and windows (F_r = 0.5), h_r = 5ε with ε = 0.9.
+fn sky_loss_w(building: &BuildingConfig) -> f64 {
+    const H_R_W_M2K: f64 = 5.0 * 0.9;
+    let envelope = &building.envelope;
+    let walls: f64 = building.walls.iter().map(|w| w.u_w_m2k * w.area_m2).sum();
+    let windows: f64 = building.windows.iter().map(|w| w.u_w_m2k * w.area_m2).sum();
+    let roof = building.roof.as_ref().map_or(0.0, |r| r.u_w_m2k * r.area_m2);
+    envelope.external_surface_resistance_m2k_w
+        * H_R_W_M2K
+        * envelope.sky_temperature_difference_k
+        * (0.5 * (walls + windows) + roof)
 }

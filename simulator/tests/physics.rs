@@ -205,3 +205,43 @@ fn reads_the_singapore_weather_file() {
     let mid = w.at_hour(1.5).dry_bulb_c;
     assert!((mid - (24.7 + 24.4) / 2.0).abs() < 1e-9, "{mid}");
 }
+
+#[test]
+fn the_long_wave_loss_to_the_sky_lowers_the_sensible_load_by_what_iso_13790_gives() {
+    let weather = singapore_or_synthetic();
+    let year_at_24 = |building: &BuildingConfig| {
+        let mut env = Environment::new(building, weather.clone(), 0).unwrap();
+        env.reset(0);
+        let sp = SetPoint {
+            t_set_c: 24.0,
+            rh_set_pct: 60.0,
+        };
+        (0..SLOTS_PER_YEAR)
+            .map(|_| env.step(sp).cooling_sensible_kwh)
+            .sum::<f64>()
+    };
+    let lab = BuildingConfig::paper_lab();
+    assert_eq!(
+        lab.envelope.sky_temperature_difference_k, 0.0,
+        "off in the paper's lab"
+    );
+    let mut tropical = lab.clone();
+    tropical.envelope.sky_temperature_difference_k = 13.0;
+    let (without, with) = (year_at_24(&lab), year_at_24(&tropical));
+    // ISO 13790 eq. 46: R_se·h_r·Δθ_er·(roof U·A + ½ walls' and windows' U·A), all year.
+    let e = &lab.envelope;
+    let ua = lab.roof.as_ref().map_or(0.0, |r| r.u_w_m2k * r.area_m2)
+        + 0.5 * lab.walls.iter().map(|w| w.u_w_m2k * w.area_m2).sum::<f64>()
+        + 0.5 * lab.windows.iter().map(|w| w.u_w_m2k * w.area_m2).sum::<f64>();
+    let expected_kwh = e.external_surface_resistance_m2k_w * 4.5 * 13.0 * ua * 8760.0 / 1000.0;
+    let saved = without - with;
+    assert!(saved > 0.0, "{without} → {with}");
+    // Held at 24 °C all year, nearly all of the loss reaches the coil.
+    assert!(
+        (saved - expected_kwh).abs() < 0.2 * expected_kwh,
+        "saved {saved:.0} kWh, eq. 46 gives {expected_kwh:.0} kWh"
+    );
+    tropical.envelope.sky_temperature_difference_k = -1.0;
+    let error = tropical.validate().unwrap_err().to_string();
+    assert!(error.contains("envelope.sky_temperature_difference_k"), "{error}");
+}

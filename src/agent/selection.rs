@@ -4,13 +4,18 @@
 //! iterate after a fixed budget is one draw from a policy that still moves from update to update;
 //! selection keeps the best of the draws it has seen, judged without looking at a test day.
 //!
-//! Every check replays the same days on clones of the problem, whose occupancy draws depend only
-//! on the seed and the day, so every check sees the same days and the scores compare policies
-//! only. The days run side by side and the policy acts on all of them in one batch.
+//! Every check plays the same days, so the scores compare policies only. The selector decides
+//! when to check and keeps the best policy; the caller plays the days. In the RC model
+//! ([`replay_return`]) they are replayed on clones of the problem, whose occupancy draws depend
+//! only on the seed and the day, side by side, the policy acting on all of them in one batch; in
+//! EnergyPlus, which cannot be cloned, the training run's own engine plays them in calendar order.
 
 use super::{Agent, PolicySnapshot};
-use crate::env::building::BuildingProblem;
+use crate::env::building::{BuildingProblem, DayLayout};
 use crate::env::Environment;
+
+/// Plays the validation days with an agent's greedy policy and returns the mean return per day.
+pub type PlayDays<'a> = dyn FnMut(&mut dyn Agent, &[u64]) -> f64 + 'a;
 
 /// When and on what the greedy policy is scored.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -71,7 +76,6 @@ pub struct SelectionPoint {
 /// Scores a learner's greedy policy during training and restores the best one at the end.
 pub struct PolicySelector {
     config: SelectionConfig,
-    problem: BuildingProblem,
     days: Vec<u64>,
     best: Option<(SelectionPoint, Option<PolicySnapshot>)>,
     checks: Vec<SelectionPoint>,
@@ -88,13 +92,11 @@ impl std::fmt::Debug for PolicySelector {
 }
 
 impl PolicySelector {
-    /// A selector for training on `problem` (cloned now, before any training episode).
-    pub fn new(config: SelectionConfig, problem: &BuildingProblem) -> Self {
-        let days = problem.config().layout.validation_days(config.days);
+    /// A selector for training on the training days of `layout`.
+    pub fn new(config: SelectionConfig, layout: &DayLayout) -> Self {
         Self {
             config,
-            problem: problem.clone(),
-            days,
+            days: layout.validation_days(config.days),
             best: None,
             checks: Vec::new(),
         }
@@ -120,23 +122,23 @@ impl PolicySelector {
         self.best.as_ref().map(|(p, _)| *p)
     }
 
-    /// Scores the policy if this episode is due for a check.
-    pub fn after_episode(&mut self, agent: &mut dyn Agent) {
+    /// Scores the policy with `play` if this episode is due for a check.
+    pub fn after_episode(&mut self, agent: &mut dyn Agent, play: &mut PlayDays<'_>) {
         let c = self.config;
         let episode = agent.episodes_done();
         if c.is_on() && episode >= c.from_episode && (episode - c.from_episode) % c.every_episodes == 0 {
-            self.check(agent, false);
+            self.check(agent, false, play);
         }
     }
 
     /// Scores the final policy too, then makes the best policy seen the agent's greedy policy.
     /// Returns the chosen check, `None` when selection is off or made no check.
-    pub fn finish(&mut self, agent: &mut dyn Agent) -> Option<SelectionPoint> {
+    pub fn finish(&mut self, agent: &mut dyn Agent, play: &mut PlayDays<'_>) -> Option<SelectionPoint> {
         if !self.config.is_on() {
             return None;
         }
         if self.checks.last().map(|p| p.episode) != Some(agent.episodes_done()) {
-            self.check(agent, true);
+            self.check(agent, true, play);
         }
         let (point, snapshot) = self.best.take()?;
         if let Some(snapshot) = snapshot {
@@ -153,10 +155,10 @@ impl PolicySelector {
 
     /// Scores the current greedy policy; `last` marks the final policy, which needs no snapshot
     /// (it is already the agent's).
-    fn check(&mut self, agent: &mut dyn Agent, last: bool) {
+    fn check(&mut self, agent: &mut dyn Agent, last: bool, play: &mut PlayDays<'_>) {
         let point = SelectionPoint {
             episode: agent.episodes_done(),
-            mean_return: self.score(agent),
+            mean_return: play(agent, &self.days),
         };
         self.checks.push(point);
         tracing::debug!(
@@ -176,37 +178,37 @@ impl PolicySelector {
             }
         }
     }
+}
 
-    /// Mean greedy return per validation day. The days run side by side, so the policy chooses
-    /// the set-points of every day's slot in one batch.
-    pub fn score(&self, agent: &mut dyn Agent) -> f64 {
-        let mut problems: Vec<BuildingProblem> = self.days.iter().map(|_| self.problem.clone()).collect();
-        let mut observations: Vec<Vec<f32>> = problems
-            .iter_mut()
-            .zip(&self.days)
-            .map(|(p, &day)| p.reset_to_day(day))
+/// Mean greedy return per day of `days` on clones of `problem`. The days run side by side, so the
+/// policy chooses the set-points of every day's slot in one batch.
+pub fn replay_return(problem: &BuildingProblem, agent: &mut dyn Agent, days: &[u64]) -> f64 {
+    let mut problems: Vec<BuildingProblem> = days.iter().map(|_| problem.clone()).collect();
+    let mut observations: Vec<Vec<f32>> = problems
+        .iter_mut()
+        .zip(days)
+        .map(|(p, &day)| p.reset_to_day(day))
+        .collect();
+    let mut running: Vec<usize> = (0..problems.len()).collect();
+    let mut total = 0.0;
+    while !running.is_empty() {
+        let batch: Vec<Vec<f32>> = running
+            .iter()
+            .map(|&i| std::mem::take(&mut observations[i]))
             .collect();
-        let mut running: Vec<usize> = (0..problems.len()).collect();
-        let mut total = 0.0;
-        while !running.is_empty() {
-            let batch: Vec<Vec<f32>> = running
-                .iter()
-                .map(|&i| std::mem::take(&mut observations[i]))
-                .collect();
-            let actions = agent.act_greedy_batch(&batch);
-            let mut still = Vec::with_capacity(running.len());
-            for (&i, action) in running.iter().zip(&actions) {
-                let step = problems[i].step(action);
-                total += f64::from(step.reward);
-                if !step.done() {
-                    observations[i] = step.observation;
-                    still.push(i);
-                }
+        let actions = agent.act_greedy_batch(&batch);
+        let mut still = Vec::with_capacity(running.len());
+        for (&i, action) in running.iter().zip(&actions) {
+            let step = problems[i].step(action);
+            total += f64::from(step.reward);
+            if !step.done() {
+                observations[i] = step.observation;
+                still.push(i);
             }
-            running = still;
         }
-        total / self.days.len() as f64
+        running = still;
     }
+    total / days.len() as f64
 }
 
 #[cfg(test)]
@@ -221,7 +223,7 @@ mod tests {
     #[test]
     fn validation_days_are_training_days_spread_over_the_year() {
         let problem = problem();
-        let selector = PolicySelector::new(SelectionConfig::on(), &problem);
+        let selector = PolicySelector::new(SelectionConfig::on(), &problem.config().layout);
         let layout = &problem.config().layout;
         assert_eq!(selector.days().len(), 36);
         assert!(selector.days().iter().all(|&d| layout.is_train_day(d)));

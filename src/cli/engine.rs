@@ -9,7 +9,6 @@ use anyhow::Context;
 use crate::comfort::ComfortModel;
 use crate::env::energyplus::EnergyPlusProblem;
 use crate::sim::energyplus::{self as eplus, EnergyPlusConfig, EnergyPlusEngine, EnergyPlusError};
-use crate::sim::BuildingConfig;
 use crate::train::ProblemSpec;
 
 /// Which engine simulates the building.
@@ -61,7 +60,7 @@ impl EngineArgs {
 
     /// The EnergyPlus problem of `spec`: its weather file (the Singapore IWEC year of the data
     /// directory when `spec` has none) for both EnergyPlus and the RC problem that defines the
-    /// scoring, the plant of the paper's lab, and the input file of `--idf`.
+    /// scoring, the plant of the spec's building, and the input file of `--idf`.
     pub fn energyplus_problem(
         &self,
         spec: &ProblemSpec,
@@ -86,7 +85,7 @@ impl EngineArgs {
             idf,
             weather,
             zone: self.zone.clone(),
-            plant: BuildingConfig::paper_lab().hvac,
+            plant: spec.building_config().hvac,
             out_dir: self.eplus_out.clone(),
         })?;
         Ok(EnergyPlusSetup {

@@ -141,9 +141,10 @@ impl EvaluateArgs {
             Arc::new(crate::comfort::embedded_model()?),
         ];
         if self.engine.is_energyplus() {
-            return self.run_energyplus(&self.problem.spec(config), comfort, agent, &judges);
+            let spec = self.problem.spec(config, record.as_ref())?;
+            return self.run_energyplus(&spec, comfort, agent, &judges);
         }
-        let mut problem = self.problem.spec(config).build(comfort)?;
+        let mut problem = self.problem.spec(config, record.as_ref())?.build(comfort)?;
         let episodes = ((self.hours / 24.0).floor() as usize).min(problem.test_episodes());
         if let Some(a) = &agent {
             tracing::debug!(agent = a.name(), episodes, "evaluating");

@@ -20,6 +20,10 @@ pub struct ProblemArgs {
     /// EnergyPlus weather file; the synthetic Singapore year of --seed when absent.
     #[arg(long)]
     pub weather: Option<PathBuf>,
+    /// RC building TOML (for example one `setpoint-sim calibrate` wrote); the policy's building
+    /// with --policy or --init-from, else the paper's lab. It is stored whole in problem.json.
+    #[arg(long)]
+    pub building: Option<PathBuf>,
     /// Seed of the weather (synthetic), occupancy, agent and episode draws.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -85,6 +89,7 @@ impl ProblemArgs {
     ) -> Self {
         Self {
             weather,
+            building: None,
             seed,
             beta,
             threshold,
@@ -143,15 +148,27 @@ impl ProblemArgs {
         c
     }
 
-    /// The problem specification of a configuration with these options' weather, seed and
-    /// comfort model.
-    pub fn spec(&self, config: BuildingProblemConfig) -> ProblemSpec {
-        ProblemSpec {
+    /// The problem specification of a configuration with these options' weather, seed, comfort
+    /// model and building (`--building`, else `base`'s: a trained policy's).
+    pub fn spec(
+        &self,
+        config: BuildingProblemConfig,
+        base: Option<&ProblemSpec>,
+    ) -> anyhow::Result<ProblemSpec> {
+        let building = match &self.building {
+            Some(path) => Some(
+                crate::sim::BuildingConfig::from_file(path)
+                    .with_context(|| format!("while reading --building {}", path.display()))?,
+            ),
+            None => base.and_then(|b| b.building.clone()),
+        };
+        Ok(ProblemSpec {
             problem: config,
             weather: self.weather.clone(),
             seed: self.seed,
             comfort: self.comfort.clone(),
-        }
+            building,
+        })
     }
 }
 
@@ -299,7 +316,7 @@ impl TrainArgs {
         if self.engine.is_energyplus() || self.init_from.is_some() {
             return self.fine_tune(comfort, slots, selection);
         }
-        let spec = self.problem.spec(self.problem.problem_config(None));
+        let spec = self.problem.spec(self.problem.problem_config(None), None)?;
         let problem = spec.build(comfort)?;
         let out = PolicyDir::new(&self.out);
         let agent = if self.resume {
@@ -335,7 +352,8 @@ impl TrainArgs {
     /// `--init-from` and `--engine energyplus`: the policy of `--init-from` (a fresh agent without
     /// it, a resumed one with `--resume`) trained for `slots` more slots on its own problem, in
     /// the engine asked for. In EnergyPlus the training days are swept in calendar order in one
-    /// run ([`crate::env::energyplus`]) and policy selection is off (a run cannot be replayed).
+    /// run ([`crate::env::energyplus`]); policy selection plays its validation days in the same
+    /// engine.
     fn fine_tune(
         self,
         comfort: Arc<dyn ComfortModel>,
@@ -343,9 +361,8 @@ impl TrainArgs {
         selection: SelectionConfig,
     ) -> anyhow::Result<()> {
         let record = self.init_record()?;
-        let spec = self
-            .problem
-            .spec(self.problem.problem_config(record.as_ref().map(|r| &r.problem)));
+        let config = self.problem.problem_config(record.as_ref().map(|r| &r.problem));
+        let spec = self.problem.spec(config, record.as_ref())?;
         let out = PolicyDir::new(&self.out);
         let load = |dir: &PathBuf, what: &str| {
             PolicyDir::new(dir)

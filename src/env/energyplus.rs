@@ -168,6 +168,32 @@ impl EnergyPlusProblem {
         Ok(self.definition.features(&obs))
     }
 
+    /// Plays one day from its start with a controller of the observation vector and returns its
+    /// return; `None` after an error, which is kept for [`EnergyPlusProblem::take_error`]. The
+    /// split's own next day is not moved.
+    pub fn play_day(&mut self, day: u64, mut controller: impl FnMut(&[f32]) -> Vec<f32>) -> Option<f64> {
+        if self.error.is_some() {
+            return None;
+        }
+        let mut observation = match self.reset_to_day(day) {
+            Ok(observation) => observation,
+            Err(e) => {
+                self.error = Some(e);
+                return None;
+            }
+        };
+        let mut total = 0.0;
+        loop {
+            let step = Environment::step(self, &controller(&observation));
+            total += f64::from(step.reward);
+            if step.done() {
+                break;
+            }
+            observation = step.observation;
+        }
+        (!self.failed()).then_some(total)
+    }
+
     /// Simulates one slot with `command` (a set-point, or `None` for the HVAC off) and scores
     /// it as [`BuildingProblem::step_command`] does.
     pub fn step_command(&mut self, command: Option<SetPoint>) -> Step {

@@ -289,7 +289,7 @@ pub fn claims(findings: &[Findings]) -> Vec<Claim> {
         _ => None,
     }) {
         claims.push(Claim {
-            claim: "DDPG trained on the RC model keeps its saving in EnergyPlus".into(),
+            claim: "DDPG trained on the calibrated RC model keeps its saving in EnergyPlus".into(),
             paper: "not in the paper (goal: 80 % as transferred, 95 % after fine-tuning)".into(),
             ours: format!(
                 "{:.0} % as transferred, {:.0} % after fine-tuning (section \"Transfer\")",

@@ -12,9 +12,9 @@ use super::curve::{EpisodeRecord, MOVING_AVERAGE_EPISODES};
 use super::evaluation::{against_fixed, EVALUATION_DAYS};
 use super::policy_dir::PolicyDir;
 use super::problem::ProblemSpec;
-use crate::agent::selection::{PolicySelector, SelectionConfig, SelectionPoint};
+use crate::agent::selection::{replay_return, PolicySelector, SelectionConfig, SelectionPoint};
 use crate::agent::{timed_step, Agent, LoopTimings};
-use crate::env::building::{BuildingProblem, SlotOutcome};
+use crate::env::building::{BuildingProblem, DayLayout, SlotOutcome};
 use crate::env::energyplus::EnergyPlusProblem;
 use crate::env::Environment;
 
@@ -27,9 +27,17 @@ pub trait TrainingProblem: Environment {
     /// Slots per episode.
     fn episode_slots(&self) -> usize;
 
-    /// The RC problem policy selection replays validation days on; `None` where the problem
-    /// cannot be replayed (an EnergyPlus run cannot be cloned).
-    fn selection_problem(&self) -> Option<&BuildingProblem>;
+    /// The split of the weather year into training and test days.
+    fn layout(&self) -> &DayLayout;
+
+    /// The problem as an RC problem that can be cloned and replayed (for `evaluation.json`);
+    /// `None` in EnergyPlus, whose run cannot be cloned.
+    fn rc_problem(&self) -> Option<&BuildingProblem>;
+
+    /// Plays `days` (training days) with `agent`'s greedy policy, for policy selection, and
+    /// returns the mean return per day; after a failure, −∞ (the failure kept for
+    /// [`TrainingProblem::take_failure`]).
+    fn play_days(&mut self, agent: &mut dyn Agent, days: &[u64]) -> f64;
 
     /// Why the problem stopped, taken once; the RC model never fails.
     fn take_failure(&mut self) -> Option<anyhow::Error> {
@@ -46,8 +54,16 @@ impl TrainingProblem for BuildingProblem {
         self.config().episode_slots
     }
 
-    fn selection_problem(&self) -> Option<&BuildingProblem> {
+    fn layout(&self) -> &DayLayout {
+        &self.config().layout
+    }
+
+    fn rc_problem(&self) -> Option<&BuildingProblem> {
         Some(self)
+    }
+
+    fn play_days(&mut self, agent: &mut dyn Agent, days: &[u64]) -> f64 {
+        replay_return(self, agent, days)
     }
 }
 
@@ -60,8 +76,27 @@ impl TrainingProblem for EnergyPlusProblem {
         self.definition().config().episode_slots
     }
 
-    fn selection_problem(&self) -> Option<&BuildingProblem> {
+    fn layout(&self) -> &DayLayout {
+        &self.definition().config().layout
+    }
+
+    fn rc_problem(&self) -> Option<&BuildingProblem> {
         None
+    }
+
+    /// The days in calendar order, in the training run's own engine (a reset behind the run
+    /// starts a fresh one); the next training episode then resumes from its own day.
+    fn play_days(&mut self, agent: &mut dyn Agent, days: &[u64]) -> f64 {
+        let mut sorted = days.to_vec();
+        sorted.sort_unstable();
+        let mut total = 0.0;
+        for day in sorted {
+            match self.play_day(day, |observation| agent.act(observation, false)) {
+                Some(day_return) => total += day_return,
+                None => return f64::NEG_INFINITY,
+            }
+        }
+        total / days.len() as f64
     }
 
     fn take_failure(&mut self) -> Option<anyhow::Error> {
@@ -101,21 +136,13 @@ pub struct Trained {
 impl<P: TrainingProblem> Trainer<P> {
     /// Trains `agent` on `problem` up to `total_slots` slots. A resumed agent (one that has
     /// completed episodes) continues from the slots those episodes took. With `selection` on, the
-    /// greedy policy is scored on validation days after episodes and the best one is deployed
-    /// (on a problem that can be replayed: selection is off in EnergyPlus).
+    /// greedy policy is scored on validation days after episodes ([`TrainingProblem::play_days`])
+    /// and the best one is deployed.
     pub fn new(problem: P, agent: Box<dyn Agent>, total_slots: u64, selection: SelectionConfig) -> Self {
         let start_slots = (agent.episodes_done() * problem.episode_slots()) as u64;
-        let selector = match problem.selection_problem() {
-            Some(replayed) => selection
-                .is_on()
-                .then(|| PolicySelector::new(selection, replayed)),
-            None => {
-                if selection.is_on() {
-                    tracing::warn!("policy selection is off: this problem cannot replay validation days");
-                }
-                None
-            }
-        };
+        let selector = selection
+            .is_on()
+            .then(|| PolicySelector::new(selection, problem.layout()));
         Self {
             problem,
             agent,
@@ -206,7 +233,13 @@ impl<P: TrainingProblem> Trainer<P> {
         }
         self.agent.end_episode();
         if let Some(selector) = self.selector.as_mut() {
-            selector.after_episode(self.agent.as_mut());
+            let problem = &mut self.problem;
+            selector.after_episode(self.agent.as_mut(), &mut |agent, days| {
+                problem.play_days(agent, days)
+            });
+            if let Some(failure) = self.problem.take_failure() {
+                return Err(failure.context("while scoring the policy on validation days"));
+            }
         }
         self.recent.push_back(ret);
         if self.recent.len() > MOVING_AVERAGE_EPISODES {
@@ -238,7 +271,15 @@ impl<P: TrainingProblem> Trainer<P> {
     /// Ends the run: deploys the selected policy, and writes the selection record and the
     /// checkpoint where the run writes.
     pub fn finish(mut self) -> anyhow::Result<Trained> {
-        let chosen = self.selector.as_mut().and_then(|s| s.finish(self.agent.as_mut()));
+        let problem = &mut self.problem;
+        let chosen = self.selector.as_mut().and_then(|s| {
+            s.finish(self.agent.as_mut(), &mut |agent, days| {
+                problem.play_days(agent, days)
+            })
+        });
+        if let Some(failure) = self.problem.take_failure() {
+            return Err(failure.context("while scoring the final policy on validation days"));
+        }
         if let Some(output) = &self.output {
             if let Some(selector) = &self.selector {
                 output.dir.write_selection(selector)?;
@@ -257,7 +298,7 @@ impl<P: TrainingProblem> Trainer<P> {
     /// of `setpoint train` and of the service's training jobs. Only where the problem can be
     /// replayed (the RC model); a policy fine-tuned in EnergyPlus gets no `evaluation.json`.
     pub fn finish_evaluated(self) -> anyhow::Result<Trained> {
-        let problem = self.problem.selection_problem().cloned();
+        let problem = self.problem.rc_problem().cloned();
         let dir = self.output.as_ref().map(|o| o.dir.clone());
         let mut trained = self.finish()?;
         if let (Some(dir), Some(mut problem)) = (dir, problem) {
@@ -316,6 +357,7 @@ mod tests {
         };
         let agent = tabular(&problem, config);
         let slots = (8 * problem.config().episode_slots) as u64;
+        let replay = problem.clone();
         let mut trainer = Trainer::new(problem, agent, slots, selection);
         let mut episodes = 0;
         trainer.run(|_| episodes += 1).unwrap();
@@ -337,7 +379,10 @@ mod tests {
         // The checks differ, so going back to the best is not a no-op here.
         assert!(checks.iter().any(|p| p.mean_return < best));
         // Scored again on the same days, the agent's greedy policy now earns the chosen score.
-        assert_eq!(selector.score(agent.as_mut()), chosen.mean_return);
+        assert_eq!(
+            replay_return(&replay, agent.as_mut(), selector.days()),
+            chosen.mean_return
+        );
     }
 
     #[test]

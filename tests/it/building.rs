@@ -533,3 +533,100 @@ fn evaluations_are_judged_by_pmv_with_the_humidity_limit_and_by_the_network() {
     let json = serde_json::to_value(&humid).unwrap();
     assert!(json["judges"]["pmv"]["violation_share"].is_number(), "{json}");
 }
+
+#[test]
+fn a_policy_trained_on_a_building_file_keeps_its_building() {
+    let dir = tempfile::tempdir().unwrap();
+    let leaky = dir.path().join("leaky_lab.toml");
+    let text = setpoint::sim::building::PAPER_LAB_TOML
+        .replace("air_changes_per_h = 0.67", "air_changes_per_h = 3.0");
+    assert_ne!(
+        text,
+        setpoint::sim::building::PAPER_LAB_TOML,
+        "the template changed"
+    );
+    std::fs::write(&leaky, text).unwrap();
+    let leaky = leaky.to_str().unwrap();
+    let paper = dir.path().join("paper_lab.toml");
+    std::fs::write(&paper, setpoint::sim::building::PAPER_LAB_TOML).unwrap();
+    let paper = paper.to_str().unwrap();
+
+    // The flag changes the physics: humid outdoor air leaking in costs cooling.
+    let fixed = evaluate(&["--agent", "fixed", "--hours", "48"]);
+    let fixed_leaky = evaluate(&["--agent", "fixed", "--hours", "48", "--building", leaky]);
+    assert!(
+        fixed_leaky.hvac_kwh > fixed.hvac_kwh * 1.02,
+        "{} vs {}",
+        fixed_leaky.hvac_kwh,
+        fixed.hvac_kwh
+    );
+
+    // The policy directory holds the building, so evaluating it needs no file ...
+    let policy = dir.path().join("policy");
+    let out = policy.to_str().unwrap();
+    train_args(&[
+        "--agent",
+        "qlearning",
+        "--hours",
+        "48",
+        "--building",
+        leaky,
+        "--out",
+        out,
+    ])
+    .run_with(support::comfort())
+    .unwrap();
+    let problem: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(policy.join("problem.json")).unwrap()).unwrap();
+    assert_eq!(
+        problem["building"]["infiltration"]["air_changes_per_h"], 3.0,
+        "{problem}"
+    );
+    let own = evaluate(&["--agent", "qlearning", "--policy", out, "--hours", "48"]);
+    let named = evaluate(&[
+        "--agent",
+        "qlearning",
+        "--policy",
+        out,
+        "--hours",
+        "48",
+        "--building",
+        leaky,
+    ]);
+    assert_eq!(own.hvac_kwh, named.hvac_kwh);
+    // ... and --building replaces it.
+    let elsewhere = evaluate(&[
+        "--agent",
+        "qlearning",
+        "--policy",
+        out,
+        "--hours",
+        "48",
+        "--building",
+        paper,
+    ]);
+    assert_ne!(own.hvac_kwh, elsewhere.hvac_kwh);
+
+    // A building file that does not parse is named, and nothing is written.
+    let broken = dir.path().join("broken.toml");
+    std::fs::write(&broken, "[envelope\n").unwrap();
+    let never = dir.path().join("never");
+    let error = train_args(&[
+        "--agent",
+        "qlearning",
+        "--hours",
+        "24",
+        "--building",
+        broken.to_str().unwrap(),
+        "--out",
+        never.to_str().unwrap(),
+    ])
+    .run_with(support::comfort())
+    .unwrap_err();
+    let message = format!("{error:#}");
+    assert!(
+        message.contains("--building") && message.contains("broken.toml"),
+        "{message}"
+    );
+    assert!(!never.exists(), "nothing written");
+}

@@ -220,6 +220,50 @@ fn a_policy_trained_on_the_rc_model_fine_tunes_in_energyplus() {
     ])
     .unwrap_err();
     assert!(format!("{error:#}").contains("not --agent dqn"), "{error:#}");
+
+    // Policy selection plays its validation days in EnergyPlus: one check after each of the two
+    // episodes, the better one deployed.
+    let selected = dir.path().join("selected");
+    train(&[
+        "--agent",
+        "ddpg",
+        "--engine",
+        "energyplus",
+        "--init-from",
+        rc,
+        "--hours",
+        "48",
+        "--weather",
+        weather,
+        "--select-every",
+        "1",
+        "--select-from",
+        "3",
+        "--select-days",
+        "2",
+        "--out",
+        selected.to_str().unwrap(),
+    ])
+    .unwrap();
+    let record: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(selected.join("selection.json")).unwrap()).unwrap();
+    let checks = record["checks"].as_array().unwrap();
+    assert_eq!(
+        checks
+            .iter()
+            .map(|c| c["episode"].as_u64().unwrap())
+            .collect::<Vec<_>>(),
+        [3, 4],
+        "{record}"
+    );
+    let returns: Vec<f64> = checks
+        .iter()
+        .map(|c| c["mean_return"].as_f64().unwrap())
+        .collect();
+    assert!(returns.iter().all(|r| r.is_finite() && *r < 0.0), "{record}");
+    let best = returns.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    assert_eq!(record["chosen"]["mean_return"].as_f64(), Some(best));
+    assert_eq!(record["validation_days"].as_array().unwrap().len(), 2);
 }
 
 #[test]
@@ -247,13 +291,35 @@ fn the_transfer_experiment_trains_on_rc_and_evaluates_and_fine_tunes_in_energypl
         skipped,
         rows,
         kept_share,
+        setback_kept_share,
+        calibration,
     }) = findings
     else {
         panic!("{findings:?}")
     };
     assert_eq!(skipped, None);
-    // RC: fixed and DDPG; EnergyPlus: four controllers in each of three climates; the fine-tuned.
-    assert_eq!(rows.len(), 2 + 4 * 3 + 1, "{rows:?}");
+    // The policy trains on the RC lab calibrated to EnergyPlus, written beside the table and held
+    // whole in the policy's problem.json.
+    let calibration = calibration.expect("calibrated");
+    assert!(
+        calibration.validation.t_rmse_k < calibration.base_validation.t_rmse_k,
+        "{calibration:?}"
+    );
+    let calibrated =
+        setpoint::sim::BuildingConfig::from_file(dir.path().join("transfer/calibrated_lab.toml")).unwrap();
+    assert_ne!(calibrated, setpoint::sim::BuildingConfig::paper_lab());
+    let spec: ProblemSpec = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("transfer/policy-ddpg-rc/problem.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(spec.building.as_ref(), Some(&calibrated));
+    // RC: the three rules and DDPG; EnergyPlus: the same four in each of three climates; the
+    // fine-tuned policy.
+    assert_eq!(rows.len(), 4 + 4 * 3 + 1, "{rows:?}");
+    assert!(
+        rows.iter().all(|r| r.pmv_occupied_violation_share.is_some()),
+        "{rows:?}"
+    );
     let fixed: Vec<_> = rows.iter().filter(|r| r.controller == "fixed").collect();
     assert_eq!(fixed.len(), 4);
     assert!(
@@ -279,6 +345,7 @@ fn the_transfer_experiment_trains_on_rc_and_evaluates_and_fine_tunes_in_energypl
     );
     let (transferred, tuned) = kept_share.unwrap();
     assert!(transferred.is_finite() && tuned.is_finite());
+    assert!(setback_kept_share.is_some_and(f64::is_finite));
     let csv = std::fs::read_to_string(dir.path().join("transfer/transfer.csv")).unwrap();
     assert_eq!(csv.lines().count(), rows.len() + 1);
     assert!(
