@@ -10,10 +10,12 @@ use std::time::{Duration, Instant};
 use anyhow::Context;
 use clap::{Parser, Subcommand};
 use setpoint_sim::bridge::{self, redact};
-use setpoint_sim::energyplus::{self as eplus, EnergyPlusConfig, EnergyPlusEngine, EnergyPlusError};
+use setpoint_sim::energyplus::{
+    self as eplus, EnergyPlusBuilding, EnergyPlusConfig, EnergyPlusEngine, EnergyPlusError,
+};
 use setpoint_sim::engine::{self, Engine, EngineError};
 use setpoint_sim::env::SLOTS_PER_YEAR;
-use setpoint_sim::run::{self, RunConfig};
+use setpoint_sim::run::{self, LockstepGroup, RunConfig};
 use setpoint_sim::{bench, data_path, lifecycle, BuildingConfig, Environment, SetPoint, Weather};
 
 /// The building thermal simulator.
@@ -122,15 +124,17 @@ struct RunArgs {
     database_url: String,
     #[command(flatten)]
     source: SourceArgs,
-    /// The building engine; `energyplus` steps one zone of `--idf` (the building TOML gives its
-    /// plant) and needs `--zones 1`.
+    /// The building engine; `energyplus` steps every conditioned zone of `--idf` (each zone with
+    /// a thermostat becomes a bridge zone; `--zone NAME` steps that one alone) in one simulation,
+    /// with the building TOML's plant.
     #[arg(long, value_enum, default_value_t = EngineKind::Rc)]
     engine: EngineKind,
     #[command(flatten)]
     energyplus: EnergyPlusArgs,
-    /// Zones stepped in lockstep.
-    #[arg(long, default_value_t = 1)]
-    zones: usize,
+    /// Zones stepped in lockstep: copies of the building TOML's zone (1 when absent), or with
+    /// `--engine energyplus` the input file's conditioned zones, whose number it must then match.
+    #[arg(long)]
+    zones: Option<usize>,
     /// Prefix of the zone ids (ids are the prefix and a number from 001).
     #[arg(long, default_value = "zone-")]
     zone_prefix: String,
@@ -163,11 +167,13 @@ enum EngineKind {
 /// The EnergyPlus model: the input file and what to do with it.
 #[derive(Debug, clap::Args)]
 struct EnergyPlusArgs {
-    /// EnergyPlus input file (IDF) of `--engine energyplus`; the paper's lab when absent. It needs a
-    /// ZoneControl:Thermostat with a dual set-point, a ZoneControl:Humidistat and Timestep 2.
+    /// EnergyPlus input file (IDF) of `--engine energyplus`; the paper's lab when absent. Each zone
+    /// to control needs a ZoneControl:Thermostat with a dual set-point and a ZoneControl:Humidistat
+    /// with a dehumidifying schedule of its own; the file needs Timestep 2.
     #[arg(long)]
     idf: Option<PathBuf>,
-    /// The zone to control (the only one with a thermostat when absent).
+    /// The zone to control. When absent, `run` and `bench` control every zone with a thermostat,
+    /// `simulate` and `calibrate` the only one.
     #[arg(long)]
     zone: Option<String>,
     /// Folder for EnergyPlus's own files (eplusout.err, ...); a temporary one when absent.
@@ -176,14 +182,22 @@ struct EnergyPlusArgs {
 }
 
 impl EnergyPlusArgs {
-    /// The engine for `weather` (the Singapore IWEC year of the data directory when absent), with
-    /// the plant of `building`; `scratch` holds the embedded paper lab IDF when no `--idf` is given.
-    fn engine(
+    /// The input file: `--idf`, or the embedded paper lab IDF written into `scratch`.
+    fn idf(&self, scratch: &std::path::Path) -> anyhow::Result<PathBuf> {
+        match &self.idf {
+            Some(idf) => Ok(idf.clone()),
+            None => eplus::write_paper_lab_idf(scratch).context("while writing the paper lab IDF"),
+        }
+    }
+
+    /// The model `idf` on `weather` (the Singapore IWEC year of the data directory when absent),
+    /// with the plant of `building`.
+    fn config(
         &self,
+        idf: PathBuf,
         weather: Option<&PathBuf>,
         building: &BuildingConfig,
-        scratch: &std::path::Path,
-    ) -> anyhow::Result<EnergyPlusEngine> {
+    ) -> anyhow::Result<EnergyPlusConfig> {
         let weather = match weather.cloned().or_else(data_path::singapore_epw) {
             Some(weather) => weather,
             None => anyhow::bail!(EnergyPlusError::Input {
@@ -191,17 +205,36 @@ impl EnergyPlusArgs {
                 message: "EnergyPlus needs a weather file: pass --weather FILE.epw".into(),
             }),
         };
-        let idf = match &self.idf {
-            Some(idf) => idf.clone(),
-            None => eplus::write_paper_lab_idf(scratch).context("while writing the paper lab IDF")?,
-        };
-        Ok(EnergyPlusEngine::new(EnergyPlusConfig {
+        Ok(EnergyPlusConfig {
             idf,
             weather,
             zone: self.zone.clone(),
             plant: building.hvac.clone(),
             out_dir: self.eplus_out.clone(),
-        })?)
+        })
+    }
+
+    /// The one-zone engine of [`Self::config`]; `scratch` holds the embedded paper lab IDF when no
+    /// `--idf` is given.
+    fn engine(
+        &self,
+        weather: Option<&PathBuf>,
+        building: &BuildingConfig,
+        scratch: &std::path::Path,
+    ) -> anyhow::Result<EnergyPlusEngine> {
+        let config = self.config(self.idf(scratch)?, weather, building)?;
+        Ok(EnergyPlusEngine::new(config)?)
+    }
+
+    /// Every zone to control of [`Self::config`] in one simulation.
+    fn building(
+        &self,
+        weather: Option<&PathBuf>,
+        building: &BuildingConfig,
+        scratch: &std::path::Path,
+    ) -> anyhow::Result<EnergyPlusBuilding> {
+        let config = self.config(self.idf(scratch)?, weather, building)?;
+        Ok(EnergyPlusBuilding::new(config)?)
     }
 }
 
@@ -432,7 +465,7 @@ fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
 }
 
 async fn run_command(args: RunArgs) -> anyhow::Result<()> {
-    anyhow::ensure!(args.zones >= 1, "--zones must be at least 1");
+    anyhow::ensure!(args.zones != Some(0), "--zones must be at least 1");
     anyhow::ensure!(args.hours >= 1, "--hours must be at least 1");
     if let Some(speed) = args.speed {
         anyhow::ensure!(
@@ -444,26 +477,18 @@ async fn run_command(args: RunArgs) -> anyhow::Result<()> {
         args.setpoint_timeout_s.is_finite() && args.setpoint_timeout_s > 0.0,
         "--setpoint-timeout-s must be a positive number of seconds"
     );
-    if args.engine == EngineKind::Energyplus && args.zones != 1 {
-        anyhow::bail!(EnergyPlusError::Input {
-            path: PathBuf::from("--zones"),
-            message: format!(
-                "--engine energyplus steps one zone (EnergyPlus runs one simulation per process), not {}: \
-                 pass --zones 1, and --zone NAME to pick one zone of a model with several thermostats",
-                args.zones
-            ),
-        });
-    }
     let scratch = tempfile::tempdir().context("while creating a temporary directory")?;
     let zones = match args.engine {
         EngineKind::Rc => Zones::Rc(Box::new(args.source.environment()?)),
         EngineKind::Energyplus => {
-            let engine = args.energyplus.engine(
-                args.source.weather.as_ref(),
-                &args.source.building()?,
-                scratch.path(),
-            )?;
-            Zones::EnergyPlus(Box::new(run::EnergyPlusZone::new(engine)))
+            let idf = args.energyplus.idf(scratch.path())?;
+            check_energyplus_zones(&idf, args.energyplus.zone.as_deref(), args.zones)?;
+            let config =
+                args.energyplus
+                    .config(idf, args.source.weather.as_ref(), &args.source.building()?)?;
+            Zones::EnergyPlus(Box::new(run::EnergyPlusZones::new(EnergyPlusBuilding::new(
+                config,
+            )?)))
         }
     };
     tracing::info!(url = %redact(&args.database_url), "connecting to the bridge database");
@@ -471,7 +496,10 @@ async fn run_command(args: RunArgs) -> anyhow::Result<()> {
         .await
         .with_context(|| format!("while connecting to {}", redact(&args.database_url)))?;
     let config = RunConfig {
-        zones: args.zones,
+        zones: match &zones {
+            Zones::Rc(_) => args.zones.unwrap_or(1),
+            Zones::EnergyPlus(group) => group.n_zones(),
+        },
         zone_prefix: args.zone_prefix,
         start_slot: args.start_hour * 2,
         slots: args.hours * 2,
@@ -486,7 +514,7 @@ async fn run_command(args: RunArgs) -> anyhow::Result<()> {
             Zones::Rc(template) => run::run(&db, &template, &config)
                 .await
                 .map_err(run::RunError::from),
-            Zones::EnergyPlus(zone) => run::run_zones(&db, vec![*zone], &config).await,
+            Zones::EnergyPlus(group) => run::run_group(&db, *group, &config).await,
         }
     };
     let outcome = tokio::select! {
@@ -529,23 +557,57 @@ fn parse_setback(text: &str) -> Result<Setback, String> {
 enum Zones {
     /// RC zones cloned from this one.
     Rc(Box<Environment>),
-    /// One EnergyPlus zone.
-    EnergyPlus(Box<run::EnergyPlusZone>),
+    /// The zones of one EnergyPlus simulation.
+    EnergyPlus(Box<run::EnergyPlusZones>),
 }
 
-/// `bench --engine energyplus`: a year of EnergyPlus lockstep at 24 °C / 60 % and the RC model on
-/// the same weather, in the same run.
+/// `run --engine energyplus` steps the zones that `--zone` picks in `idf`; `--zones`, when given,
+/// must be their number. Checked on the input file alone, before EnergyPlus is looked for.
+fn check_energyplus_zones(
+    idf: &std::path::Path,
+    zone: Option<&str>,
+    zones: Option<usize>,
+) -> anyhow::Result<()> {
+    let controls =
+        eplus::idf::zones_to_control_of_file(idf, zone).map_err(|message| EnergyPlusError::Input {
+            path: idf.to_path_buf(),
+            message,
+        })?;
+    match zones {
+        Some(n) if n != controls.len() => {
+            let names: Vec<&str> = controls.iter().map(|c| c.zone.as_str()).collect();
+            anyhow::bail!(EnergyPlusError::Input {
+                path: PathBuf::from("--zones"),
+                message: format!(
+                    "--engine energyplus steps the conditioned zones of the input file, {} here ({}), not {n}: \
+                     leave --zones out or pass --zones {}; --zone NAME steps one zone alone",
+                    controls.len(),
+                    names.join(", "),
+                    controls.len()
+                ),
+            })
+        }
+        _ => Ok(()),
+    }
+}
+
+/// `bench --engine energyplus`: a year of EnergyPlus lockstep at 24 °C / 60 % in every controlled
+/// zone of the model, and the RC model on the same weather, in the same run.
 #[derive(Debug, serde::Serialize)]
 struct EnergyPlusBench {
+    /// Zones stepped together in the EnergyPlus simulation.
+    zones: usize,
     /// Slots stepped.
     slots: u64,
-    /// EnergyPlus lockstep speed, slots per second (the steps, after warm-up).
+    /// EnergyPlus lockstep speed, slots (of every zone at once) per second, after warm-up.
     energyplus_slots_per_s: f64,
+    /// The same in zone-slots per second: `energyplus_slots_per_s` times `zones`.
+    energyplus_zone_slots_per_s: f64,
     /// Seconds from the start of EnergyPlus to its first slot (input processing and warm-up).
     energyplus_startup_s: f64,
-    /// The RC model's speed on the same slots, slots per second.
+    /// The RC model's speed on the same slots, slots of one zone per second.
     rc_slots_per_s: f64,
-    /// How many times faster the RC model steps.
+    /// How many times faster the RC model steps a zone-slot.
     rc_speedup: f64,
 }
 
@@ -554,18 +616,21 @@ fn bench_energyplus(args: &BenchArgs) -> anyhow::Result<EnergyPlusBench> {
     let building = BuildingConfig::paper_lab();
     let mut eplus = args
         .energyplus
-        .engine(args.weather.as_ref(), &building, scratch.path())?;
-    let sp = Some(SetPoint {
-        t_set_c: 24.0,
-        rh_set_pct: 60.0,
-    });
+        .building(args.weather.as_ref(), &building, scratch.path())?;
+    let commands = vec![
+        Some(SetPoint {
+            t_set_c: 24.0,
+            rh_set_pct: 60.0,
+        });
+        eplus.n_zones()
+    ];
     let started = Instant::now();
     eplus.reset(0)?;
     let energyplus_startup_s = started.elapsed().as_secs_f64();
     let started = Instant::now();
     let mut slots = 0;
     while slots < SLOTS_PER_YEAR {
-        match eplus.step(sp) {
+        match eplus.step(&commands) {
             Ok(report) => std::hint::black_box(report),
             Err(EnergyPlusError::Ended { .. }) => break,
             Err(e) => return Err(e.into()),
@@ -573,6 +638,7 @@ fn bench_energyplus(args: &BenchArgs) -> anyhow::Result<EnergyPlusBench> {
         slots += 1;
     }
     let energyplus_slots_per_s = slots as f64 / started.elapsed().as_secs_f64();
+    let zones = eplus.n_zones();
     drop(eplus);
     let weather = match &args.weather {
         Some(path) => Weather::from_epw_file(path)?,
@@ -583,12 +649,15 @@ fn bench_energyplus(args: &BenchArgs) -> anyhow::Result<EnergyPlusBench> {
     };
     let rc = Environment::new(&building, weather, 0)?;
     let rc_slots_per_s = bench::sim_speed(&rc, slots.max(SLOTS_PER_YEAR));
+    let energyplus_zone_slots_per_s = energyplus_slots_per_s * zones as f64;
     Ok(EnergyPlusBench {
+        zones,
         slots,
         energyplus_slots_per_s,
+        energyplus_zone_slots_per_s,
         energyplus_startup_s,
         rc_slots_per_s,
-        rc_speedup: rc_slots_per_s / energyplus_slots_per_s,
+        rc_speedup: rc_slots_per_s / energyplus_zone_slots_per_s,
     })
 }
 

@@ -63,45 +63,91 @@ pub struct ZoneControls {
     pub time_steps_per_hour: u32,
 }
 
-/// Finds the controls of `zone` (or of the only zone with a thermostat when `None`). The error
-/// says what is missing, naming the object class and the zone.
+/// Finds the controls of `zone` (or of the only zone with a thermostat when `None`): the one
+/// zone of [`EnergyPlusEngine`](super::EnergyPlusEngine). The error says what is missing, naming
+/// the object class and the zone.
 pub fn zone_controls(objects: &[IdfObject], zone: Option<&str>) -> Result<ZoneControls, String> {
-    let thermostats: Vec<&IdfObject> = objects
-        .iter()
-        .filter(|o| o.is("ZoneControl:Thermostat"))
-        .collect();
     let zone = match zone {
-        Some(zone) => {
-            if !thermostats.iter().any(|t| t.field(1).eq_ignore_ascii_case(zone)) {
-                return Err(format!(
-                    "zone {zone:?} has no ZoneControl:Thermostat: the engine sets its temperature set-points \
-                     through the thermostat's actuators"
-                ));
-            }
-            zone.to_owned()
-        }
-        None => match thermostats.as_slice() {
-            [] => {
-                return Err(
-                    "the input file has no ZoneControl:Thermostat: the engine sets the zone's \
-                            temperature set-points through a thermostat's actuators"
-                        .into(),
-                )
-            }
-            [one] => one.field(1).to_owned(),
+        Some(zone) => zone.to_owned(),
+        None => match thermostat_zones(objects).as_slice() {
+            [] => return Err(NO_THERMOSTAT.into()),
+            [one] => (*one).to_owned(),
             many => {
-                let zones: Vec<&str> = many.iter().map(|t| t.field(1)).collect();
                 return Err(format!(
-                    "several zones have a ZoneControl:Thermostat ({}): name the one to control (`--zone NAME`); \
-                     the engine drives one zone",
-                    zones.join(", ")
-                ));
+                "several zones have a ZoneControl:Thermostat ({}): name the one to control (`--zone NAME`); \
+                     this command drives one zone (`setpoint-sim run` drives them all)",
+                many.join(", ")
+            ))
             }
         },
     };
+    controls_of(objects, &zone)
+}
+
+/// The controls of every conditioned zone, in the order of their thermostats in the file, or of
+/// `zone` alone when given: the zones of [`EnergyPlusBuilding`](super::EnergyPlusBuilding). A
+/// conditioned zone is one with a `ZoneControl:Thermostat`; each needs a humidistat with a
+/// dehumidifying schedule of its own (the engine sets each zone's humidity through its schedule,
+/// so two zones on one schedule could not be told apart). The error names the object at fault.
+pub fn zones_to_control(objects: &[IdfObject], zone: Option<&str>) -> Result<Vec<ZoneControls>, String> {
+    if let Some(zone) = zone {
+        return Ok(vec![controls_of(objects, zone)?]);
+    }
+    let zones = thermostat_zones(objects);
+    if zones.is_empty() {
+        return Err(NO_THERMOSTAT.into());
+    }
+    let mut controls: Vec<ZoneControls> = Vec::with_capacity(zones.len());
+    for zone in zones {
+        if controls.iter().any(|c| c.zone.eq_ignore_ascii_case(zone)) {
+            return Err(format!(
+                "zone {zone:?} has two ZoneControl:Thermostat objects: give each zone one thermostat"
+            ));
+        }
+        let next = controls_of(objects, zone)?;
+        if let Some(other) = controls.iter().find(|c| {
+            c.dehumidifying_schedule
+                .eq_ignore_ascii_case(&next.dehumidifying_schedule)
+        }) {
+            return Err(format!(
+                "the ZoneControl:Humidistat objects of zones {:?} and {zone:?} share the dehumidifying \
+                 schedule {:?}: the engine sets each zone's humidity set-point through its own schedule, so \
+                 give each humidistat a schedule of its own",
+                other.zone, next.dehumidifying_schedule
+            ));
+        }
+        controls.push(next);
+    }
+    Ok(controls)
+}
+
+const NO_THERMOSTAT: &str =
+    "the input file has no ZoneControl:Thermostat: the engine sets a zone's temperature \
+                             set-points through its thermostat's actuators";
+
+/// The zones named by the thermostats, in file order.
+fn thermostat_zones(objects: &[IdfObject]) -> Vec<&str> {
+    objects
+        .iter()
+        .filter(|o| o.is("ZoneControl:Thermostat"))
+        .map(|t| t.field(1))
+        .collect()
+}
+
+/// The controls of `zone`, which must have a thermostat and a humidistat.
+fn controls_of(objects: &[IdfObject], zone: &str) -> Result<ZoneControls, String> {
+    if !thermostat_zones(objects)
+        .iter()
+        .any(|z| z.eq_ignore_ascii_case(zone))
+    {
+        return Err(format!(
+            "zone {zone:?} has no ZoneControl:Thermostat: the engine sets its temperature set-points \
+             through the thermostat's actuators"
+        ));
+    }
     let humidistat = objects
         .iter()
-        .find(|o| o.is("ZoneControl:Humidistat") && o.field(1).eq_ignore_ascii_case(&zone))
+        .find(|o| o.is("ZoneControl:Humidistat") && o.field(1).eq_ignore_ascii_case(zone))
         .ok_or_else(|| {
             format!(
                 "zone {zone:?} has no ZoneControl:Humidistat: the engine sets the humidity set-point \
@@ -133,8 +179,8 @@ pub fn zone_controls(objects: &[IdfObject], zone: Option<&str>) -> Result<ZoneCo
         })?,
     };
     Ok(ZoneControls {
-        ideal_loads: ideal_loads_of(objects, &zone),
-        zone,
+        ideal_loads: ideal_loads_of(objects, zone),
+        zone: zone.to_owned(),
         dehumidifying_schedule: schedule,
         dehumidifying_schedule_class: schedule_class,
         time_steps_per_hour,
@@ -156,10 +202,19 @@ fn ideal_loads_of(objects: &[IdfObject], zone: &str) -> Option<String> {
         .map(|i| list.field(i + 1).to_owned())
 }
 
-/// Reads and examines an IDF file.
+/// Reads an IDF file and finds the controls of its one zone ([`zone_controls`]).
 pub fn zone_controls_of_file(path: &Path, zone: Option<&str>) -> Result<ZoneControls, String> {
+    zone_controls(&parse_file(path)?, zone)
+}
+
+/// Reads an IDF file and finds the controls of the zones to control ([`zones_to_control`]).
+pub fn zones_to_control_of_file(path: &Path, zone: Option<&str>) -> Result<Vec<ZoneControls>, String> {
+    zones_to_control(&parse_file(path)?, zone)
+}
+
+fn parse_file(path: &Path) -> Result<Vec<IdfObject>, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read it: {e}"))?;
-    zone_controls(&parse(&text), zone)
+    Ok(parse(&text))
 }
 
 #[cfg(test)]
@@ -167,6 +222,7 @@ mod tests {
     use super::*;
 
     const PAPER_LAB: &str = include_str!("../../buildings/paper_lab.idf");
+    const TWO_ROOMS: &str = include_str!("../../buildings/paper_lab_two_rooms.idf");
 
     #[test]
     fn finds_the_paper_labs_controls() {
@@ -220,5 +276,87 @@ mod tests {
         assert_eq!(controls.dehumidifying_schedule_class, "Schedule:Compact");
         assert_eq!(controls.ideal_loads, None);
         assert_eq!(controls.time_steps_per_hour, 6);
+    }
+
+    #[test]
+    fn every_thermostat_makes_a_zone_to_control_in_file_order() {
+        let objects = parse(TWO_ROOMS);
+        let zones = zones_to_control(&objects, None).unwrap();
+        let summary: Vec<(&str, &str, Option<&str>)> = zones
+            .iter()
+            .map(|c| {
+                (
+                    c.zone.as_str(),
+                    c.dehumidifying_schedule.as_str(),
+                    c.ideal_loads.as_deref(),
+                )
+            })
+            .collect();
+        assert_eq!(
+            summary,
+            [
+                (
+                    "West Lab",
+                    "West Lab Dehumidifying RH Setpoint",
+                    Some("West Lab Ideal Loads")
+                ),
+                (
+                    "East Lab",
+                    "East Lab Dehumidifying RH Setpoint",
+                    Some("East Lab Ideal Loads")
+                ),
+            ]
+        );
+        assert!(zones
+            .iter()
+            .all(|c| c.time_steps_per_hour == 2 && c.dehumidifying_schedule_class == "Schedule:Constant"));
+        // `--zone NAME` restricts to that zone, whatever the case.
+        let east = zones_to_control(&objects, Some("east lab")).unwrap();
+        assert_eq!(east.len(), 1);
+        assert_eq!(east[0].ideal_loads.as_deref(), Some("East Lab Ideal Loads"));
+        // The one-zone engine names the zones to choose from.
+        let error = zone_controls(&objects, None).unwrap_err();
+        assert!(
+            error.contains("West Lab, East Lab") && error.contains("--zone NAME"),
+            "{error}"
+        );
+        // A one-zone file is one zone either way.
+        assert_eq!(
+            zones_to_control(&parse(PAPER_LAB), None).unwrap(),
+            [zone_controls(&parse(PAPER_LAB), None).unwrap()]
+        );
+    }
+
+    #[test]
+    fn a_conditioned_zone_without_its_own_humidistat_schedule_is_named() {
+        let no_humidistat = TWO_ROOMS.replace(
+            "ZoneControl:Humidistat,\n    East Lab Humidistat,",
+            "Output:Variable,\n    East Lab Humidistat,",
+        );
+        assert_ne!(no_humidistat, TWO_ROOMS);
+        let error = zones_to_control(&parse(&no_humidistat), None).unwrap_err();
+        assert!(
+            error.contains("\"East Lab\"") && error.contains("ZoneControl:Humidistat"),
+            "{error}"
+        );
+        // The west room alone is still fine.
+        assert!(zones_to_control(&parse(&no_humidistat), Some("West Lab")).is_ok());
+
+        // Two humidistats on one schedule: the engine could not set them apart.
+        let shared = TWO_ROOMS.replace(
+            "East Lab Dehumidifying RH Setpoint; !-",
+            "West Lab Dehumidifying RH Setpoint; !-",
+        );
+        assert_ne!(shared, TWO_ROOMS);
+        let error = zones_to_control(&parse(&shared), None).unwrap_err();
+        assert!(
+            error.contains("\"West Lab\"")
+                && error.contains("\"East Lab\"")
+                && error.contains("West Lab Dehumidifying RH Setpoint"),
+            "{error}"
+        );
+
+        let error = zones_to_control(&parse("Timestep,2;"), None).unwrap_err();
+        assert!(error.contains("ZoneControl:Thermostat"), "{error}");
     }
 }

@@ -1,19 +1,21 @@
 //! One EnergyPlus run on its own thread, in lockstep with the engine through two channels.
 //!
 //! The API's callbacks take no user-data pointer, so what they need lives in one global
-//! [`RunContext`] behind a lock, and a process runs one simulation at a time ([`claim`]). Each
-//! zone time step of the weather-file run period (`kindOfSim` 3, after warm-up):
+//! [`RunContext`] behind a lock, and a process runs one simulation at a time ([`claim`]). The
+//! context holds every controlled zone; each message carries one entry per zone, in the order of
+//! [`RunContext::new`]'s names. Each zone time step of the weather-file run period (`kindOfSim`
+//! 3, after warm-up):
 //!
 //! 1. *Begin* (`BeginZoneTimestepBeforeSetCurrentWeather`, before schedules and weather are
-//!    updated): on the first step, fetch the handles (`apiDataFullyReady`) and send the initial
-//!    readings; then block until the engine sends the set-points for this step and set the
-//!    actuators. Set here, both the thermostat override and the humidistat's schedule value take
+//!    updated): on the first step, fetch every zone's handles (`apiDataFullyReady`) and send the
+//!    initial readings; then block until the engine sends the set-points of every zone for this
+//!    step and set the actuators. Set here, both the thermostat override and the humidistat's schedule value take
 //!    effect in this very step (a schedule actuator set after `SetCurrentWeather` would land a
 //!    step late).
-//! 2. *End of each system time step*: add the ideal loads' energies of the system step (the zone
-//!    step may be split into several) and keep its highest supply air flow.
-//! 3. *End of the zone time step* (after zone reporting): send the readings at the end of the
-//!    step with its energies and EnergyPlus's own clock, which the engine checks against its slot
+//! 2. *End of each system time step*: add each zone's ideal loads energies of the system step
+//!    (the zone step may be split into several) and keep its highest supply air flow.
+//! 3. *End of the zone time step* (after zone reporting): send each zone's readings at the end of
+//!    the step with its energies and EnergyPlus's own clock, which the engine checks against its slot
 //!    count.
 
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -27,10 +29,10 @@ use super::ffi::StateRef;
 const KIND_RUN_PERIOD: i32 = 3;
 
 /// What the engine tells the EnergyPlus thread at the start of a step.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Command {
-    /// Set these values and simulate the step.
-    Apply(Actuation),
+    /// Set these values, one per zone, and simulate the step.
+    Apply(Vec<Actuation>),
     /// Stop the simulation.
     Stop,
 }
@@ -49,17 +51,18 @@ pub struct Actuation {
 /// What the EnergyPlus thread tells the engine.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Event {
-    /// The run period has begun: the zone as warm-up left it; waiting for the first set-points.
-    Started(Readings),
-    /// A step is done.
-    Stepped(Readings),
+    /// The run period has begun: each zone as warm-up left it; waiting for the first set-points.
+    Started(Vec<Readings>),
+    /// A step is done: each zone's readings at its end.
+    Stepped(Vec<Readings>),
     /// The run cannot go on (a missing handle, a second run period); the message says why.
     Failed(String),
     /// `energyplus()` returned with this status.
     Finished(i32),
 }
 
-/// Sensor values and energies read from EnergyPlus.
+/// One zone's sensor values and energies read from EnergyPlus, with the outdoor conditions and
+/// the clock.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Readings {
     /// Zone air temperature, °C.
@@ -95,7 +98,7 @@ pub struct Readings {
     pub floor_area_m2: f64,
 }
 
-/// The output variables and actuators of the controlled zone, by name.
+/// The output variables and actuators of a controlled zone, by name.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Names {
     /// The zone.
@@ -223,28 +226,33 @@ impl Handles {
 
 /// Everything the callbacks of the running simulation use.
 pub struct RunContext {
-    names: Names,
+    zones: Vec<Names>,
     commands: Receiver<Command>,
     events: Sender<Event>,
-    handles: Option<Handles>,
+    /// Each zone's handles, once fetched.
+    handles: Option<Vec<Handles>>,
     environment: i32,
-    energies_j: [f64; 3],
-    supply_max_kg_s: f64,
+    /// Each zone's energies of the step so far, J.
+    energies_j: Vec<[f64; 3]>,
+    /// Each zone's highest supply air flow of the step so far, kg/s.
+    supply_max_kg_s: Vec<f64>,
     /// Set once the engine asked to stop or the run failed: the callbacks then do nothing.
     stopping: bool,
 }
 
 impl RunContext {
-    /// The context of a run that reads `names`, takes commands and sends events.
-    pub fn new(names: Names, commands: Receiver<Command>, events: Sender<Event>) -> Self {
+    /// The context of a run that controls and reads the zones of `zones`, takes commands and
+    /// sends events.
+    pub fn new(zones: Vec<Names>, commands: Receiver<Command>, events: Sender<Event>) -> Self {
+        let n = zones.len();
         Self {
-            names,
+            zones,
             commands,
             events,
             handles: None,
             environment: 0,
-            energies_j: [0.0; 3],
-            supply_max_kg_s: 0.0,
+            energies_j: vec![[0.0; 3]; n],
+            supply_max_kg_s: vec![0.0; n],
             stopping: false,
         }
     }
@@ -386,25 +394,37 @@ fn end_of_step_h(state: StateRef) -> f64 {
 pub extern "C" fn begin_timestep(raw: *mut std::ffi::c_void) {
     in_run_period(raw, |state, run| {
         if run.handles.is_none() {
-            match Handles::get(state, &run.names) {
+            match run.zones.iter().map(|names| Handles::get(state, names)).collect() {
                 Ok(handles) => {
+                    let handles: Vec<Handles> = handles;
+                    let readings = handles.iter().map(|h| read(state, h, [0.0; 3], 0.0)).collect();
                     run.handles = Some(handles);
                     run.environment = state.environment_num();
-                    let _ = run
-                        .events
-                        .send(Event::Started(read(state, &handles, [0.0; 3], 0.0)));
+                    let _ = run.events.send(Event::Started(readings));
                 }
                 Err(message) => return fail(state, run, message),
             }
         }
-        let Some(handles) = run.handles else { return };
+        let Some(handles) = run.handles.as_ref() else {
+            return;
+        };
         match recv_soon(&run.commands) {
-            Ok(Command::Apply(a)) => {
-                state.set_actuator(handles.heating, a.heating_c);
-                state.set_actuator(handles.cooling, a.cooling_c);
-                state.set_actuator(handles.dehumidifying, a.dehumidifying_rh_pct);
-                run.energies_j = [0.0; 3];
-                run.supply_max_kg_s = 0.0;
+            Ok(Command::Apply(actuations)) if actuations.len() == handles.len() => {
+                for (h, a) in handles.iter().zip(&actuations) {
+                    state.set_actuator(h.heating, a.heating_c);
+                    state.set_actuator(h.cooling, a.cooling_c);
+                    state.set_actuator(h.dehumidifying, a.dehumidifying_rh_pct);
+                }
+                run.energies_j.fill([0.0; 3]);
+                run.supply_max_kg_s.fill(0.0);
+            }
+            Ok(Command::Apply(actuations)) => {
+                let message = format!(
+                    "the engine sent set-points for {} zones to a run of {}",
+                    actuations.len(),
+                    handles.len()
+                );
+                fail(state, run, message);
             }
             Ok(Command::Stop) | Err(_) => {
                 run.stopping = true;
@@ -414,30 +434,41 @@ pub extern "C" fn begin_timestep(raw: *mut std::ffi::c_void) {
     });
 }
 
-/// Calling point 2: add the system step's energies.
+/// Calling point 2: add the system step's energies of each zone.
 pub extern "C" fn end_system_timestep(raw: *mut std::ffi::c_void) {
     in_run_period(raw, |state, run| {
-        let Some(handles) = run.handles else { return };
-        for (sum, handle) in run.energies_j.iter_mut().zip(handles.energies) {
-            if let Some(h) = handle {
-                *sum += state.variable(h);
+        let Some(handles) = run.handles.as_ref() else {
+            return;
+        };
+        for ((h, sums), supply_max) in handles
+            .iter()
+            .zip(run.energies_j.iter_mut())
+            .zip(run.supply_max_kg_s.iter_mut())
+        {
+            for (sum, handle) in sums.iter_mut().zip(h.energies) {
+                if let Some(handle) = handle {
+                    *sum += state.variable(handle);
+                }
             }
-        }
-        if let Some(h) = handles.supply_flow {
-            run.supply_max_kg_s = run.supply_max_kg_s.max(state.variable(h));
+            if let Some(flow) = h.supply_flow {
+                *supply_max = supply_max.max(state.variable(flow));
+            }
         }
     });
 }
 
-/// Calling point 3: send the readings at the end of the step.
+/// Calling point 3: send each zone's readings at the end of the step.
 pub extern "C" fn end_zone_timestep(raw: *mut std::ffi::c_void) {
     in_run_period(raw, |state, run| {
-        let Some(handles) = run.handles else { return };
-        let _ = run.events.send(Event::Stepped(read(
-            state,
-            &handles,
-            run.energies_j,
-            run.supply_max_kg_s,
-        )));
+        let Some(handles) = run.handles.as_ref() else {
+            return;
+        };
+        let readings = handles
+            .iter()
+            .zip(&run.energies_j)
+            .zip(&run.supply_max_kg_s)
+            .map(|((h, &energies_j), &supply_max)| read(state, h, energies_j, supply_max))
+            .collect();
+        let _ = run.events.send(Event::Stepped(readings));
     });
 }

@@ -6,11 +6,13 @@
 //! `simulator-hold` row. Restarted, it resumes from its last committed slot; when the database is
 //! unreachable it retries with backoff.
 //!
-//! The zones are RC models ([`run`]) or one EnergyPlus zone ([`run_zones`] with an
-//! [`EnergyPlusEngine`]), both behind [`LockstepZone`]. An RC zone restores its checkpoint; an
-//! EnergyPlus state cannot be saved, so an EnergyPlus zone resumes by starting afresh and replaying
-//! the set-point rows of the slots it had simulated (a run is deterministic, so it reaches the
-//! same state).
+//! The zones are one [`LockstepGroup`] that advances all of them each slot ([`group`]): RC zones
+//! ([`run`], or [`run_group`] with [`RcZones`]), each restoring its own checkpoint, or the zones
+//! of one EnergyPlus simulation ([`run_group`] with [`EnergyPlusZones`]). An EnergyPlus state
+//! cannot be saved, so those zones resume together by starting afresh and replaying the set-point
+//! rows of the slots they had simulated (a run is deterministic, so it reaches the same state).
+
+pub mod group;
 
 use std::time::{Duration, Instant};
 
@@ -20,162 +22,10 @@ use crate::bridge::{
     self, now_ms, retry, BridgeError, CheckpointRow, Database, PollInterval, SetpointRow, ZoneRow,
     ZoneStateRow, SIMULATOR_HOLD,
 };
-use crate::energyplus::EnergyPlusEngine;
-use crate::engine::{Engine, EngineError};
-use crate::env::{Environment, Observation, SetPoint, SlotReport, ZoneState, SLOT_SECONDS};
+use crate::engine::EngineError;
+use crate::env::{Environment, Observation, SetPoint, SlotReport, SLOT_SECONDS};
 use crate::simulate::RunSummary;
-
-/// A zone stepped by the lockstep loop: the RC model or an EnergyPlus zone.
-pub trait LockstepZone: Send {
-    /// The zone's name in the `zone` table, before its id.
-    fn label(&self) -> String;
-    /// Conditioned floor area, m².
-    fn floor_area_m2(&self) -> f64;
-    /// Starts a fresh episode at `slot_idx`.
-    fn start(&mut self, slot_idx: u64) -> Result<(), EngineError>;
-    /// The sensors at the start of the slot about to be simulated.
-    fn observe(&self) -> Observation;
-    /// The set-points of the last slot the HVAC ran, for a hold row.
-    fn last_setpoint(&self) -> SetPoint;
-    /// Simulates one slot with the HVAC tracking `command`, or off when it is `None`.
-    fn step(&mut self, command: Option<SetPoint>) -> Result<SlotReport, EngineError>;
-    /// The restart point written with each state row.
-    fn checkpoint_json(&self) -> String;
-    /// Resumes from `checkpoint_json`, the checkpoint of slot `slot_idx`; the error says why not.
-    fn resume(&mut self, checkpoint_json: &str, slot_idx: u64) -> Result<Resumed, String>;
-}
-
-/// How a zone resumed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Resumed {
-    /// It is at the checkpoint's slot.
-    Restored,
-    /// It started afresh at this slot and must replay the recorded set-points up to the checkpoint.
-    Replay(u64),
-}
-
-impl LockstepZone for Environment {
-    fn label(&self) -> String {
-        self.building().name.clone()
-    }
-
-    fn floor_area_m2(&self) -> f64 {
-        Environment::floor_area_m2(self)
-    }
-
-    fn start(&mut self, slot_idx: u64) -> Result<(), EngineError> {
-        self.reset(slot_idx);
-        Ok(())
-    }
-
-    fn observe(&self) -> Observation {
-        Environment::observe(self)
-    }
-
-    fn last_setpoint(&self) -> SetPoint {
-        self.state().last_setpoint
-    }
-
-    fn step(&mut self, command: Option<SetPoint>) -> Result<SlotReport, EngineError> {
-        Engine::step(self, command)
-    }
-
-    fn checkpoint_json(&self) -> String {
-        serde_json::to_string(&self.state()).expect("a zone state serializes")
-    }
-
-    fn resume(&mut self, checkpoint_json: &str, _slot_idx: u64) -> Result<Resumed, String> {
-        let state: ZoneState =
-            serde_json::from_str(checkpoint_json).map_err(|e| format!("unreadable state: {e}"))?;
-        self.restore(state);
-        Ok(Resumed::Restored)
-    }
-}
-
-/// The checkpoint of an EnergyPlus zone: where its run began, to replay it from there.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-struct EnergyPlusCheckpoint {
-    /// Always `energyplus`, so that an RC checkpoint is not mistaken for one.
-    engine: EnergyPlusTag,
-    /// The first slot of the run.
-    start_slot: u64,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-enum EnergyPlusTag {
-    Energyplus,
-}
-
-/// An EnergyPlus zone with the slot its current run began at.
-#[derive(Debug)]
-pub struct EnergyPlusZone {
-    engine: EnergyPlusEngine,
-    start_slot: u64,
-}
-
-impl EnergyPlusZone {
-    /// The zone of `engine` (one zone: EnergyPlus runs one simulation per process).
-    pub fn new(engine: EnergyPlusEngine) -> Self {
-        Self {
-            engine,
-            start_slot: 0,
-        }
-    }
-}
-
-impl LockstepZone for EnergyPlusZone {
-    fn label(&self) -> String {
-        format!("EnergyPlus zone {}", self.engine.zone())
-    }
-
-    fn floor_area_m2(&self) -> f64 {
-        self.engine.floor_area_m2()
-    }
-
-    fn start(&mut self, slot_idx: u64) -> Result<(), EngineError> {
-        self.engine.reset(slot_idx)?;
-        self.start_slot = slot_idx;
-        Ok(())
-    }
-
-    fn observe(&self) -> Observation {
-        self.engine
-            .observe()
-            .expect("the loop starts or resumes a zone before it observes it")
-    }
-
-    fn last_setpoint(&self) -> SetPoint {
-        self.engine.last_setpoint()
-    }
-
-    fn step(&mut self, command: Option<SetPoint>) -> Result<SlotReport, EngineError> {
-        Ok(self.engine.step(command)?)
-    }
-
-    fn checkpoint_json(&self) -> String {
-        serde_json::to_string(&EnergyPlusCheckpoint {
-            engine: EnergyPlusTag::Energyplus,
-            start_slot: self.start_slot,
-        })
-        .expect("a checkpoint serializes")
-    }
-
-    fn resume(&mut self, checkpoint_json: &str, slot_idx: u64) -> Result<Resumed, String> {
-        let checkpoint: EnergyPlusCheckpoint = serde_json::from_str(checkpoint_json).map_err(|e| {
-            format!("not the checkpoint of an EnergyPlus zone ({e}): this zone was run by another engine")
-        })?;
-        if checkpoint.start_slot > slot_idx {
-            return Err(format!(
-                "the run began at slot {} after its checkpoint",
-                checkpoint.start_slot
-            ));
-        }
-        self.start(checkpoint.start_slot)
-            .map_err(|e| format!("cannot restart EnergyPlus to replay the run: {e}"))?;
-        Ok(Resumed::Replay(checkpoint.start_slot))
-    }
-}
+pub use group::{EnergyPlusZones, LockstepGroup, RcZones, Resumed};
 
 /// How a run is laid out.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -254,56 +104,56 @@ pub async fn run(
     let envs: Vec<Environment> = (0..config.zones)
         .map(|i| zone_template.with_seed(config.seed + i as u64))
         .collect();
-    run_zones(db, envs, config).await.map_err(|e| match e {
+    run_group(db, RcZones(envs), config).await.map_err(|e| match e {
         RunError::Bridge(e) => e,
         RunError::Engine { .. } => unreachable!("the RC model cannot fail: {e}"),
     })
 }
 
-/// Runs the lockstep loop over the bridge database with these zones, one per id of `config`
-/// (`config.zones` of them: a programming error otherwise, which panics).
-pub async fn run_zones<Z: LockstepZone>(
+/// Runs the lockstep loop over the bridge database with the zones of `group`, one per id of
+/// `config` (`config.zones` of them: a programming error otherwise, which panics).
+pub async fn run_group<G: LockstepGroup>(
     db: &Database,
-    mut envs: Vec<Z>,
+    mut group: G,
     config: &RunConfig,
 ) -> Result<RunOutcome, RunError> {
     let started = Instant::now();
     let ids = config.zone_ids();
-    assert_eq!(envs.len(), ids.len(), "one zone per id of the run");
+    assert_eq!(group.n_zones(), ids.len(), "one zone per id of the run");
     let end_slot = config.start_slot + config.slots;
     let (mut slot, mut state_written) = (config.start_slot, false);
-    let resumed = resume_point(db, &ids, &mut envs).await?;
-    if let Some((k, replay_from)) = &resumed {
-        let k = *k;
+    let resumed = resume_point(db, &ids, &mut group).await?;
+    if let Some((k, resumed)) = resumed {
         tracing::info!(
             slot = k,
             zones = ids.len(),
             "resuming from the last committed slot"
         );
-        replay(db, &ids, &mut envs, replay_from, k).await?;
+        if let Resumed::Replay(from) = resumed {
+            replay(db, &ids, &mut group, from, k).await?;
+        }
         slot = k;
         state_written = true;
     } else {
-        for (env, id) in envs.iter_mut().zip(&ids) {
-            env.start(config.start_slot)
-                .map_err(|e| engine_failed(id, config.start_slot, e))?;
-        }
+        group
+            .start(config.start_slot)
+            .map_err(|e| engine_failed(&ids, config.start_slot, e))?;
     }
-    let floor_area: f64 = envs.iter().map(LockstepZone::floor_area_m2).sum();
+    let floor_area: f64 = (0..ids.len()).map(|i| group.floor_area_m2(i)).sum();
     let zones: Vec<ZoneRow> = ids
         .iter()
-        .zip(&envs)
-        .map(|(id, env)| ZoneRow {
+        .enumerate()
+        .map(|(i, id)| ZoneRow {
             zone_id: id.clone(),
-            name: format!("{} ({})", env.label(), id),
-            floor_area_m2: env.floor_area_m2(),
+            name: format!("{} ({})", group.label(i), id),
+            floor_area_m2: group.floor_area_m2(i),
             source: "setpoint-sim".into(),
         })
         .collect();
     retry("register zones", || bridge::register_zones(db, &zones)).await?;
 
     let first_slot = slot;
-    let mut last_reports: Vec<Option<SlotReport>> = vec![None; envs.len()];
+    let mut last_reports: Vec<Option<SlotReport>> = vec![None; ids.len()];
     let mut totals = RunSummary::default();
     let mut held = 0;
     let pace = config.speed.map(|x| Duration::from_secs_f64(SLOT_SECONDS / x));
@@ -311,21 +161,19 @@ pub async fn run_zones<Z: LockstepZone>(
 
     while slot < end_slot {
         if !state_written {
-            let (states, checkpoints) = state_rows(&envs, &ids, &last_reports, slot as i64, config);
+            let (states, checkpoints) = state_rows(&group, &ids, &last_reports, slot as i64, config);
             retry("write zone states", || {
                 bridge::write_states(db, &states, &checkpoints)
             })
             .await?;
         }
         let setpoints =
-            await_setpoints(db, slot as i64, &ids, &envs, config.setpoint_timeout, &mut held).await?;
-        for (i, env) in envs.iter_mut().enumerate() {
-            let t_out = env.observe().t_out_c;
-            let report = env
-                .step(setpoints[i])
-                .map_err(|e| engine_failed(&ids[i], slot, e))?;
+            await_setpoints(db, slot as i64, &ids, &group, config.setpoint_timeout, &mut held).await?;
+        let t_out: Vec<f64> = (0..ids.len()).map(|i| group.observe(i).t_out_c).collect();
+        let reports = group.step(&setpoints).map_err(|e| engine_failed(&ids, slot, e))?;
+        for ((last, report), t_out) in last_reports.iter_mut().zip(reports).zip(t_out) {
             totals.add(&report, t_out);
-            last_reports[i] = Some(report);
+            *last = Some(report);
         }
         slot += 1;
         state_written = false;
@@ -335,7 +183,7 @@ pub async fn run_zones<Z: LockstepZone>(
         }
     }
     // The state at the end of the run, so that the energy of the last slot is recorded too.
-    let (states, checkpoints) = state_rows(&envs, &ids, &last_reports, slot as i64, config);
+    let (states, checkpoints) = state_rows(&group, &ids, &last_reports, slot as i64, config);
     if last_reports.iter().any(Option::is_some) {
         retry("write final zone states", || {
             bridge::write_states(db, &states, &checkpoints)
@@ -359,11 +207,11 @@ pub enum RunError {
     /// The database failed or holds rows the loop cannot use.
     #[error(transparent)]
     Bridge(#[from] BridgeError),
-    /// A zone's engine failed.
-    #[error("zone {zone_id}, slot {slot_idx}: {source}")]
+    /// The engine of the zones failed.
+    #[error("zones {}, slot {slot_idx}: {source}", zone_ids.join(", "))]
     Engine {
-        /// The zone.
-        zone_id: String,
+        /// The zones it was stepping.
+        zone_ids: Vec<String>,
         /// The slot it was simulating.
         slot_idx: u64,
         /// What the engine said.
@@ -371,21 +219,21 @@ pub enum RunError {
     },
 }
 
-fn engine_failed(zone_id: &str, slot_idx: u64, source: EngineError) -> RunError {
+fn engine_failed(zone_ids: &[String], slot_idx: u64, source: EngineError) -> RunError {
     RunError::Engine {
-        zone_id: zone_id.to_owned(),
+        zone_ids: zone_ids.to_vec(),
         slot_idx,
         source,
     }
 }
 
-/// Restores the zones from their checkpoints: the slot to continue at and, for each zone, the
-/// slot to replay from when it restarted instead (EnergyPlus); `None` for a new run.
-async fn resume_point<Z: LockstepZone>(
+/// Resumes the zones from their checkpoints: the slot to continue at and how the group resumed;
+/// `None` for a new run.
+async fn resume_point<G: LockstepGroup>(
     db: &Database,
     ids: &[String],
-    envs: &mut [Z],
-) -> Result<Option<(u64, Vec<Option<u64>>)>, RunError> {
+    group: &mut G,
+) -> Result<Option<(u64, Resumed)>, RunError> {
     let rows = retry("read checkpoints", || bridge::checkpoints(db, ids)).await?;
     if rows.is_empty() {
         return Ok(None);
@@ -408,61 +256,58 @@ async fn resume_point<Z: LockstepZone>(
             ),
         )));
     }
-    let mut replay_from = vec![None; ids.len()];
-    for row in &rows {
-        let i = ids
-            .iter()
-            .position(|id| *id == row.zone_id)
-            .expect("queried by these ids");
-        match envs[i].resume(&row.state_json, slot as u64) {
-            Ok(Resumed::Restored) => {}
-            Ok(Resumed::Replay(from)) => replay_from[i] = Some(from),
-            Err(reason) => return Err(inconsistent(&row.zone_id, reason).into()),
-        }
-    }
-    Ok(Some((slot as u64, replay_from)))
+    // The checkpoints in the order of the ids.
+    let checkpoints: Vec<&str> = ids
+        .iter()
+        .map(|id| {
+            rows.iter()
+                .find(|r| r.zone_id == *id)
+                .map(|r| r.state_json.as_str())
+                .expect("one checkpoint per id, queried by these ids")
+        })
+        .collect();
+    let resumed = group
+        .resume(&checkpoints, slot as u64)
+        .map_err(|(i, reason)| inconsistent(&ids[i], reason))?;
+    Ok(Some((slot as u64, resumed)))
 }
 
-/// Steps each zone that restarted from its `replay_from` slot up to `to` with the set-point rows
-/// already recorded for those slots; the restored zones are left as they are.
-async fn replay<Z: LockstepZone>(
+/// Steps every zone of the group, restarted at slot `from`, up to `to` with the set-point rows
+/// already recorded for those slots.
+async fn replay<G: LockstepGroup>(
     db: &Database,
     ids: &[String],
-    envs: &mut [Z],
-    replay_from: &[Option<u64>],
+    group: &mut G,
+    from: u64,
     to: u64,
 ) -> Result<(), RunError> {
-    let Some(from) = replay_from.iter().flatten().min().copied() else {
-        return Ok(());
-    };
     tracing::info!(
         from,
         to,
-        "replaying the recorded set-points to rebuild the zone state"
+        zones = ids.len(),
+        "replaying the recorded set-points to rebuild the zones' state"
     );
     for slot in from..to {
         let rows = retry("read set-points", || {
             bridge::setpoints_for_slot(db, slot as i64, ids)
         })
         .await?;
-        for ((id, env), _) in ids
+        let commands = ids
             .iter()
-            .zip(envs.iter_mut())
-            .zip(replay_from)
-            .filter(|(_, start)| start.is_some_and(|start| start <= slot))
-        {
-            let row = rows
-                .iter()
-                .find(|r| r.zone_id == *id)
-                .ok_or_else(|| BridgeError::BadRow {
-                    table: "setpoint",
-                    zone_id: id.clone(),
-                    slot_idx: slot as i64,
-                    reason: "no set-point row to replay this slot with: cannot rebuild the zone's state"
-                        .into(),
-                })?;
-            env.step(row.command()).map_err(|e| engine_failed(id, slot, e))?;
-        }
+            .map(|id| {
+                rows.iter()
+                    .find(|r| r.zone_id == *id)
+                    .map(SetpointRow::command)
+                    .ok_or_else(|| BridgeError::BadRow {
+                        table: "setpoint",
+                        zone_id: id.clone(),
+                        slot_idx: slot as i64,
+                        reason: "no set-point row to replay this slot with: cannot rebuild the zone's state"
+                            .into(),
+                    })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        group.step(&commands).map_err(|e| engine_failed(ids, slot, e))?;
     }
     Ok(())
 }
@@ -491,18 +336,18 @@ fn first_weekday(o: &Observation) -> u32 {
     ((u64::from(o.weekday) + 7 - day % 7) % 7) as u32
 }
 
-fn state_rows<Z: LockstepZone>(
-    envs: &[Z],
+fn state_rows<G: LockstepGroup>(
+    group: &G,
     ids: &[String],
     last_reports: &[Option<SlotReport>],
     slot_idx: i64,
     config: &RunConfig,
 ) -> (Vec<ZoneStateRow>, Vec<CheckpointRow>) {
     let now = now_ms();
-    let mut states = Vec::with_capacity(envs.len());
-    let mut checkpoints = Vec::with_capacity(envs.len());
-    for (i, env) in envs.iter().enumerate() {
-        let o: Observation = env.observe();
+    let mut states = Vec::with_capacity(ids.len());
+    let mut checkpoints = Vec::with_capacity(ids.len());
+    for i in 0..ids.len() {
+        let o: Observation = group.observe(i);
         let last = last_reports[i].as_ref();
         states.push(ZoneStateRow {
             zone_id: ids[i].clone(),
@@ -525,7 +370,7 @@ fn state_rows<Z: LockstepZone>(
         checkpoints.push(CheckpointRow {
             zone_id: ids[i].clone(),
             slot_idx,
-            state_json: env.checkpoint_json(),
+            state_json: group.checkpoint_json(i),
         });
     }
     (states, checkpoints)
@@ -535,11 +380,11 @@ fn state_rows<Z: LockstepZone>(
 /// writes hold rows for the zones still missing, which keep the last set-points with the HVAC on
 /// (the safe side for comfort), and uses whatever the table then holds (a controller row that won
 /// the race included).
-async fn await_setpoints<Z: LockstepZone>(
+async fn await_setpoints<G: LockstepGroup>(
     db: &Database,
     slot_idx: i64,
     ids: &[String],
-    envs: &[Z],
+    group: &G,
     timeout: Duration,
     held: &mut u64,
 ) -> Result<Vec<Option<SetPoint>>, BridgeError> {
@@ -575,10 +420,10 @@ async fn await_setpoints<Z: LockstepZone>(
             let present: Vec<&str> = rows.iter().map(|r| r.zone_id.as_str()).collect();
             let holds: Vec<SetpointRow> = ids
                 .iter()
-                .zip(envs)
-                .filter(|(id, _)| !present.contains(&id.as_str()))
-                .map(|(id, env)| {
-                    let last = env.last_setpoint();
+                .enumerate()
+                .filter(|(_, id)| !present.contains(&id.as_str()))
+                .map(|(i, id)| {
+                    let last = group.last_setpoint(i);
                     SetpointRow {
                         zone_id: id.clone(),
                         slot_idx,
