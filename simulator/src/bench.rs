@@ -1,5 +1,6 @@
 //! `setpoint-sim bench`: in-process simulation speed and the lockstep throughput of the bridge
-//! with a trivial echo controller, measured in one run.
+//! with a trivial echo controller, measured in one run; and with `--engine energyplus`, the
+//! EnergyPlus lockstep speed against the RC model's ([`energyplus_speed`]).
 
 use std::time::{Duration, Instant};
 
@@ -7,7 +8,8 @@ use serde::{Deserialize, Serialize};
 use tokio::sync::watch;
 
 use crate::bridge::{self, now_ms, retry, BridgeError, Database, PollInterval, SetpointRow};
-use crate::env::{Environment, SetPoint};
+use crate::energyplus::{EnergyPlusBuilding, EnergyPlusError};
+use crate::env::{Environment, SetPoint, SLOTS_PER_YEAR};
 use crate::run::{self, RunConfig};
 
 /// The benchmark's report.
@@ -132,5 +134,67 @@ pub async fn db_throughput(
         slots_per_s,
         zone_slots_per_s: slots_per_s * zones as f64,
         slots: outcome.slots,
+    })
+}
+
+/// `bench --engine energyplus`: a year of EnergyPlus lockstep at 24 °C / 60 % in every controlled
+/// zone of the model, and the RC model on the same weather, in the same run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EnergyPlusBench {
+    /// Zones stepped together in the EnergyPlus simulation.
+    pub zones: usize,
+    /// Slots stepped.
+    pub slots: u64,
+    /// EnergyPlus lockstep speed, slots (of every zone at once) per second, after warm-up.
+    pub energyplus_slots_per_s: f64,
+    /// The same in zone-slots per second: `energyplus_slots_per_s` times `zones`.
+    pub energyplus_zone_slots_per_s: f64,
+    /// Seconds from the start of EnergyPlus to its first slot (input processing and warm-up).
+    pub energyplus_startup_s: f64,
+    /// The RC model's speed on the same slots, slots of one zone per second.
+    pub rc_slots_per_s: f64,
+    /// How many times faster the RC model steps a zone-slot.
+    pub rc_speedup: f64,
+}
+
+/// Steps a year of `eplus` (or its run period, when shorter) at 24 °C / 60 % in every zone, then,
+/// with EnergyPlus stopped, the RC zone `rc` over as many slots.
+pub fn energyplus_speed(
+    mut eplus: EnergyPlusBuilding,
+    rc: &Environment,
+) -> Result<EnergyPlusBench, EnergyPlusError> {
+    let commands = vec![
+        Some(SetPoint {
+            t_set_c: 24.0,
+            rh_set_pct: 60.0,
+        });
+        eplus.n_zones()
+    ];
+    let started = Instant::now();
+    eplus.reset(0)?;
+    let energyplus_startup_s = started.elapsed().as_secs_f64();
+    let started = Instant::now();
+    let mut slots = 0;
+    while slots < SLOTS_PER_YEAR {
+        match eplus.step(&commands) {
+            Ok(reports) => std::hint::black_box(reports),
+            Err(EnergyPlusError::Ended { .. }) => break,
+            Err(e) => return Err(e),
+        };
+        slots += 1;
+    }
+    let energyplus_slots_per_s = slots as f64 / started.elapsed().as_secs_f64();
+    let zones = eplus.n_zones();
+    drop(eplus);
+    let rc_slots_per_s = sim_speed(rc, slots.max(SLOTS_PER_YEAR));
+    let energyplus_zone_slots_per_s = energyplus_slots_per_s * zones as f64;
+    Ok(EnergyPlusBench {
+        zones,
+        slots,
+        energyplus_slots_per_s,
+        energyplus_zone_slots_per_s,
+        energyplus_startup_s,
+        rc_slots_per_s,
+        rc_speedup: rc_slots_per_s / energyplus_zone_slots_per_s,
     })
 }

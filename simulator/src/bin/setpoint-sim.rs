@@ -5,7 +5,7 @@
 
 use std::io::Write;
 use std::path::PathBuf;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
@@ -591,74 +591,20 @@ fn check_energyplus_zones(
     }
 }
 
-/// `bench --engine energyplus`: a year of EnergyPlus lockstep at 24 °C / 60 % in every controlled
-/// zone of the model, and the RC model on the same weather, in the same run.
-#[derive(Debug, serde::Serialize)]
-struct EnergyPlusBench {
-    /// Zones stepped together in the EnergyPlus simulation.
-    zones: usize,
-    /// Slots stepped.
-    slots: u64,
-    /// EnergyPlus lockstep speed, slots (of every zone at once) per second, after warm-up.
-    energyplus_slots_per_s: f64,
-    /// The same in zone-slots per second: `energyplus_slots_per_s` times `zones`.
-    energyplus_zone_slots_per_s: f64,
-    /// Seconds from the start of EnergyPlus to its first slot (input processing and warm-up).
-    energyplus_startup_s: f64,
-    /// The RC model's speed on the same slots, slots of one zone per second.
-    rc_slots_per_s: f64,
-    /// How many times faster the RC model steps a zone-slot.
-    rc_speedup: f64,
-}
-
-fn bench_energyplus(args: &BenchArgs) -> anyhow::Result<EnergyPlusBench> {
+/// `bench --engine energyplus`: every controlled zone of the model against the paper lab's RC
+/// model on the same weather ([`bench::energyplus_speed`]).
+fn bench_energyplus(args: &BenchArgs) -> anyhow::Result<bench::EnergyPlusBench> {
     let scratch = tempfile::tempdir().context("while creating a temporary directory")?;
     let building = BuildingConfig::paper_lab();
-    let mut eplus = args
+    let eplus = args
         .energyplus
         .building(args.weather.as_ref(), &building, scratch.path())?;
-    let commands = vec![
-        Some(SetPoint {
-            t_set_c: 24.0,
-            rh_set_pct: 60.0,
-        });
-        eplus.n_zones()
-    ];
-    let started = Instant::now();
-    eplus.reset(0)?;
-    let energyplus_startup_s = started.elapsed().as_secs_f64();
-    let started = Instant::now();
-    let mut slots = 0;
-    while slots < SLOTS_PER_YEAR {
-        match eplus.step(&commands) {
-            Ok(report) => std::hint::black_box(report),
-            Err(EnergyPlusError::Ended { .. }) => break,
-            Err(e) => return Err(e.into()),
-        };
-        slots += 1;
-    }
-    let energyplus_slots_per_s = slots as f64 / started.elapsed().as_secs_f64();
-    let zones = eplus.n_zones();
-    drop(eplus);
-    let weather = match &args.weather {
-        Some(path) => Weather::from_epw_file(path)?,
-        None => match data_path::singapore_epw() {
-            Some(path) => Weather::from_epw_file(&path)?,
-            None => Weather::synthetic(0),
-        },
+    let weather = match args.weather.clone().or_else(data_path::singapore_epw) {
+        Some(path) => Weather::from_epw_file(&path)?,
+        None => Weather::synthetic(0),
     };
     let rc = Environment::new(&building, weather, 0)?;
-    let rc_slots_per_s = bench::sim_speed(&rc, slots.max(SLOTS_PER_YEAR));
-    let energyplus_zone_slots_per_s = energyplus_slots_per_s * zones as f64;
-    Ok(EnergyPlusBench {
-        zones,
-        slots,
-        energyplus_slots_per_s,
-        energyplus_zone_slots_per_s,
-        energyplus_startup_s,
-        rc_slots_per_s,
-        rc_speedup: rc_slots_per_s / energyplus_zone_slots_per_s,
-    })
+    Ok(bench::energyplus_speed(eplus, &rc)?)
 }
 
 async fn bench_command(args: BenchArgs) -> anyhow::Result<()> {
