@@ -162,19 +162,29 @@ async fn run_steps_an_energyplus_zone_in_lockstep_over_mariadb_and_resumes_by_re
     let Some(epw) = energyplus_and_singapore(test) else {
         return;
     };
-    // The server of the integration tests (`SETPOINT_TEST_MYSQL_URL`), a fresh database on it.
-    let server = std::env::var("SETPOINT_TEST_MYSQL_URL")
-        .unwrap_or_else(|_| "mysql://root@127.0.0.1:3306/test".into());
-    let url = bridge::with_database_name(&server, &format!("setpoint_eplus_run_{}", std::process::id()));
-    if let Err(e) = bridge::create_database(&url).await {
-        eprintln!(
-            "SKIPPED: {test}: no MariaDB/MySQL server at {} ({e}); set SETPOINT_TEST_MYSQL_URL",
-            bridge::redact(&server)
-        );
+    let Some(url) = fresh_mariadb(test, "setpoint_eplus_run").await else {
         return;
-    }
+    };
     lockstep_and_resume(&url, &epw).await;
     bridge::drop_database(&url).await.unwrap();
+}
+
+/// A fresh database on the server of the integration tests (`SETPOINT_TEST_MYSQL_URL`), or `None`
+/// after saying why not.
+async fn fresh_mariadb(test: &str, name: &str) -> Option<String> {
+    let server = std::env::var("SETPOINT_TEST_MYSQL_URL")
+        .unwrap_or_else(|_| "mysql://root@127.0.0.1:3306/test".into());
+    let url = bridge::with_database_name(&server, &format!("{name}_{}", std::process::id()));
+    match bridge::create_database(&url).await {
+        Ok(()) => Some(url),
+        Err(e) => {
+            eprintln!(
+                "SKIPPED: {test}: no MariaDB/MySQL server at {} ({e}); set SETPOINT_TEST_MYSQL_URL",
+                bridge::redact(&server)
+            );
+            None
+        }
+    }
 }
 
 /// Two `run --engine energyplus` processes against `url` with the alternating controller: the
@@ -331,9 +341,16 @@ async fn a_two_room_run_stopped_and_resumed_writes_the_rows_of_an_uninterrupted_
     };
     let dir = tempfile::tempdir().unwrap();
     let idf = write_paper_lab_two_rooms_idf(dir.path()).unwrap();
+    // The uninterrupted run on SQLite, the stopped and resumed one on MariaDB (on SQLite too
+    // where no server answers, after saying so).
+    let sqlite = |name: &str| format!("sqlite://{}", dir.path().join(format!("{name}.db")).display());
+    let mariadb = fresh_mariadb(test, "setpoint_eplus_rooms").await;
+    let resumed_url = mariadb.clone().unwrap_or_else(|| sqlite("resumed"));
     let mut rows = Vec::new();
-    for (name, runs) in [("straight", &[4][..]), ("resumed", &[2, 4][..])] {
-        let url = format!("sqlite://{}", dir.path().join(format!("{name}.db")).display());
+    for (name, url, runs) in [
+        ("straight", sqlite("straight"), &[4][..]),
+        ("resumed", resumed_url, &[2, 4][..]),
+    ] {
         let db = Database::connect(&url).await.unwrap();
         let (stop_tx, stop_rx) = watch::channel(false);
         let controller = tokio::spawn(controller(db.clone(), stop_rx, |zone_id, slot_idx| {
@@ -373,6 +390,9 @@ async fn a_two_room_run_stopped_and_resumed_writes_the_rows_of_an_uninterrupted_
         let straight: Vec<_> = straight.iter().map(values).collect();
         let resumed: Vec<_> = resumed.iter().map(values).collect();
         assert_eq!(straight, resumed);
+    }
+    if let Some(url) = mariadb {
+        bridge::drop_database(&url).await.unwrap();
     }
 }
 

@@ -152,6 +152,7 @@ pub fn transfer(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Stri
             ..spec.clone()
         };
         let fixed = in_energyplus(settings, &spec, &idf, episodes, Controller::Fixed)?;
+        rows.push(row(label, "energyplus", &fixed, &fixed));
         let best_fixed = in_energyplus(settings, &spec, &idf, episodes, Controller::BestFixed)?;
         rows.push(row(label, "energyplus", &best_fixed, &fixed));
         let setback = in_energyplus(settings, &spec, &idf, episodes, Controller::Setback)?;
@@ -164,7 +165,6 @@ pub fn transfer(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Stri
             Controller::Learned(agent.as_mut()),
         )?;
         rows.push(row(label, "energyplus", &ddpg, &fixed));
-        rows.insert(rows.len() - 3, row(label, "energyplus", &fixed, &fixed));
         if *weather == home {
             transferred = Some(ddpg);
             home_fixed = Some(fixed);

@@ -582,29 +582,15 @@ fn a_policy_trained_on_a_building_file_keeps_its_building() {
         problem["building"]["infiltration"]["air_changes_per_h"], 3.0,
         "{problem}"
     );
-    let own = evaluate(&["--agent", "qlearning", "--policy", out, "--hours", "48"]);
-    let named = evaluate(&[
-        "--agent",
-        "qlearning",
-        "--policy",
-        out,
-        "--hours",
-        "48",
-        "--building",
-        leaky,
-    ]);
-    assert_eq!(own.hvac_kwh, named.hvac_kwh);
+    let policy_in = |building: Option<&str>| {
+        let mut args = vec!["--agent", "qlearning", "--policy", out, "--hours", "48"];
+        args.extend(building.map(|b| ["--building", b]).into_iter().flatten());
+        evaluate(&args)
+    };
+    let own = policy_in(None);
+    assert_eq!(own.hvac_kwh, policy_in(Some(leaky)).hvac_kwh);
     // ... and --building replaces it.
-    let elsewhere = evaluate(&[
-        "--agent",
-        "qlearning",
-        "--policy",
-        out,
-        "--hours",
-        "48",
-        "--building",
-        paper,
-    ]);
+    let elsewhere = policy_in(Some(paper));
     assert_ne!(own.hvac_kwh, elsewhere.hvac_kwh);
 
     // A building file that does not parse is named, and nothing is written.

@@ -170,23 +170,24 @@ fn a_policy_trained_on_the_rc_model_fine_tunes_in_energyplus() {
         rc,
     ])
     .unwrap();
+    // Fine-tuning `rc` in EnergyPlus as `agent`, with more arguments.
+    let fine_tune = |agent: &str, more: &[&str]| {
+        let mut args = vec![
+            "--agent",
+            agent,
+            "--engine",
+            "energyplus",
+            "--init-from",
+            rc,
+            "--weather",
+            weather,
+        ];
+        args.extend_from_slice(more);
+        train(&args)
+    };
     // 96 slots on the RC model, 48 in EnergyPlus: DDPG starts learning at its 128th step, so the
     // last 16 update the networks.
-    train(&[
-        "--agent",
-        "ddpg",
-        "--engine",
-        "energyplus",
-        "--init-from",
-        rc,
-        "--hours",
-        "24",
-        "--weather",
-        weather,
-        "--out",
-        tuned,
-    ])
-    .unwrap();
+    fine_tune("ddpg", &["--hours", "24", "--out", tuned]).unwrap();
     let curve = std::fs::read_to_string(PathBuf::from(tuned).join("training_curve.csv")).unwrap();
     let rows: Vec<&str> = curve.lines().skip(1).collect();
     assert_eq!(rows.len(), 1, "{curve}");
@@ -204,47 +205,15 @@ fn a_policy_trained_on_the_rc_model_fine_tunes_in_energyplus() {
     let after = evaluate(&[&day[..], &["--policy", tuned][..]].concat()).unwrap();
     assert_ne!(before.mean_t_set_c, after.mean_t_set_c);
     // A wrong learner is named.
-    let error = train(&[
-        "--agent",
-        "dqn",
-        "--engine",
-        "energyplus",
-        "--init-from",
-        rc,
-        "--hours",
-        "24",
-        "--weather",
-        weather,
-        "--out",
-        tuned,
-    ])
-    .unwrap_err();
+    let error = fine_tune("dqn", &["--hours", "24", "--out", tuned]).unwrap_err();
     assert!(format!("{error:#}").contains("not --agent dqn"), "{error:#}");
 
     // Policy selection plays its validation days in EnergyPlus: one check after each of the two
     // episodes, the better one deployed.
     let selected = dir.path().join("selected");
-    train(&[
-        "--agent",
-        "ddpg",
-        "--engine",
-        "energyplus",
-        "--init-from",
-        rc,
-        "--hours",
-        "48",
-        "--weather",
-        weather,
-        "--select-every",
-        "1",
-        "--select-from",
-        "3",
-        "--select-days",
-        "2",
-        "--out",
-        selected.to_str().unwrap(),
-    ])
-    .unwrap();
+    let selection = ["--select-every", "1", "--select-from", "3", "--select-days", "2"];
+    let out = ["--hours", "48", "--out", selected.to_str().unwrap()];
+    fine_tune("ddpg", &[&selection[..], &out[..]].concat()).unwrap();
     let record: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(selected.join("selection.json")).unwrap()).unwrap();
     let checks = record["checks"].as_array().unwrap();
