@@ -471,6 +471,10 @@ fn committed_outdoor_models_take_the_outdoor_air_and_need_it() {
             "comfort_bayes_net_outdoor.json",
             &[T_OUT_INPUT_NAME, RH_OUT_INPUT_NAME][..],
         ),
+        (
+            "comfort_bayes_net_outdoor_monotone.json",
+            &[T_OUT_INPUT_NAME, RH_OUT_INPUT_NAME][..],
+        ),
     ] {
         let net = BayesNet::load(&models.join(file)).unwrap();
         assert_eq!(net.training.n_train, 18_445, "{file}");
@@ -516,6 +520,38 @@ fn the_default_network_is_monotone_and_the_paper_network_is_not() {
         setpoint::comfort::by_name("bayesian_net").unwrap().name(),
         "bayesian_net"
     );
+}
+
+#[test]
+fn the_committed_monotone_outdoor_network_is_monotone_in_the_indoor_inputs() {
+    use setpoint::comfort::monotonicity::{check, Grid};
+    use setpoint::comfort::BayesNet;
+    let models = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
+    let net = BayesNet::load(&models.join("comfort_bayes_net_outdoor_monotone.json")).unwrap();
+    // Training checked the whole grid; here every other temperature and humidity of it.
+    assert_eq!(
+        net.metrics.get("monotonicity_violations"),
+        Some(&0.0),
+        "{:?}",
+        net.metrics
+    );
+    let coarse = |names: &[String]| {
+        let mut grid = Grid::for_inputs(names);
+        for axis in grid
+            .axes
+            .iter_mut()
+            .filter(|a| matches!(a.name, "ta" | "tr" | "rh"))
+        {
+            axis.values = axis.values.iter().step_by(2).copied().collect();
+        }
+        grid
+    };
+    let result = check(&net, &coarse(&net.input_names));
+    assert!(result.checked > 4_000_000, "{}", result.checked);
+    assert_eq!(result.violations, 0, "{result:?}");
+    // Its unconstrained counterpart on the same grid is not monotone.
+    let free = BayesNet::load(&models.join("comfort_bayes_net_outdoor.json")).unwrap();
+    assert!(check(&free, &coarse(&free.input_names)).violations > 0);
 }
 
 #[test]
