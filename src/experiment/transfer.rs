@@ -145,6 +145,7 @@ pub fn transfer(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Stri
     }
     let mut home_fixed = None;
     let mut home_setback = None;
+    let mut hot_humid = None;
     let mut transferred = None;
     for (label, weather) in &climates {
         let spec = ProblemSpec {
@@ -165,6 +166,9 @@ pub fn transfer(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Stri
             Controller::Learned(agent.as_mut()),
         )?;
         rows.push(row(label, "energyplus", &ddpg, &fixed));
+        if label == UNSEEN[0].0 {
+            hot_humid = Some((label.clone(), spec.clone(), fixed.clone()));
+        }
         if *weather == home {
             transferred = Some(ddpg);
             home_fixed = Some(fixed);
@@ -192,6 +196,23 @@ pub fn transfer(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Stri
     let mut tuned_row = row(&home_label, "energyplus", &tuned_metrics, &home_fixed);
     tuned_row.controller = format!("ddpg fine-tuned {:.0} h", tune_slots as f64 / 2.0);
     rows.push(tuned_row);
+    // The same in the hot-humid climate the policy never saw, from the policy as trained on the
+    // RC model and saved (as `setpoint train --init-from` starts: without a replay buffer).
+    if let Some((label, spec, fixed)) = hot_humid {
+        let agent = PolicyDir::new(dir.join("policy-ddpg-rc")).load_agent()?;
+        let out = dir.join("policy-ddpg-tuned-hot-humid");
+        let mut tuned = fine_tune(settings, &spec, &idf, agent, tune_slots, &out)?;
+        let metrics = in_energyplus(
+            settings,
+            &spec,
+            &idf,
+            episodes,
+            Controller::Learned(tuned.as_mut()),
+        )?;
+        let mut tuned_row = row(&label, "energyplus", &metrics, &fixed);
+        tuned_row.controller = format!("ddpg fine-tuned {:.0} h", tune_slots as f64 / 2.0);
+        rows.push(tuned_row);
+    }
 
     let saving = |m: &BuildingMetrics, base: &BuildingMetrics| 1.0 - m.hvac_kwh / base.hvac_kwh;
     let rc_saving = saving(&rc_ddpg, &rc_fixed);
@@ -448,7 +469,8 @@ fn markdown(
          The calibrated building: [calibrated_lab.toml](transfer/calibrated_lab.toml).\n\n\
          DDPG trained for {:.0} h on the calibrated RC model (realistic problem), evaluated on \
          {:.0} test hours in it and in EnergyPlus, then fine-tuned in \
-         EnergyPlus for {:.0} h, with policy selection on validation days played in EnergyPlus. The rules are tuned on the calibrated \
+         EnergyPlus for {:.0} h in its own climate and in the hot-humid one, with policy selection on \
+         validation days played in EnergyPlus. The rules are tuned on the calibrated \
          model's training days. Savings are against the fixed rule of the \
          same climate and engine (n/a where it uses no electricity: the lab has no heating, so a \
          cold climate's winter days leave it idle and uncomfortable); violations are shares of \

@@ -283,8 +283,8 @@ fn the_transfer_experiment_trains_on_rc_and_evaluates_and_fine_tunes_in_energypl
     .unwrap();
     assert_eq!(spec.building.as_ref(), Some(&calibrated));
     // RC: the three rules and DDPG; EnergyPlus: the same four in each of three climates; the
-    // fine-tuned policy.
-    assert_eq!(rows.len(), 4 + 4 * 3 + 1, "{rows:?}");
+    // policy fine-tuned at home and in the hot-humid climate.
+    assert_eq!(rows.len(), 4 + 4 * 3 + 2, "{rows:?}");
     assert!(
         rows.iter().all(|r| r.pmv_occupied_violation_share.is_some()),
         "{rows:?}"
@@ -305,13 +305,12 @@ fn the_transfer_experiment_trains_on_rc_and_evaluates_and_fine_tunes_in_energypl
     assert!(fixed[0].saving_pct == Some(0.0) && fixed[0].hvac_kwh > 0.0);
     let climates: std::collections::BTreeSet<_> = rows.iter().map(|r| r.climate.as_str()).collect();
     assert_eq!(climates.len(), 3, "{climates:?}");
-    assert!(
-        rows.last()
-            .unwrap()
-            .controller
-            .starts_with("ddpg fine-tuned 100 h"),
-        "{rows:?}"
-    );
+    let tuned: Vec<&str> = rows
+        .iter()
+        .filter(|r| r.controller.starts_with("ddpg fine-tuned 100 h"))
+        .map(|r| r.climate.as_str())
+        .collect();
+    assert_eq!(tuned, [rows[0].climate.as_str(), "Tampa (hot-humid)"], "{rows:?}");
     let (transferred, tuned) = kept_share.unwrap();
     assert!(transferred.is_finite() && tuned.is_finite());
     assert!(setback_kept_share.is_some_and(f64::is_finite));
@@ -322,8 +321,12 @@ fn the_transfer_experiment_trains_on_rc_and_evaluates_and_fine_tunes_in_energypl
         "{}",
         section.markdown
     );
-    assert!(dir
-        .path()
-        .join("transfer/policy-ddpg-tuned/training_curve.csv")
-        .is_file());
+    for tuned in ["policy-ddpg-tuned", "policy-ddpg-tuned-hot-humid"] {
+        assert!(dir
+            .path()
+            .join("transfer")
+            .join(tuned)
+            .join("training_curve.csv")
+            .is_file());
+    }
 }
