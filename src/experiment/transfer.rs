@@ -17,7 +17,7 @@ use super::{Findings, Settings};
 use crate::agent::best_fixed::{self, BestFixedConfig};
 use crate::agent::fixed::FixedRule;
 use crate::agent::selection::SelectionConfig;
-use crate::agent::setback::{self, SetbackConfig};
+use crate::agent::setback::{self, SetbackConfig, SetbackRule};
 use crate::agent::{Agent, DeviceConfig};
 use crate::comfort::ComfortModel;
 use crate::env::building::BuildingProblem;
@@ -83,9 +83,27 @@ pub struct TransferFindings {
 /// A controller evaluated in EnergyPlus.
 enum Controller<'a> {
     Fixed,
-    BestFixed,
-    Setback,
+    BestFixed([f32; 2]),
+    Setback(SetbackRule),
     Learned(&'a mut dyn Agent),
+}
+
+/// The rules tuned on an RC problem's training days.
+#[derive(Clone, Copy)]
+struct Tuned {
+    best_fixed: [f32; 2],
+    setback: SetbackRule,
+}
+
+impl Tuned {
+    /// The best constant set-points and the set-back rule of `problem`'s training days.
+    fn on(problem: &BuildingProblem) -> anyhow::Result<Self> {
+        let c = best_fixed::search(problem, &BestFixedConfig::default())?.chosen;
+        Ok(Self {
+            best_fixed: [c.t_set_c as f32, c.rh_set_pct as f32],
+            setback: setback::search(problem, &SetbackConfig::default())?.chosen.rule,
+        })
+    }
 }
 
 /// Runs the experiment into `dir`.
@@ -130,9 +148,10 @@ pub fn transfer(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Stri
     let episodes = ((settings.scale.test_hours / 24.0).floor() as usize).min(rc.test_episodes());
     let rc_fixed = in_rc(&mut rc, episodes, Controller::Fixed)?;
     rows.push(row(&home_label, "rc", &rc_fixed, &rc_fixed));
-    let rc_best_fixed = in_rc(&mut rc, episodes, Controller::BestFixed)?;
+    let home_tuned = Tuned::on(&rc)?;
+    let rc_best_fixed = in_rc(&mut rc, episodes, Controller::BestFixed(home_tuned.best_fixed))?;
     rows.push(row(&home_label, "rc", &rc_best_fixed, &rc_fixed));
-    let rc_setback = in_rc(&mut rc, episodes, Controller::Setback)?;
+    let rc_setback = in_rc(&mut rc, episodes, Controller::Setback(home_tuned.setback))?;
     rows.push(row(&home_label, "rc", &rc_setback, &rc_fixed));
     let rc_ddpg = in_rc(&mut rc, episodes, Controller::Learned(agent.as_mut()))?;
     rows.push(row(&home_label, "rc", &rc_ddpg, &rc_fixed));
@@ -152,11 +171,23 @@ pub fn transfer(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Stri
             weather: Some(weather.clone()),
             ..spec.clone()
         };
+        // The rules are tuned on the calibrated RC model's training days of the climate.
+        let tuned = match *weather == home {
+            true => home_tuned,
+            false => Tuned::on(&spec.build(Arc::clone(&settings.comfort))?)?,
+        };
         let fixed = in_energyplus(settings, &spec, &idf, episodes, Controller::Fixed)?;
         rows.push(row(label, "energyplus", &fixed, &fixed));
-        let best_fixed = in_energyplus(settings, &spec, &idf, episodes, Controller::BestFixed)?;
+        let best_fixed = Controller::BestFixed(tuned.best_fixed);
+        let best_fixed = in_energyplus(settings, &spec, &idf, episodes, best_fixed)?;
         rows.push(row(label, "energyplus", &best_fixed, &fixed));
-        let setback = in_energyplus(settings, &spec, &idf, episodes, Controller::Setback)?;
+        let setback = in_energyplus(
+            settings,
+            &spec,
+            &idf,
+            episodes,
+            Controller::Setback(tuned.setback),
+        )?;
         rows.push(row(label, "energyplus", &setback, &fixed));
         let ddpg = in_energyplus(
             settings,
@@ -178,40 +209,38 @@ pub fn transfer(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Stri
     let home_fixed = home_fixed.expect("the home climate is evaluated");
     // Fine-tuning for half the RC training budget, on the EnergyPlus training days.
     let tune_slots = slots / 2;
-    let mut tuned = fine_tune(
-        settings,
-        &spec,
-        &idf,
-        agent,
-        tune_slots,
-        &dir.join("policy-ddpg-tuned"),
-    )?;
-    let tuned_metrics = in_energyplus(
+    let out = dir.join("policy-ddpg-tuned");
+    let mut tuned = fine_tune(settings, &spec, &idf, agent, tune_slots, &out)?;
+    let against = (home_label.as_str(), &home_fixed);
+    let (tuned_metrics, tuned) = tuned_row(
         settings,
         &spec,
         &idf,
         episodes,
-        Controller::Learned(tuned.as_mut()),
+        tuned.as_mut(),
+        tune_slots,
+        against,
     )?;
-    let mut tuned_row = row(&home_label, "energyplus", &tuned_metrics, &home_fixed);
-    tuned_row.controller = format!("ddpg fine-tuned {:.0} h", tune_slots as f64 / 2.0);
-    rows.push(tuned_row);
+    rows.push(tuned);
     // The same in the hot-humid climate the policy never saw, from the policy as trained on the
     // RC model and saved (as `setpoint train --init-from` starts: without a replay buffer).
     if let Some((label, spec, fixed)) = hot_humid {
         let agent = PolicyDir::new(dir.join("policy-ddpg-rc")).load_agent()?;
         let out = dir.join("policy-ddpg-tuned-hot-humid");
         let mut tuned = fine_tune(settings, &spec, &idf, agent, tune_slots, &out)?;
-        let metrics = in_energyplus(
-            settings,
-            &spec,
-            &idf,
-            episodes,
-            Controller::Learned(tuned.as_mut()),
-        )?;
-        let mut tuned_row = row(&label, "energyplus", &metrics, &fixed);
-        tuned_row.controller = format!("ddpg fine-tuned {:.0} h", tune_slots as f64 / 2.0);
-        rows.push(tuned_row);
+        let against = (label.as_str(), &fixed);
+        rows.push(
+            tuned_row(
+                settings,
+                &spec,
+                &idf,
+                episodes,
+                tuned.as_mut(),
+                tune_slots,
+                against,
+            )?
+            .1,
+        );
     }
 
     let saving = |m: &BuildingMetrics, base: &BuildingMetrics| 1.0 - m.hvac_kwh / base.hvac_kwh;
@@ -297,15 +326,13 @@ fn in_rc(
                 rule.act(o, false)
             })
         }
-        Controller::BestFixed => {
-            let c = best_fixed::search(problem, &BestFixedConfig::default())?.chosen;
-            let mut rule = FixedRule::new(vec![c.t_set_c as f32, c.rh_set_pct as f32]);
+        Controller::BestFixed(set_points) => {
+            let mut rule = FixedRule::new(set_points.to_vec());
             evaluate_building_judged(problem, "best-fixed", episodes, &judges(), |_, o, _| {
                 rule.act(o, false)
             })
         }
-        Controller::Setback => {
-            let rule = setback::search(problem, &SetbackConfig::default())?.chosen.rule;
+        Controller::Setback(rule) => {
             evaluate_commands_judged(problem, "setback", episodes, &judges(), |p, _| {
                 rule.command_for(p)
             })
@@ -370,17 +397,13 @@ fn in_energyplus(
                 act(&mut rule, p, o)
             })?
         }
-        Controller::BestFixed => {
-            let c = best_fixed::search(problem.definition(), &BestFixedConfig::default())?.chosen;
-            let mut rule = FixedRule::new(vec![c.t_set_c as f32, c.rh_set_pct as f32]);
+        Controller::BestFixed(set_points) => {
+            let mut rule = FixedRule::new(set_points.to_vec());
             evaluate_energyplus(&mut problem, "best-fixed", episodes, &judges(), |p, o, _| {
                 act(&mut rule, p, o)
             })?
         }
-        Controller::Setback => {
-            let rule = setback::search(problem.definition(), &SetbackConfig::default())?
-                .chosen
-                .rule;
+        Controller::Setback(rule) => {
             evaluate_energyplus(&mut problem, "setback", episodes, &judges(), |p, _, _| {
                 rule.command(p.definition().simulator(), p.current().map_or(0, |o| o.slot_idx))
             })?
@@ -391,6 +414,23 @@ fn in_energyplus(
             })?
         }
     })
+}
+
+/// A policy fine-tuned for `slots` slots, evaluated in EnergyPlus on `spec`, and its row against
+/// the fixed rule of its climate (`against`: the climate's label and the rule's metrics).
+fn tuned_row(
+    settings: &Settings,
+    spec: &ProblemSpec,
+    idf: &Path,
+    episodes: usize,
+    tuned: &mut dyn Agent,
+    slots: u64,
+    against: (&str, &BuildingMetrics),
+) -> anyhow::Result<(BuildingMetrics, TransferRow)> {
+    let metrics = in_energyplus(settings, spec, idf, episodes, Controller::Learned(tuned))?;
+    let mut row = row(against.0, "energyplus", &metrics, against.1);
+    row.controller = format!("ddpg fine-tuned {:.0} h", slots as f64 / 2.0);
+    Ok((metrics, row))
 }
 
 fn fine_tune(
