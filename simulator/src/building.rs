@@ -214,6 +214,12 @@ pub struct Hvac {
     pub condenser_approach_k: f64,
     /// The coil cannot dry the air below saturation at this temperature, °C.
     pub coil_apparatus_dew_point_c: f64,
+    /// Supply air temperature of a wet coil, °C: while the coil cools, the air it delivers leaves
+    /// it saturated at this temperature, so cooling dries the room even when the humidistat asks
+    /// for nothing (an EnergyPlus ideal-loads system's minimum cooling supply air temperature).
+    /// Absent: the coil removes only the moisture the humidity set-point asks for.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coil_supply_air_c: Option<f64>,
     /// Whether the system can add moisture.
     pub humidifier: bool,
     /// Fan power per supply flow at design flow, kW/(m³/s).
@@ -463,6 +469,15 @@ impl BuildingConfig {
             h.fan_specific_power_kw_per_m3_s,
         )?;
         positive("hvac.supply_delta_t_k", h.supply_delta_t_k)?;
+        if let Some(t) = h.coil_supply_air_c {
+            if !(t >= h.coil_apparatus_dew_point_c && t <= 20.0) {
+                return Err(invalid(
+                    "hvac.coil_supply_air_c".into(),
+                    t,
+                    "a temperature from hvac.coil_apparatus_dew_point_c to 20 °C",
+                ));
+            }
+        }
         fraction("hvac.fan_min_flow_fraction", h.fan_min_flow_fraction)?;
         if !(1..=60).contains(&h.substeps_per_slot) {
             return Err(invalid(

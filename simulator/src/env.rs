@@ -16,7 +16,7 @@ use crate::building::{BuildingConfig, BuildingError};
 use crate::hvac::{self, CONDENSATION_HEAT_J_KG};
 use crate::psychro;
 use crate::solar;
-use crate::thermal::{Discrete, Network, AIR_DENSITY_KG_M3};
+use crate::thermal::{Discrete, Network, AIR_CP_J_KG_K, AIR_DENSITY_KG_M3};
 use crate::weather::{Weather, HOURS_PER_YEAR};
 
 /// Length of a control slot, s.
@@ -188,6 +188,8 @@ struct Model {
     moisture_decay: f64,
     /// Humidity ratio the coil cannot dry below, kg/kg.
     coil_min_w: f64,
+    /// A wet coil's supply air: its temperature, °C, and humidity ratio (saturated), kg/kg.
+    coil_supply: Option<(f64, f64)>,
 }
 
 /// Why an environment could not be built.
@@ -481,6 +483,16 @@ impl Environment {
                 } else {
                     wanted_dry.max(0.0)
                 };
+                // A wet coil dries the air it cools: the supply flow that carries the sensible
+                // load leaves it saturated at the supply temperature, never drier than that.
+                let wanted_dry = match m.coil_supply {
+                    Some((t_supply, w_supply)) if q_hvac < 0.0 => {
+                        let flow_kg_s = -q_hvac / (AIR_CP_J_KG_K * (x[0] - t_supply).max(1.0));
+                        let to_supply = (free_w - w_supply) * m.infiltration_kg_s / (1.0 - m.moisture_decay);
+                        wanted_dry.max((flow_kg_s * (w - w_supply)).min(to_supply))
+                    }
+                    _ => wanted_dry,
+                };
                 let latent_room_w = (cooling_cap_w + q_hvac.min(0.0)).max(0.0);
                 let max_dry = latent_room_w / CONDENSATION_HEAT_J_KG;
                 g_dry = wanted_dry.min(max_dry);
@@ -585,6 +597,12 @@ impl Model {
         let moisture_decay = (-substep.dt_s * infiltration_kg_s / moisture_mass).exp();
         let coil_min_w =
             psychro::saturation_humidity_ratio(building.hvac.coil_apparatus_dew_point_c, pressure_pa);
+        let coil_supply = building.hvac.coil_supply_air_c.map(|t| {
+            (
+                t,
+                psychro::saturation_humidity_ratio(t, pressure_pa).max(coil_min_w),
+            )
+        });
         let sky_w = sky_loss_w(&building);
 
         let drivers = (0..SLOTS_PER_YEAR)
@@ -652,6 +670,7 @@ impl Model {
             infiltration_kg_s,
             moisture_decay,
             coil_min_w,
+            coil_supply,
         }
     }
 

@@ -196,7 +196,14 @@ fn between_the_setpoints_the_coil_and_heater_are_idle() {
 #[test]
 fn the_heat_balance_closes_with_heating_a_dead_band_and_the_hvac_off() {
     let weather = singapore_or_synthetic();
-    for lab in [BuildingConfig::paper_lab(), heated_lab(3.0), heated_lab(0.0)] {
+    let mut wet_coil = BuildingConfig::paper_lab();
+    wet_coil.hvac.coil_supply_air_c = Some(13.0);
+    for lab in [
+        BuildingConfig::paper_lab(),
+        heated_lab(3.0),
+        heated_lab(0.0),
+        wet_coil,
+    ] {
         let mut env = Environment::new(&lab, weather.clone(), 8).unwrap();
         env.reset(0);
         let commands = [
@@ -218,4 +225,44 @@ fn the_heat_balance_closes_with_heating_a_dead_band_and_the_hvac_off() {
             assert!(r.hvac_kwh >= 0.0 && r.heating_kwh >= 0.0 && r.next.t_in_c.is_finite());
         }
     }
+}
+
+#[test]
+fn a_wet_coil_dries_the_air_it_cools() {
+    let weather = singapore_or_synthetic();
+    let dry_lab = BuildingConfig::paper_lab();
+    let mut wet_lab = BuildingConfig::paper_lab();
+    wet_lab.hvac.coil_supply_air_c = Some(13.0);
+    let pressure = psychro::pressure_at_altitude_pa(weather.location().elevation_m);
+    let w_supply = psychro::saturation_humidity_ratio(13.0, pressure);
+    // A fortnight at 24 °C under a humidity set-point the humidistat rarely reaches.
+    let fortnight = |lab: &BuildingConfig| {
+        let mut env = Environment::new(lab, weather.clone(), 3).unwrap();
+        env.reset(0);
+        let (mut rh_sum, mut latent, mut min_w) = (0.0, 0.0, f64::INFINITY);
+        let n = 14 * SLOTS_PER_DAY;
+        for _ in 0..n {
+            let r = env.step_command(Some(sp(24.0, 80.0)));
+            rh_sum += r.next.rh_in_pct;
+            latent += r.cooling_latent_kwh;
+            let p_v = r.next.rh_in_pct / 100.0 * psychro::saturation_pressure_pa(r.next.t_in_c);
+            min_w = min_w.min(psychro::humidity_ratio_from_vapour_pressure(p_v, pressure));
+        }
+        (rh_sum / n as f64, latent, min_w)
+    };
+    let (dry_rh, dry_latent, _) = fortnight(&dry_lab);
+    let (wet_rh, wet_latent, wet_min_w) = fortnight(&wet_lab);
+    assert!(
+        dry_rh > 75.0,
+        "the humidistat alone holds the room near 80 %: {dry_rh}"
+    );
+    assert!(wet_rh < dry_rh - 5.0, "{wet_rh} against {dry_rh}");
+    assert!(
+        wet_latent > 1.2 * dry_latent,
+        "{wet_latent} against {dry_latent} kWh"
+    );
+    // The supply is saturated at 13 °C at most: the room never gets drier than that.
+    assert!(wet_min_w > w_supply - 1e-6, "{wet_min_w} < {w_supply}");
+    // A building file without the key keeps the humidistat-only coil.
+    assert_eq!(dry_lab.hvac.coil_supply_air_c, None);
 }

@@ -291,6 +291,7 @@ fn calibrated_lab(idf: &Path, weather: &Path, seed: u64) -> anyhow::Result<Calib
         plant: base.hvac.clone(),
         out_dir: None,
     })?;
+    let base = calibrate::with_coil_of(&base, engine.cooling_supply_air_c());
     let year = Weather::from_epw_file(weather)?;
     let calibration = calibrate::calibrate(
         &mut engine,

@@ -408,6 +408,7 @@ fn calibrate_command(args: &CalibrateArgs) -> anyhow::Result<()> {
         eplus_out: args.eplus_out.clone(),
     };
     let mut eplus = energyplus.engine(args.weather.as_ref(), &base, scratch.path())?;
+    let base = setpoint_sim::calibrate::with_coil_of(&base, eplus.cooling_supply_air_c());
     let weather_path = args
         .weather
         .clone()

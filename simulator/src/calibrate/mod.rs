@@ -228,6 +228,18 @@ pub const PARAMETERS: [Parameter; 8] = [
     },
 ];
 
+/// The base building with the reference's wet coil: where the base has no coil supply air
+/// temperature of its own, it takes the EnergyPlus ideal loads system's
+/// ([`crate::energyplus::EnergyPlusEngine::cooling_supply_air_c`]), so that cooling dries the air
+/// in both engines. The coil is part of the plant's structure, not a knob of the fit.
+pub fn with_coil_of(base: &BuildingConfig, cooling_supply_air_c: Option<f64>) -> BuildingConfig {
+    let mut building = base.clone();
+    if building.hvac.coil_supply_air_c.is_none() {
+        building.hvac.coil_supply_air_c = cooling_supply_air_c;
+    }
+    building
+}
+
 /// The building for θ: the base with each knob of [`PARAMETERS`] applied and deterministic
 /// occupancy (EnergyPlus's schedules are).
 pub fn building_at(base: &BuildingConfig, theta: &[f64]) -> BuildingConfig {
@@ -493,6 +505,24 @@ pub fn to_toml(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_fit_takes_the_reference_coil_unless_the_base_has_one() {
+        let lab = BuildingConfig::paper_lab();
+        assert_eq!(with_coil_of(&lab, Some(13.0)).hvac.coil_supply_air_c, Some(13.0));
+        assert_eq!(with_coil_of(&lab, None), lab);
+        let mut own = lab.clone();
+        own.hvac.coil_supply_air_c = Some(12.0);
+        assert_eq!(with_coil_of(&own, Some(13.0)).hvac.coil_supply_air_c, Some(12.0));
+        // It survives the TOML the calibration writes.
+        let fitted = with_coil_of(&lab, Some(13.0));
+        let text = toml::to_string(&fitted).unwrap();
+        assert!(text.contains("coil_supply_air_c = 13.0"), "{text}");
+        assert_eq!(
+            BuildingConfig::from_toml_str(&text, "fitted.toml").unwrap(),
+            fitted
+        );
+    }
 
     #[test]
     fn the_excitation_is_seeded_in_bounds_and_holds_its_spells() {

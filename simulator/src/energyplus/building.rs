@@ -175,6 +175,12 @@ impl EnergyPlusBuilding {
         &self.zones[i].zone
     }
 
+    /// The minimum cooling supply air temperature of zone `i`'s ideal loads system, °C, when it
+    /// has one ([`idf::ZoneControls::cooling_supply_air_c`]).
+    pub fn cooling_supply_air_c(&self, i: usize) -> Option<f64> {
+        self.zones[i].cooling_supply_air_c
+    }
+
     /// The names of the controlled zones, in order.
     pub fn zone_names(&self) -> Vec<&str> {
         self.zones.iter().map(|c| c.zone.as_str()).collect()

@@ -59,6 +59,9 @@ pub struct ZoneControls {
     pub dehumidifying_schedule_class: String,
     /// The ideal loads air system serving the zone, when there is one.
     pub ideal_loads: Option<String>,
+    /// That system's minimum cooling supply air temperature, °C (EnergyPlus's default, 13 °C,
+    /// when blank): the supply leaves its coil at this temperature, saturated at most.
+    pub cooling_supply_air_c: Option<f64>,
     /// `Timestep`'s number of time steps per hour (EnergyPlus's default, 6, when absent).
     pub time_steps_per_hour: u32,
 }
@@ -178,8 +181,14 @@ fn controls_of(objects: &[IdfObject], zone: &str) -> Result<ZoneControls, String
             )
         })?,
     };
+    let ideal_loads = ideal_loads_of(objects, zone);
+    let cooling_supply_air_c = match &ideal_loads {
+        None => None,
+        Some(name) => cooling_supply_air_of(objects, name)?,
+    };
     Ok(ZoneControls {
-        ideal_loads: ideal_loads_of(objects, zone),
+        ideal_loads,
+        cooling_supply_air_c,
         zone: zone.to_owned(),
         dehumidifying_schedule: schedule,
         dehumidifying_schedule_class: schedule_class,
@@ -200,6 +209,25 @@ fn ideal_loads_of(objects: &[IdfObject], zone: &str) -> Option<String> {
         .step_by(6)
         .find(|&i| list.field(i).eq_ignore_ascii_case("ZoneHVAC:IdealLoadsAirSystem"))
         .map(|i| list.field(i + 1).to_owned())
+}
+
+/// The minimum cooling supply air temperature of the ideal loads system `name` (its sixth field
+/// after the name), EnergyPlus's 13 °C when blank; `None` when the file does not define it.
+fn cooling_supply_air_of(objects: &[IdfObject], name: &str) -> Result<Option<f64>, String> {
+    let Some(system) = objects
+        .iter()
+        .find(|o| o.is("ZoneHVAC:IdealLoadsAirSystem") && o.field(0).eq_ignore_ascii_case(name))
+    else {
+        return Ok(None);
+    };
+    match system.field(6) {
+        "" => Ok(Some(13.0)),
+        text => text.parse().map(Some).map_err(|_| {
+            format!(
+                "ZoneHVAC:IdealLoadsAirSystem {name:?} has the minimum cooling supply air temperature {text:?}, not a number"
+            )
+        }),
+    }
 }
 
 /// Reads an IDF file and finds the controls of its one zone ([`zone_controls`]).
@@ -234,8 +262,26 @@ mod tests {
                 dehumidifying_schedule: "Lab Dehumidifying RH Setpoint".into(),
                 dehumidifying_schedule_class: "Schedule:Constant".into(),
                 ideal_loads: Some("Lab Ideal Loads".into()),
+                cooling_supply_air_c: Some(13.0),
                 time_steps_per_hour: 2,
             }
+        );
+    }
+
+    #[test]
+    fn the_ideal_loads_supply_temperature_defaults_as_energyplus_does() {
+        let system = |field: &str| {
+            parse(&format!(
+                "ZoneHVAC:IdealLoadsAirSystem, Loads, , Inlet, , , 50, {field}, 0.0156;"
+            ))
+        };
+        assert_eq!(cooling_supply_air_of(&system("12.5"), "loads"), Ok(Some(12.5)));
+        assert_eq!(cooling_supply_air_of(&system(""), "Loads"), Ok(Some(13.0)));
+        assert_eq!(cooling_supply_air_of(&system("12.5"), "Other"), Ok(None));
+        let error = cooling_supply_air_of(&system("cold"), "Loads").unwrap_err();
+        assert!(
+            error.contains("\"Loads\"") && error.contains("\"cold\""),
+            "{error}"
         );
     }
 

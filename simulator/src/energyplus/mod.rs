@@ -190,6 +190,12 @@ impl EnergyPlusEngine {
         self.building.zone(0)
     }
 
+    /// The minimum cooling supply air temperature of the zone's ideal loads system, °C, when it
+    /// has one.
+    pub fn cooling_supply_air_c(&self) -> Option<f64> {
+        self.building.cooling_supply_air_c(0)
+    }
+
     /// EnergyPlus's message file of the current or last run.
     pub fn err_file(&self) -> PathBuf {
         self.building.err_file()
