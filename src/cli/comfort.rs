@@ -145,9 +145,10 @@ pub struct EvaluateArgs {
     /// Measurement table (CSV, plain or gzipped).
     #[arg(long)]
     pub data: PathBuf,
-    /// Score this saved network (and PMV) on every row instead of training on a split.
+    /// Score this network (and PMV) on every row instead of training on a split:
+    /// bayesian_net, bayesian_net_paper or a model file (.json).
     #[arg(long, conflicts_with = "split")]
-    pub model: Option<PathBuf>,
+    pub model: Option<String>,
     /// How to split the rows into training and test sets.
     #[arg(long, value_enum)]
     pub split: Option<SplitArg>,
@@ -181,9 +182,9 @@ pub struct EvaluateArgs {
 /// Arguments of `setpoint comfort predict`. Inputs left out take the controller's defaults.
 #[derive(Debug, Args)]
 pub struct PredictArgs {
-    /// The model file.
+    /// The network: bayesian_net, bayesian_net_paper or a model file (.json).
     #[arg(long)]
-    pub model: PathBuf,
+    pub model: String,
     /// Air temperature, °C.
     #[arg(long, allow_negative_numbers = true)]
     pub ta: f64,
@@ -419,8 +420,8 @@ fn monotonicity_line(m: &Monotonicity) -> String {
 
 fn run_evaluate(args: &EvaluateArgs) -> anyhow::Result<()> {
     let evaluation: Evaluation = match &args.model {
-        Some(path) => {
-            let net = BayesNet::load(path).with_context(|| format!("while loading {}", path.display()))?;
+        Some(name) => {
+            let (_, net) = crate::comfort::network_by_name(name)?;
             let data = load_data(&args.data, &net.input_names)?;
             evaluate_model(net, &data)
         }
@@ -589,14 +590,13 @@ fn run_predict(args: &PredictArgs) -> anyhow::Result<()> {
             .into());
         }
     }
-    let net =
-        BayesNet::load(&args.model).with_context(|| format!("while loading {}", args.model.display()))?;
+    let (name, net) = crate::comfort::network_by_name(&args.model)?;
     if let Some(input) = net.missing_input(&inputs) {
         return Err(InvalidInput {
             input: flag(input),
             reason: format!(
                 "{} takes the {} as an input; give it with --{}",
-                args.model.display(),
+                args.model,
                 input.what,
                 flag(input)
             ),
@@ -610,7 +610,7 @@ fn run_predict(args: &PredictArgs) -> anyhow::Result<()> {
         println!(
             "{}",
             serde_json::json!({
-                "model": net.name(),
+                "model": name,
                 "sensation": sensation,
                 "in_support": in_support,
                 "support": support,

@@ -137,23 +137,34 @@ impl<M: ComfortModel> ComfortModel for Renamed<M> {
     }
 }
 
+/// A comfort network by name: `bayesian_net` and `bayesian_net_paper` (embedded), or else the
+/// path of a model file. Returns the name it answers to with the network.
+pub fn network_by_name(name: &str) -> anyhow::Result<(String, BayesNet)> {
+    use anyhow::Context;
+    match name {
+        "bayesian_net" => Ok((name.to_owned(), embedded_model()?)),
+        PAPER_MODEL_NAME => Ok((name.to_owned(), embedded_paper_model()?)),
+        path => {
+            let net = BayesNet::load(std::path::Path::new(path))
+                .with_context(|| format!("while loading the comfort model {path}"))?;
+            Ok((net.name().to_owned(), net))
+        }
+    }
+}
+
 /// The comfort models this build offers, by name: `pmv` (ISO 7730), `bayesian_net` (the
 /// monotone network committed under `models/`, embedded in the binary), `bayesian_net_paper`
 /// (the paper's unconstrained network, embedded too), or the path of a trained model file
 /// (`.json`).
 pub fn by_name(name: &str) -> anyhow::Result<std::sync::Arc<dyn ComfortModel>> {
-    use anyhow::Context;
     match name {
         "pmv" => Ok(std::sync::Arc::new(Pmv)),
-        "bayesian_net" => Ok(std::sync::Arc::new(embedded_model()?)),
         PAPER_MODEL_NAME => Ok(std::sync::Arc::new(Renamed {
             name: PAPER_MODEL_NAME,
             model: embedded_paper_model()?,
         })),
-        path if path.ends_with(".json") => Ok(std::sync::Arc::new(
-            BayesNet::load(std::path::Path::new(path))
-                .with_context(|| format!("while loading the comfort model {path}"))?,
-        )),
+        "bayesian_net" => Ok(std::sync::Arc::new(network_by_name(name)?.1)),
+        path if path.ends_with(".json") => Ok(std::sync::Arc::new(network_by_name(path)?.1)),
         other => anyhow::bail!(
             "unknown comfort model {other:?}: use pmv, bayesian_net, bayesian_net_paper, or the path of a model file (.json)"
         ),

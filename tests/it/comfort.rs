@@ -634,3 +634,40 @@ fn cli_reports_monotonicity_and_support() {
     assert_eq!(saturated["support"]["outside_ranges"][0], "rh");
     assert!(saturated["sensation"].as_f64().unwrap() >= usual["sensation"].as_f64().unwrap());
 }
+
+#[test]
+fn predict_takes_the_embedded_networks_by_name() {
+    let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
+    let predict = |model: &Path| {
+        let output = comfort("predict", "--model", model)
+            .args(["--ta", "25", "--rh", "80", "--json"])
+            .output()
+            .unwrap();
+        stdout_json(&output)
+    };
+    let by_name = predict(Path::new("bayesian_net"));
+    let by_file = predict(&models.join("comfort_bayes_net.json"));
+    assert_eq!(by_name["model"], "bayesian_net");
+    assert_eq!(by_name["sensation"], by_file["sensation"]);
+    let paper = predict(Path::new("bayesian_net_paper"));
+    assert_eq!(paper["model"], "bayesian_net_paper");
+    assert_eq!(
+        paper["sensation"],
+        predict(&models.join("comfort_bayes_net_paper.json"))["sensation"]
+    );
+    // The paper's network has humid air feel cooler; the default does not.
+    assert!(
+        paper["sensation"].as_f64() < by_name["sensation"].as_f64(),
+        "{paper} {by_name}"
+    );
+    let output = comfort("predict", "--model", Path::new("no_such_network"))
+        .args(["--ta", "25", "--rh", "50"])
+        .output()
+        .unwrap();
+    assert_eq!(output.status.code(), Some(1));
+    assert!(
+        String::from_utf8_lossy(&output.stderr).contains("no_such_network"),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+}
