@@ -130,6 +130,10 @@ pub struct ThermalMass {
     pub air_capacity_multiplier: f64,
     /// Moisture capacity of the air node as a multiple of the room air's.
     pub moisture_capacity_multiplier: f64,
+    /// Share of the radiant gains (the solar gains and half the internal ones) that the mass node
+    /// takes. Absent: ISO 13790 eq. C.2's A_m/A_t, which ties it to the effective mass area.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radiant_mass_share: Option<f64>,
 }
 
 /// Outdoor air leaking in at the outdoor temperature and humidity.
@@ -300,6 +304,13 @@ pub enum BuildingError {
 }
 
 impl BuildingConfig {
+    /// Share of the radiant gains that ISO 13790 eq. C.3 lets out through the windows,
+    /// H_w/(9.1·A_t) with A_t = 4.5 times the floor area.
+    pub fn window_radiant_share(&self) -> f64 {
+        let h_w: f64 = self.windows.iter().map(|w| w.u_w_m2k * w.area_m2).sum();
+        h_w / (9.1 * 4.5 * self.geometry.floor_area_m2)
+    }
+
     /// The paper's laboratory.
     pub fn paper_lab() -> Self {
         Self::from_toml_str(PAPER_LAB_TOML, "paper_lab.toml").expect("the embedded building is valid")
@@ -385,6 +396,16 @@ impl BuildingConfig {
             "thermal_mass.heat_capacity_j_m2k",
             self.thermal_mass.heat_capacity_j_m2k,
         )?;
+        if let Some(share) = self.thermal_mass.radiant_mass_share {
+            let most = 1.0 - self.window_radiant_share();
+            if !(0.0..=most).contains(&share) {
+                return Err(invalid(
+                    "thermal_mass.radiant_mass_share".into(),
+                    share,
+                    "a share from 0 to 1 less what the windows take back (ISO 13790 eq. C.3)",
+                ));
+            }
+        }
         positive(
             "thermal_mass.effective_mass_area_factor",
             self.thermal_mass.effective_mass_area_factor,
@@ -518,6 +539,20 @@ mod tests {
             err.contains("infiltration.air_changes_per_h") && err.contains("-1"),
             "{err}"
         );
+    }
+
+    #[test]
+    fn a_radiant_mass_share_beyond_what_the_windows_leave_is_refused() {
+        let lab = BuildingConfig::paper_lab();
+        assert_eq!(lab.thermal_mass.radiant_mass_share, None);
+        let mut heavy = lab.clone();
+        heavy.thermal_mass.radiant_mass_share = Some(0.8);
+        heavy.validate().unwrap();
+        heavy.thermal_mass.radiant_mass_share = Some(1.0 - lab.window_radiant_share() + 1e-6);
+        let err = heavy.validate().unwrap_err().to_string();
+        assert!(err.contains("thermal_mass.radiant_mass_share"), "{err}");
+        heavy.thermal_mass.radiant_mass_share = Some(-0.1);
+        assert!(heavy.validate().is_err());
     }
 
     #[test]

@@ -66,7 +66,7 @@ impl Network {
         let c_air =
             b.thermal_mass.air_capacity_multiplier * AIR_DENSITY_KG_M3 * AIR_CP_J_KG_K * b.volume_m3();
         let c_mass = b.thermal_mass.heat_capacity_j_m2k * floor;
-        let mass_share = a_m / a_t;
+        let mass_share = b.thermal_mass.radiant_mass_share.unwrap_or(a_m / a_t);
         let surface_share = 1.0 - mass_share - h_w / (9.1 * a_t);
         Self {
             h_ve,
@@ -274,6 +274,24 @@ mod tests {
             (exact[1] - reference[1]).abs() < 1e-6,
             "{exact:?} vs {reference:?}"
         );
+    }
+
+    #[test]
+    fn the_radiant_gains_split_as_iso_13790_or_as_the_building_says() {
+        let lab = BuildingConfig::paper_lab();
+        let iso = Network::from_building(&lab);
+        let a_t = 4.5 * lab.geometry.floor_area_m2;
+        let a_m = lab.thermal_mass.effective_mass_area_factor * lab.geometry.floor_area_m2;
+        assert!((iso.mass_share - a_m / a_t).abs() < 1e-12);
+        let lost = lab.window_radiant_share();
+        assert!((iso.mass_share + iso.surface_share + lost - 1.0).abs() < 1e-12);
+        let mut heavy = lab.clone();
+        heavy.thermal_mass.radiant_mass_share = Some(0.8);
+        let net = Network::from_building(&heavy);
+        assert_eq!(net.mass_share, 0.8);
+        assert!((net.surface_share - (0.2 - lost)).abs() < 1e-12);
+        // The coupling to the mass stays the effective mass area's.
+        assert_eq!(net.h_ms, iso.h_ms);
     }
 
     #[test]

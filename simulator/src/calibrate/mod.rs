@@ -160,7 +160,7 @@ pub struct Parameter {
 const MAX_LOG_SCALE: f64 = 1.609_437_912_434_100_3; // ln 5: at most 5 times the base, or a fifth
 
 /// The fitted knobs, in the order of θ.
-pub const PARAMETERS: [Parameter; 8] = [
+pub const PARAMETERS: [Parameter; 9] = [
     Parameter {
         name: "thermal_mass.heat_capacity_j_m2k",
         get: |b| b.thermal_mass.heat_capacity_j_m2k,
@@ -218,6 +218,18 @@ pub const PARAMETERS: [Parameter; 8] = [
             for (w, w0) in b.windows.iter_mut().zip(&base.windows) {
                 w.shading_factor = (w0.shading_factor * t.exp()).min(1.0);
             }
+        },
+    },
+    Parameter {
+        name: "thermal_mass.radiant_mass_share",
+        get: |b| {
+            b.thermal_mass
+                .radiant_mass_share
+                .unwrap_or_else(|| crate::thermal::Network::from_building(b).mass_share)
+        },
+        set: |b, base, t| {
+            let share = crate::thermal::Network::from_building(base).mass_share * t.exp();
+            b.thermal_mass.radiant_mass_share = Some(share.min(1.0 - base.window_radiant_share()));
         },
     },
     Parameter {
