@@ -227,9 +227,10 @@ pub const PARAMETERS: [Parameter; 9] = [
                 .radiant_mass_share
                 .unwrap_or_else(|| crate::thermal::Network::from_building(b).mass_share)
         },
+        // After the U-value knob: the bound is what this building's windows leave.
         set: |b, base, t| {
             let share = crate::thermal::Network::from_building(base).mass_share * t.exp();
-            b.thermal_mass.radiant_mass_share = Some(share.min(1.0 - base.window_radiant_share()));
+            b.thermal_mass.radiant_mass_share = Some(share.min(1.0 - b.window_radiant_share()));
         },
     },
     Parameter {
