@@ -163,8 +163,9 @@ pub fn by_name(name: &str) -> anyhow::Result<std::sync::Arc<dyn ComfortModel>> {
             name: PAPER_MODEL_NAME,
             model: embedded_paper_model()?,
         })),
-        "bayesian_net" => Ok(std::sync::Arc::new(network_by_name(name)?.1)),
-        path if path.ends_with(".json") => Ok(std::sync::Arc::new(network_by_name(path)?.1)),
+        name if name == "bayesian_net" || name.ends_with(".json") => {
+            Ok(std::sync::Arc::new(network_by_name(name)?.1))
+        }
         other => anyhow::bail!(
             "unknown comfort model {other:?}: use pmv, bayesian_net, bayesian_net_paper, or the path of a model file (.json)"
         ),

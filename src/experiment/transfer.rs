@@ -209,38 +209,27 @@ pub fn transfer(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Stri
     let home_fixed = home_fixed.expect("the home climate is evaluated");
     // Fine-tuning for half the RC training budget, on the EnergyPlus training days.
     let tune_slots = slots / 2;
-    let out = dir.join("policy-ddpg-tuned");
-    let mut tuned = fine_tune(settings, &spec, &idf, agent, tune_slots, &out)?;
+    let fine_tuned_row = |spec: &ProblemSpec, agent, out: &str, against| {
+        let mut tuned = fine_tune(settings, spec, &idf, agent, tune_slots, &dir.join(out))?;
+        tuned_row(
+            settings,
+            spec,
+            &idf,
+            episodes,
+            tuned.as_mut(),
+            tune_slots,
+            against,
+        )
+    };
     let against = (home_label.as_str(), &home_fixed);
-    let (tuned_metrics, tuned) = tuned_row(
-        settings,
-        &spec,
-        &idf,
-        episodes,
-        tuned.as_mut(),
-        tune_slots,
-        against,
-    )?;
+    let (tuned_metrics, tuned) = fine_tuned_row(&spec, agent, "policy-ddpg-tuned", against)?;
     rows.push(tuned);
     // The same in the hot-humid climate the policy never saw, from the policy as trained on the
     // RC model and saved (as `setpoint train --init-from` starts: without a replay buffer).
     if let Some((label, spec, fixed)) = hot_humid {
         let agent = PolicyDir::new(dir.join("policy-ddpg-rc")).load_agent()?;
-        let out = dir.join("policy-ddpg-tuned-hot-humid");
-        let mut tuned = fine_tune(settings, &spec, &idf, agent, tune_slots, &out)?;
         let against = (label.as_str(), &fixed);
-        rows.push(
-            tuned_row(
-                settings,
-                &spec,
-                &idf,
-                episodes,
-                tuned.as_mut(),
-                tune_slots,
-                against,
-            )?
-            .1,
-        );
+        rows.push(fine_tuned_row(&spec, agent, "policy-ddpg-tuned-hot-humid", against)?.1);
     }
 
     let saving = |m: &BuildingMetrics, base: &BuildingMetrics| 1.0 - m.hvac_kwh / base.hvac_kwh;
