@@ -36,6 +36,10 @@ pub struct ProblemArgs {
     /// Count the comfort term in every slot or only in occupied ones.
     #[arg(long, value_enum)]
     pub comfort_slots: Option<ComfortSlots>,
+    /// Weight of the comfort violation (the sensation's excess beyond ±D) in the reward; 1 by
+    /// default.
+    #[arg(long)]
+    pub comfort_weight: Option<f64>,
     /// Weight of the humidity-limit violation in the reward of occupied slots; by default 0 in
     /// the paper's formulation and 1 with --comfort-slots occupied.
     #[arg(long)]
@@ -94,6 +98,7 @@ impl ProblemArgs {
             beta,
             threshold,
             comfort_slots: None,
+            comfort_weight: None,
             humidity_weight: None,
             hvac_off_action: None,
             hour_feature: false,
@@ -122,6 +127,9 @@ impl ProblemArgs {
                 c.enforce_humidity_limit = true;
                 c.hvac_off_action = true;
             }
+        }
+        if let Some(w) = self.comfort_weight {
+            c.comfort_weight = w;
         }
         if let Some(w) = self.humidity_weight {
             c.humidity_weight = w;

@@ -5,10 +5,11 @@
 //! * State: (T_in, H_in, T_out, H_out) by default; optionally the hour of day, the occupants
 //!   present and a perfect forecast of the next slots' outdoor temperature and humidity.
 //! * Action: (T_set, H_set), continuous within bounds (default 18..30 °C, 40..80 %).
-//! * Reward: R = −β·P − max(0, M − D) − max(0, −D − M) − λ_H·V_H, with P the slot's HVAC
+//! * Reward: R = −β·P − λ_C·[max(0, M − D) + max(0, −D − M)] − λ_H·V_H, with P the slot's HVAC
 //!   electricity (kWh) and M = Φ(T_in, H_in) the thermal sensation a [`ComfortModel`] predicts
 //!   for the room at the end of the slot (β = 0.05, D = 0.5 by default). The comfort term counts
-//!   in every slot, or only in occupied ones. V_H is the room's excess over the humidity limit in
+//!   in every slot, or only in occupied ones, weighted by λ_C
+//!   ([`BuildingProblemConfig::comfort_weight`], 1 unless set). V_H is the room's excess over the humidity limit in
 //!   occupied slots ([`HumidityLimit::violation`]), weighted by λ_H
 //!   ([`BuildingProblemConfig::humidity_weight`]: 0 in the paper's formulation, which has no
 //!   humidity term, [`REALISTIC_HUMIDITY_WEIGHT`] in the realistic one).
@@ -26,7 +27,7 @@ use super::observation::{
 };
 pub use super::problem::{
     BuildingProblemConfig, ComfortSlots, DayLayout, ProblemConfigError, DAYS_PER_YEAR,
-    HUMIDITY_CLAMP_MARGIN_PCT, REALISTIC_HUMIDITY_WEIGHT,
+    HUMIDITY_CLAMP_MARGIN_PCT, PAPER_COMFORT_WEIGHT, REALISTIC_HUMIDITY_WEIGHT,
 };
 use super::{Bounds, Environment, Step};
 use crate::comfort::{ComfortInputs, ComfortModel};
@@ -194,7 +195,7 @@ impl BuildingProblem {
         };
         let d = self.config.threshold;
         let discomfort = if comfort_counted {
-            (sensation - d).max(0.0) + (-d - sensation).max(0.0)
+            self.config.comfort_weight * ((sensation - d).max(0.0) + (-d - sensation).max(0.0))
         } else {
             0.0
         };
@@ -451,10 +452,59 @@ mod tests {
         value.as_object_mut().unwrap().remove("humidity_weight");
         value.as_object_mut().unwrap().remove("enforce_humidity_limit");
         value.as_object_mut().unwrap().remove("hvac_off_action");
+        value.as_object_mut().unwrap().remove("comfort_weight");
         let config: BuildingProblemConfig = serde_json::from_value(value).unwrap();
         assert_eq!(config.humidity_limit, HumidityLimit::default());
         assert_eq!(config, BuildingProblemConfig::default());
         assert_eq!(config.humidity_weight, 0.0);
+        assert_eq!(config.comfort_weight, PAPER_COMFORT_WEIGHT);
+    }
+
+    /// The comfort weight scales the comfort term and nothing else: the default weight is 1, a
+    /// heavier one makes an excess beyond D cost more than it is, and a weight that is not a
+    /// non-negative number is refused by name.
+    #[test]
+    fn the_comfort_weight_scales_the_sensations_excess_beyond_the_threshold() {
+        let hot = SetPoint {
+            t_set_c: 29.0,
+            rh_set_pct: 60.0,
+        };
+        let paper = test_problem(BuildingProblemConfig::default());
+        assert_eq!(paper.config().comfort_weight, PAPER_COMFORT_WEIGHT);
+        let heavy = 5.0;
+        let weighted = test_problem(BuildingProblemConfig {
+            comfort_weight: heavy,
+            ..BuildingProblemConfig::default()
+        });
+        let (mut a, mut b) = (paper.clone(), weighted.clone());
+        a.reset_to_day(1);
+        b.reset_to_day(1);
+        let mut uncomfortable = 0;
+        for _ in 0..48 {
+            a.step_command(Some(hot));
+            b.step_command(Some(hot));
+            let (oa, ob) = (*a.last_outcome().unwrap(), *b.last_outcome().unwrap());
+            assert_eq!(oa.report, ob.report, "the same physics");
+            let energy = 0.05 * oa.report.hvac_kwh;
+            let excess = (oa.sensation - 0.5).max(0.0) + (-0.5 - oa.sensation).max(0.0);
+            uncomfortable += usize::from(excess > 0.0);
+            assert!((oa.reward - (-energy - excess)).abs() < 1e-12, "{oa:?}");
+            assert!((ob.reward - (-energy - heavy * excess)).abs() < 1e-12, "{ob:?}");
+        }
+        assert!(uncomfortable > 0, "29 °C must be beyond D somewhere");
+        assert_eq!(
+            BuildingProblemConfig::realistic().comfort_weight,
+            PAPER_COMFORT_WEIGHT
+        );
+        let bad = BuildingProblemConfig {
+            comfort_weight: f64::NAN,
+            ..BuildingProblemConfig::default()
+        };
+        assert!(bad
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("--comfort-weight"));
     }
 
     /// The humidity term: absent from the paper's reward, weighted in occupied slots of the

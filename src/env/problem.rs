@@ -97,6 +97,11 @@ pub struct BuildingProblemConfig {
     /// Indoor humidity limit of occupied slots, reported by every evaluation.
     #[serde(default)]
     pub humidity_limit: HumidityLimit,
+    /// Weight λ_C of the comfort violation (the sensation's excess beyond ±D) in the reward of
+    /// comfort-counted slots: [`PAPER_COMFORT_WEIGHT`] by default, in the realistic problem too,
+    /// and for problem files written before the weight existed.
+    #[serde(default = "paper_comfort_weight")]
+    pub comfort_weight: f64,
     /// Weight λ_H of the humidity-limit violation in the reward of occupied slots. 0, the
     /// paper's formulation, for problem files written before the term existed.
     #[serde(default)]
@@ -126,6 +131,16 @@ pub const HUMIDITY_CLAMP_MARGIN_PCT: f64 = 1.0;
 /// one more point of RH is two orders of magnitude below the 0.015 it costs beyond 65 %.
 pub const REALISTIC_HUMIDITY_WEIGHT: f64 = 1.0;
 
+/// The comfort weight λ_C of the paper's formulation, kept by the realistic problem: the
+/// sensation's excess beyond ±D costs as much as it is. A heavier weight is a knob
+/// (`--comfort-weight`); at 5 DDPG learns, within the realistic problem's training length, to
+/// over-cool (docs/agents.md, "DDPG on the realistic problem").
+pub const PAPER_COMFORT_WEIGHT: f64 = 1.0;
+
+fn paper_comfort_weight() -> f64 {
+    PAPER_COMFORT_WEIGHT
+}
+
 impl Default for BuildingProblemConfig {
     fn default() -> Self {
         Self {
@@ -142,6 +157,7 @@ impl Default for BuildingProblemConfig {
             tdis_band_c: (23.0, 26.0),
             layout: DayLayout::default(),
             humidity_limit: HumidityLimit::default(),
+            comfort_weight: PAPER_COMFORT_WEIGHT,
             humidity_weight: 0.0,
             enforce_humidity_limit: false,
             hvac_off_action: false,
@@ -229,6 +245,12 @@ impl BuildingProblemConfig {
             return bad(format!(
                 "humidity_limit.max_rh_pct must lie in (0, 100] %, got {}",
                 limit.max_rh_pct
+            ));
+        }
+        if !(self.comfort_weight >= 0.0 && self.comfort_weight.is_finite()) {
+            return bad(format!(
+                "comfort_weight (--comfort-weight) must be a non-negative number, got {}",
+                self.comfort_weight
             ));
         }
         if !(self.humidity_weight >= 0.0 && self.humidity_weight.is_finite()) {

@@ -78,8 +78,12 @@ impl ExperimentName {
 pub struct Scale {
     /// `full` or `quick`.
     pub name: String,
-    /// Simulated training hours per agent.
+    /// Simulated training hours per agent on the paper's problem.
     pub train_hours: f64,
+    /// Simulated training hours per agent on the realistic problem (the baselines and transfer
+    /// experiments), whose optimal start and night switch-off are learnt over more days.
+    #[serde(default = "paper_train_hours")]
+    pub realistic_train_hours: f64,
     /// Simulated test hours per evaluation (whole test days).
     pub test_hours: f64,
     /// Training seeds of the methods comparison.
@@ -101,12 +105,21 @@ pub struct Scale {
     pub selection: SelectionConfig,
 }
 
+/// The paper's training length, hours per agent (and of run files written before the realistic
+/// problem had a length of its own).
+const PAPER_TRAIN_HOURS: f64 = 10_000.0;
+
+fn paper_train_hours() -> f64 {
+    PAPER_TRAIN_HOURS
+}
+
 impl Scale {
     /// The paper's scale: 10,000 training hours, 5,000 test hours, three seeds.
     pub fn full() -> Self {
         Self {
             name: "full".into(),
-            train_hours: 10_000.0,
+            train_hours: PAPER_TRAIN_HOURS,
+            realistic_train_hours: 30_000.0,
             test_hours: 5_000.0,
             seeds: vec![0, 1, 2],
             sweep_seeds: vec![0],
@@ -124,6 +137,7 @@ impl Scale {
         Self {
             name: "quick".into(),
             train_hours: 1_500.0,
+            realistic_train_hours: 1_500.0,
             test_hours: 240.0,
             seeds: vec![0],
             sweep_seeds: vec![0],

@@ -308,10 +308,12 @@ pub fn report_markdown(settings: &Settings, sections: &[Section], findings: &[Fi
     let total: f64 = sections.iter().map(|s| s.seconds).sum();
     let _ = writeln!(
         md,
-        "Scale `{}` ({} training hours per agent, {} test hours), weather {}, comfort model Φ `{}`, \
-         seed {}; {} experiments in {:.0} s. Regenerate with `{}`.\n",
+        "Scale `{}` ({} training hours per agent on the paper's problem, {} on the realistic one, {} \
+         test hours), weather {}, comfort model Φ `{}`, seed {}; {} experiments in {:.0} s. \
+         Regenerate with `{}`.\n",
         settings.scale.name,
         settings.scale.train_hours,
+        settings.scale.realistic_train_hours,
         settings.scale.test_hours,
         settings.weather_label(),
         settings.comfort.name(),

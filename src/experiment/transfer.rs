@@ -12,7 +12,7 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use super::control::realistic_spec;
+use super::control::{realistic_spec, tune_realistic, REALISTIC_DDPG_GAMMA};
 use super::{Findings, Settings};
 use crate::agent::best_fixed::{self, BestFixedConfig};
 use crate::agent::fixed::FixedRule;
@@ -136,7 +136,7 @@ pub fn transfer(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Stri
     let mut spec = realistic_spec(settings, settings.seed);
     spec.weather = Some(home.clone());
     spec.building = Some(calibration.building.clone());
-    let slots = (settings.scale.train_hours * 2.0).round() as u64;
+    let slots = (settings.scale.realistic_train_hours * 2.0).round() as u64;
     let mut agent = train_on_rc(settings, &spec, slots, &dir.join("policy-ddpg-rc"))?;
     let mut rows = Vec::new();
     let home_label = home.file_name().map_or_else(
@@ -345,6 +345,7 @@ fn train_on_rc(
     let mut config = AgentConfig::defaults(LearnerKind::Ddpg);
     if let AgentConfig::Ddpg(ddpg) = &mut config {
         ddpg.noise.decay_episodes = settings.scale.noise_decay_episodes;
+        tune_realistic(ddpg);
     }
     let agent = config
         .for_run(settings.seed, DeviceConfig::Cpu, 1)
@@ -497,7 +498,8 @@ fn markdown(
          the {} validation days after them its hourly cooling load has a CV(RMSE) of {} and an NMBE \
          of {}, its zone temperature an RMSE of {:.2} K (the lab as written: {}, {} and {:.2} K). \
          The calibrated building: [calibrated_lab.toml](transfer/calibrated_lab.toml).\n\n\
-         DDPG trained for {:.0} h on the calibrated RC model (realistic problem), evaluated on \
+         DDPG trained for {:.0} h on the calibrated RC model (realistic problem, with its DDPG settings: \
+         final exploration noise σ 0.05, three updates per slot, γ {REALISTIC_DDPG_GAMMA}), evaluated on \
          {:.0} test hours in it and in EnergyPlus, then fine-tuned in \
          EnergyPlus for {:.0} h in its own climate and in the hot-humid one, with policy selection on \
          validation days played in EnergyPlus. The rules are tuned on the calibrated \
@@ -517,7 +519,7 @@ fn markdown(
         pct(base.cooling_cv_rmse_pct),
         pct(base.cooling_nmbe_pct),
         base.t_rmse_k,
-        settings.scale.train_hours,
+        settings.scale.realistic_train_hours,
         settings.scale.test_hours,
         tune_slots as f64 / 2.0,
         settings.comfort.name()

@@ -247,6 +247,7 @@ fn the_transfer_experiment_trains_on_rc_and_evaluates_and_fine_tunes_in_energypl
         out: dir.path().to_path_buf(),
         scale: Scale {
             train_hours: 200.0,
+            realistic_train_hours: 200.0,
             test_hours: 48.0,
             ..Scale::quick()
         },

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use super::{BaselineRow, BaselinesFindings, Goal, Run, Stat};
 use crate::agent::oracle::OracleConfig;
-use crate::experiment::control::{PAPER_BETA, PAPER_THRESHOLD};
+use crate::experiment::control::{PAPER_BETA, PAPER_THRESHOLD, REALISTIC_DDPG_GAMMA};
 use crate::experiment::Settings;
 
 /// The goals of the realistic problem, each with our figure.
@@ -145,7 +145,8 @@ pub(super) fn markdown(settings: &Settings, oracle: &OracleConfig, f: &Baselines
          65 % in occupied slots) in the reward (weight 1) and clamping every humidity set-point, as the \
          service's safety layer does. `setback` is the occupancy schedule with set-back or off and optimal \
          start, tuned like `best-fixed`. Each learner trained on {} hours with seeds {:?} (DDPG with the tuned \
-         settings: final exploration noise σ 0.05, three updates per slot); every controller scored on the same \
+         settings of the realistic problem: final exploration noise σ 0.05, three updates per slot, γ \
+         {REALISTIC_DDPG_GAMMA}); every controller scored on the same \
          {} test days. `best-fixed` is the constant pair with the best reward on 36 training days within the \
          humidity limit. The oracle plans on simulator clones with perfect knowledge: each test day it starts \
          from the best of every other run's commands that day (the HVAC off included) and of a constant grid, and improves it by \
@@ -153,7 +154,7 @@ pub(super) fn markdown(settings: &Settings, oracle: &OracleConfig, f: &Baselines
          Under `pmv` a slot is also uncomfortable when its humidity ratio is beyond the ASHRAE 55 bound. \
          Mean ± standard deviation over seeds.\n\n",
         settings.comfort.name(),
-        settings.scale.train_hours,
+        settings.scale.realistic_train_hours,
         settings.scale.seeds,
         f.slack.days,
         oracle.horizon,

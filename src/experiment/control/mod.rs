@@ -60,6 +60,16 @@ pub(super) struct Job {
 }
 
 impl Job {
+    /// The slots the job trains for: the scale's hours of its problem.
+    pub(super) fn train_slots(&self, settings: &Settings) -> u64 {
+        let hours = if self.realistic {
+            settings.scale.realistic_train_hours
+        } else {
+            settings.scale.train_hours
+        };
+        (hours * 2.0).round() as u64
+    }
+
     /// The problem the job trains on.
     pub(super) fn spec(&self, settings: &Settings) -> ProblemSpec {
         if self.realistic {
@@ -152,8 +162,10 @@ fn agent_config(settings: &Settings, job: &Job) -> AgentConfig {
     let mut config = AgentConfig::defaults(job.agent);
     if let AgentConfig::Ddpg(ddpg) = &mut config {
         ddpg.noise.decay_episodes = settings.scale.noise_decay_episodes;
-        if job.tuned {
-            tune(ddpg);
+        match (job.tuned, job.realistic) {
+            (true, true) => tune_realistic(ddpg),
+            (true, false) => tune(ddpg),
+            (false, _) => {}
         }
     }
     config.for_run(job.seed, DeviceConfig::Cpu, 1)
@@ -166,10 +178,20 @@ pub fn tune(config: &mut crate::agent::ddpg::DdpgConfig) {
     config.updates_per_step = 3;
 }
 
+/// The discount of DDPG on the realistic problem, measured in docs/agents.md ("DDPG on the
+/// realistic problem"): the night switch-off and the optimal start couple slots hours apart.
+pub const REALISTIC_DDPG_GAMMA: f64 = 0.9;
+
+/// DDPG's settings on the realistic problem: the tuned ones ([`tune`]) with
+/// [`REALISTIC_DDPG_GAMMA`].
+pub fn tune_realistic(config: &mut crate::agent::ddpg::DdpgConfig) {
+    tune(config);
+    config.gamma = REALISTIC_DDPG_GAMMA;
+}
+
 /// Trains every job, in parallel, counting slots on one progress bar.
 pub(super) fn train_all(settings: &Settings, jobs: Vec<Job>, what: &str) -> anyhow::Result<Vec<Trained>> {
-    let slots = (settings.scale.train_hours * 2.0).round() as u64;
-    let bar = indicatif::ProgressBar::new(slots * jobs.len() as u64);
+    let bar = indicatif::ProgressBar::new(jobs.iter().map(|job| job.train_slots(settings)).sum());
     bar.set_style(
         indicatif::ProgressStyle::with_template("{msg} {bar:30} {pos}/{len} slots, {elapsed} (eta {eta})")
             .expect("static template"),
@@ -184,8 +206,13 @@ pub(super) fn train_all(settings: &Settings, jobs: Vec<Job>, what: &str) -> anyh
             let agent = agent_config(settings, &job).build(&problem)?;
             // Written as `setpoint train` writes it, so `setpoint evaluate --policy` and
             // `setpoint serve --policy` take it as it is.
-            let mut trainer = Trainer::new(problem, agent, slots, settings.scale.selection)
-                .writing_to(PolicyDir::new(&job.dir), &spec)?;
+            let mut trainer = Trainer::new(
+                problem,
+                agent,
+                job.train_slots(settings),
+                settings.scale.selection,
+            )
+            .writing_to(PolicyDir::new(&job.dir), &spec)?;
             let mut curve = Vec::new();
             let mut last = 0;
             trainer.run(|r| {
