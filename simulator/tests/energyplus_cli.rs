@@ -519,3 +519,47 @@ fn calibrate_writes_a_building_the_rc_engine_loads_and_reports_guideline_14_stat
         String::from_utf8_lossy(&simulated.stderr)
     );
 }
+
+#[test]
+fn calibrating_the_paper_lab_meets_the_goals_on_its_validation_days() {
+    // The default calibration (seed 0): 21 fitting days, then 14 validation days that the fit never
+    // saw. The goals are twice as tight as ASHRAE Guideline 14's hourly criteria. This also holds
+    // `paper_lab.idf` to the zone air algorithm that makes the goals reachable: under EnergyPlus's
+    // default third-order backward difference the same fit stays near 21 % CV(RMSE).
+    let test = "calibrating_the_paper_lab_meets_the_goals_on_its_validation_days";
+    let Some(epw) = energyplus_and_singapore(test) else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let out = sim()
+        .args(["calibrate", "--seed", "0", "--weather"])
+        .arg(&epw)
+        .arg("--out")
+        .arg(dir.path().join("calibrated.toml"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = &report["validation"];
+    let cv = v["cooling_cv_rmse_pct"].as_f64().unwrap();
+    let nmbe = v["cooling_nmbe_pct"].as_f64().unwrap();
+    let t_rmse = v["t_rmse_k"].as_f64().unwrap();
+    assert!(
+        cv <= 15.0,
+        "hourly cooling CV(RMSE) {cv:.1} % above 15 %: {report}"
+    );
+    assert!(
+        nmbe.abs() <= 5.0,
+        "cooling NMBE {nmbe:.1} % beyond ±5 %: {report}"
+    );
+    assert!(
+        t_rmse <= 0.5,
+        "zone temperature RMSE {t_rmse:.2} K above 0.5 K: {report}"
+    );
+    assert_eq!(report["goals_met"], true, "{report}");
+    let base = report["base_validation"]["cooling_cv_rmse_pct"].as_f64().unwrap();
+    assert!(
+        cv < base / 2.0,
+        "the fit at least halves the base's {base:.1} %: {report}"
+    );
+}
