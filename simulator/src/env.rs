@@ -21,10 +21,17 @@ use crate::weather::{Weather, HOURS_PER_YEAR};
 
 /// Length of a control slot, s.
 pub const SLOT_SECONDS: f64 = 1800.0;
+/// Slots per hour.
+pub const SLOTS_PER_HOUR: u64 = 2;
 /// Slots per day.
-pub const SLOTS_PER_DAY: u64 = 48;
+pub const SLOTS_PER_DAY: u64 = 24 * SLOTS_PER_HOUR;
 /// Slots in the (non-leap) weather year; slot indices wrap around it.
-pub const SLOTS_PER_YEAR: u64 = 2 * HOURS_PER_YEAR as u64;
+pub const SLOTS_PER_YEAR: u64 = SLOTS_PER_HOUR * HOURS_PER_YEAR as u64;
+
+/// The whole slots nearest to `hours` of simulated time.
+pub fn slots_in_hours(hours: f64) -> u64 {
+    (hours * SLOTS_PER_HOUR as f64).round() as u64
+}
 
 /// The set-points the HVAC tracks during a slot. The temperature is the cooling set-point of the
 /// dual set-point thermostat; the heating set-point, where the building has heating, follows

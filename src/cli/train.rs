@@ -8,6 +8,7 @@ use crate::agent::selection::SelectionConfig;
 use crate::agent::DeviceConfig;
 use crate::comfort::ComfortModel;
 use crate::env::building::{BuildingProblemConfig, ComfortSlots, Features, REALISTIC_HUMIDITY_WEIGHT};
+use crate::sim::env::slots_in_hours;
 use crate::train::{AgentConfig, LearnerKind, PolicyDir, ProblemSpec, Trainer};
 use anyhow::{bail, Context};
 use std::path::PathBuf;
@@ -316,7 +317,7 @@ impl TrainArgs {
         if !(self.hours > 0.0 && self.hours.is_finite()) {
             bail!("--hours must be a positive number of hours, got {}", self.hours);
         }
-        let slots = (self.hours * 2.0).round() as u64;
+        let slots = slots_in_hours(self.hours);
         let selection = SelectionConfig::from(self.selection);
         if let Err(e) = selection.validate() {
             bail!("{e}");

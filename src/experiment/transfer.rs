@@ -25,6 +25,7 @@ use crate::env::energyplus::{evaluate_energyplus, EnergyPlusProblem};
 use crate::env::metrics::{evaluate_building_judged, evaluate_commands_judged, BuildingMetrics};
 use crate::sim::calibrate::{self, Calibration, CalibrationReport, Periods};
 use crate::sim::energyplus::{self as eplus, EnergyPlusConfig, EnergyPlusEngine, Installation};
+use crate::sim::env::slots_in_hours;
 use crate::sim::{BuildingConfig, Weather};
 use crate::train::{AgentConfig, LearnerKind, PolicyDir, ProblemSpec, Trainer};
 
@@ -136,7 +137,7 @@ pub fn transfer(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Stri
     let mut spec = realistic_spec(settings, settings.seed);
     spec.weather = Some(home.clone());
     spec.building = Some(calibration.building.clone());
-    let slots = (settings.scale.realistic_train_hours * 2.0).round() as u64;
+    let slots = slots_in_hours(settings.scale.realistic_train_hours);
     let mut agent = train_on_rc(settings, &spec, slots, &dir.join("policy-ddpg-rc"))?;
     let mut rows = Vec::new();
     let home_label = home.file_name().map_or_else(

@@ -15,6 +15,7 @@ use super::events::{Events, ServiceEvent};
 use crate::agent::selection::SelectionConfig;
 use crate::agent::DeviceConfig;
 use crate::sim::bridge::now_ms;
+use crate::sim::env::slots_in_hours;
 use crate::train::{AgentConfig, LearnerKind, PolicyDir, ProblemSpec, Trainer};
 
 /// What to train.
@@ -281,7 +282,7 @@ impl Jobs {
         let status = JobStatus {
             id,
             state: JobState::Queued,
-            total_slots: (request.hours * 2.0).round() as u64,
+            total_slots: slots_in_hours(request.hours),
             request,
             episode: 0,
             slots: 0,
@@ -414,7 +415,7 @@ fn train(
     let agent = AgentConfig::defaults(kind)
         .for_run(request.seed, DeviceConfig::Cpu, 1)
         .build(&problem)?;
-    let total = (request.hours * 2.0).round() as u64;
+    let total = slots_in_hours(request.hours);
     let mut trainer =
         Trainer::new(problem, agent, total, SelectionConfig::on()).writing_to(PolicyDir::new(dir), &spec)?;
     while !job.cancel.load(Ordering::SeqCst) {

@@ -13,7 +13,7 @@ use std::thread::JoinHandle;
 use super::runner::{self, Claim, Command, Event, Names, Readings, RunContext};
 use super::{actuation, ffi, idf, EnergyPlusConfig, EnergyPlusError, Installation, TIME_STEPS_PER_HOUR};
 use crate::building::Hvac;
-use crate::env::{EnergyBalance, Observation, SetPoint, SlotReport, SLOTS_PER_DAY};
+use crate::env::{slots_in_hours, EnergyBalance, Observation, SetPoint, SlotReport, SLOTS_PER_DAY};
 use crate::hvac;
 
 /// The folder EnergyPlus writes into.
@@ -445,7 +445,7 @@ impl Drop for EnergyPlusBuilding {
 /// 1 January 00:00.
 fn slot_at(r: &Readings) -> u64 {
     let day = (r.day_of_year.max(1) - 1) as u64;
-    day * SLOTS_PER_DAY + (r.time_h * 2.0).round() as u64
+    day * SLOTS_PER_DAY + slots_in_hours(r.time_h)
 }
 
 /// The observation at the start of `slot_idx`, from the readings at the end of the slot before;

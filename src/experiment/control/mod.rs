@@ -18,6 +18,7 @@ use crate::agent::oracle::{Oracle, OracleConfig};
 use crate::agent::{Agent, DeviceConfig};
 use crate::env::building::{BuildingProblem, SlotOutcome};
 use crate::env::metrics::{evaluate_building_traced, evaluate_commands_traced, BuildingMetrics};
+use crate::sim::env::slots_in_hours;
 use crate::train::{AgentConfig, EpisodeRecord, LearnerKind, PolicyDir, ProblemSpec, Trainer};
 
 pub use convergence::{convergence, ConvergenceFindings};
@@ -67,7 +68,7 @@ impl Job {
         } else {
             settings.scale.train_hours
         };
-        (hours * 2.0).round() as u64
+        slots_in_hours(hours)
     }
 
     /// The problem the job trains on.
@@ -87,12 +88,9 @@ impl Job {
 /// the working day and an HVAC switch for the learners, so that they can do what the set-back
 /// rule does (which knows its schedule).
 pub(super) fn realistic_spec(settings: &Settings, seed: u64) -> ProblemSpec {
-    let mut spec = problem_spec(settings, seed, PAPER_BETA, PAPER_THRESHOLD, true);
-    spec.problem.comfort_slots = crate::env::building::ComfortSlots::Occupied;
-    spec.problem.humidity_weight = crate::env::building::REALISTIC_HUMIDITY_WEIGHT;
-    spec.problem.enforce_humidity_limit = true;
-    spec.problem.hvac_off_action = true;
-    spec.problem.features.workday = true;
+    let mut spec = ProblemSpec::paper(seed, settings.comfort.name());
+    spec.weather = settings.weather.clone();
+    spec.problem = crate::env::building::BuildingProblemConfig::realistic();
     spec
 }
 
