@@ -16,7 +16,7 @@ use crate::building::{BuildingConfig, BuildingError};
 use crate::hvac::{self, CONDENSATION_HEAT_J_KG};
 use crate::psychro;
 use crate::solar;
-use crate::thermal::{Discrete, Network, AIR_CP_J_KG_K, AIR_DENSITY_KG_M3};
+use crate::thermal::{Discrete, EnergyBalance, Network, AIR_CP_J_KG_K, AIR_DENSITY_KG_M3};
 use crate::weather::{Weather, HOURS_PER_YEAR};
 
 /// Length of a control slot, s.
@@ -116,30 +116,6 @@ impl SlotReport {
     /// Total cooling load of the coil, kWh thermal.
     pub fn cooling_load_kwh(&self) -> f64 {
         self.cooling_sensible_kwh + self.cooling_latent_kwh
-    }
-}
-
-/// Heat stored in and flowing into the air and mass nodes over a slot, kJ. For each node the
-/// stored heat equals the net inflow (the first law); [`EnergyBalance::max_residual_kj`] is the
-/// numerical error.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct EnergyBalance {
-    /// C_a·Δθ_a.
-    pub air_stored_kj: f64,
-    /// ∫ net heat flow into the air node dt.
-    pub air_inflow_kj: f64,
-    /// C_m·Δθ_m.
-    pub mass_stored_kj: f64,
-    /// ∫ net heat flow into the mass node dt.
-    pub mass_inflow_kj: f64,
-}
-
-impl EnergyBalance {
-    /// The larger of the two nodes' |stored − inflow|, kJ.
-    pub fn max_residual_kj(&self) -> f64 {
-        (self.air_stored_kj - self.air_inflow_kj)
-            .abs()
-            .max((self.mass_stored_kj - self.mass_inflow_kj).abs())
     }
 }
 

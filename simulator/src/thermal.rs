@@ -12,6 +12,8 @@
 //! step of constant inputs: x(Δ) = e^{AΔ}·x(0) + A⁻¹(e^{AΔ} − I)·B·u with A = −C⁻¹K, which is
 //! unconditionally stable and needs no sub-steps for accuracy.
 
+use serde::{Deserialize, Serialize};
+
 use crate::building::BuildingConfig;
 
 /// Density of air used to size capacities and flows, kg/m³.
@@ -144,6 +146,30 @@ impl Network {
             a_inv,
             b,
         }
+    }
+}
+
+/// Heat stored in and flowing into the air and mass nodes over a slot, kJ. For each node the
+/// stored heat equals the net inflow (the first law); [`EnergyBalance::max_residual_kj`] is the
+/// numerical error.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct EnergyBalance {
+    /// C_a·Δθ_a.
+    pub air_stored_kj: f64,
+    /// ∫ net heat flow into the air node dt.
+    pub air_inflow_kj: f64,
+    /// C_m·Δθ_m.
+    pub mass_stored_kj: f64,
+    /// ∫ net heat flow into the mass node dt.
+    pub mass_inflow_kj: f64,
+}
+
+impl EnergyBalance {
+    /// The larger of the two nodes' |stored − inflow|, kJ.
+    pub fn max_residual_kj(&self) -> f64 {
+        (self.air_stored_kj - self.air_inflow_kj)
+            .abs()
+            .max((self.mass_stored_kj - self.mass_inflow_kj).abs())
     }
 }
 

@@ -13,8 +13,9 @@ use std::thread::JoinHandle;
 use super::runner::{self, Claim, Command, Event, Names, Readings, RunContext};
 use super::{actuation, ffi, idf, EnergyPlusConfig, EnergyPlusError, Installation, TIME_STEPS_PER_HOUR};
 use crate::building::Hvac;
-use crate::env::{slots_in_hours, EnergyBalance, Observation, SetPoint, SlotReport, SLOTS_PER_DAY};
+use crate::env::{slots_in_hours, Observation, SetPoint, SlotReport, SLOTS_PER_DAY};
 use crate::hvac;
+use crate::thermal::EnergyBalance;
 
 /// The folder EnergyPlus writes into.
 #[derive(Debug)]
