@@ -134,6 +134,22 @@ pub struct ThermalMass {
     /// takes. Absent: ISO 13790 eq. C.2's A_m/A_t, which ties it to the effective mass area.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub radiant_mass_share: Option<f64>,
+    /// Heat-transfer coefficient between the air and the surfaces, W/(m²·K) of the area facing
+    /// the zone (h_is, so H_is = h_is·A_t). Absent: ISO 13790 eq. C.3's 3.45. Lower values let
+    /// the surfaces, and so the mean radiant temperature, sit further from the air.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub surface_coefficient_w_m2k: Option<f64>,
+}
+
+impl ThermalMass {
+    /// ISO 13790 eq. C.3's air–surface coefficient, W/(m²·K).
+    pub const ISO_SURFACE_COEFFICIENT_W_M2K: f64 = 3.45;
+
+    /// The air–surface coefficient in use, W/(m²·K).
+    pub fn surface_coefficient(&self) -> f64 {
+        self.surface_coefficient_w_m2k
+            .unwrap_or(Self::ISO_SURFACE_COEFFICIENT_W_M2K)
+    }
 }
 
 /// Outdoor air leaking in at the outdoor temperature and humidity.
@@ -406,6 +422,9 @@ impl BuildingConfig {
                 ));
             }
         }
+        if let Some(h) = self.thermal_mass.surface_coefficient_w_m2k {
+            positive("thermal_mass.surface_coefficient_w_m2k", h)?;
+        }
         positive(
             "thermal_mass.effective_mass_area_factor",
             self.thermal_mass.effective_mass_area_factor,
@@ -553,6 +572,18 @@ mod tests {
         assert!(err.contains("thermal_mass.radiant_mass_share"), "{err}");
         heavy.thermal_mass.radiant_mass_share = Some(-0.1);
         assert!(heavy.validate().is_err());
+    }
+
+    #[test]
+    fn the_air_surface_coefficient_is_iso_s_unless_set_and_must_be_positive() {
+        let mut lab = BuildingConfig::paper_lab();
+        assert_eq!(lab.thermal_mass.surface_coefficient(), 3.45);
+        lab.thermal_mass.surface_coefficient_w_m2k = Some(1.6);
+        lab.validate().unwrap();
+        assert_eq!(lab.thermal_mass.surface_coefficient(), 1.6);
+        lab.thermal_mass.surface_coefficient_w_m2k = Some(0.0);
+        let err = lab.validate().unwrap_err().to_string();
+        assert!(err.contains("thermal_mass.surface_coefficient_w_m2k"), "{err}");
     }
 
     #[test]

@@ -3,7 +3,7 @@
 //!
 //! Nodes: air θ_a (capacity C_a), central surface θ_s (no capacity) and mass θ_m (capacity C_m).
 //! Conductances, W/K: H_ve air–outdoor (infiltration), H_w surface–outdoor (windows, §12.2.2),
-//! H_is air–surface (eq. C.3, 3.45·A_t), H_ms surface–mass (eq. C.4, 9.1·A_m), H_em mass–outdoor
+//! H_is air–surface (eq. C.3, 3.45·A_t unless the building sets h_is), H_ms surface–mass (eq. C.4, 9.1·A_m), H_em mass–outdoor
 //! (eq. C.5, the opaque envelope less H_ms in series). Heat inputs, W: Φ_ia to the air (half the
 //! internal gains and the HVAC), Φ_st to the surface and Φ_m to the mass (eqs. C.1–C.3).
 //!
@@ -51,7 +51,7 @@ impl Network {
         // ISO 13790 §7.2.2.2: the area of all surfaces facing the zone is 4.5 times the floor area.
         let a_t = 4.5 * floor;
         let a_m = b.thermal_mass.effective_mass_area_factor * floor;
-        let h_is = 3.45 * a_t;
+        let h_is = b.thermal_mass.surface_coefficient() * a_t;
         let h_ms = 9.1 * a_m;
         let h_w: f64 = b.windows.iter().map(|w| w.u_w_m2k * w.area_m2).sum();
         let h_op: f64 = b.walls.iter().map(|w| w.u_w_m2k * w.area_m2).sum::<f64>()
@@ -318,6 +318,25 @@ mod tests {
         assert!((net.surface_share - (0.2 - lost)).abs() < 1e-12);
         // The coupling to the mass stays the effective mass area's.
         assert_eq!(net.h_ms, iso.h_ms);
+    }
+
+    #[test]
+    fn a_weaker_air_surface_coefficient_parts_the_surfaces_from_the_air() {
+        let lab = BuildingConfig::paper_lab();
+        let a_t = 4.5 * lab.geometry.floor_area_m2;
+        let iso = Network::from_building(&lab);
+        assert!((iso.h_is - 3.45 * a_t).abs() < 1e-9);
+        let mut still = lab.clone();
+        still.thermal_mass.surface_coefficient_w_m2k = Some(1.5);
+        let net = Network::from_building(&still);
+        assert!((net.h_is - 1.5 * a_t).abs() < 1e-9);
+        // Air at 24 °C, mass at 25 °C, 30 °C outdoors and 2 kW on the surfaces.
+        let (air, mass, out, phi_st) = (24.0, 25.0, 30.0, 2_000.0);
+        let (warm, cool) = (
+            net.surface_temperature(air, mass, out, phi_st),
+            iso.surface_temperature(air, mass, out, phi_st),
+        );
+        assert!(warm > cool && cool > air, "{warm} {cool}");
     }
 
     #[test]

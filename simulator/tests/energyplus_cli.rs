@@ -478,6 +478,7 @@ fn calibrate_writes_a_building_the_rc_engine_loads_and_reports_guideline_14_stat
             "cooling_nmbe_pct",
             "t_rmse_k",
             "rh_rmse_pct",
+            "t_mrt_rmse_k",
         ] {
             assert!(
                 p[key].as_f64().is_some_and(f64::is_finite),
@@ -561,5 +562,13 @@ fn calibrating_the_paper_lab_meets_the_goals_on_its_validation_days() {
     assert!(
         cv < base / 2.0,
         "the fit at least halves the base's {base:.1} %: {report}"
+    );
+    // The comfort models take the mean radiant temperature: the base lab's surfaces sit about
+    // a kelvin below EnergyPlus's, the fitted ones within the air temperature's goal.
+    let mrt = v["t_mrt_rmse_k"].as_f64().unwrap();
+    let base_mrt = report["base_validation"]["t_mrt_rmse_k"].as_f64().unwrap();
+    assert!(
+        mrt <= 0.5 && mrt < base_mrt / 2.0,
+        "mean radiant temperature RMSE {mrt:.2} K (base {base_mrt:.2} K): {report}"
     );
 }

@@ -12,22 +12,22 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use super::control::{realistic_spec, tune_realistic, REALISTIC_DDPG_GAMMA};
+use super::control::{realistic_ddpg_config, realistic_spec, REALISTIC_DDPG_GAMMA};
 use super::{Findings, Settings};
 use crate::agent::best_fixed::{self, BestFixedConfig};
 use crate::agent::fixed::FixedRule;
 use crate::agent::selection::SelectionConfig;
 use crate::agent::setback::{self, SetbackConfig, SetbackRule};
-use crate::agent::{Agent, DeviceConfig};
+use crate::agent::Agent;
 use crate::comfort::ComfortModel;
 use crate::env::building::BuildingProblem;
 use crate::env::energyplus::{evaluate_energyplus, EnergyPlusProblem};
 use crate::env::metrics::{evaluate_building_judged, evaluate_commands_judged, BuildingMetrics};
 use crate::sim::calibrate::{self, Calibration, CalibrationReport, Periods};
 use crate::sim::energyplus::{self as eplus, EnergyPlusConfig, EnergyPlusEngine, Installation};
-use crate::sim::env::slots_in_hours;
+use crate::sim::env::{slots_in_hours, SLOTS_PER_HOUR};
 use crate::sim::{BuildingConfig, Weather};
-use crate::train::{AgentConfig, LearnerKind, PolicyDir, ProblemSpec, Trainer};
+use crate::train::{PolicyDir, ProblemSpec, Trainer};
 
 /// RC simulations the calibration's fit may use (`setpoint-sim calibrate`'s default).
 const CALIBRATION_EVALUATIONS: usize = 800;
@@ -343,14 +343,7 @@ fn train_on_rc(
     out: &Path,
 ) -> anyhow::Result<Box<dyn Agent>> {
     let problem = spec.build(Arc::clone(&settings.comfort))?;
-    let mut config = AgentConfig::defaults(LearnerKind::Ddpg);
-    if let AgentConfig::Ddpg(ddpg) = &mut config {
-        ddpg.noise.decay_episodes = settings.scale.noise_decay_episodes;
-        tune_realistic(ddpg);
-    }
-    let agent = config
-        .for_run(settings.seed, DeviceConfig::Cpu, 1)
-        .build(&problem)?;
+    let agent = realistic_ddpg_config(settings, settings.seed).build(&problem)?;
     let mut trainer = Trainer::new(problem, agent, slots, settings.scale.selection)
         .writing_to(PolicyDir::new(out), spec)?;
     trainer.run(|_| {})?;
@@ -522,7 +515,7 @@ fn markdown(
         base.t_rmse_k,
         settings.scale.realistic_train_hours,
         settings.scale.test_hours,
-        tune_slots as f64 / 2.0,
+        tune_slots as f64 / SLOTS_PER_HOUR as f64,
         settings.comfort.name()
     );
     for r in rows {

@@ -4,9 +4,10 @@
 //! pairs (and HVAC-off spells) held for one to four hours each: closed-loop data at constant
 //! set-points hides the dynamics (Lin, Middelkoop & Barooah, 2012). The RC model of a base
 //! building TOML is then driven by the same commands and weather, and the knobs of
-//! [`PARAMETERS`] (capacitances, conductances, infiltration, solar gain and the coil's dew point)
-//! are fitted by Nelder–Mead ([`nelder_mead`]) to EnergyPlus's hourly cooling (and heating) load,
-//! zone temperature and humidity over a fitting period. The fit is judged on a separate
+//! [`PARAMETERS`] (capacitances, conductances, infiltration, solar gain, the air–surface
+//! coupling and the coil's dew point) are fitted by Nelder–Mead ([`nelder_mead`]) to
+//! EnergyPlus's hourly cooling (and heating) load, zone air and mean radiant temperature and
+//! humidity over a fitting period. The fit is judged on a separate
 //! validation period that follows it, by ASHRAE Guideline 14's statistics ([`stats`]).
 
 pub mod nelder_mead;
@@ -132,6 +133,7 @@ pub fn record(
         series.heating_kwh.push(r.heating_kwh);
         series.t_in_c.push(r.next.t_in_c);
         series.rh_in_pct.push(r.next.rh_in_pct);
+        series.t_mrt_c.push(r.next.t_mrt_c);
     }
     Ok(series)
 }
@@ -141,7 +143,8 @@ fn slice(series: &Series, range: std::ops::Range<usize>) -> Series {
         cooling_kwh: series.cooling_kwh[range.clone()].to_vec(),
         heating_kwh: series.heating_kwh[range.clone()].to_vec(),
         t_in_c: series.t_in_c[range.clone()].to_vec(),
-        rh_in_pct: series.rh_in_pct[range].to_vec(),
+        rh_in_pct: series.rh_in_pct[range.clone()].to_vec(),
+        t_mrt_c: series.t_mrt_c[range].to_vec(),
     }
 }
 
@@ -160,7 +163,7 @@ pub struct Parameter {
 const MAX_LOG_SCALE: f64 = 1.609_437_912_434_100_3; // ln 5: at most 5 times the base, or a fifth
 
 /// The fitted knobs, in the order of θ.
-pub const PARAMETERS: [Parameter; 9] = [
+pub const PARAMETERS: [Parameter; 10] = [
     Parameter {
         name: "thermal_mass.heat_capacity_j_m2k",
         get: |b| b.thermal_mass.heat_capacity_j_m2k,
@@ -218,6 +221,13 @@ pub const PARAMETERS: [Parameter; 9] = [
             for (w, w0) in b.windows.iter_mut().zip(&base.windows) {
                 w.shading_factor = (w0.shading_factor * t.exp()).min(1.0);
             }
+        },
+    },
+    Parameter {
+        name: "thermal_mass.surface_coefficient_w_m2k",
+        get: |b| b.thermal_mass.surface_coefficient(),
+        set: |b, base, t| {
+            b.thermal_mass.surface_coefficient_w_m2k = Some(base.thermal_mass.surface_coefficient() * t.exp())
         },
     },
     Parameter {
@@ -308,14 +318,17 @@ pub struct CalibrationReport {
 }
 
 /// The fitting objective: each statistic over its goal, squared and summed, so that a model at
-/// all goals scores about 3 (cooling CV(RMSE)/15 %, NMBE/5 %, T RMSE/0.5 K, RH RMSE/5 %, and
-/// the heating terms where the reference heats).
+/// all goals scores about 3 (cooling CV(RMSE)/15 %, NMBE/5 %, T RMSE/0.5 K, RH RMSE/5 %, mean
+/// radiant T RMSE/0.5 K, and the heating terms where the reference heats). The radiant
+/// temperature counts because the comfort models take it: a model with the air right and the
+/// surfaces a kelvin off would train a controller on comfort the reference does not give.
 pub fn objective(s: &PeriodStatistics) -> f64 {
     let sq = |v: Option<f64>, goal: f64| v.map_or(f64::INFINITY, |v| (v / goal).powi(2));
     let mut j = sq(s.cooling_cv_rmse_pct, stats::GOAL_CV_RMSE_PCT)
         + sq(s.cooling_nmbe_pct, stats::GOAL_ABS_NMBE_PCT)
         + (s.t_rmse_k / stats::GOAL_T_RMSE_K).powi(2)
-        + (s.rh_rmse_pct / 5.0).powi(2);
+        + (s.rh_rmse_pct / 5.0).powi(2)
+        + (s.t_mrt_rmse_k / stats::GOAL_T_RMSE_K).powi(2);
     if s.heating_cv_rmse_pct.is_some() || s.heating_nmbe_pct.is_some() {
         j += sq(s.heating_cv_rmse_pct, stats::GOAL_CV_RMSE_PCT)
             + sq(s.heating_nmbe_pct, stats::GOAL_ABS_NMBE_PCT);
@@ -346,7 +359,7 @@ impl Calibration {
         writeln!(
             out,
             "slot_idx,period,t_set_c,rh_set_pct,eplus_cooling_kwh,rc_cooling_kwh,eplus_heating_kwh,rc_heating_kwh,\
-             eplus_t_in_c,rc_t_in_c,eplus_rh_in_pct,rc_rh_in_pct"
+             eplus_t_in_c,rc_t_in_c,eplus_rh_in_pct,rc_rh_in_pct,eplus_t_mrt_c,rc_t_mrt_c"
         )?;
         let (fit, validation) = (p.fit_range(), p.validation_range());
         for (i, command) in self.commands.iter().enumerate() {
@@ -363,7 +376,7 @@ impl Calibration {
             let (r, m) = (&self.reference, &self.model);
             writeln!(
                 out,
-                "{},{period},{t},{rh},{:.4},{:.4},{:.4},{:.4},{:.3},{:.3},{:.2},{:.2}",
+                "{},{period},{t},{rh},{:.4},{:.4},{:.4},{:.4},{:.3},{:.3},{:.2},{:.2},{:.3},{:.3}",
                 p.start_slot() + i as u64,
                 r.cooling_kwh[i],
                 m.cooling_kwh[i],
@@ -373,6 +386,8 @@ impl Calibration {
                 m.t_in_c[i],
                 r.rh_in_pct[i],
                 m.rh_in_pct[i],
+                r.t_mrt_c[i],
+                m.t_mrt_c[i],
             )?;
         }
         Ok(())
@@ -502,7 +517,7 @@ pub fn to_toml(
     let header = format!(
         "# Calibrated by `setpoint-sim calibrate` against EnergyPlus running {idf_name}: {} fitting days from \
          day {} (after {} warm-up days),\n# validated on the {} days after them (ASHRAE Guideline 14, hourly): \
-         cooling CV(RMSE) {}, NMBE {}, zone T RMSE {:.2} K, RH RMSE {:.1} %.\n",
+         cooling CV(RMSE) {}, NMBE {}, zone T RMSE {:.2} K, RH RMSE {:.1} %, mean radiant T RMSE {:.2} K.\n",
         report.periods.fit_days,
         report.periods.start_day + report.periods.warmup_days,
         report.periods.warmup_days,
@@ -511,6 +526,7 @@ pub fn to_toml(
         pct(v.cooling_nmbe_pct),
         v.t_rmse_k,
         v.rh_rmse_pct,
+        v.t_mrt_rmse_k,
     );
     Ok(format!("{header}\n{}", toml::to_string(building)?))
 }

@@ -132,6 +132,10 @@ pub struct PeriodStatistics {
     pub t_rmse_k: f64,
     /// RMSE of the hourly mean zone relative humidity, percentage points.
     pub rh_rmse_pct: f64,
+    /// RMSE of the hourly mean zone mean radiant temperature, K: the comfort models take it, so
+    /// a model that gets the air right and the surfaces wrong misjudges comfort.
+    #[serde(default)]
+    pub t_mrt_rmse_k: f64,
 }
 
 /// 30-minute series of one period, reference or model.
@@ -145,6 +149,8 @@ pub struct Series {
     pub t_in_c: Vec<f64>,
     /// Zone relative humidity at the end of each slot, %.
     pub rh_in_pct: Vec<f64>,
+    /// Zone mean radiant temperature at the end of each slot, °C.
+    pub t_mrt_c: Vec<f64>,
 }
 
 impl PeriodStatistics {
@@ -164,6 +170,7 @@ impl PeriodStatistics {
             &hourly_means(&reference.rh_in_pct),
             &hourly_means(&model.rh_in_pct),
         )?;
+        let t_mrt_rmse_k = rmse(&hourly_means(&reference.t_mrt_c), &hourly_means(&model.t_mrt_c))?;
         let p = GUIDELINE_14_P;
         Ok(Self {
             hours: q_ref.len(),
@@ -174,6 +181,7 @@ impl PeriodStatistics {
             heating_nmbe_pct: heats.then(|| nmbe_pct(&h_ref, &h_mod, p).ok()).flatten(),
             t_rmse_k,
             rh_rmse_pct,
+            t_mrt_rmse_k,
         })
     }
 
@@ -256,6 +264,7 @@ mod tests {
             heating_kwh: vec![0.0; 6],
             t_in_c: vec![24.0; 6],
             rh_in_pct: vec![60.0; 6],
+            t_mrt_c: vec![25.0; 6],
         };
         let mut model = reference.clone();
         let exact = PeriodStatistics::of(&reference, &model).unwrap();
@@ -267,6 +276,13 @@ mod tests {
             "0.6 K off"
         );
         model.t_in_c = reference.t_in_c.clone();
+        model.t_mrt_c = vec![25.3; 6];
+        let warm_surfaces = PeriodStatistics::of(&reference, &model).unwrap();
+        assert!(
+            (warm_surfaces.t_mrt_rmse_k - 0.3).abs() < 1e-9,
+            "{warm_surfaces:?}"
+        );
+        model.t_mrt_c = reference.t_mrt_c.clone();
         model.cooling_kwh = reference.cooling_kwh.iter().map(|q| 0.9 * q).collect();
         let low = PeriodStatistics::of(&reference, &model).unwrap();
         assert!(
@@ -282,6 +298,7 @@ mod tests {
             heating_kwh: vec![0.5, 0.5, 1.0, 1.0, 0.0, 0.0],
             t_in_c: vec![21.0; 6],
             rh_in_pct: vec![50.0; 6],
+            t_mrt_c: vec![22.0; 6],
         };
         let mut model = reference.clone();
         let exact = PeriodStatistics::of(&reference, &model).unwrap();

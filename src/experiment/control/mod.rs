@@ -157,16 +157,28 @@ fn build_problem(
 /// The agent's hyper-parameters at this scale: the paper's, with DDPG's noise schedule fitted to
 /// the training length.
 fn agent_config(settings: &Settings, job: &Job) -> AgentConfig {
+    if job.agent == LearnerKind::Ddpg && job.tuned && job.realistic {
+        return realistic_ddpg_config(settings, job.seed);
+    }
     let mut config = AgentConfig::defaults(job.agent);
     if let AgentConfig::Ddpg(ddpg) = &mut config {
         ddpg.noise.decay_episodes = settings.scale.noise_decay_episodes;
-        match (job.tuned, job.realistic) {
-            (true, true) => tune_realistic(ddpg),
-            (true, false) => tune(ddpg),
-            (false, _) => {}
+        if job.tuned {
+            tune(ddpg);
         }
     }
     config.for_run(job.seed, DeviceConfig::Cpu, 1)
+}
+
+/// DDPG on the realistic problem at this scale ([`tune_realistic`], the noise schedule fitted to
+/// the training length), seeded: the headline's learner, and the transfer's.
+pub fn realistic_ddpg_config(settings: &Settings, seed: u64) -> AgentConfig {
+    let mut config = AgentConfig::defaults(LearnerKind::Ddpg);
+    if let AgentConfig::Ddpg(ddpg) = &mut config {
+        ddpg.noise.decay_episodes = settings.scale.noise_decay_episodes;
+        tune_realistic(ddpg);
+    }
+    config.for_run(seed, DeviceConfig::Cpu, 1)
 }
 
 /// The settings of the `ddpg_tuned` row, measured in docs/agents.md ("What moves DDPG's score"):
