@@ -490,8 +490,8 @@ fn markdown(
         "The RC model of the paper's lab is first calibrated to EnergyPlus (`paper_lab.idf`) in the \
          home climate, as `setpoint-sim calibrate` does it ({} fitting days, excitation seed {}): on \
          the {} validation days after them its hourly cooling load has a CV(RMSE) of {} and an NMBE \
-         of {}, its zone temperature an RMSE of {:.2} K (the lab as written: {}, {} and {:.2} K). \
-         The calibrated building: [calibrated_lab.toml](transfer/calibrated_lab.toml).\n\n\
+         of {}, its zone air and mean radiant temperatures RMSEs of {:.2} K and {:.2} K (the lab as \
+         written: {}, {}, {:.2} K and {:.2} K). The calibrated building: [calibrated_lab.toml](transfer/calibrated_lab.toml).\n\n\
          DDPG trained for {:.0} h on the calibrated RC model (realistic problem, with its DDPG settings: \
          final exploration noise σ 0.05, three updates per slot, γ {REALISTIC_DDPG_GAMMA}), evaluated on \
          {:.0} test hours in it and in EnergyPlus, then fine-tuned in \
@@ -510,9 +510,11 @@ fn markdown(
         pct(v.cooling_cv_rmse_pct),
         pct(v.cooling_nmbe_pct),
         v.t_rmse_k,
+        v.t_mrt_rmse_k,
         pct(base.cooling_cv_rmse_pct),
         pct(base.cooling_nmbe_pct),
         base.t_rmse_k,
+        base.t_mrt_rmse_k,
         settings.scale.realistic_train_hours,
         settings.scale.test_hours,
         tune_slots as f64 / SLOTS_PER_HOUR as f64,
