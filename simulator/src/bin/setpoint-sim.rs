@@ -79,8 +79,8 @@ struct CalibrateArgs {
     /// Folder for EnergyPlus's own files; a temporary one when absent.
     #[arg(long)]
     eplus_out: Option<PathBuf>,
-    /// Also write the per-slot series of both engines (commands, loads, temperature, humidity)
-    /// to this CSV file.
+    /// Also write the per-slot series of both engines (commands, loads, air and mean radiant
+    /// temperatures, humidity) to this CSV file.
     #[arg(long)]
     series: Option<PathBuf>,
 }
