@@ -3,9 +3,10 @@
 //!
 //! Nodes: air θ_a (capacity C_a), central surface θ_s (no capacity) and mass θ_m (capacity C_m).
 //! Conductances, W/K: H_ve air–outdoor (infiltration), H_w surface–outdoor (windows, §12.2.2),
-//! H_is air–surface (eq. C.3, 3.45·A_t unless the building sets h_is), H_ms surface–mass (eq. C.4, 9.1·A_m), H_em mass–outdoor
-//! (eq. C.5, the opaque envelope less H_ms in series). Heat inputs, W: Φ_ia to the air (half the
-//! internal gains and the HVAC), Φ_st to the surface and Φ_m to the mass (eqs. C.1–C.3).
+//! H_is air–surface (eq. C.3, 3.45·A_t unless the building sets h_is), H_ms surface–mass
+//! (eq. C.4, 9.1·A_m), H_em mass–outdoor (eq. C.5, the opaque envelope less H_ms in series).
+//! Heat inputs, W: Φ_ia to the air (half the internal gains and the HVAC), Φ_st to the surface
+//! and Φ_m to the mass (eqs. C.1–C.3).
 //!
 //! The surface node is algebraic, so eliminating it leaves a linear system with two states,
 //! x = (θ_a, θ_m): C·dx/dt = −K·x + B·u, u = (θ_e, Φ_ia, Φ_st, Φ_m). It is integrated exactly over a

@@ -157,26 +157,32 @@ fn build_problem(
 /// The agent's hyper-parameters at this scale: the paper's, with DDPG's noise schedule fitted to
 /// the training length.
 fn agent_config(settings: &Settings, job: &Job) -> AgentConfig {
-    if job.agent == LearnerKind::Ddpg && job.tuned && job.realistic {
-        return realistic_ddpg_config(settings, job.seed);
-    }
-    let mut config = AgentConfig::defaults(job.agent);
-    if let AgentConfig::Ddpg(ddpg) = &mut config {
-        ddpg.noise.decay_episodes = settings.scale.noise_decay_episodes;
-        if job.tuned {
-            tune(ddpg);
+    at_scale(settings, job.agent, job.seed, |ddpg| {
+        match (job.tuned, job.realistic) {
+            (true, true) => tune_realistic(ddpg),
+            (true, false) => tune(ddpg),
+            (false, _) => {}
         }
-    }
-    config.for_run(job.seed, DeviceConfig::Cpu, 1)
+    })
 }
 
 /// DDPG on the realistic problem at this scale ([`tune_realistic`], the noise schedule fitted to
 /// the training length), seeded: the headline's learner, and the transfer's.
 pub fn realistic_ddpg_config(settings: &Settings, seed: u64) -> AgentConfig {
-    let mut config = AgentConfig::defaults(LearnerKind::Ddpg);
+    at_scale(settings, LearnerKind::Ddpg, seed, tune_realistic)
+}
+
+/// `agent`'s defaults with DDPG's noise schedule fitted to the scale and `tuning` applied to DDPG.
+fn at_scale(
+    settings: &Settings,
+    agent: LearnerKind,
+    seed: u64,
+    tuning: impl FnOnce(&mut crate::agent::ddpg::DdpgConfig),
+) -> AgentConfig {
+    let mut config = AgentConfig::defaults(agent);
     if let AgentConfig::Ddpg(ddpg) = &mut config {
         ddpg.noise.decay_episodes = settings.scale.noise_decay_episodes;
-        tune_realistic(ddpg);
+        tuning(ddpg);
     }
     config.for_run(seed, DeviceConfig::Cpu, 1)
 }
