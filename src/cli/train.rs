@@ -7,7 +7,9 @@ use super::engine::{EnergyPlusSetup, EngineArgs};
 use crate::agent::selection::SelectionConfig;
 use crate::agent::DeviceConfig;
 use crate::comfort::ComfortModel;
-use crate::env::building::{BuildingProblemConfig, ComfortSlots, Features, REALISTIC_HUMIDITY_WEIGHT};
+use crate::env::building::{
+    BuildingProblemConfig, ComfortSlots, EpisodeStart, Features, REALISTIC_HUMIDITY_WEIGHT,
+};
 use crate::sim::env::slots_in_hours;
 use crate::train::{AgentConfig, LearnerKind, PolicyDir, ProblemSpec, Trainer};
 use anyhow::{bail, Context};
@@ -69,6 +71,11 @@ pub struct ProblemArgs {
     /// Humidity set-point bounds "LOW..HIGH", %.
     #[arg(long, value_parser = parse_range)]
     pub rh_set_bounds: Option<(f64, f64)>,
+    /// The zone at the start of an episode: `initial` (26 °C air and mass, 60 % RH) or
+    /// `held-day-before` (as a day at 24 °C / 60 % leaves it, as EnergyPlus episodes start;
+    /// consecutive test days continue); a policy's own by default, else `initial`.
+    #[arg(long, value_enum)]
+    pub episode_start: Option<EpisodeStart>,
     /// Comfort model name.
     #[arg(long, default_value = "pmv")]
     pub comfort: String,
@@ -108,6 +115,7 @@ impl ProblemArgs {
             forecast_slots: 0,
             t_set_bounds: None,
             rh_set_bounds: None,
+            episode_start: None,
             comfort: comfort.to_owned(),
         }
     }
@@ -153,6 +161,9 @@ impl ProblemArgs {
         }
         if let Some(b) = self.rh_set_bounds {
             c.rh_set_bounds_pct = b;
+        }
+        if let Some(start) = self.episode_start {
+            c.episode_start = start;
         }
         c
     }

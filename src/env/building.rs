@@ -13,7 +13,8 @@
 //!   occupied slots ([`HumidityLimit::violation`]), weighted by λ_H
 //!   ([`BuildingProblemConfig::humidity_weight`]: 0 in the paper's formulation, which has no
 //!   humidity term, [`REALISTIC_HUMIDITY_WEIGHT`] in the realistic one).
-//! * Episodes: one day, 48 slots, from the simulator's default initial state at midnight.
+//! * Episodes: one day, 48 slots, from midnight: from the simulator's default initial state, or
+//!   as a day held at 24 °C / 60 % leaves the zone ([`EpisodeStart`]).
 //! * Train/test split of the weather year ([`DayLayout`]): days are interleaved with period five,
 //!   days 0 and 2 of each five-day block train, days 1, 3 and 4 test, so every test day is unseen in
 //!   training and both sets cycle through all weekdays and seasons. That gives 146 training days
@@ -26,12 +27,12 @@ use super::observation::{
     action_command, action_setpoint, is_workday, observation_vector, PolicyInput, HVAC_SWITCH_RANGE,
 };
 pub use super::problem::{
-    BuildingProblemConfig, ComfortSlots, DayLayout, ProblemConfigError, DAYS_PER_YEAR,
-    HUMIDITY_CLAMP_MARGIN_PCT, PAPER_COMFORT_WEIGHT, REALISTIC_HUMIDITY_WEIGHT,
+    BuildingProblemConfig, ComfortSlots, DayLayout, EpisodeStart, ProblemConfigError, BETWEEN_EPISODES,
+    DAYS_PER_YEAR, HUMIDITY_CLAMP_MARGIN_PCT, PAPER_COMFORT_WEIGHT, REALISTIC_HUMIDITY_WEIGHT,
 };
 use super::{Bounds, Environment, Step};
 use crate::comfort::{ComfortInputs, ComfortModel};
-use crate::sim::env::{SetPoint, SlotReport, SLOTS_PER_DAY};
+use crate::sim::env::{SetPoint, SlotReport, SLOTS_PER_DAY, SLOTS_PER_YEAR};
 use crate::sim::{Environment as Simulator, Observation};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -75,6 +76,7 @@ pub struct BuildingProblem {
     test_days: Vec<u64>,
     split: Split,
     next_test: usize,
+    last_test_day: Option<u64>,
     rng: ChaCha8Rng,
     current: Observation,
     slots_in_episode: usize,
@@ -114,6 +116,7 @@ impl BuildingProblem {
             config,
             split: Split::Train,
             next_test: 0,
+            last_test_day: None,
             rng: ChaCha8Rng::seed_from_u64(seed),
             current,
             slots_in_episode: 0,
@@ -141,6 +144,7 @@ impl BuildingProblem {
     pub fn set_split(&mut self, split: Split) {
         self.split = split;
         self.next_test = 0;
+        self.last_test_day = None;
     }
 
     /// Test episodes available.
@@ -264,9 +268,36 @@ impl BuildingProblem {
         action_command(t, rh, self.config.hvac_off_action, action).map(|_| self.setpoint(action))
     }
 
-    /// Starts an episode at a given day of the year.
+    /// Starts an episode at a given day of the year, from the zone the problem's
+    /// [`EpisodeStart`] asks for.
     pub fn reset_to_day(&mut self, day: u64) -> Vec<f32> {
-        self.current = self.sim.reset(day * SLOTS_PER_DAY);
+        let slot = day * SLOTS_PER_DAY;
+        self.current = match self.config.episode_start {
+            EpisodeStart::Initial => self.sim.reset(slot),
+            EpisodeStart::HeldDayBefore => self.reset_held(slot),
+        };
+        self.begin_episode()
+    }
+
+    /// The simulator at `slot` with the zone as a day held at [`BETWEEN_EPISODES`] from the
+    /// initial state leaves it (the year wraps before day 0), and the occupancy of a plain reset.
+    fn reset_held(&mut self, slot: u64) -> Observation {
+        self.sim.reset(slot);
+        let mut state = self.sim.state();
+        self.sim
+            .reset((slot + SLOTS_PER_YEAR - SLOTS_PER_DAY) % SLOTS_PER_YEAR);
+        for _ in 0..SLOTS_PER_DAY {
+            self.sim.step(BETWEEN_EPISODES);
+        }
+        let held = self.sim.state();
+        state.theta_air_c = held.theta_air_c;
+        state.theta_mass_c = held.theta_mass_c;
+        state.humidity_ratio = held.humidity_ratio;
+        state.last_setpoint = held.last_setpoint;
+        self.sim.restore(state)
+    }
+
+    fn begin_episode(&mut self) -> Vec<f32> {
         self.slots_in_episode = 0;
         self.last = None;
         self.features(&self.current.clone())
@@ -315,6 +346,14 @@ impl Environment for BuildingProblem {
             Split::Test => {
                 let day = self.test_days[self.next_test % self.test_days.len()];
                 self.next_test += 1;
+                let follows = self.config.episode_start == EpisodeStart::HeldDayBefore
+                    && self.last_test_day.is_some_and(|d| d + 1 == day)
+                    && self.slots_left() == 0
+                    && self.current.slot_idx == day * SLOTS_PER_DAY;
+                self.last_test_day = Some(day);
+                if follows {
+                    return self.begin_episode();
+                }
                 day
             }
         };
@@ -384,6 +423,68 @@ mod tests {
         // Within the limit nothing changes.
         assert_eq!(clamped.setpoint(&[24.0, 50.0]), free.setpoint(&[24.0, 50.0]));
         assert!(BuildingProblemConfig::realistic().enforce_humidity_limit);
+    }
+
+    /// A held start is the zone a day at 24 °C / 60 % leaves, with the occupancy of a plain
+    /// reset; day 0 takes the year's last day before it.
+    #[test]
+    fn a_held_start_begins_where_a_day_at_24_60_leaves_the_zone() {
+        let config = |episode_start| BuildingProblemConfig {
+            episode_start,
+            ..BuildingProblemConfig::default()
+        };
+        let mut held = test_problem(config(EpisodeStart::HeldDayBefore));
+        let mut initial = test_problem(config(EpisodeStart::Initial));
+        for day in [0, 10] {
+            held.reset_to_day(day);
+            initial.reset_to_day(day);
+            let mut by_hand = initial.simulator().clone();
+            by_hand.reset((day + DAYS_PER_YEAR - 1) % DAYS_PER_YEAR * SLOTS_PER_DAY);
+            for _ in 0..SLOTS_PER_DAY {
+                by_hand.step(BETWEEN_EPISODES);
+            }
+            let (h, b) = (held.simulator().state(), by_hand.state());
+            assert_eq!(
+                (h.theta_air_c, h.theta_mass_c, h.humidity_ratio),
+                (b.theta_air_c, b.theta_mass_c, b.humidity_ratio)
+            );
+            assert_eq!(h.slot_idx, day * SLOTS_PER_DAY);
+            assert_eq!(held.current().occupants, initial.current().occupants);
+            assert!((held.current().t_in_c - 24.0).abs() < 0.1, "{:?}", held.current());
+            assert_eq!(initial.current().t_in_c, 26.0);
+        }
+    }
+
+    /// With a held start, a test day that directly follows the last one continues from the state
+    /// the controller left, as EnergyPlus does; the others start afresh, and so does every day
+    /// of a new evaluation and of the initial start.
+    #[test]
+    fn held_test_days_that_follow_each_other_continue() {
+        for start in [EpisodeStart::HeldDayBefore, EpisodeStart::Initial] {
+            let mut p = test_problem(BuildingProblemConfig {
+                episode_start: start,
+                ..BuildingProblemConfig::default()
+            });
+            p.set_split(Split::Test);
+            let run_off = |p: &mut BuildingProblem| {
+                p.reset();
+                let day = p.current().slot_idx / SLOTS_PER_DAY;
+                while p.slots_left() > 0 {
+                    p.step_command(None);
+                }
+                (day, p.current().t_in_c)
+            };
+            let (first, _) = run_off(&mut p);
+            let (second, left) = run_off(&mut p);
+            assert_eq!((first, second), (1, 3));
+            p.reset();
+            assert_eq!(p.current().slot_idx, 4 * SLOTS_PER_DAY);
+            let continued = p.current().t_in_c == left;
+            assert_eq!(continued, start == EpisodeStart::HeldDayBefore, "{start:?}");
+            p.set_split(Split::Test);
+            p.reset();
+            assert!(p.current().t_in_c != left);
+        }
     }
 
     /// With an off action, a learner's switch below zero steps the HVAC off exactly as a rule's

@@ -15,8 +15,9 @@
 //! before, with only what its mass still holds of the controlled days before that (the
 //! integration test bounds the difference in a day's electricity at 2 %). A day that directly
 //! follows an episode day (with the default layout, test day 4 of each five-day block after test
-//! day 3) starts from the state the controller left, as a real building would; the RC model's
-//! episodes all start from its default initial state instead. A split's days are taken in
+//! day 3) starts from the state the controller left, as a real building would. The RC problem
+//! starts its episodes the same way with [`EpisodeStart::HeldDayBefore`](super::problem::EpisodeStart::HeldDayBefore),
+//! and from its default initial state otherwise. A split's days are taken in
 //! calendar order and, once past the year's last one, a fresh run starts at the first again: the
 //! training split is swept in order instead of drawn at random, and neither split's days are
 //! stepped by the controller of the other.
@@ -25,18 +26,12 @@ use std::sync::Arc;
 
 use super::building::{BuildingProblem, SlotOutcome, Split};
 use super::metrics::{BuildingMetrics, MetricsAccumulator};
+use super::problem::BETWEEN_EPISODES;
 use super::{Bounds, Environment, Step};
 use crate::comfort::ComfortModel;
 use crate::sim::energyplus::{EnergyPlusEngine, EnergyPlusError};
 use crate::sim::env::{SetPoint, SLOTS_PER_DAY};
 use crate::sim::Observation;
-
-/// The set-points of the slots between episodes: those of an EnergyPlus reset's fast-forward and
-/// of the RC model's initial state.
-pub const BETWEEN_EPISODES: SetPoint = SetPoint {
-    t_set_c: 24.0,
-    rh_set_pct: 60.0,
-};
 
 /// The building decision problem on a zone of an EnergyPlus model.
 pub struct EnergyPlusProblem {

@@ -10,6 +10,30 @@ use crate::sim::env::{SetPoint, SLOTS_PER_DAY};
 /// Days in the weather year.
 pub const DAYS_PER_YEAR: u64 = 365;
 
+/// The set-points of the day before an episode that starts from a held zone
+/// ([`EpisodeStart::HeldDayBefore`]), of the slots between EnergyPlus episodes and of an
+/// EnergyPlus reset's fast-forward: the paper's fixed rule.
+pub const BETWEEN_EPISODES: SetPoint = SetPoint {
+    t_set_c: 24.0,
+    rh_set_pct: 60.0,
+};
+
+/// The state of the zone when an episode starts.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum EpisodeStart {
+    /// The RC model's initial state at midnight: air and mass at 26 °C, 60 % RH (the paper's
+    /// formulation, and problem files written before the choice existed).
+    #[default]
+    Initial,
+    /// The zone as a day held at [`BETWEEN_EPISODES`] leaves it, as an EnergyPlus episode
+    /// starts; a test day that directly follows the last one continues from the state the
+    /// controller left, as in EnergyPlus.
+    HeldDayBefore,
+}
+
 /// Which slots the comfort term of the reward counts.
 #[derive(
     Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize, clap::ValueEnum,
@@ -119,6 +143,9 @@ pub struct BuildingProblemConfig {
     /// before it existed.
     #[serde(default)]
     pub hvac_off_action: bool,
+    /// The state of the zone when an episode starts.
+    #[serde(default)]
+    pub episode_start: EpisodeStart,
 }
 
 /// How far below the humidity limit, % RH, an enforced limit clamps the humidity set-point, so
@@ -161,6 +188,7 @@ impl Default for BuildingProblemConfig {
             humidity_weight: 0.0,
             enforce_humidity_limit: false,
             hvac_off_action: false,
+            episode_start: EpisodeStart::Initial,
         }
     }
 }

@@ -20,7 +20,7 @@ use crate::agent::selection::SelectionConfig;
 use crate::agent::setback::{self, SetbackConfig, SetbackRule};
 use crate::agent::Agent;
 use crate::comfort::ComfortModel;
-use crate::env::building::BuildingProblem;
+use crate::env::building::{BuildingProblem, EpisodeStart};
 use crate::env::energyplus::{evaluate_energyplus, EnergyPlusProblem};
 use crate::env::metrics::{evaluate_building_judged, evaluate_commands_judged, BuildingMetrics};
 use crate::sim::calibrate::{self, Calibration, CalibrationReport, Periods};
@@ -135,6 +135,8 @@ pub fn transfer(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Stri
     let toml = calibrate::to_toml(&calibration.building, &calibration.report, "paper_lab.idf")?;
     std::fs::write(dir.join("calibrated_lab.toml"), toml)?;
     let mut spec = realistic_spec(settings, settings.seed);
+    // The RC model's episodes start as EnergyPlus's do, so that both engines score the same days.
+    spec.problem.episode_start = EpisodeStart::HeldDayBefore;
     spec.weather = Some(home.clone());
     spec.building = Some(calibration.building.clone());
     let slots = slots_in_hours(settings.scale.realistic_train_hours);
@@ -496,7 +498,9 @@ fn markdown(
          final exploration noise σ 0.05, three updates per slot, γ {REALISTIC_DDPG_GAMMA}), evaluated on \
          {:.0} test hours in it and in EnergyPlus, then fine-tuned in \
          EnergyPlus for {:.0} h in its own climate and in the hot-humid one, with policy selection on \
-         validation days played in EnergyPlus. The rules are tuned on the calibrated \
+         validation days played in EnergyPlus. The RC model's episodes start as EnergyPlus's do: \
+         from the zone a day at 24 °C / 60 % leaves, or, for a test day that follows another, from \
+         the state the controller left. The rules are tuned on the calibrated \
          model's training days. Savings are against the fixed rule of the \
          same climate and engine (n/a where it uses no electricity: the lab has no heating, so a \
          cold climate's winter days leave it idle and uncomfortable); violations are shares of \
