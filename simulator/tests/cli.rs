@@ -131,4 +131,13 @@ fn simulate_with_a_setback_saves_energy_and_a_bad_setback_is_named() {
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("T/RH") && err.contains("off"), "{err}");
+    // The calibration's normal operation is a set-point pair too, checked before anything runs.
+    let out = sim()
+        .args(["calibrate", "--out", "never.toml", "--operation", "24"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--operation") && err.contains("T/RH"), "{err}");
+    assert!(!std::path::Path::new("never.toml").exists());
 }

@@ -571,4 +571,16 @@ fn calibrating_the_paper_lab_meets_the_goals_on_its_validation_days() {
         mrt <= 0.5 && mrt < base_mrt / 2.0,
         "mean radiant temperature RMSE {mrt:.2} K (base {base_mrt:.2} K): {report}"
     );
+    // Held at 24 °C / 60 %, the rule the lab runs: the base lab is about 12 % low, the fitted
+    // one within 2 % on the validation days, so that savings against that rule are not inflated.
+    let held = report["operation_validation"]["cooling_nmbe_pct"]
+        .as_f64()
+        .unwrap();
+    let base_held = report["operation_base_validation"]["cooling_nmbe_pct"]
+        .as_f64()
+        .unwrap();
+    assert!(
+        held.abs() <= 2.0 && held.abs() < base_held.abs() / 2.0,
+        "cooling NMBE at 24 °C / 60 % {held:.1} % (base {base_held:.1} %): {report}"
+    );
 }

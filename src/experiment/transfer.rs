@@ -23,6 +23,7 @@ use crate::comfort::ComfortModel;
 use crate::env::building::{BuildingProblem, EpisodeStart};
 use crate::env::energyplus::{evaluate_energyplus, EnergyPlusProblem};
 use crate::env::metrics::{evaluate_building_judged, evaluate_commands_judged, BuildingMetrics};
+use crate::sim::calibrate::stats::PeriodStatistics;
 use crate::sim::calibrate::{self, Calibration, CalibrationReport, Periods};
 use crate::sim::energyplus::{self as eplus, EnergyPlusConfig, EnergyPlusEngine, Installation};
 use crate::sim::env::{slots_in_hours, SLOTS_PER_HOUR};
@@ -488,12 +489,15 @@ fn markdown(
 ) -> String {
     let (v, base) = (&calibration.validation, &calibration.base_validation);
     let pct = |x: Option<f64>| x.map_or_else(|| "n/a".to_string(), |x| format!("{x:.1} %"));
+    let operation = |s: &Option<PeriodStatistics>| s.as_ref().and_then(|s| s.cooling_nmbe_pct);
     let mut md = format!(
         "The RC model of the paper's lab is first calibrated to EnergyPlus (`paper_lab.idf`) in the \
          home climate, as `setpoint-sim calibrate` does it ({} fitting days, excitation seed {}): on \
          the {} validation days after them its hourly cooling load has a CV(RMSE) of {} and an NMBE \
          of {}, its zone air and mean radiant temperatures RMSEs of {:.2} K and {:.2} K (the lab as \
-         written: {}, {}, {:.2} K and {:.2} K). The calibrated building: [calibrated_lab.toml](transfer/calibrated_lab.toml).\n\n\
+         written: {}, {}, {:.2} K and {:.2} K). Held at 24 °C / 60 % over those days, as the fixed \
+         rule runs it, its cooling NMBE is {} (the lab as written: {}). The calibrated building: \
+         [calibrated_lab.toml](transfer/calibrated_lab.toml).\n\n\
          DDPG trained for {:.0} h on the calibrated RC model (realistic problem, with its DDPG settings: \
          final exploration noise σ 0.05, three updates per slot, γ {REALISTIC_DDPG_GAMMA}), evaluated on \
          {:.0} test hours in it and in EnergyPlus, then fine-tuned in \
@@ -519,6 +523,8 @@ fn markdown(
         pct(base.cooling_nmbe_pct),
         base.t_rmse_k,
         base.t_mrt_rmse_k,
+        pct(operation(&calibration.operation_validation)),
+        pct(operation(&calibration.operation_base_validation)),
         settings.scale.realistic_train_hours,
         settings.scale.test_hours,
         tune_slots as f64 / SLOTS_PER_HOUR as f64,

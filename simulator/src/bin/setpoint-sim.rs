@@ -83,6 +83,10 @@ struct CalibrateArgs {
     /// temperatures, humidity) to this CSV file.
     #[arg(long)]
     series: Option<PathBuf>,
+    /// The set-points of the building's normal operation, `T/RH`: EnergyPlus also runs the
+    /// calibration days held at them, and the fit matches that run's cooling energy.
+    #[arg(long, default_value = "24/60", value_parser = parse_setpoint)]
+    operation: SetPoint,
 }
 
 /// Where the building and the weather come from.
@@ -420,6 +424,7 @@ fn calibrate_command(args: &CalibrateArgs) -> anyhow::Result<()> {
         warmup_days: args.warmup_days,
         fit_days: args.fit_days,
         validation_days: args.validation_days,
+        operation: args.operation,
     };
     let calibration = setpoint_sim::calibrate::calibrate(
         &mut eplus,
@@ -543,14 +548,21 @@ fn parse_setback(text: &str) -> Result<Setback, String> {
     if text == "off" {
         return Ok(Setback(None));
     }
+    parse_setpoint(text)
+        .map(|sp| Setback(Some(sp)))
+        .map_err(|_| format!("expected T/RH (e.g. 30/80) or off, got {text:?}"))
+}
+
+/// A set-point pair written `T/RH` (e.g. `24/60`).
+fn parse_setpoint(text: &str) -> Result<SetPoint, String> {
     let parsed = text
         .split_once('/')
         .and_then(|(t, rh)| Some((t.trim().parse::<f64>().ok()?, rh.trim().parse::<f64>().ok()?)));
     match parsed {
         Some((t_set_c, rh_set_pct)) if t_set_c.is_finite() && rh_set_pct.is_finite() => {
-            Ok(Setback(Some(SetPoint { t_set_c, rh_set_pct })))
+            Ok(SetPoint { t_set_c, rh_set_pct })
         }
-        _ => Err(format!("expected T/RH (e.g. 30/80) or off, got {text:?}")),
+        _ => Err(format!("expected T/RH (e.g. 24/60), got {text:?}")),
     }
 }
 

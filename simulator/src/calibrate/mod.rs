@@ -7,14 +7,18 @@
 //! [`PARAMETERS`] (capacitances, conductances, infiltration, solar gain, the air–surface
 //! coupling and the coil's dew point) are fitted by Nelder–Mead ([`nelder_mead`]) to
 //! EnergyPlus's hourly cooling (and heating) load, zone air and mean radiant temperature and
-//! humidity over a fitting period. The fit is judged on a separate
+//! humidity over a fitting period. EnergyPlus also runs the same days held at the building's
+//! normal operating set-points ([`Periods::operation`]), and the fit matches that run's cooling
+//! energy too: a model right about the dynamics but a few percent off at the rule the building
+//! runs every day would misstate every saving against that rule. The fit is judged on a separate
 //! validation period that follows it, by ASHRAE Guideline 14's statistics ([`stats`]).
 
+mod excitation;
 pub mod nelder_mead;
 pub mod stats;
 
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+pub use excitation::excitation;
+
 use serde::{Deserialize, Serialize};
 
 use crate::building::BuildingConfig;
@@ -23,7 +27,8 @@ use crate::env::{Environment, SetPoint, SLOTS_PER_DAY};
 use crate::weather::Weather;
 use stats::{PeriodStatistics, Series};
 
-/// How the calibration runs: the periods, counted in days from the start of the weather year.
+/// How the calibration runs: the periods, counted in days from the start of the weather year, and
+/// the set-points of normal operation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Periods {
     /// First day of the excitation (0 is 1 January); EnergyPlus holds 24 °C / 60 % before it.
@@ -35,6 +40,17 @@ pub struct Periods {
     pub fit_days: u64,
     /// Days validated, right after the fitting days.
     pub validation_days: u64,
+    /// The set-points of the building's normal operation (the fixed rule, 24 °C / 60 %), held
+    /// in a second EnergyPlus run over the same days: the fit matches its cooling energy (NMBE).
+    #[serde(default = "normal_operation")]
+    pub operation: SetPoint,
+}
+
+fn normal_operation() -> SetPoint {
+    SetPoint {
+        t_set_c: 24.0,
+        rh_set_pct: 60.0,
+    }
 }
 
 impl Default for Periods {
@@ -44,6 +60,7 @@ impl Default for Periods {
             warmup_days: 2,
             fit_days: 21,
             validation_days: 14,
+            operation: normal_operation(),
         }
     }
 }
@@ -84,39 +101,6 @@ pub enum CalibrationError {
     /// The statistics cannot be computed (e.g. no cooling in the validation period).
     #[error("the statistics: {0}")]
     Stats(#[from] stats::StatsError),
-}
-
-/// Share of the excitation's spells that last 6 to 24 hours: long enough for the slow mode of the
-/// mass to settle, so that the fit sees steady operation as well as the fast response.
-const LONG_SPELL_SHARE: f64 = 0.25;
-
-/// The excitation: a command per slot, seeded. Each spell lasts 2 to 8 slots, or one in four 12
-/// to 48 slots ([`LONG_SPELL_SHARE`]); one spell in eight
-/// has the HVAC off, the others draw a cooling set-point in 21–29 °C (0.5 K steps) and a
-/// humidity set-point in 50–70 % (5 % steps).
-pub fn excitation(seed: u64, slots: u64) -> Vec<Option<SetPoint>> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut out = Vec::with_capacity(slots as usize);
-    while (out.len() as u64) < slots {
-        let hold = if rng.random_bool(LONG_SPELL_SHARE) {
-            rng.random_range(12..=48)
-        } else {
-            rng.random_range(2..=8)
-        };
-        let command = if rng.random_bool(0.125) {
-            None
-        } else {
-            Some(SetPoint {
-                t_set_c: 21.0 + 0.5 * f64::from(rng.random_range(0..=16u32)),
-                rh_set_pct: 50.0 + 5.0 * f64::from(rng.random_range(0..=4u32)),
-            })
-        };
-        for _ in 0..hold {
-            out.push(command);
-        }
-    }
-    out.truncate(slots as usize);
-    out
 }
 
 /// Drives `engine` from `start_slot` with `commands` and records what each slot did.
@@ -300,18 +284,29 @@ pub struct CalibrationReport {
     pub fit: PeriodStatistics,
     /// The fitted building on the validation period: the figures that count.
     pub validation: PeriodStatistics,
+    /// Held at the normal operation's set-points: the base building on the validation period
+    /// (absent from reports written before the operation run existed).
+    #[serde(default)]
+    pub operation_base_validation: Option<PeriodStatistics>,
+    /// Held at the normal operation's set-points: the fitted building on the fitting period.
+    #[serde(default)]
+    pub operation_fit: Option<PeriodStatistics>,
+    /// Held at the normal operation's set-points: the fitted building on the validation period.
+    #[serde(default)]
+    pub operation_validation: Option<PeriodStatistics>,
     /// Whether the validation meets the goals (cooling CV(RMSE) ≤ 15 %, |NMBE| ≤ 5 %, zone
-    /// temperature RMSE ≤ 0.5 K).
+    /// temperature RMSE ≤ 0.5 K, and |NMBE| ≤ 5 % held at the normal operation's set-points).
     pub goals_met: bool,
     /// The knobs.
     pub parameters: Vec<FittedParameter>,
-    /// Objective of the base and of the fitted building on the fitting period.
+    /// Objective of the base and of the fitted building on the fitting period, the normal
+    /// operation's term included.
     pub objective_base: f64,
     /// See `objective_base`.
     pub objective_fitted: f64,
     /// RC simulations the fit used.
     pub evaluations: usize,
-    /// Seconds EnergyPlus took (start-up, warm-up and the excitation).
+    /// Seconds EnergyPlus took (start-up, warm-up, the excitation and the normal operation).
     pub energyplus_s: f64,
     /// Seconds the fit took.
     pub fit_s: f64,
@@ -332,6 +327,17 @@ pub fn objective(s: &PeriodStatistics) -> f64 {
     if s.heating_cv_rmse_pct.is_some() || s.heating_nmbe_pct.is_some() {
         j += sq(s.heating_cv_rmse_pct, stats::GOAL_CV_RMSE_PCT)
             + sq(s.heating_nmbe_pct, stats::GOAL_ABS_NMBE_PCT);
+    }
+    j
+}
+
+/// The normal operation's term of the fitting objective: its cooling (and heating) NMBE over
+/// the goal, squared. Only the bias counts: the hourly shape is the excitation's to fit.
+pub fn operation_objective(s: &PeriodStatistics) -> f64 {
+    let sq = |v: Option<f64>| v.map_or(f64::INFINITY, |v| (v / stats::GOAL_ABS_NMBE_PCT).powi(2));
+    let mut j = sq(s.cooling_nmbe_pct);
+    if s.heating_nmbe_pct.is_some() {
+        j += sq(s.heating_nmbe_pct);
     }
     j
 }
@@ -421,37 +427,55 @@ pub fn calibrate(
     let commands = excitation(seed, periods.slots());
     let started = std::time::Instant::now();
     let reference = record(eplus, periods.start_slot(), &commands)?;
+    let held = vec![Some(periods.operation); commands.len()];
+    let reference_held = record(eplus, periods.start_slot(), &held)?;
     let energyplus_s = started.elapsed().as_secs_f64();
     tracing::info!(
-        slots = commands.len(),
+        slots = 2 * commands.len(),
         seconds = energyplus_s,
-        "EnergyPlus ran the excitation"
+        "EnergyPlus ran the excitation and the normal operation"
     );
 
+    let (fit_range, validation_range) = (periods.fit_range(), periods.validation_range());
     let (ref_fit, ref_val) = (
-        slice(&reference, periods.fit_range()),
-        slice(&reference, periods.validation_range()),
+        slice(&reference, fit_range.clone()),
+        slice(&reference, validation_range.clone()),
     );
-    let simulate = |theta: &[f64]| -> Option<Series> {
+    let (held_fit, held_val) = (
+        slice(&reference_held, fit_range.clone()),
+        slice(&reference_held, validation_range.clone()),
+    );
+    let simulate = |theta: &[f64], commands: &[Option<SetPoint>]| -> Option<Series> {
         let building = building_at(base, theta);
         building.validate().ok()?;
         let mut env = Environment::new(&building, weather.clone(), 0).ok()?;
-        record(&mut env, periods.start_slot(), &commands).ok()
+        record(&mut env, periods.start_slot(), commands).ok()
+    };
+    // The excitation's and the normal operation's statistics on the fitting period.
+    let fit_statistics = |theta: &[f64]| -> Option<(PeriodStatistics, PeriodStatistics)> {
+        let excited = simulate(theta, &commands)?;
+        let operated = simulate(theta, &held)?;
+        Some((
+            PeriodStatistics::of(&ref_fit, &slice(&excited, fit_range.clone())).ok()?,
+            PeriodStatistics::of(&held_fit, &slice(&operated, fit_range.clone())).ok()?,
+        ))
     };
     let fit_objective = |theta: &[f64]| -> f64 {
         if theta.iter().any(|t| t.abs() > MAX_LOG_SCALE) {
             return f64::INFINITY;
         }
-        simulate(theta)
-            .and_then(|m| PeriodStatistics::of(&ref_fit, &slice(&m, periods.fit_range())).ok())
-            .map_or(f64::INFINITY, |s| objective(&s))
+        fit_statistics(theta).map_or(f64::INFINITY, |(s, h)| objective(&s) + operation_objective(&h))
     };
     let zero = vec![0.0; PARAMETERS.len()];
-    let base_model = simulate(&zero).ok_or_else(|| {
-        CalibrationError::Building("the RC model of the base building does not build".into())
-    })?;
-    let base_fit = PeriodStatistics::of(&ref_fit, &slice(&base_model, periods.fit_range()))?;
-    let base_validation = PeriodStatistics::of(&ref_val, &slice(&base_model, periods.validation_range()))?;
+    let unbuildable =
+        || CalibrationError::Building("the RC model of the base building does not build".into());
+    let base_model = simulate(&zero, &commands).ok_or_else(unbuildable)?;
+    let base_held = simulate(&zero, &held).ok_or_else(unbuildable)?;
+    let base_fit = PeriodStatistics::of(&ref_fit, &slice(&base_model, fit_range.clone()))?;
+    let base_validation = PeriodStatistics::of(&ref_val, &slice(&base_model, validation_range.clone()))?;
+    let base_held_fit = PeriodStatistics::of(&held_fit, &slice(&base_held, fit_range.clone()))?;
+    let operation_base_validation =
+        PeriodStatistics::of(&held_val, &slice(&base_held, validation_range.clone()))?;
 
     let started = std::time::Instant::now();
     // Two passes: a restart from the first minimum rebuilds the simplex, which often collapses
@@ -471,19 +495,28 @@ pub fn calibrate(
     };
     let fit_s = started.elapsed().as_secs_f64();
     let fitted = building_at(base, &best.x);
-    let model = simulate(&best.x).expect("the best point was simulated");
-    let fit = PeriodStatistics::of(&ref_fit, &slice(&model, periods.fit_range()))?;
-    let validation = PeriodStatistics::of(&ref_val, &slice(&model, periods.validation_range()))?;
+    let model = simulate(&best.x, &commands).expect("the best point was simulated");
+    let model_held = simulate(&best.x, &held).expect("the best point was simulated");
+    let fit = PeriodStatistics::of(&ref_fit, &slice(&model, fit_range.clone()))?;
+    let validation = PeriodStatistics::of(&ref_val, &slice(&model, validation_range.clone()))?;
+    let operation_fit = PeriodStatistics::of(&held_fit, &slice(&model_held, fit_range))?;
+    let operation_validation = PeriodStatistics::of(&held_val, &slice(&model_held, validation_range))?;
+    let operation_met = operation_validation
+        .cooling_nmbe_pct
+        .is_some_and(|n| n.abs() <= stats::GOAL_ABS_NMBE_PCT);
     let report = CalibrationReport {
         periods: periods.clone(),
         seed,
-        objective_base: objective(&base_fit),
-        objective_fitted: objective(&fit),
+        objective_base: objective(&base_fit) + operation_objective(&base_held_fit),
+        objective_fitted: objective(&fit) + operation_objective(&operation_fit),
         base_fit,
         base_validation,
-        goals_met: validation.meets_goals(),
+        goals_met: validation.meets_goals() && operation_met,
         fit,
         validation,
+        operation_base_validation: Some(operation_base_validation),
+        operation_fit: Some(operation_fit),
+        operation_validation: Some(operation_validation),
         parameters: PARAMETERS
             .iter()
             .map(|p| FittedParameter {
@@ -517,7 +550,8 @@ pub fn to_toml(
     let header = format!(
         "# Calibrated by `setpoint-sim calibrate` against EnergyPlus running {idf_name}: {} fitting days from \
          day {} (after {} warm-up days),\n# validated on the {} days after them (ASHRAE Guideline 14, hourly): \
-         cooling CV(RMSE) {}, NMBE {}, zone T RMSE {:.2} K, RH RMSE {:.1} %, mean radiant T RMSE {:.2} K.\n",
+         cooling CV(RMSE) {}, NMBE {}, zone T RMSE {:.2} K, RH RMSE {:.1} %, mean radiant T RMSE {:.2} K;\n\
+         # held at {} °C / {} % (normal operation): cooling NMBE {}.\n",
         report.periods.fit_days,
         report.periods.start_day + report.periods.warmup_days,
         report.periods.warmup_days,
@@ -527,6 +561,9 @@ pub fn to_toml(
         v.t_rmse_k,
         v.rh_rmse_pct,
         v.t_mrt_rmse_k,
+        report.periods.operation.t_set_c,
+        report.periods.operation.rh_set_pct,
+        pct(report.operation_validation.as_ref().and_then(|o| o.cooling_nmbe_pct)),
     );
     Ok(format!("{header}\n{}", toml::to_string(building)?))
 }
@@ -550,41 +587,6 @@ mod tests {
         assert_eq!(
             BuildingConfig::from_toml_str(&text, "fitted.toml").unwrap(),
             fitted
-        );
-    }
-
-    #[test]
-    fn the_excitation_is_seeded_in_bounds_and_holds_its_spells() {
-        let a = excitation(3, 2000);
-        assert_eq!(a, excitation(3, 2000));
-        assert_ne!(a, excitation(4, 2000));
-        assert_eq!(a.len(), 2000);
-        let off = a.iter().filter(|c| c.is_none()).count();
-        assert!(off > 100 && off < 500, "{off} off slots");
-        for sp in a.iter().flatten() {
-            assert!((21.0..=29.0).contains(&sp.t_set_c) && (50.0..=70.0).contains(&sp.rh_set_pct));
-        }
-        // Runs of one command: spells of 1 to 4 hours and, one in four, of 6 to 24 hours (two
-        // spells in a row may draw the same command and merge).
-        let mut runs = vec![1usize];
-        for w in a.windows(2) {
-            if w[0] == w[1] {
-                *runs.last_mut().unwrap() += 1;
-            } else {
-                runs.push(1);
-            }
-        }
-        assert!(runs[..runs.len() - 1].iter().all(|&r| r >= 2), "{runs:?}");
-        let long = runs.iter().filter(|&&r| r >= 12).count();
-        assert!(
-            long > runs.len() / 8 && long < runs.len() / 2,
-            "{long} of {} runs",
-            runs.len()
-        );
-        assert!(
-            runs.len() > 2000 / 20 && runs.len() < 2000 / 6,
-            "{} runs",
-            runs.len()
         );
     }
 
@@ -625,6 +627,7 @@ mod tests {
             warmup_days: 1,
             fit_days: 3,
             validation_days: 2,
+            ..Periods::default()
         };
         let calibration = calibrate(&mut reference, &base, &weather, &periods, 5, 300).unwrap();
         let (fitted, report) = (&calibration.building, &calibration.report);
@@ -640,6 +643,20 @@ mod tests {
             report.validation.cooling_cv_rmse_pct.unwrap() < 15.0,
             "{report:#?}"
         );
+        // The normal operation's run is fitted too.
+        let held = report
+            .operation_validation
+            .as_ref()
+            .unwrap()
+            .cooling_nmbe_pct
+            .unwrap();
+        let base_held = report
+            .operation_base_validation
+            .as_ref()
+            .unwrap()
+            .cooling_nmbe_pct
+            .unwrap();
+        assert!(held.abs() < 5.0 && held.abs() < base_held.abs(), "{report:#?}");
         let text = to_toml(fitted, report, "model.idf").unwrap();
         let back = BuildingConfig::from_toml_str(&text, "calibrated.toml").unwrap();
         assert_eq!(&back, fitted);
@@ -649,5 +666,9 @@ mod tests {
         assert_eq!(csv.lines().count(), 1 + 6 * 48, "a header and a row per slot");
         assert_eq!(csv.lines().filter(|l| l.contains(",validation,")).count(), 2 * 48);
         assert!(text.starts_with("# Calibrated by"));
+        assert!(
+            text.contains("held at 24 °C / 60 % (normal operation): cooling NMBE"),
+            "{text}"
+        );
     }
 }
