@@ -50,6 +50,12 @@ impl SetPoint {
     pub const T_RANGE_C: (f64, f64) = (10.0, 35.0);
     /// See [`SetPoint::T_RANGE_C`].
     pub const RH_RANGE_PCT: (f64, f64) = (20.0, 95.0);
+    /// The paper's fixed rule, 24 °C / 60 %: the lab's normal operation, held before an
+    /// EnergyPlus episode and in the calibration's normal-operation run.
+    pub const FIXED_RULE: SetPoint = SetPoint {
+        t_set_c: 24.0,
+        rh_set_pct: 60.0,
+    };
 
     /// Clamps to the plant's range; a non-finite component keeps `previous`'s.
     pub fn sanitized(self, previous: SetPoint) -> SetPoint {

@@ -13,10 +13,7 @@ pub const DAYS_PER_YEAR: u64 = 365;
 /// The set-points of the day before an episode that starts from a held zone
 /// ([`EpisodeStart::HeldDayBefore`]), of the slots between EnergyPlus episodes and of an
 /// EnergyPlus reset's fast-forward: the paper's fixed rule.
-pub const BETWEEN_EPISODES: SetPoint = SetPoint {
-    t_set_c: 24.0,
-    rh_set_pct: 60.0,
-};
+pub const BETWEEN_EPISODES: SetPoint = SetPoint::FIXED_RULE;
 
 /// The state of the zone when an episode starts.
 #[derive(

@@ -47,10 +47,7 @@ pub struct Periods {
 }
 
 fn normal_operation() -> SetPoint {
-    SetPoint {
-        t_set_c: 24.0,
-        rh_set_pct: 60.0,
-    }
+    SetPoint::FIXED_RULE
 }
 
 impl Default for Periods {

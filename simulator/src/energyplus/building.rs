@@ -61,10 +61,7 @@ struct Run {
 
 /// The set-points of a fresh episode and of the slots skipped to reach its start, as in the RC
 /// model's reset.
-const DEFAULT_SETPOINT: SetPoint = SetPoint {
-    t_set_c: 24.0,
-    rh_set_pct: 60.0,
-};
+const DEFAULT_SETPOINT: SetPoint = SetPoint::FIXED_RULE;
 
 /// The controlled zones of an EnergyPlus model, stepped together one 30-minute slot at a time.
 ///
