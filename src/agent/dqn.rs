@@ -285,8 +285,12 @@ impl Agent for Dqn {
         self.steps += 1;
     }
 
+    fn forget_transitions(&mut self) {
+        self.replay.clear();
+    }
+
     fn train(&mut self) {
-        if (self.steps as usize) >= self.config.learning_starts.max(self.config.batch_size) {
+        if self.replay.len() >= self.config.learning_starts.max(self.config.batch_size) {
             self.update();
         }
     }

@@ -134,6 +134,11 @@ pub trait Agent: Send {
     /// Records a transition (replay, or an immediate tabular update).
     fn observe(&mut self, transition: Transition<'_>);
 
+    /// Drops the stored transitions (the replay buffer), keeping the policy, the value estimates
+    /// and the optimizer state: fine-tuning in another engine then learns from that engine's
+    /// dynamics alone, and updates wait until it has filled a first mini-batch.
+    fn forget_transitions(&mut self) {}
+
     /// Performs the learner's gradient updates for one environment step, if it has any.
     fn train(&mut self);
 

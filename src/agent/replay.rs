@@ -74,6 +74,12 @@ impl ReplayBuffer {
         self.capacity
     }
 
+    /// Drops every transition, keeping the allocation.
+    pub fn clear(&mut self) {
+        self.len = 0;
+        self.next = 0;
+    }
+
     /// Stores one transition, overwriting the oldest when full.
     pub fn push(&mut self, obs: &[f32], action: &[f32], reward: f32, next_obs: &[f32], terminal: bool) {
         let i = self.next;
@@ -222,6 +228,22 @@ mod tests {
             assert_eq!(batch.next_observations[2 * r + 1], x + 1.0);
             assert_eq!(batch.terminals[r], if x == 4.0 { 1.0 } else { 0.0 });
         }
+    }
+
+    #[test]
+    fn a_cleared_buffer_samples_only_what_came_after() {
+        let mut buffer = ReplayBuffer::new(4, 1, 1);
+        for k in 0..6 {
+            buffer.push(&[k as f32], &[0.0], k as f32, &[0.0], false);
+        }
+        buffer.clear();
+        assert!(buffer.is_empty());
+        buffer.push(&[9.0], &[0.0], 9.0, &[0.0], false);
+        assert_eq!(buffer.len(), 1);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let mut batch = Batch::default();
+        buffer.sample_into(&mut rng, 16, &mut batch);
+        assert!(batch.rewards.iter().all(|&r| r == 9.0), "{:?}", batch.rewards);
     }
 
     #[test]

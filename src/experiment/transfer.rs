@@ -425,11 +425,14 @@ fn fine_tune(
     settings: &Settings,
     spec: &ProblemSpec,
     idf: &Path,
-    agent: Box<dyn Agent>,
+    mut agent: Box<dyn Agent>,
     slots: u64,
     out: &Path,
 ) -> anyhow::Result<Box<dyn Agent>> {
     let problem = energyplus_problem(settings, spec, idf)?;
+    // The replay holds the RC model's transitions; the critic relearns from EnergyPlus's alone,
+    // as `setpoint train --init-from` (whose policy files carry no replay) does.
+    agent.forget_transitions();
     let start = (agent.episodes_done() * spec.problem.episode_slots) as u64;
     // Selection plays its validation days in EnergyPlus too; the first check comes after the
     // first `every_episodes` episodes there.
@@ -501,7 +504,8 @@ fn markdown(
          DDPG trained for {:.0} h on the calibrated RC model (realistic problem, with its DDPG settings: \
          final exploration noise σ 0.05, three updates per slot, γ {REALISTIC_DDPG_GAMMA}), evaluated on \
          {:.0} test hours in it and in EnergyPlus, then fine-tuned in \
-         EnergyPlus for {:.0} h in its own climate and in the hot-humid one, with policy selection on \
+         EnergyPlus for {:.0} h in its own climate and in the hot-humid one, from an empty replay \
+         buffer (the critic learns EnergyPlus's transitions only), with policy selection on \
          validation days played in EnergyPlus. The RC model's episodes start as EnergyPlus's do: \
          from the zone a day at 24 °C / 60 % leaves, or, for a test day that follows another, from \
          the state the controller left. The rules are tuned on the calibrated \

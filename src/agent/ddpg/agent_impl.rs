@@ -79,8 +79,12 @@ impl Agent for Ddpg {
         self.progress.steps += 1;
     }
 
+    fn forget_transitions(&mut self) {
+        self.replay.clear();
+    }
+
     fn train(&mut self) {
-        if (self.progress.steps as usize) < self.config.learning_starts.max(self.config.batch_size) {
+        if self.replay.len() < self.config.learning_starts.max(self.config.batch_size) {
             return;
         }
         for _ in 0..self.config.updates_per_step {
@@ -154,6 +158,23 @@ mod tests {
         assert_aliased(&agent);
         feed(&mut agent, 5);
         assert_aliased(&agent);
+    }
+
+    #[test]
+    fn after_forgetting_its_transitions_the_agent_waits_for_a_new_batch() {
+        let mut agent = small_agent(8);
+        feed(&mut agent, 30);
+        let updates = agent.timings().updates;
+        assert!(updates > 0);
+        agent.forget_transitions();
+        // Seven new transitions are fewer than a mini-batch of 8: no update, policy unchanged.
+        let probe = [0.2f32, -0.1, 0.4];
+        let before = agent.act(&probe, false);
+        feed(&mut agent, 7);
+        assert_eq!(agent.timings().updates, updates);
+        assert_eq!(agent.act(&probe, false), before);
+        feed(&mut agent, 1);
+        assert!(agent.timings().updates > updates);
     }
 
     #[test]
