@@ -185,15 +185,16 @@ fn a_policy_trained_on_the_rc_model_fine_tunes_in_energyplus() {
         args.extend_from_slice(more);
         train(&args)
     };
-    // 96 slots on the RC model, 48 in EnergyPlus: DDPG starts learning at its 128th step, so the
-    // last 16 update the networks.
-    fine_tune("ddpg", &["--hours", "24", "--out", tuned]).unwrap();
+    // 96 slots on the RC model, then 144 in EnergyPlus from an empty replay (the checkpoint has
+    // none): DDPG's updates wait for 128 EnergyPlus transitions, so the last 16 update the
+    // networks.
+    fine_tune("ddpg", &["--hours", "72", "--out", tuned]).unwrap();
     let curve = std::fs::read_to_string(PathBuf::from(tuned).join("training_curve.csv")).unwrap();
     let rows: Vec<&str> = curve.lines().skip(1).collect();
-    assert_eq!(rows.len(), 1, "{curve}");
+    assert_eq!(rows.len(), 3, "{curve}");
     assert!(
-        rows[0].starts_with("3,144,"),
-        "the third episode, 144 slots in all: {curve}"
+        rows[0].starts_with("3,144,") && rows[2].starts_with("5,240,"),
+        "the third to fifth episodes, 240 slots in all: {curve}"
     );
     let spec: ProblemSpec =
         serde_json::from_str(&std::fs::read_to_string(PathBuf::from(tuned).join("problem.json")).unwrap())
