@@ -45,9 +45,21 @@ pub struct ExperimentArgs {
     /// Seed of the evaluation problem and of the first training run.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Fine-tuning hours of the transfer experiment in EnergyPlus (default: half its RC training
+    /// hours).
+    #[arg(long, value_parser = positive_hours)]
+    pub tune_hours: Option<f64>,
     /// Exit with status 1 when a trend check fails.
     #[arg(long)]
     pub check: bool,
+}
+
+/// A positive, finite number of hours.
+fn positive_hours(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(hours) if hours.is_finite() && hours > 0.0 => Ok(hours),
+        _ => Err(format!("{text:?} is not a positive number of hours")),
+    }
 }
 
 impl ExperimentArgs {
@@ -85,7 +97,10 @@ impl ExperimentArgs {
         .map(|p| p.canonicalize().unwrap_or(p));
         Ok(Settings {
             out: self.out.clone(),
-            scale: if self.quick { Scale::quick() } else { Scale::full() },
+            scale: Scale {
+                tune_hours: self.tune_hours,
+                ..if self.quick { Scale::quick() } else { Scale::full() }
+            },
             weather,
             comfort_data,
             comfort: crate::comfort::by_name(&self.comfort)?,
@@ -200,5 +215,43 @@ impl ExperimentArgs {
             bail!("a trend check failed (see above)");
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: ExperimentArgs,
+    }
+
+    #[test]
+    fn the_fine_tuning_hours_reach_the_scale_and_the_command_that_reproduces_the_run() {
+        let cli =
+            Cli::try_parse_from(["x", "transfer", "--synthetic-weather", "--tune-hours", "30000"]).unwrap();
+        let settings = cli.args.settings().unwrap();
+        assert_eq!(settings.scale.tune_hours, Some(30_000.0));
+        let command = crate::experiment::command_line(&settings, Some(ExperimentName::Transfer));
+        assert!(command.ends_with(" --tune-hours 30000"), "{command}");
+        let plain = Cli::try_parse_from(["x", "transfer", "--synthetic-weather"]).unwrap();
+        assert_eq!(plain.args.settings().unwrap().scale.tune_hours, None);
+    }
+
+    #[test]
+    fn fine_tuning_hours_that_are_not_positive_are_named() {
+        for bad in ["0", "-5", "NaN", "inf", "many"] {
+            let error = Cli::try_parse_from(["x", "transfer", &format!("--tune-hours={bad}")])
+                .err()
+                .unwrap()
+                .to_string();
+            assert!(
+                error.contains("--tune-hours") && error.contains("positive"),
+                "{bad}: {error}"
+            );
+        }
     }
 }

@@ -84,6 +84,10 @@ pub struct Scale {
     /// experiments), whose optimal start and night switch-off are learnt over more days.
     #[serde(default = "paper_train_hours")]
     pub realistic_train_hours: f64,
+    /// Simulated fine-tuning hours of the transfer experiment in EnergyPlus; half the realistic
+    /// training hours when `None`.
+    #[serde(default)]
+    pub tune_hours: Option<f64>,
     /// Simulated test hours per evaluation (whole test days).
     pub test_hours: f64,
     /// Training seeds of the methods comparison.
@@ -120,6 +124,7 @@ impl Scale {
             name: "full".into(),
             train_hours: PAPER_TRAIN_HOURS,
             realistic_train_hours: 30_000.0,
+            tune_hours: None,
             test_hours: 5_000.0,
             seeds: vec![0, 1, 2],
             sweep_seeds: vec![0],
@@ -138,6 +143,7 @@ impl Scale {
             name: "quick".into(),
             train_hours: 1_500.0,
             realistic_train_hours: 1_500.0,
+            tune_hours: None,
             test_hours: 240.0,
             seeds: vec![0],
             sweep_seeds: vec![0],
@@ -304,6 +310,9 @@ pub fn command_line(settings: &Settings, name: Option<ExperimentName>) -> String
     }
     if settings.seed != 0 {
         cmd.push_str(&format!(" --seed {}", settings.seed));
+    }
+    if let Some(hours) = settings.scale.tune_hours {
+        cmd.push_str(&format!(" --tune-hours {hours}"));
     }
     cmd
 }

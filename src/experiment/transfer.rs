@@ -211,8 +211,8 @@ pub fn transfer(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Stri
         }
     }
     let home_fixed = home_fixed.expect("the home climate is evaluated");
-    // Fine-tuning for half the RC training budget, on the EnergyPlus training days.
-    let tune_slots = slots / 2;
+    // Fine-tuning on the EnergyPlus training days, for half the RC training budget by default.
+    let tune_slots = settings.scale.tune_hours.map_or(slots / 2, slots_in_hours);
     let fine_tuned_row = |spec: &ProblemSpec, agent, out: &str, against| {
         let mut tuned = fine_tune(settings, spec, &idf, agent, tune_slots, &dir.join(out))?;
         tuned_row(
