@@ -57,6 +57,10 @@ pub struct NetworkArgs {
     /// ta, tr, rh, met, clo and PMV, non-increasing in vel, by sign-constrained weights).
     #[arg(long)]
     pub unconstrained: bool,
+    /// Add a linear term from the inputs to the output beside the hidden layers (in the
+    /// monotone network each of its weights signed as its input's direction).
+    #[arg(long)]
+    pub linear_skip: bool,
     /// Add the outdoor air temperature (the data's `t_out` column) as an input; the network
     /// then needs it for every prediction.
     #[arg(long)]
@@ -93,6 +97,7 @@ impl NetworkArgs {
             },
             pmv_input: self.pmv_input,
             monotone: !self.unconstrained,
+            linear_skip: self.linear_skip,
             max_iterations: self.max_iterations,
             seed,
             committee_size: self.committee,

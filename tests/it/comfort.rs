@@ -621,6 +621,15 @@ fn cli_reports_monotonicity_and_support() {
     assert_eq!(saved["config"]["monotone"], true);
     assert_eq!(saved["metrics"]["monotonicity_violations"], 0.0);
 
+    // With the linear skip: one more weight per input, still monotone on the grid.
+    let skip = dir.path().join("skip.json");
+    let summary = stdout_json(&train_quickly(&subset, &skip, &["--json", "--linear-skip"]));
+    assert_eq!(summary["monotonicity"]["violations"], 0, "{summary}");
+    let with_skip = read_json(&skip);
+    assert_eq!(with_skip["config"]["linear_skip"], true);
+    let weights = |file: &serde_json::Value| file["members"][0]["weights"].as_array().unwrap().len();
+    assert_eq!(weights(&with_skip), weights(&saved) + 6);
+
     let predict = |rh: &str| {
         let output = comfort("predict", "--model", &models.join("comfort_bayes_net.json"))
             .args(["--ta", "25", "--rh", rh, "--json"])

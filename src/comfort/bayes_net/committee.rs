@@ -116,7 +116,7 @@ impl BayesNet {
             )));
         }
         let layer_sizes = config.layer_sizes(d);
-        let nw = n_weights(&layer_sizes);
+        let nw = n_weights(&layer_sizes, config.linear_skip);
         if n <= nw {
             return Err(BayesNetError::InvalidData(format!(
                 "{n} training rows are too few for {nw} weights"
@@ -147,6 +147,7 @@ impl BayesNet {
         let net = Network {
             layer_sizes: &layer_sizes,
             activation: config.activation,
+            linear_skip: config.linear_skip,
         };
         let parametrization = parametrization(config, &input_names, &layer_sizes);
         let monitor = monitor
@@ -270,6 +271,7 @@ impl BayesNet {
         Network {
             layer_sizes: &self.layer_sizes,
             activation: self.activation,
+            linear_skip: self.config.linear_skip,
         }
     }
 
@@ -294,9 +296,9 @@ fn parametrization(
 ) -> Parametrization {
     if config.monotone {
         let directions: Vec<i8> = input_names.iter().map(|name| input_direction(name)).collect();
-        Parametrization::monotone(layer_sizes, &directions)
+        Parametrization::monotone(layer_sizes, config.linear_skip, &directions)
     } else {
-        Parametrization::free(layer_sizes)
+        Parametrization::free(layer_sizes, config.linear_skip)
     }
 }
 
@@ -409,44 +411,63 @@ mod tests {
             row.push(extra[0]);
         }
         let targets: Vec<f64> = rows.iter().map(|r| r[0] - r[2] + r[3] - 0.5 * r[6]).collect();
-        let config = |monotone| BayesNetConfig {
-            max_iterations: 30,
-            monotone,
-            extra_inputs: vec![T_OUT_INPUT_NAME.to_owned()],
-            ..small_config()
-        };
-        let monotone = train_on(&config(true), &rows, &targets);
-        let free = train_on(&config(false), &rows, &targets);
-        assert_eq!(monotone.directions(), [1, 1, 1, -1, 1, 1, 0]);
-        assert_eq!(free.directions(), [0; 7]);
-        let sweep = |net: &BayesNet, input: usize| -> Vec<f64> {
-            (0..=40)
-                .map(|i| {
-                    let mut row = vec![0.2, -0.1, 0.0, 0.0, 0.3, -0.4, 0.5];
-                    row[input] = -3.0 + 0.15 * f64::from(i);
-                    net.predict_row(&row)
-                })
-                .collect()
-        };
-        let rises = |values: &[f64]| values.windows(2).all(|w| w[1] >= w[0] - 1e-12);
-        let falls = |values: &[f64]| values.windows(2).all(|w| w[1] <= w[0] + 1e-12);
-        assert!(rises(&sweep(&monotone, 2)) && falls(&sweep(&monotone, 3)));
-        assert!(
-            falls(&sweep(&free, 2)) && rises(&sweep(&free, 3)),
-            "the free one follows the data"
-        );
-        // Left free, the outdoor temperature's effect follows the data (falling).
-        let outdoor = sweep(&monotone, 6);
-        assert!(outdoor[40] < outdoor[0] - 0.5, "{outdoor:?}");
-        assert!(monotone.training.train_mse > free.training.train_mse);
-        let loaded = save_and_load(&monotone);
-        assert_eq!(loaded, monotone);
+        for linear_skip in [false, true] {
+            let config = |monotone| BayesNetConfig {
+                max_iterations: 30,
+                monotone,
+                linear_skip,
+                extra_inputs: vec![T_OUT_INPUT_NAME.to_owned()],
+                ..small_config()
+            };
+            let monotone = train_on(&config(true), &rows, &targets);
+            let free = train_on(&config(false), &rows, &targets);
+            assert_eq!(monotone.directions(), [1, 1, 1, -1, 1, 1, 0]);
+            assert_eq!(free.directions(), [0; 7]);
+            let sweep = |net: &BayesNet, input: usize| -> Vec<f64> {
+                (0..=40)
+                    .map(|i| {
+                        let mut row = vec![0.2, -0.1, 0.0, 0.0, 0.3, -0.4, 0.5];
+                        row[input] = -3.0 + 0.15 * f64::from(i);
+                        net.predict_row(&row)
+                    })
+                    .collect()
+            };
+            let rises = |values: &[f64]| values.windows(2).all(|w| w[1] >= w[0] - 1e-12);
+            let falls = |values: &[f64]| values.windows(2).all(|w| w[1] <= w[0] + 1e-12);
+            assert!(
+                rises(&sweep(&monotone, 2)) && falls(&sweep(&monotone, 3)),
+                "skip {linear_skip}"
+            );
+            assert!(
+                falls(&sweep(&free, 2)) && rises(&sweep(&free, 3)),
+                "the free one follows the data (skip {linear_skip})"
+            );
+            // Left free, the outdoor temperature's effect follows the data (falling).
+            let outdoor = sweep(&monotone, 6);
+            assert!(outdoor[40] < outdoor[0] - 0.5, "{outdoor:?}");
+            assert!(monotone.training.train_mse > free.training.train_mse);
+            let loaded = save_and_load(&monotone);
+            assert_eq!(loaded, monotone);
 
-        let mut value = serde_json::to_value(&monotone).unwrap();
-        let first = value["members"][0]["weights"][0].as_f64().unwrap();
-        value["members"][0]["weights"][0] = (-first - 0.1).into();
-        let error = BayesNet::from_json(&value.to_string(), std::path::Path::new("m.json")).unwrap_err();
-        assert!(error.to_string().contains("wrong sign"), "{error}");
+            // The first weight from the air temperature (held ≥ 0) made negative, and with the
+            // skip the air speed's skip weight (input 3 of 7, stored last; held ≤ 0) positive.
+            let n = monotone.members[0].weights.len();
+            let mut tampered = vec![(0, -0.1)];
+            if linear_skip {
+                assert_eq!(n, n_weights(&monotone.layer_sizes, false) + 7);
+                tampered.push((n - 7 + 3, 0.1));
+            }
+            for (index, wrong) in tampered {
+                let mut value = serde_json::to_value(&monotone).unwrap();
+                value["members"][0]["weights"][index] = wrong.into();
+                let error =
+                    BayesNet::from_json(&value.to_string(), std::path::Path::new("m.json")).unwrap_err();
+                assert!(
+                    error.to_string().contains("wrong sign"),
+                    "weight {index}: {error}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -24,6 +24,11 @@ pub struct BayesNetConfig {
     /// `false`; a new configuration is monotone.
     #[serde(default = "unconstrained")]
     pub monotone: bool,
+    /// Add a linear term from the inputs to the output beside the hidden layers (in a monotone
+    /// network each of its weights held to its input's direction), so that the hidden layers
+    /// fit only what a plane leaves. Files written before this setting existed have none.
+    #[serde(default = "no_skip")]
+    pub linear_skip: bool,
     /// Upper bound on Levenberg-Marquardt iterations.
     pub max_iterations: usize,
     /// Stop when the training error changes by less than this fraction, and γ by less than half
@@ -53,6 +58,10 @@ fn unconstrained() -> bool {
     false
 }
 
+fn no_skip() -> bool {
+    false
+}
+
 impl Default for BayesNetConfig {
     fn default() -> Self {
         Self {
@@ -60,6 +69,7 @@ impl Default for BayesNetConfig {
             activation: Activation::Tansig,
             pmv_input: false,
             monotone: true,
+            linear_skip: false,
             max_iterations: 200,
             relative_tolerance: 1e-4,
             patience: 10,

@@ -122,7 +122,7 @@ impl BayesNet {
                 self.config.committee_size
             ));
         }
-        let expected_weights = n_weights(&self.layer_sizes);
+        let expected_weights = n_weights(&self.layer_sizes, self.config.linear_skip);
         for (i, member) in self.members.iter().enumerate() {
             if member.weights.len() != expected_weights {
                 return invalid(format!(

@@ -1,7 +1,7 @@
 //! One network: its transfer function, its weights' layout in a flat vector, the seeded initial
 //! weights, the forward pass with the backward pass that gives the output's gradient with
-//! respect to every weight (one row of the Jacobian), and the sign-constrained parametrization
-//! of a monotone network.
+//! respect to every weight (one row of the Jacobian), the optional linear skip from the inputs to
+//! the output, and the sign-constrained parametrization of a monotone network.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -35,20 +35,28 @@ impl Activation {
     }
 }
 
-/// Number of weights and biases of a network with these layer sizes.
-pub fn n_weights(layer_sizes: &[usize]) -> usize {
-    layer_sizes.windows(2).map(|pair| pair[1] * (pair[0] + 1)).sum()
+/// Number of weights and biases of a network with these layer sizes, with one weight per input
+/// more when it has a linear skip from the inputs to the output (stored after the output bias).
+pub fn n_weights(layer_sizes: &[usize], linear_skip: bool) -> usize {
+    let layers: usize = layer_sizes.windows(2).map(|pair| pair[1] * (pair[0] + 1)).sum();
+    layers + if linear_skip { layer_sizes[0] } else { 0 }
 }
 
-/// Glorot-uniform weights and zero biases, from a seeded generator.
-pub(super) fn initial_weights(layer_sizes: &[usize], seed: u64) -> Vec<f64> {
+/// Glorot-uniform weights and zero biases, from a seeded generator; the skip's weights, drawn
+/// last, are Glorot-uniform as from the inputs to the one output.
+pub(super) fn initial_weights(layer_sizes: &[usize], linear_skip: bool, seed: u64) -> Vec<f64> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut weights = Vec::with_capacity(n_weights(layer_sizes));
+    let mut weights = Vec::with_capacity(n_weights(layer_sizes, linear_skip));
     for pair in layer_sizes.windows(2) {
         let (n_in, n_out) = (pair[0], pair[1]);
         let limit = (6.0 / (n_in + n_out) as f64).sqrt();
         weights.extend((0..n_in * n_out).map(|_| rng.random_range(-limit..limit)));
         weights.extend(std::iter::repeat_n(0.0, n_out));
+    }
+    if linear_skip {
+        let n_in = layer_sizes[0];
+        let limit = (6.0 / (n_in + 1) as f64).sqrt();
+        weights.extend((0..n_in).map(|_| rng.random_range(-limit..limit)));
     }
     weights
 }
@@ -105,10 +113,11 @@ impl WeightSign {
 /// the Jacobian) and E_W = Σθ² is Σ|w| over the constrained weights.
 ///
 /// A monotone network holds the first-layer weights of input i to the sign of the input's
-/// direction (`directions[i]`: +1 non-decreasing, −1 non-increasing, 0 free) and every weight of
-/// the later layers, the output layer's included, to be non-negative. With monotone hidden
-/// activations the output's derivative along input i is then a sum of terms of the sign of
-/// direction i, at every input (Daniels and Velikova 2010).
+/// direction (`directions[i]`: +1 non-decreasing, −1 non-increasing, 0 free), every weight of
+/// the later layers, the output layer's included, to be non-negative, and the linear skip's
+/// weight of input i to the sign of direction i. With monotone hidden activations the output's
+/// derivative along input i is then a sum of terms of the sign of direction i, at every input
+/// (Daniels and Velikova 2010).
 #[derive(Debug, Clone, PartialEq)]
 pub(super) struct Parametrization {
     signs: Vec<WeightSign>,
@@ -116,16 +125,16 @@ pub(super) struct Parametrization {
 
 impl Parametrization {
     /// Every weight free: θ = w.
-    pub(super) fn free(layer_sizes: &[usize]) -> Parametrization {
+    pub(super) fn free(layer_sizes: &[usize], linear_skip: bool) -> Parametrization {
         Parametrization {
-            signs: vec![WeightSign::Free; n_weights(layer_sizes)],
+            signs: vec![WeightSign::Free; n_weights(layer_sizes, linear_skip)],
         }
     }
 
     /// The monotone network's signs; `directions` has one entry per input.
-    pub(super) fn monotone(layer_sizes: &[usize], directions: &[i8]) -> Parametrization {
+    pub(super) fn monotone(layer_sizes: &[usize], linear_skip: bool, directions: &[i8]) -> Parametrization {
         debug_assert_eq!(directions.len(), layer_sizes[0]);
-        let mut signs = Vec::with_capacity(n_weights(layer_sizes));
+        let mut signs = Vec::with_capacity(n_weights(layer_sizes, linear_skip));
         for (layer, pair) in layer_sizes.windows(2).enumerate() {
             let (n_in, n_out) = (pair[0], pair[1]);
             for _unit in 0..n_out {
@@ -138,6 +147,13 @@ impl Parametrization {
                 }
             }
             signs.extend(std::iter::repeat_n(WeightSign::Free, n_out));
+        }
+        if linear_skip {
+            signs.extend(directions.iter().map(|&d| match d {
+                0 => WeightSign::Free,
+                d if d < 0 => WeightSign::NonPositive,
+                _ => WeightSign::NonNegative,
+            }));
         }
         Parametrization { signs }
     }
@@ -178,6 +194,8 @@ pub(super) struct Network<'a> {
     pub(super) layer_sizes: &'a [usize],
     /// Transfer function of the hidden layers.
     pub(super) activation: Activation,
+    /// A linear term from the (standardized) inputs to the output beside the hidden layers.
+    pub(super) linear_skip: bool,
 }
 
 /// Per-thread buffers of the passes, reused across rows.
@@ -190,6 +208,11 @@ impl Network<'_> {
     /// Inputs per row.
     pub(super) fn n_inputs(&self) -> usize {
         self.layer_sizes[0]
+    }
+
+    /// Weights and biases, the skip's included.
+    pub(super) fn n_weights(&self) -> usize {
+        n_weights(self.layer_sizes, self.linear_skip)
     }
 
     pub(super) fn scratch(&self) -> Scratch {
@@ -222,6 +245,10 @@ impl Network<'_> {
             }
             offset += (n_in + 1) * n_out;
         }
+        if self.linear_skip {
+            let skip = &weights[offset..offset + self.n_inputs()];
+            scratch.activations[n_layers - 1][0] += skip.iter().zip(row).map(|(w, x)| w * x).sum::<f64>();
+        }
         scratch.activations[n_layers - 1][0]
     }
 
@@ -229,7 +256,10 @@ impl Network<'_> {
     pub(super) fn backward(&self, weights: &[f64], scratch: &mut Scratch, gradient: &mut [f64]) {
         let n_layers = self.layer_sizes.len();
         scratch.deltas[n_layers - 1][0] = 1.0;
-        let mut end = weights.len();
+        let mut end = n_weights(self.layer_sizes, false);
+        if self.linear_skip {
+            gradient[end..end + self.n_inputs()].copy_from_slice(&scratch.activations[0]);
+        }
         for layer in (1..n_layers).rev() {
             let (n_in, n_out) = (self.layer_sizes[layer - 1], self.layer_sizes[layer]);
             let start = end - (n_in + 1) * n_out;
@@ -265,8 +295,10 @@ mod tests {
     #[test]
     fn a_monotone_parametrization_gives_signed_weights_and_their_derivatives() {
         let sizes = [3, 2, 2, 1];
-        let p = Parametrization::monotone(&sizes, &[1, -1, 0]);
-        let theta: Vec<f64> = (0..n_weights(&sizes)).map(|i| 0.3 - 0.05 * i as f64).collect();
+        let p = Parametrization::monotone(&sizes, true, &[1, -1, 0]);
+        let theta: Vec<f64> = (0..n_weights(&sizes, true))
+            .map(|i| 0.3 - 0.05 * i as f64)
+            .collect();
         let w = p.weights(&theta);
         assert_eq!(p.first_violation(&w), None);
         // First layer, unit 0: inputs +, −, free; then unit 1; then the two biases.
@@ -278,6 +310,9 @@ mod tests {
         assert_eq!((w[12], w[13]), (theta[12], theta[13]), "biases are free");
         assert!(w[14] >= 0.0 && w[15] >= 0.0);
         assert_eq!(w[16], theta[16], "the output bias is free");
+        // The skip: inputs +, −, free.
+        assert!(w[17] >= 0.0 && w[18] <= 0.0 && w[19] == theta[19]);
+        assert_eq!(w.len(), 20);
         let back = p.weights(&p.parameters(&w));
         for (a, b) in back.iter().zip(&w) {
             assert!((a - b).abs() < 1e-12);
@@ -292,18 +327,23 @@ mod tests {
         let mut bad = w.clone();
         bad[1] = 0.2;
         assert_eq!(p.first_violation(&bad), Some(1));
-        assert_eq!(Parametrization::free(&sizes).first_violation(&bad), None);
+        assert_eq!(Parametrization::free(&sizes, true).first_violation(&bad), None);
     }
 
     #[test]
     fn analytic_jacobian_matches_finite_differences() {
-        for activation in [Activation::Tansig, Activation::Logistic] {
+        for (activation, linear_skip) in [
+            (Activation::Tansig, false),
+            (Activation::Logistic, false),
+            (Activation::Tansig, true),
+        ] {
             let sizes = [3, 4, 3, 1];
             let net = Network {
                 layer_sizes: &sizes,
                 activation,
+                linear_skip,
             };
-            let weights = initial_weights(&sizes, 7)
+            let weights = initial_weights(&sizes, linear_skip, 7)
                 .iter()
                 .enumerate()
                 .map(|(i, w)| w + 0.01 * i as f64)
@@ -322,7 +362,7 @@ mod tests {
                     (net.forward(&plus, &row, &mut scratch) - net.forward(&minus, &row, &mut scratch)) / 2e-6;
                 assert!(
                     (numeric - gradient[k]).abs() < 1e-6,
-                    "{activation:?} weight {k}: {numeric} vs {}",
+                    "{activation:?} (skip {linear_skip}) weight {k}: {numeric} vs {}",
                     gradient[k]
                 );
             }

@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 
 use super::committee::Member;
 use super::config::BayesNetConfig;
-use super::network::{initial_weights, n_weights, Network, Parametrization};
+use super::network::{initial_weights, Network, Parametrization};
 
 /// Rows per block when the Jacobian is accumulated into JᵀJ.
 const BLOCK_ROWS: usize = 256;
@@ -198,8 +198,8 @@ pub(super) fn train_member(
 ) -> Member {
     let started = Instant::now();
     let n = y.len();
-    let nw = n_weights(net.layer_sizes);
-    let mut theta = parametrization.parameters(&initial_weights(net.layer_sizes, seed));
+    let nw = net.n_weights();
+    let mut theta = parametrization.parameters(&initial_weights(net.layer_sizes, net.linear_skip, seed));
 
     // Foresee and Hagan start from α = 0, β = 1, so the first step is plain least squares.
     let mut alpha = 0.0;
