@@ -49,7 +49,9 @@ use std::path::{Path, PathBuf};
 
 use setpoint::comfort::baselines::{fit_predict, Baseline, BaselineConfig};
 use setpoint::comfort::bayes_net::{features, BayesNet, BayesNetConfig, Provenance, TrainingData};
-use setpoint::comfort::dataset::{load, split, Dataset, SplitKind};
+use setpoint::comfort::dataset::{split, Dataset};
+
+mod common;
 
 /// The columns the loader requires; a row is kept when all are present.
 const KEPT: [&str; 8] = [
@@ -261,22 +263,14 @@ fn mse(predicted: impl Iterator<Item = f64>, targets: &[f64]) -> f64 {
 }
 
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    if args.len() < 6 {
+    if std::env::args().len() < 6 {
         eprintln!(
             "usage: comfort_extra_input DATA random|building SEED K EXTRA[,EXTRA…|+W*EXTRA…] [baselines]"
         );
         std::process::exit(2);
     }
+    let (args, dataset, kind, seed, k) = common::leading_args();
     let path = Path::new(&args[1]);
-    let dataset = load(path).expect("data");
-    let kind = match args[2].as_str() {
-        "random" => SplitKind::Random,
-        "building" => SplitKind::Building,
-        other => panic!("unknown split {other}"),
-    };
-    let seed: u64 = args[3].parse().expect("SEED");
-    let k: usize = args[4].parse().expect("K");
     let extras = args[5].as_str();
     let with_baselines = args.get(6).is_some_and(|a| a == "baselines");
 

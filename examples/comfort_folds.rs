@@ -10,7 +10,9 @@ use nalgebra::{DMatrix, DVector};
 use setpoint::comfort::bayes_net::{
     features, input_direction, BayesNet, BayesNetConfig, Provenance, TrainingData,
 };
-use setpoint::comfort::dataset::{folds, load, SplitKind};
+use setpoint::comfort::dataset::folds;
+
+mod common;
 
 /// Least squares with an intercept, each coefficient of a signed input held to its sign: every
 /// subset of the signed coefficients is tried pinned at zero, and the best fit that has every
@@ -69,15 +71,7 @@ fn linear(coef: &[f64], x: &[f64]) -> f64 {
 }
 
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    let dataset = load(std::path::Path::new(&args[1])).expect("data");
-    let kind = if args[2] == "building" {
-        SplitKind::Building
-    } else {
-        SplitKind::Random
-    };
-    let seed: u64 = args[3].parse().unwrap();
-    let k: usize = args[4].parse().unwrap();
+    let (args, dataset, kind, seed, k) = common::leading_args();
     let hidden: Option<Vec<usize>> = args
         .get(5)
         .filter(|s| *s != "-")

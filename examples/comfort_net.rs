@@ -4,18 +4,12 @@
 //! `cargo run --release --example comfort_net -- DATA random|building SEED K H1xH2 [pmv]`
 
 use setpoint::comfort::bayes_net::{features, BayesNet, BayesNetConfig, Provenance, TrainingData};
-use setpoint::comfort::dataset::{load, split, SplitKind};
+use setpoint::comfort::dataset::split;
+
+mod common;
 
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    let dataset = load(std::path::Path::new(&args[1])).expect("data");
-    let kind = if args[2] == "building" {
-        SplitKind::Building
-    } else {
-        SplitKind::Random
-    };
-    let seed: u64 = args[3].parse().unwrap();
-    let k: usize = args[4].parse().unwrap();
+    let (args, dataset, kind, seed, k) = common::leading_args();
     let hidden: Vec<usize> = args[5].split('x').map(|s| s.parse().unwrap()).collect();
     let pmv_input = args.get(6).is_some_and(|a| a == "pmv");
     let indices = split(&dataset.records, kind, seed);
