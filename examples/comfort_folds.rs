@@ -2,11 +2,14 @@
 //! physical signs, and of one network variant, on the same folds as `setpoint comfort evaluate
 //! --folds K`: what the monotonicity costs on buildings the model never saw.
 //!
-//! `cargo run --release --example comfort_folds -- DATA random|building SEED K [H1xH2|- [pmv] [free] [skip]]`
+//! `cargo run --release --example comfort_folds -- DATA random|building SEED K [H1xH2|- [pmv] [free] [skip] [gpr]]`
 //!
-//! Without a network shape (`-`) only the two linear models run.
+//! Without a network shape (`-`) only the two linear models run; `gpr` adds the Gaussian process
+//! of `comfort evaluate` on the same folds, and `FOLD=k` runs fold k alone and prints its held-out
+//! buildings one by one.
 
 use nalgebra::{DMatrix, DVector};
+use setpoint::comfort::baselines::{fit_predict, Baseline, BaselineConfig};
 use setpoint::comfort::bayes_net::{
     features, input_direction, BayesNet, BayesNetConfig, Provenance, TrainingData,
 };
@@ -79,6 +82,7 @@ fn main() {
     let pmv_input = args.iter().skip(6).any(|a| a == "pmv");
     let free = args.iter().skip(6).any(|a| a == "free");
     let linear_skip = args.iter().skip(6).any(|a| a == "skip");
+    let gpr = args.iter().skip(6).any(|a| a == "gpr");
     let names = BayesNetConfig {
         pmv_input,
         ..Default::default()
@@ -86,7 +90,7 @@ fn main() {
     .input_names();
     let signs: Vec<i8> = names.iter().map(|n| input_direction(n)).collect();
     let row = |i: usize| features(&dataset.records[i].inputs, &names);
-    let (mut sse_free, mut sse_signed, mut sse_net, mut n) = (0.0, 0.0, 0.0, 0usize);
+    let (mut sse_free, mut sse_signed, mut sse_net, mut sse_gp, mut n) = (0.0, 0.0, 0.0, 0.0, 0usize);
     let only: Option<usize> = std::env::var("FOLD").ok().and_then(|f| f.parse().ok());
     for (f, split) in folds(&dataset.records, kind, k, seed)
         .expect("folds")
@@ -115,7 +119,19 @@ fn main() {
         let fmt = |c: &[f64]| c.iter().map(|v| format!("{v:+.4}")).collect::<Vec<_>>().join(" ");
         println!("fold {f}: linear {:.4} [{}]", a / yt.len() as f64, fmt(&c_free));
         println!("fold {f}: signed {:.4} [{}]", b / yt.len() as f64, fmt(&c_signed));
-        if let Some(hidden) = &hidden {
+        let gp: Option<Vec<f64>> = gpr.then(|| {
+            let config = BaselineConfig {
+                seed,
+                ..BaselineConfig::default()
+            };
+            fit_predict(Baseline::Gpr, &config, &xr, &yr, &xt).expect("the Gaussian process")
+        });
+        if let Some(gp) = &gp {
+            let c: f64 = gp.iter().zip(&yt).map(|(p, y)| (p - y).powi(2)).sum();
+            sse_gp += c;
+            println!("fold {f}: gpr {:.4}", c / yt.len() as f64);
+        }
+        let net = hidden.as_ref().map(|hidden| {
             let config = BayesNetConfig {
                 hidden_sizes: hidden.clone(),
                 pmv_input,
@@ -133,49 +149,58 @@ fn main() {
             .unwrap();
             let c = sse(&|x| net.predict_row(x));
             sse_net += c;
-            if only.is_some() {
-                // Per held-out building: rows, linear (signed) and network MSE, mean inputs.
-                let mut by: std::collections::BTreeMap<&str, Vec<usize>> = Default::default();
-                for (t, &i) in split.test.iter().enumerate() {
-                    by.entry(dataset.records[i].building_id.as_str())
-                        .or_default()
-                        .push(t);
-                }
-                for (b, rows) in by {
-                    let m = |p: &dyn Fn(&[f64]) -> f64| {
-                        rows.iter().map(|&t| (p(&xt[t]) - yt[t]).powi(2)).sum::<f64>() / rows.len() as f64
-                    };
-                    let mean: Vec<String> = (0..names.len())
-                        .map(|j| {
-                            format!(
-                                "{:.2}",
-                                rows.iter().map(|&t| xt[t][j]).sum::<f64>() / rows.len() as f64
-                            )
-                        })
-                        .collect();
-                    let vote = rows.iter().map(|&t| yt[t]).sum::<f64>() / rows.len() as f64;
-                    println!(
-                        "  building {b}: n {} linear {:.3} network {:.3} vote {vote:+.2} lin {:+.2} net {:+.2} inputs {}",
-                        rows.len(),
-                        m(&|x| linear(&c_signed, x)),
-                        m(&|x| net.predict_row(x)),
-                        rows.iter().map(|&t| linear(&c_signed, &xt[t])).sum::<f64>() / rows.len() as f64,
-                        rows.iter().map(|&t| net.predict_row(&xt[t])).sum::<f64>() / rows.len() as f64,
-                        mean.join(" ")
-                    );
-                }
-            }
             println!(
                 "fold {f}: network {:.4} (train {:.4}, {:.0} s)",
                 c / yt.len() as f64,
                 net.training.train_mse,
                 net.training.duration_s
             );
+            net
+        });
+        if only.is_some() {
+            // Per held-out building: rows, mean vote, and each model's MSE and mean prediction.
+            let mut by: std::collections::BTreeMap<&str, Vec<usize>> = Default::default();
+            for (t, &i) in split.test.iter().enumerate() {
+                by.entry(dataset.records[i].building_id.as_str())
+                    .or_default()
+                    .push(t);
+            }
+            for (b, rows) in by {
+                let n_rows = rows.len() as f64;
+                let mean = |v: &dyn Fn(usize) -> f64| rows.iter().map(|&t| v(t)).sum::<f64>() / n_rows;
+                let score = |name: &str, p: &dyn Fn(usize) -> f64| {
+                    format!(
+                        "{name} {:.3} ({:+.2})",
+                        mean(&|t| (p(t) - yt[t]).powi(2)),
+                        mean(p)
+                    )
+                };
+                let mut models = vec![score("signed", &|t| linear(&c_signed, &xt[t]))];
+                if let Some(gp) = &gp {
+                    models.push(score("gpr", &|t| gp[t]));
+                }
+                if let Some(net) = &net {
+                    models.push(score("network", &|t| net.predict_row(&xt[t])));
+                }
+                let inputs: Vec<String> = (0..names.len())
+                    .map(|j| format!("{:.2}", mean(&|t| xt[t][j])))
+                    .collect();
+                println!(
+                    "  building {b}: n {} vote {:+.2} | {} | inputs {}",
+                    rows.len(),
+                    mean(&|t| yt[t]),
+                    models.join(" "),
+                    inputs.join(" ")
+                );
+            }
         }
     }
     let n = n as f64;
     println!("pooled: linear {:.4} signed {:.4}", sse_free / n, sse_signed / n);
     if hidden.is_some() {
         println!("pooled: network {:.4}", sse_net / n);
+    }
+    if gpr {
+        println!("pooled: gpr {:.4}", sse_gp / n);
     }
 }
