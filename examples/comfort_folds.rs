@@ -40,27 +40,22 @@ fn signed_least_squares(x: &[Vec<f64>], y: &[f64], signs: &[i8], constrained: bo
             }
         });
         let b = DVector::from_column_slice(y);
-        let Ok(solution) = (a.transpose() * &a)
-            .cholesky()
-            .ok_or(())
-            .map(|ch| ch.solve(&(a.transpose() * &b)))
-        else {
+        let Some(cholesky) = (a.transpose() * &a).cholesky() else {
             continue;
         };
+        let solution = cholesky.solve(&(a.transpose() * &b));
         let mut coef = vec![0.0; d + 1];
         coef[0] = solution[0];
         for (c, &j) in kept.iter().enumerate() {
             coef[j + 1] = solution[c + 1];
         }
-        if (0..d).any(|j| constrained && signs[j] != 0 && coef[j + 1] * f64::from(signs[j]) < 0.0) {
+        if signed.iter().any(|&j| coef[j + 1] * f64::from(signs[j]) < 0.0) {
             continue;
         }
         let sse: f64 = x
             .iter()
             .zip(y)
-            .map(|(row, t)| {
-                (coef[0] + row.iter().zip(&coef[1..]).map(|(v, c)| v * c).sum::<f64>() - t).powi(2)
-            })
+            .map(|(row, t)| (linear(&coef, row) - t).powi(2))
             .sum();
         if best.as_ref().is_none_or(|(s, _)| sse < *s) {
             best = Some((sse, coef));

@@ -27,7 +27,7 @@ pub struct BayesNetConfig {
     /// Add a linear term from the inputs to the output beside the hidden layers (in a monotone
     /// network each of its weights held to its input's direction), so that the hidden layers
     /// fit only what a plane leaves. Files written before this setting existed have none.
-    #[serde(default = "no_skip")]
+    #[serde(default)]
     pub linear_skip: bool,
     /// Upper bound on Levenberg-Marquardt iterations.
     pub max_iterations: usize,
@@ -55,10 +55,6 @@ pub struct BayesNetConfig {
 }
 
 fn unconstrained() -> bool {
-    false
-}
-
-fn no_skip() -> bool {
     false
 }
 
