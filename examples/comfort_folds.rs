@@ -2,7 +2,7 @@
 //! physical signs, and of one network variant, on the same folds as `setpoint comfort evaluate
 //! --folds K`: what the monotonicity costs on buildings the model never saw.
 //!
-//! `cargo run --release --example comfort_folds -- DATA random|building SEED K [H1xH2|- [pmv] [free] [skip] [gpr]]`
+//! `cargo run --release --example comfort_folds -- DATA random|building SEED K [H1xH2|- [pmv] [free] [skip] [additive=IN,IN] [gpr]]`
 //!
 //! Without a network shape (`-`) only the two linear models run; `gpr` adds the Gaussian process
 //! of `comfort evaluate` on the same folds, and `FOLD=k` runs fold k alone and prints its held-out
@@ -77,6 +77,12 @@ fn main() {
     let pmv_input = args.iter().skip(6).any(|a| a == "pmv");
     let free = args.iter().skip(6).any(|a| a == "free");
     let linear_skip = args.iter().skip(6).any(|a| a == "skip");
+    let additive_inputs: Vec<String> = args
+        .iter()
+        .skip(6)
+        .find_map(|a| a.strip_prefix("additive="))
+        .map(|list| list.split(',').map(str::to_owned).collect())
+        .unwrap_or_default();
     let gpr = args.iter().skip(6).any(|a| a == "gpr");
     let names = BayesNetConfig {
         pmv_input,
@@ -132,6 +138,7 @@ fn main() {
                 pmv_input,
                 monotone: !free,
                 linear_skip,
+                additive_inputs: additive_inputs.clone(),
                 seed,
                 ..BayesNetConfig::default()
             };

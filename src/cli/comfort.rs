@@ -61,6 +61,11 @@ pub struct NetworkArgs {
     /// monotone network each of its weights signed as its input's direction).
     #[arg(long)]
     pub linear_skip: bool,
+    /// Inputs that get hidden units of their own (comma-separated names, e.g. `vel,met`): with
+    /// one hidden layer, unit j sees the j-th of them (cyclically) alone, so that with
+    /// `--linear-skip` the prediction is a plane plus one function of each.
+    #[arg(long, value_delimiter = ',')]
+    pub additive_inputs: Vec<String>,
     /// Add the outdoor air temperature (the data's `t_out` column) as an input; the network
     /// then needs it for every prediction.
     #[arg(long)]
@@ -98,6 +103,7 @@ impl NetworkArgs {
             pmv_input: self.pmv_input,
             monotone: !self.unconstrained,
             linear_skip: self.linear_skip,
+            additive_inputs: self.additive_inputs.clone(),
             max_iterations: self.max_iterations,
             seed,
             committee_size: self.committee,

@@ -555,6 +555,26 @@ fn the_committed_monotone_outdoor_network_is_monotone_in_the_indoor_inputs() {
 }
 
 #[test]
+fn the_committed_additive_network_is_monotone_and_a_plane_in_the_room() {
+    use setpoint::comfort::monotonicity::{check, Grid};
+    use setpoint::comfort::{BayesNet, ComfortModel};
+    let models = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
+    let net = BayesNet::load(&models.join("comfort_bayes_net_additive.json")).unwrap();
+    assert_eq!(net.training.n_train, 18_445);
+    assert_eq!(net.config.additive_inputs, ["vel", "met"]);
+    assert!(net.config.linear_skip && net.config.monotone);
+    let result = check(&net, &Grid::indoor());
+    assert!(result.checked > 4_000_000, "{}", result.checked);
+    assert_eq!(result.violations, 0, "{result:?}");
+    // The air temperature and the humidity enter through the plane alone: a step in one does
+    // not depend on the other.
+    let at = |ta: f64, rh: f64| net.sensation(&ComfortInputs::indoors(ta, ta, rh, 0.1, 1.1, 0.5));
+    let (dry, humid) = (at(26.0, 40.0) - at(24.0, 40.0), at(26.0, 70.0) - at(24.0, 70.0));
+    assert!(dry > 0.1 && (dry - humid).abs() < 1e-9, "{dry} vs {humid}");
+    assert!(at(25.0, 70.0) >= at(25.0, 40.0));
+}
+
+#[test]
 fn the_default_set_point_bounds_lie_in_the_training_support() {
     use setpoint::env::building::BuildingProblemConfig;
     let net = setpoint::comfort::embedded_model().unwrap();

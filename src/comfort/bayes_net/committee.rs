@@ -103,6 +103,7 @@ impl BayesNet {
                 config.hidden_sizes
             )));
         }
+        additive_indices(config, &input_names).map_err(BayesNetError::InvalidConfig)?;
         if !(config.mu_decrease > 0.0 && config.mu_decrease < 1.0 && config.mu_increase > 1.0) {
             return Err(BayesNetError::InvalidConfig(
                 "mu_decrease must lie in (0, 1) and mu_increase above 1".to_owned(),
@@ -294,12 +295,40 @@ fn parametrization(
     input_names: &[String],
     layer_sizes: &[usize],
 ) -> Parametrization {
+    // Training and loading check the names first.
+    let additive = additive_indices(config, input_names).unwrap_or_default();
     if config.monotone {
         let directions: Vec<i8> = input_names.iter().map(|name| input_direction(name)).collect();
-        Parametrization::monotone(layer_sizes, config.linear_skip, &directions)
+        Parametrization::monotone(layer_sizes, config.linear_skip, &additive, &directions)
     } else {
-        Parametrization::free(layer_sizes, config.linear_skip)
+        Parametrization::free(layer_sizes, config.linear_skip, &additive)
     }
+}
+
+/// The indices of the additive inputs among `input_names`, or what is wrong: a name the
+/// network does not take, or more than one hidden layer.
+pub(super) fn additive_indices(
+    config: &BayesNetConfig,
+    input_names: &[String],
+) -> Result<Vec<usize>, String> {
+    if !config.additive_inputs.is_empty() && config.hidden_sizes.len() != 1 {
+        return Err(format!(
+            "an additive network (additive_inputs {:?}) has one hidden layer, not hidden_sizes {:?}",
+            config.additive_inputs, config.hidden_sizes
+        ));
+    }
+    config
+        .additive_inputs
+        .iter()
+        .map(|name| {
+            input_names.iter().position(|n| n == name).ok_or_else(|| {
+                format!(
+                    "additive input {name:?} is not an input of the network (inputs: {})",
+                    input_names.join(", ")
+                )
+            })
+        })
+        .collect()
 }
 
 /// Sum of squared errors of the committee's mean prediction on standardized rows.
@@ -467,6 +496,74 @@ mod tests {
                     "weight {index}: {error}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn an_additive_network_is_a_plane_plus_one_function_per_named_input() {
+        // A saturating effect of the metabolic rate (input 4) on top of a plane.
+        let (rows, _) = toy_data(400, 6);
+        let targets: Vec<f64> = rows
+            .iter()
+            .map(|r| r[0] + 0.5 * r[2] + (2.0 * r[4]).tanh())
+            .collect();
+        let config = BayesNetConfig {
+            hidden_sizes: vec![2],
+            linear_skip: true,
+            additive_inputs: vec!["met".to_owned(), "vel".to_owned()],
+            max_iterations: 40,
+            monotone: true,
+            ..small_config()
+        };
+        let net = train_on(&config, &rows, &targets);
+        let plane = train_on(
+            &BayesNetConfig {
+                hidden_sizes: vec![1],
+                additive_inputs: vec!["ta".to_owned()],
+                ..config.clone()
+            },
+            &rows,
+            &targets,
+        );
+        assert!(
+            net.training.train_mse < 0.5 * plane.training.train_mse,
+            "the met unit fits the saturation: {} vs {}",
+            net.training.train_mse,
+            plane.training.train_mse
+        );
+        // No interaction: the effect of a step in one input does not depend on another.
+        let at = |ta: f64, met: f64| net.predict_row(&[ta, 0.1, 0.2, 0.0, met, -0.3]);
+        let (step_low, step_high) = (at(0.5, -1.0) - at(-0.5, -1.0), at(0.5, 1.0) - at(-0.5, 1.0));
+        assert!((step_low - step_high).abs() < 1e-9, "{step_low} vs {step_high}");
+        let met: Vec<f64> = (0..=40).map(|i| at(0.0, -3.0 + 0.15 * f64::from(i))).collect();
+        assert!(met.windows(2).all(|w| w[1] >= w[0] - 1e-12), "monotone in met");
+        assert_eq!(save_and_load(&net), net);
+
+        // A connection the network lacks (unit 0 from the air temperature) made non-zero.
+        let mut value = serde_json::to_value(&net).unwrap();
+        value["members"][0]["weights"][0] = 0.1.into();
+        let error = BayesNet::from_json(&value.to_string(), std::path::Path::new("m.json")).unwrap_err();
+        assert!(error.to_string().contains("additive"), "{error}");
+        // Configurations that cannot be additive say why.
+        let data = TrainingData::new(&rows, &targets);
+        for (bad, expected) in [
+            (
+                BayesNetConfig {
+                    hidden_sizes: vec![2, 2],
+                    ..config.clone()
+                },
+                "one hidden layer",
+            ),
+            (
+                BayesNetConfig {
+                    additive_inputs: vec!["pmv".to_owned()],
+                    ..config.clone()
+                },
+                "\"pmv\" is not an input",
+            ),
+        ] {
+            let error = BayesNet::train(&bad, &data, Provenance::default(), &mut |_| {}).unwrap_err();
+            assert!(error.to_string().contains(expected), "{error}");
         }
     }
 

@@ -29,6 +29,13 @@ pub struct BayesNetConfig {
     /// fit only what a plane leaves. Files written before this setting existed have none.
     #[serde(default)]
     pub linear_skip: bool,
+    /// Inputs, by name, that each get their own hidden units: unit j of the (single) hidden
+    /// layer sees `additive_inputs[j mod len]` alone, so that with the linear skip the
+    /// prediction is a plane plus one function of each such input (a generalized additive
+    /// model), with no interaction between inputs. Empty (the default, and files written before
+    /// this setting existed): every hidden unit sees every input.
+    #[serde(default)]
+    pub additive_inputs: Vec<String>,
     /// Upper bound on Levenberg-Marquardt iterations.
     pub max_iterations: usize,
     /// Stop when the training error changes by less than this fraction, and γ by less than half
@@ -66,6 +73,7 @@ impl Default for BayesNetConfig {
             pmv_input: false,
             monotone: true,
             linear_skip: false,
+            additive_inputs: Vec::new(),
             max_iterations: 200,
             relative_tolerance: 1e-4,
             patience: 10,

@@ -122,6 +122,8 @@ impl BayesNet {
                 self.config.committee_size
             ));
         }
+        super::committee::additive_indices(&self.config, &self.input_names)
+            .map_err(BayesNetError::InvalidModel)?;
         let expected_weights = n_weights(&self.layer_sizes, self.config.linear_skip);
         for (i, member) in self.members.iter().enumerate() {
             if member.weights.len() != expected_weights {
@@ -148,7 +150,8 @@ impl BayesNet {
         for (i, member) in self.members.iter().enumerate() {
             if let Some(k) = parametrization.first_violation(&member.weights) {
                 return invalid(format!(
-                    "member {i}: weight {k} ({}) has the wrong sign for a monotone network",
+                    "member {i}: weight {k} ({}) has the wrong sign for a monotone network, or is \
+                     not zero where an additive network has no connection",
                     member.weights[k]
                 ));
             }

@@ -70,6 +70,8 @@ pub(super) enum WeightSign {
     NonNegative,
     /// w ≤ 0, parametrized as w = −θ².
     NonPositive,
+    /// w = 0: a connection the network does not have (an additive network's first layer).
+    Zero,
 }
 
 impl WeightSign {
@@ -78,6 +80,7 @@ impl WeightSign {
             WeightSign::Free => theta,
             WeightSign::NonNegative => theta * theta,
             WeightSign::NonPositive => -theta * theta,
+            WeightSign::Zero => 0.0,
         }
     }
 
@@ -87,6 +90,7 @@ impl WeightSign {
             WeightSign::Free => 1.0,
             WeightSign::NonNegative => 2.0 * theta,
             WeightSign::NonPositive => -2.0 * theta,
+            WeightSign::Zero => 0.0,
         }
     }
 
@@ -94,6 +98,7 @@ impl WeightSign {
     fn parameter(self, w: f64) -> f64 {
         match self {
             WeightSign::Free => w,
+            WeightSign::Zero => 0.0,
             _ => w.abs().sqrt(),
         }
     }
@@ -103,6 +108,7 @@ impl WeightSign {
             WeightSign::Free => true,
             WeightSign::NonNegative => w >= 0.0,
             WeightSign::NonPositive => w <= 0.0,
+            WeightSign::Zero => w == 0.0,
         }
     }
 }
@@ -124,38 +130,63 @@ pub(super) struct Parametrization {
 }
 
 impl Parametrization {
-    /// Every weight free: θ = w.
-    pub(super) fn free(layer_sizes: &[usize], linear_skip: bool) -> Parametrization {
-        Parametrization {
-            signs: vec![WeightSign::Free; n_weights(layer_sizes, linear_skip)],
-        }
+    /// Every weight free (θ = w), but for the connections an additive network lacks.
+    pub(super) fn free(layer_sizes: &[usize], linear_skip: bool, additive: &[usize]) -> Parametrization {
+        Parametrization::with_signs(layer_sizes, linear_skip, additive, |_| WeightSign::Free)
     }
 
     /// The monotone network's signs; `directions` has one entry per input.
-    pub(super) fn monotone(layer_sizes: &[usize], linear_skip: bool, directions: &[i8]) -> Parametrization {
+    pub(super) fn monotone(
+        layer_sizes: &[usize],
+        linear_skip: bool,
+        additive: &[usize],
+        directions: &[i8],
+    ) -> Parametrization {
         debug_assert_eq!(directions.len(), layer_sizes[0]);
+        let direction = |input: Option<usize>| match input.map(|i| directions.get(i).copied().unwrap_or(0)) {
+            Some(0) => WeightSign::Free,
+            Some(d) if d < 0 => WeightSign::NonPositive,
+            _ => WeightSign::NonNegative,
+        };
+        Parametrization::with_signs(layer_sizes, linear_skip, additive, direction)
+    }
+
+    /// The signs of every weight in storage order: `sign_of(Some(i))` for a weight from input i
+    /// (first layer and skip), `sign_of(None)` for a weight between hidden layers or to the
+    /// output; biases free. With `additive` inputs (indices), unit j of the first hidden layer
+    /// sees input `additive[j mod additive.len()]` alone, so that a one-layer network is the
+    /// skip's plane plus a sum of one function per such input; empty, every unit sees every input.
+    fn with_signs(
+        layer_sizes: &[usize],
+        linear_skip: bool,
+        additive: &[usize],
+        sign_of: impl Fn(Option<usize>) -> WeightSign,
+    ) -> Parametrization {
         let mut signs = Vec::with_capacity(n_weights(layer_sizes, linear_skip));
         for (layer, pair) in layer_sizes.windows(2).enumerate() {
             let (n_in, n_out) = (pair[0], pair[1]);
-            for _unit in 0..n_out {
+            for unit in 0..n_out {
                 for input in 0..n_in {
-                    signs.push(match (layer, directions.get(input).copied().unwrap_or(0)) {
-                        (0, 0) => WeightSign::Free,
-                        (0, d) if d < 0 => WeightSign::NonPositive,
-                        _ => WeightSign::NonNegative,
+                    signs.push(match layer {
+                        0 if !additive.is_empty() && input != additive[unit % additive.len()] => {
+                            WeightSign::Zero
+                        }
+                        0 => sign_of(Some(input)),
+                        _ => sign_of(None),
                     });
                 }
             }
             signs.extend(std::iter::repeat_n(WeightSign::Free, n_out));
         }
         if linear_skip {
-            signs.extend(directions.iter().map(|&d| match d {
-                0 => WeightSign::Free,
-                d if d < 0 => WeightSign::NonPositive,
-                _ => WeightSign::NonNegative,
-            }));
+            signs.extend((0..layer_sizes[0]).map(|input| sign_of(Some(input))));
         }
         Parametrization { signs }
+    }
+
+    /// Parameters that training moves (those not pinned at zero).
+    pub(super) fn n_trained(&self) -> usize {
+        self.signs.iter().filter(|s| **s != WeightSign::Zero).count()
     }
 
     /// The weights of the parameters θ.
@@ -295,7 +326,7 @@ mod tests {
     #[test]
     fn a_monotone_parametrization_gives_signed_weights_and_their_derivatives() {
         let sizes = [3, 2, 2, 1];
-        let p = Parametrization::monotone(&sizes, true, &[1, -1, 0]);
+        let p = Parametrization::monotone(&sizes, true, &[], &[1, -1, 0]);
         let theta: Vec<f64> = (0..n_weights(&sizes, true))
             .map(|i| 0.3 - 0.05 * i as f64)
             .collect();
@@ -327,7 +358,54 @@ mod tests {
         let mut bad = w.clone();
         bad[1] = 0.2;
         assert_eq!(p.first_violation(&bad), Some(1));
-        assert_eq!(Parametrization::free(&sizes, true).first_violation(&bad), None);
+        assert_eq!(
+            Parametrization::free(&sizes, true, &[]).first_violation(&bad),
+            None
+        );
+    }
+
+    #[test]
+    fn an_additive_parametrization_gives_each_first_layer_unit_one_input() {
+        // Three inputs, four units, additive in inputs 2 and 0: units 0 and 2 see input 2,
+        // units 1 and 3 input 0; input 1 enters through the skip alone.
+        let sizes = [3, 4, 1];
+        let additive = [2, 0];
+        for p in [
+            Parametrization::monotone(&sizes, true, &additive, &[1, -1, 0]),
+            Parametrization::free(&sizes, true, &additive),
+        ] {
+            let theta = vec![0.5; n_weights(&sizes, true)];
+            let w = p.weights(&theta);
+            let d = p.derivatives(&theta);
+            for unit in 0..4 {
+                for input in 0..3 {
+                    let k = unit * 3 + input;
+                    let connected = input == additive[unit % 2];
+                    assert_eq!(w[k] != 0.0, connected, "unit {unit} input {input}");
+                    assert_eq!(d[k] != 0.0, connected, "unit {unit} input {input}");
+                }
+            }
+            // Biases, the output layer and the skip stay connected.
+            assert!(w[12..].iter().all(|v| *v != 0.0));
+            assert_eq!(p.n_trained(), n_weights(&sizes, true) - 8);
+            assert_eq!(
+                p.parameters(&w)[0],
+                0.0,
+                "a missing connection's parameter is zero"
+            );
+            let mut bad = w.clone();
+            bad[0] = 0.1;
+            assert_eq!(
+                p.first_violation(&bad),
+                Some(0),
+                "a missing connection must be zero"
+            );
+        }
+        // The monotone one keeps its signs on the connections it has: input 0 up, the free
+        // input 2 as θ.
+        let p = Parametrization::monotone(&sizes, false, &additive, &[1, -1, 0]);
+        let w = p.weights(&vec![0.5; n_weights(&sizes, false)]);
+        assert!(w[2] == 0.5 && w[3] > 0.0);
     }
 
     #[test]

@@ -204,7 +204,8 @@ pub(super) fn train_member(
     // Foresee and Hagan start from α = 0, β = 1, so the first step is plain least squares.
     let mut alpha = 0.0;
     let mut beta = 1.0;
-    let mut gamma = nw as f64;
+    let trained = parametrization.n_trained() as f64;
+    let mut gamma = trained;
     let mut mu = config.mu_initial;
     let mut normal = normal_equations(net, parametrization, &theta, x, y);
     let mut e_w = sum_of_squares(&theta);
@@ -247,10 +248,11 @@ pub(super) fn train_member(
         if iteration > 1 || alpha > 0.0 {
             let hessian = beta * &normal.jtj + alpha * &identity;
             if let Some(inverse) = hessian.cholesky().map(|c| c.inverse()) {
+                // A weight pinned at zero adds 1 − α/α = 0 to γ: only the trained ones count.
                 gamma = nw as f64 - alpha * inverse.trace();
             }
         }
-        gamma = gamma.clamp(1.0, nw as f64);
+        gamma = gamma.clamp(1.0, trained);
         alpha = gamma / (2.0 * e_w.max(1e-12));
         beta = ((n as f64 - gamma) / (2.0 * normal.sse.max(1e-12))).max(1e-12);
 
