@@ -96,7 +96,8 @@ pub trait ComfortModel: Send + Sync {
 
 /// The comfort network trained by the project (`models/comfort_bayes_net.json`, see
 /// `models/README.md` for the command that made it), embedded in the binary: monotone by
-/// construction in the six inputs.
+/// construction in the six inputs, and additive (a plane plus one function each of the air speed
+/// and the metabolic rate).
 pub const EMBEDDED_MODEL_JSON: &str = include_str!("../../models/comfort_bayes_net.json");
 
 /// The paper's unconstrained network (`models/comfort_bayes_net_paper.json`), embedded too.

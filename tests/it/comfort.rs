@@ -555,11 +555,11 @@ fn the_committed_monotone_outdoor_network_is_monotone_in_the_indoor_inputs() {
 }
 
 #[test]
-fn the_committed_additive_network_is_monotone_and_a_plane_in_the_room() {
+fn the_committed_default_network_is_additive_monotone_and_a_plane_in_the_room() {
     use setpoint::comfort::monotonicity::{check, Grid};
-    use setpoint::comfort::{BayesNet, ComfortModel};
-    let models = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
-    let net = BayesNet::load(&models.join("comfort_bayes_net_additive.json")).unwrap();
+    use setpoint::comfort::ComfortModel;
+    let net = committed_model();
+    assert_eq!(net, setpoint::comfort::embedded_model().unwrap());
     assert_eq!(net.training.n_train, 18_445);
     assert_eq!(net.config.additive_inputs, ["vel", "met"]);
     assert!(net.config.linear_skip && net.config.monotone);
