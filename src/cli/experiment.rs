@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context};
 
+use crate::env::building::PAPER_COMFORT_WEIGHT;
 use crate::experiment::{self, report, ExperimentName, Scale, Settings};
 
 /// What the experiments in an output directory ran with, for `setpoint experiment report`.
@@ -14,6 +15,12 @@ struct RunRecord {
     weather: Option<PathBuf>,
     seed: u64,
     comfort: String,
+    #[serde(default = "paper_comfort_weight")]
+    comfort_weight: f64,
+}
+
+fn paper_comfort_weight() -> f64 {
+    PAPER_COMFORT_WEIGHT
 }
 
 const RUN_FILE: &str = "run.json";
@@ -49,6 +56,10 @@ pub struct ExperimentArgs {
     /// hours).
     #[arg(long, value_parser = positive_hours)]
     pub tune_hours: Option<f64>,
+    /// Weight λ_C of the comfort violation in the realistic problem of the baselines and transfer
+    /// experiments (the paper's problem keeps the paper's 1).
+    #[arg(long, default_value_t = PAPER_COMFORT_WEIGHT, value_parser = non_negative_weight)]
+    pub comfort_weight: f64,
     /// Exit with status 1 when a trend check fails.
     #[arg(long)]
     pub check: bool,
@@ -59,6 +70,14 @@ fn positive_hours(text: &str) -> Result<f64, String> {
     match text.parse::<f64>() {
         Ok(hours) if hours.is_finite() && hours > 0.0 => Ok(hours),
         _ => Err(format!("{text:?} is not a positive number of hours")),
+    }
+}
+
+/// A non-negative, finite weight.
+fn non_negative_weight(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(weight) if weight.is_finite() && weight >= 0.0 => Ok(weight),
+        _ => Err(format!("{text:?} is not a non-negative number")),
     }
 }
 
@@ -105,6 +124,7 @@ impl ExperimentArgs {
             comfort_data,
             comfort: crate::comfort::by_name(&self.comfort)?,
             seed: self.seed,
+            comfort_weight: self.comfort_weight,
         })
     }
 
@@ -127,6 +147,7 @@ impl ExperimentArgs {
                 });
                 settings.seed = run.seed;
                 settings.comfort = crate::comfort::by_name(&run.comfort)?;
+                settings.comfort_weight = run.comfort_weight;
             }
             for name in ExperimentName::ALL {
                 if let Some((mut section, found)) = experiment::load(&settings.out, name)? {
@@ -156,6 +177,7 @@ impl ExperimentArgs {
             weather: settings.weather.as_deref().map(crate::sim::data_path::portable),
             seed: settings.seed,
             comfort: self.comfort.clone(),
+            comfort_weight: self.comfort_weight,
         };
         std::fs::write(
             settings.out.join(RUN_FILE),
@@ -241,17 +263,41 @@ mod tests {
         assert_eq!(plain.args.settings().unwrap().scale.tune_hours, None);
     }
 
-    #[test]
-    fn fine_tuning_hours_that_are_not_positive_are_named() {
-        for bad in ["0", "-5", "NaN", "inf", "many"] {
-            let error = Cli::try_parse_from(["x", "transfer", &format!("--tune-hours={bad}")])
+    /// Asserts that each bad value of `flag` is refused with a message naming the flag and `what`.
+    fn assert_refused(flag: &str, bad_values: &[&str], what: &str) {
+        for bad in bad_values {
+            let error = Cli::try_parse_from(["x", "transfer", &format!("{flag}={bad}")])
                 .err()
                 .unwrap()
                 .to_string();
-            assert!(
-                error.contains("--tune-hours") && error.contains("positive"),
-                "{bad}: {error}"
-            );
+            assert!(error.contains(flag) && error.contains(what), "{bad}: {error}");
         }
+    }
+
+    #[test]
+    fn fine_tuning_hours_that_are_not_positive_are_named() {
+        assert_refused("--tune-hours", &["0", "-5", "NaN", "inf", "many"], "positive");
+    }
+
+    #[test]
+    fn the_comfort_weight_reaches_the_realistic_problem_and_the_command_that_reproduces_the_run() {
+        let cli =
+            Cli::try_parse_from(["x", "transfer", "--synthetic-weather", "--comfort-weight", "3"]).unwrap();
+        let settings = cli.args.settings().unwrap();
+        assert_eq!(settings.comfort_weight, 3.0);
+        let spec = crate::experiment::control::realistic_spec(&settings, 0);
+        assert_eq!(spec.problem.comfort_weight, 3.0);
+        let command = crate::experiment::command_line(&settings, Some(ExperimentName::Transfer));
+        assert!(command.ends_with(" --comfort-weight 3"), "{command}");
+        let plain = Cli::try_parse_from(["x", "transfer", "--synthetic-weather"]).unwrap();
+        let settings = plain.args.settings().unwrap();
+        assert_eq!(settings.comfort_weight, PAPER_COMFORT_WEIGHT);
+        let command = crate::experiment::command_line(&settings, None);
+        assert!(!command.contains("--comfort-weight"), "{command}");
+    }
+
+    #[test]
+    fn comfort_weights_that_are_negative_or_not_numbers_are_named() {
+        assert_refused("--comfort-weight", &["-1", "NaN", "inf", "heavy"], "non-negative");
     }
 }

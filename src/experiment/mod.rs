@@ -176,6 +176,9 @@ pub struct Settings {
     pub comfort: Arc<dyn ComfortModel>,
     /// Seed of the evaluation problem and of the first training run.
     pub seed: u64,
+    /// Weight λ_C of the comfort violation in the realistic problem (the baselines and transfer
+    /// experiments); the paper's problem keeps the paper's weight.
+    pub comfort_weight: f64,
 }
 
 impl Settings {
@@ -314,7 +317,23 @@ pub fn command_line(settings: &Settings, name: Option<ExperimentName>) -> String
     if let Some(hours) = settings.scale.tune_hours {
         cmd.push_str(&format!(" --tune-hours {hours}"));
     }
+    if settings.comfort_weight != crate::env::building::PAPER_COMFORT_WEIGHT {
+        cmd.push_str(&format!(" --comfort-weight {}", settings.comfort_weight));
+    }
     cmd
+}
+
+/// How a section names a comfort weight other than the paper's (nothing for the paper's).
+pub(crate) fn comfort_weight_clause(settings: &Settings) -> String {
+    if settings.comfort_weight == crate::env::building::PAPER_COMFORT_WEIGHT {
+        String::new()
+    } else {
+        format!(
+            ", comfort weight λ_C = {} (the paper's: {})",
+            settings.comfort_weight,
+            crate::env::building::PAPER_COMFORT_WEIGHT
+        )
+    }
 }
 
 fn write(path: &Path, text: &str) -> anyhow::Result<()> {

@@ -501,7 +501,7 @@ fn markdown(
          written: {}, {}, {:.2} K and {:.2} K). Held at 24 °C / 60 % over those days, as the fixed \
          rule runs it, its cooling NMBE is {} (the lab as written: {}). The calibrated building: \
          [calibrated_lab.toml](transfer/calibrated_lab.toml).\n\n\
-         DDPG trained for {:.0} h on the calibrated RC model (realistic problem, with its DDPG settings: \
+         DDPG trained for {:.0} h on the calibrated RC model (realistic problem{}, with its DDPG settings: \
          final exploration noise σ 0.05, three updates per slot, γ {REALISTIC_DDPG_GAMMA}), evaluated on \
          {:.0} test hours in it and in EnergyPlus, then fine-tuned in \
          EnergyPlus for {:.0} h in its own climate and in the hot-humid one, from an empty replay \
@@ -530,6 +530,7 @@ fn markdown(
         pct(operation(&calibration.operation_validation)),
         pct(operation(&calibration.operation_base_validation)),
         settings.scale.realistic_train_hours,
+        super::comfort_weight_clause(settings),
         settings.scale.test_hours,
         tune_slots as f64 / SLOTS_PER_HOUR as f64,
         settings.comfort.name()

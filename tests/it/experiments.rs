@@ -27,6 +27,7 @@ fn quick_experiments_write_the_report_and_the_trends_hold() {
         comfort_data: comfort_data.clone(),
         comfort: Arc::new(setpoint::comfort::embedded_model().unwrap()),
         seed: 0,
+        comfort_weight: setpoint::env::building::PAPER_COMFORT_WEIGHT,
     };
     let mut sections = Vec::new();
     let mut findings = Vec::new();
@@ -104,6 +105,7 @@ fn quick_settings(out: &std::path::Path) -> Settings {
         comfort_data: None,
         comfort: Arc::new(setpoint::comfort::embedded_model().unwrap()),
         seed: 0,
+        comfort_weight: setpoint::env::building::PAPER_COMFORT_WEIGHT,
     }
 }
 

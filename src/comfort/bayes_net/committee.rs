@@ -103,7 +103,7 @@ impl BayesNet {
                 config.hidden_sizes
             )));
         }
-        additive_indices(config, &input_names).map_err(BayesNetError::InvalidConfig)?;
+        let additive = additive_indices(config, &input_names).map_err(BayesNetError::InvalidConfig)?;
         if !(config.mu_decrease > 0.0 && config.mu_decrease < 1.0 && config.mu_increase > 1.0) {
             return Err(BayesNetError::InvalidConfig(
                 "mu_decrease must lie in (0, 1) and mu_increase above 1".to_owned(),
@@ -150,7 +150,7 @@ impl BayesNet {
             activation: config.activation,
             linear_skip: config.linear_skip,
         };
-        let parametrization = parametrization(config, &input_names, &layer_sizes);
+        let parametrization = parametrization(config, &additive, &input_names, &layer_sizes);
         let monitor = monitor
             .as_ref()
             .map(|(rows, targets)| (rows.as_slice(), *targets));
@@ -246,9 +246,16 @@ impl BayesNet {
             .map(move |member| net.forward(&member.weights, &standardized, &mut scratch))
     }
 
-    /// How the weights' signs are held: free, or those of a monotone network.
-    pub(super) fn parametrization(&self) -> Parametrization {
-        parametrization(&self.config, &self.input_names, &self.layer_sizes)
+    /// How the weights' signs are held (free, or those of a monotone network), or what is wrong
+    /// with the additive inputs of the configuration.
+    pub(super) fn parametrization(&self) -> Result<Parametrization, String> {
+        let additive = additive_indices(&self.config, &self.input_names)?;
+        Ok(parametrization(
+            &self.config,
+            &additive,
+            &self.input_names,
+            &self.layer_sizes,
+        ))
     }
 
     /// The direction the prediction is held to along each input (+1 non-decreasing,
@@ -289,28 +296,25 @@ impl BayesNet {
     }
 }
 
-/// The parametrization of a network with this configuration, inputs and layer sizes.
+/// The parametrization of a network with this configuration, additive inputs (their indices,
+/// from [`additive_indices`]), inputs and layer sizes.
 fn parametrization(
     config: &BayesNetConfig,
+    additive: &[usize],
     input_names: &[String],
     layer_sizes: &[usize],
 ) -> Parametrization {
-    // Training and loading check the names first.
-    let additive = additive_indices(config, input_names).unwrap_or_default();
     if config.monotone {
         let directions: Vec<i8> = input_names.iter().map(|name| input_direction(name)).collect();
-        Parametrization::monotone(layer_sizes, config.linear_skip, &additive, &directions)
+        Parametrization::monotone(layer_sizes, config.linear_skip, additive, &directions)
     } else {
-        Parametrization::free(layer_sizes, config.linear_skip, &additive)
+        Parametrization::free(layer_sizes, config.linear_skip, additive)
     }
 }
 
 /// The indices of the additive inputs among `input_names`, or what is wrong: a name the
 /// network does not take, or more than one hidden layer.
-pub(super) fn additive_indices(
-    config: &BayesNetConfig,
-    input_names: &[String],
-) -> Result<Vec<usize>, String> {
+fn additive_indices(config: &BayesNetConfig, input_names: &[String]) -> Result<Vec<usize>, String> {
     if !config.additive_inputs.is_empty() && config.hidden_sizes.len() != 1 {
         return Err(format!(
             "an additive network (additive_inputs {:?}) has one hidden layer, not hidden_sizes {:?}",

@@ -122,8 +122,7 @@ impl BayesNet {
                 self.config.committee_size
             ));
         }
-        super::committee::additive_indices(&self.config, &self.input_names)
-            .map_err(BayesNetError::InvalidModel)?;
+        let parametrization = self.parametrization().map_err(BayesNetError::InvalidModel)?;
         let expected_weights = n_weights(&self.layer_sizes, self.config.linear_skip);
         for (i, member) in self.members.iter().enumerate() {
             if member.weights.len() != expected_weights {
@@ -146,7 +145,6 @@ impl BayesNet {
         if self.input_stds.iter().any(|s| !s.is_finite() || *s <= 0.0) {
             return invalid("a standard deviation is not a positive finite number".to_owned());
         }
-        let parametrization = self.parametrization();
         for (i, member) in self.members.iter().enumerate() {
             if let Some(k) = parametrization.first_violation(&member.weights) {
                 return invalid(format!(

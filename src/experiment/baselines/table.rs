@@ -141,7 +141,7 @@ pub(super) fn markdown(settings: &Settings, oracle: &OracleConfig, f: &Baselines
         "The realistic problem: comfort counted only in occupied slots (pre-cooling allowed), the hour of day\
          , the occupancy and the working day beside the four state variables for every learner, and an HVAC \
          switch in every learner's action (off below 0, as `setback` turns it off), β = {PAPER_BETA}, D = \
-         {PAPER_THRESHOLD}, Φ `{}`, the humidity limit of the problem (humidity ratio ≤ 0.012 kg/kg and RH ≤ \
+         {PAPER_THRESHOLD}{}, Φ `{}`, the humidity limit of the problem (humidity ratio ≤ 0.012 kg/kg and RH ≤ \
          65 % in occupied slots) in the reward (weight 1) and clamping every humidity set-point, as the \
          service's safety layer does. `setback` is the occupancy schedule with set-back or off and optimal \
          start, tuned like `best-fixed`. Each learner trained on {} hours with seeds {:?} (DDPG with the tuned \
@@ -153,6 +153,7 @@ pub(super) fn markdown(settings: &Settings, oracle: &OracleConfig, f: &Baselines
          receding-horizon CEM (horizon {}, population {}, {} iterations) scored to the end of the day. \
          Under `pmv` a slot is also uncomfortable when its humidity ratio is beyond the ASHRAE 55 bound. \
          Mean ± standard deviation over seeds.\n\n",
+        crate::experiment::comfort_weight_clause(settings),
         settings.comfort.name(),
         settings.scale.realistic_train_hours,
         settings.scale.seeds,
