@@ -441,7 +441,7 @@ paths:
         content: {application/json: {schema: {$ref: "#/components/schemas/SetpointRequest"}}}
       responses:
         "200":
-          description: "The set-points, clamped to the configured bounds, the per-slot change limits and the humidity limit (control.humidity_limit: 0.012 kg/kg and 65 % RH at the temperature set-point)"
+          description: "The set-points, clamped to the configured bounds, the per-slot change limits and the humidity limit (control.humidity_limit: 0.012 kg/kg and 65 % RH at the temperature set-point, less a margin of 1 % RH)"
           content: {application/json: {schema: {$ref: "#/components/schemas/SetpointResponse"}}}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "413": {$ref: "#/components/responses/TooLarge"}

@@ -254,9 +254,9 @@ impl BuildingProblem {
         let mut sp = action_setpoint(self.config.t_set_bounds_c, self.config.rh_set_bounds_pct, action);
         if self.config.enforce_humidity_limit {
             let limit = &self.config.humidity_limit;
-            let highest =
-                limit.max_rh_set_pct_at(sp.t_set_c, self.sim.pressure_pa()) - HUMIDITY_CLAMP_MARGIN_PCT;
-            sp.rh_set_pct = sp.rh_set_pct.min(highest);
+            sp.rh_set_pct = sp
+                .rh_set_pct
+                .min(limit.clamp_rh_set_pct_at(sp.t_set_c, self.sim.pressure_pa()));
         }
         sp
     }

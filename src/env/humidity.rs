@@ -3,6 +3,11 @@
 
 use crate::sim::psychro;
 
+/// How far below the humidity limit, % RH, a clamped humidity set-point sits, so that a room held
+/// a little off its set-points (a little warmer than its temperature set-point, or its humidity a
+/// little above the humidistat's) stays within the limit.
+pub const HUMIDITY_CLAMP_MARGIN_PCT: f64 = 1.0;
+
 /// The indoor humidity a building may reach in occupied slots. ASHRAE 55-2020 (§5.3.1) bounds
 /// its comfort zone at a humidity ratio of 0.012 kg/kg; ASHRAE 62.1-2022 (§5.10) asks
 /// mechanically dehumidified systems to keep indoor relative humidity at or below 65 % (mould,
@@ -55,6 +60,13 @@ impl HumidityLimit {
     pub fn max_rh_set_pct_at(&self, t_c: f64, pressure_pa: f64) -> f64 {
         let rh_at_ratio = 100.0 * psychro::relative_humidity(t_c, self.max_humidity_ratio, pressure_pa);
         self.max_rh_pct.min(rh_at_ratio)
+    }
+
+    /// The highest humidity set-point a clamp allows at `t_c` (at the barometric pressure
+    /// `pressure_pa`, Pa): [`Self::max_rh_set_pct_at`] less [`HUMIDITY_CLAMP_MARGIN_PCT`]. The
+    /// problem's enforced limit and the service's safety layer both clamp to it.
+    pub fn clamp_rh_set_pct_at(&self, t_c: f64, pressure_pa: f64) -> f64 {
+        self.max_rh_set_pct_at(t_c, pressure_pa) - HUMIDITY_CLAMP_MARGIN_PCT
     }
 }
 

@@ -3,7 +3,7 @@
 //! features, the humidity limit and its enforcement, the HVAC switch, the train/test day layout
 //! ([`BuildingProblemConfig`]), and its validation. `building.rs` is the problem itself.
 
-pub use super::humidity::HumidityLimit;
+pub use super::humidity::{HumidityLimit, HUMIDITY_CLAMP_MARGIN_PCT};
 pub use super::observation::Features;
 use crate::sim::env::{SetPoint, SLOTS_PER_DAY};
 
@@ -128,7 +128,7 @@ pub struct BuildingProblemConfig {
     #[serde(default)]
     pub humidity_weight: f64,
     /// Whether the humidity set-point is clamped to the limit at the set-point temperature
-    /// ([`HumidityLimit::max_rh_set_pct`]), as the service's safety layer clamps it, so a policy
+    /// ([`HumidityLimit::clamp_rh_set_pct_at`]), as the service's safety layer clamps it, so a policy
     /// trains and is judged under the clamp it will be served with. Off in the paper's
     /// formulation and for problem files written before it existed.
     #[serde(default)]
@@ -144,10 +144,6 @@ pub struct BuildingProblemConfig {
     #[serde(default)]
     pub episode_start: EpisodeStart,
 }
-
-/// How far below the humidity limit, % RH, an enforced limit clamps the humidity set-point, so
-/// that a room held a little off its set-points stays within the limit.
-pub const HUMIDITY_CLAMP_MARGIN_PCT: f64 = 1.0;
 
 /// The humidity weight λ_H of the realistic problem (comfort in occupied slots). A room at
 /// 25 °C / 80 % (about 0.016 kg/kg) is 0.56 beyond the limit and costs 0.56 per slot, several

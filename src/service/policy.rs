@@ -139,7 +139,9 @@ impl ActivePolicy {
 
 /// Clamps set-points to the configured bounds and, when `previous` is known, to the largest
 /// change per slot; then, when the humidity limit is enforced, the humidity set-point to the
-/// highest one that keeps air at the temperature set-point within the limit (safety before rate).
+/// highest one that keeps air at the temperature set-point within the limit, less a margin for a
+/// room held a little off its set-points ([`crate::env::humidity::HumidityLimit::clamp_rh_set_pct_at`], as the problem
+/// clamps it in training; safety before rate).
 pub fn constrain(
     sp: SetPoint,
     previous: Option<SetPoint>,
@@ -166,7 +168,11 @@ pub fn constrain(
         }
     }
     if control.enforce_humidity_limit {
-        h = h.min(control.humidity_limit.max_rh_set_pct(t));
+        h = h.min(
+            control
+                .humidity_limit
+                .clamp_rh_set_pct_at(t, crate::sim::psychro::STANDARD_PRESSURE_PA),
+        );
     }
     SetPoint {
         t_set_c: t,
@@ -436,6 +442,12 @@ mod tests {
         assert!(sp.rh_set_pct < 65.0, "{sp:?}");
         let w = crate::sim::psychro::humidity_ratio(26.0, sp.rh_set_pct / 100.0, 101_325.0);
         assert!(w <= 0.012 + 1e-9, "{w}");
+        // The margin keeps the room within the limit when it ends a slot a little warmer, or a
+        // little more humid, than its set-points.
+        for (t, rh) in [(26.3, sp.rh_set_pct), (26.0, sp.rh_set_pct + 0.9)] {
+            let w = crate::sim::psychro::humidity_ratio(t, rh / 100.0, 101_325.0);
+            assert!(!control.humidity_limit.is_exceeded(w, rh), "{t} °C, {rh} %: {w}");
+        }
         // The clamp wins over the rate limit.
         control.max_rh_change_per_slot_pct = Some(1.0);
         let previous = SetPoint {
