@@ -285,12 +285,17 @@ impl ServiceConfig {
                     expected: "set-points inside control.t_set_range_c and control.rh_set_range_pct",
                 });
             }
-            if c.enforce_humidity_limit && sp.rh_set_pct > c.humidity_limit.max_rh_set_pct(sp.t_set_c) {
+            // The safety layer would lower a humidity set-point above its clamp, so a fallback
+            // or rule there would not be served as written: refused here instead.
+            let clamp = c
+                .humidity_limit
+                .clamp_rh_set_pct_at(sp.t_set_c, crate::sim::psychro::STANDARD_PRESSURE_PA);
+            if c.enforce_humidity_limit && sp.rh_set_pct > clamp + 1e-9 {
                 return Err(ConfigError::Invalid {
                     field,
                     value: format!("{} °C / {} %", sp.t_set_c, sp.rh_set_pct),
-                    expected:
-                        "set-points inside control.humidity_limit (or control.enforce_humidity_limit = false)",
+                    expected: "set-points at least 1 % RH inside control.humidity_limit, where the safety \
+                               layer clamps (or control.enforce_humidity_limit = false)",
                 });
             }
         }
@@ -434,6 +439,22 @@ mod tests {
         );
         c.control.enforce_humidity_limit = false;
         c.validate().unwrap();
+    }
+
+    #[test]
+    fn a_fallback_the_safety_layer_would_lower_is_rejected_one_at_its_clamp_is_not() {
+        // At 22 °C the limit is 65 % RH and the safety layer clamps to 64 %.
+        let mut c = ServiceConfig::default();
+        c.control.fallback.t_set_c = 22.0;
+        c.control.fallback.rh_set_pct = 64.5;
+        let err = c.validate().unwrap_err().to_string();
+        assert!(err.contains("control.fallback") && err.contains("64.5"), "{err}");
+        c.control.fallback.rh_set_pct = 64.0;
+        c.validate().unwrap();
+        c.control.fixed_rule.t_set_c = 22.0;
+        c.control.fixed_rule.rh_set_pct = 64.2;
+        let err = c.validate().unwrap_err().to_string();
+        assert!(err.contains("control.fixed_rule"), "{err}");
     }
 
     #[test]

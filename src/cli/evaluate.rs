@@ -11,8 +11,10 @@ use crate::agent::oracle::{Oracle, OracleConfig};
 use crate::agent::setback::{self, SetbackConfig};
 use crate::agent::Agent;
 use crate::comfort::ComfortModel;
-use crate::env::energyplus::evaluate_energyplus;
-use crate::env::metrics::{evaluate_building_judged, evaluate_commands_judged, BuildingMetrics};
+use crate::env::building::SlotOutcome;
+use crate::env::energyplus::evaluate_energyplus_traced;
+use crate::env::metrics::{evaluate_building_traced, evaluate_commands_traced, BuildingMetrics};
+use crate::env::trace::TraceFile;
 use crate::train::{PolicyDir, ProblemSpec};
 use anyhow::{bail, Context};
 use std::path::PathBuf;
@@ -70,6 +72,10 @@ pub struct EvaluateArgs {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
+    /// Also write one CSV row per slot to this file: the command, the room at the end of the
+    /// slot, its sensation, energy and reward (columns in docs/agents.md).
+    #[arg(long, value_name = "FILE")]
+    pub trace: Option<PathBuf>,
     /// The building engine.
     #[command(flatten)]
     pub engine: EngineArgs,
@@ -140,11 +146,36 @@ impl EvaluateArgs {
             Arc::new(crate::comfort::Pmv),
             Arc::new(crate::comfort::embedded_model()?),
         ];
-        if self.engine.is_energyplus() {
+        let mut trace = self.trace.as_deref().map(TraceFile::create).transpose()?;
+        let mut on_slot = |o: &SlotOutcome| {
+            if let Some(t) = trace.as_mut() {
+                t.record(o);
+            }
+        };
+        let metrics = if self.engine.is_energyplus() {
             let spec = self.problem.spec(config, record.as_ref())?;
-            return self.run_energyplus(&spec, comfort, agent, &judges);
+            self.run_energyplus(&spec, comfort, agent, &judges, &mut on_slot)?
+        } else {
+            self.run_rc(config, record.as_ref(), comfort, agent, &judges, &mut on_slot)?
+        };
+        if let Some(t) = trace {
+            let path = t.finish()?;
+            tracing::info!(path = %path.display(), "wrote the per-slot trace");
         }
-        let mut problem = self.problem.spec(config, record.as_ref())?.build(comfort)?;
+        Ok(metrics)
+    }
+
+    /// The controller on the test days of the RC model.
+    fn run_rc(
+        &self,
+        config: crate::env::building::BuildingProblemConfig,
+        record: Option<&ProblemSpec>,
+        comfort: Arc<dyn ComfortModel>,
+        mut agent: Option<Box<dyn Agent>>,
+        judges: &[Arc<dyn ComfortModel>],
+        mut on_slot: impl FnMut(&SlotOutcome),
+    ) -> anyhow::Result<BuildingMetrics> {
+        let mut problem = self.problem.spec(config, record)?.build(comfort)?;
         let episodes = ((self.hours / 24.0).floor() as usize).min(problem.test_episodes());
         if let Some(a) = &agent {
             tracing::debug!(agent = a.name(), episodes, "evaluating");
@@ -153,9 +184,14 @@ impl EvaluateArgs {
             ControllerKind::Fixed => {
                 let (t, rh) = self.fixed_setpoint()?;
                 let mut rule = FixedRule::new(vec![t, rh]);
-                evaluate_building_judged(&mut problem, "fixed", episodes, &judges, |_, obs, _| {
-                    rule.act(obs, false)
-                })
+                evaluate_building_traced(
+                    &mut problem,
+                    "fixed",
+                    episodes,
+                    judges,
+                    |_, obs, _| rule.act(obs, false),
+                    &mut on_slot,
+                )
             }
             ControllerKind::BestFixed => {
                 let found = best_fixed::search(&problem, &BestFixedConfig::default())
@@ -169,9 +205,14 @@ impl EvaluateArgs {
                     "best constant set-points on the training days"
                 );
                 let mut rule = FixedRule::new(vec![c.t_set_c as f32, c.rh_set_pct as f32]);
-                evaluate_building_judged(&mut problem, "best-fixed", episodes, &judges, |_, obs, _| {
-                    rule.act(obs, false)
-                })
+                evaluate_building_traced(
+                    &mut problem,
+                    "best-fixed",
+                    episodes,
+                    judges,
+                    |_, obs, _| rule.act(obs, false),
+                    &mut on_slot,
+                )
             }
             ControllerKind::Setback => {
                 let found = setback::search(&problem, &SetbackConfig::default())
@@ -183,9 +224,14 @@ impl EvaluateArgs {
                     candidates = found.candidates.len(),
                     "set-back rule tuned on the training days"
                 );
-                evaluate_commands_judged(&mut problem, "setback", episodes, &judges, |p, _| {
-                    c.rule.command_for(p)
-                })
+                evaluate_commands_traced(
+                    &mut problem,
+                    "setback",
+                    episodes,
+                    judges,
+                    |p, _| c.rule.command_for(p),
+                    &mut on_slot,
+                )
             }
             ControllerKind::Oracle => {
                 let mut oracle = Oracle::new(OracleConfig {
@@ -195,19 +241,31 @@ impl EvaluateArgs {
                     seed: self.problem.seed,
                     ..OracleConfig::default()
                 });
-                evaluate_commands_judged(&mut problem, "oracle", episodes, &judges, |p, first| {
-                    if first {
-                        oracle.reset();
-                    }
-                    oracle.act(p).map(|a| p.setpoint(&a))
-                })
+                evaluate_commands_traced(
+                    &mut problem,
+                    "oracle",
+                    episodes,
+                    judges,
+                    |p, first| {
+                        if first {
+                            oracle.reset();
+                        }
+                        oracle.act(p).map(|a| p.setpoint(&a))
+                    },
+                    &mut on_slot,
+                )
             }
             _ => {
                 let agent = agent.as_mut().expect("loaded above");
                 let name = agent.name();
-                evaluate_building_judged(&mut problem, name, episodes, &judges, |_, obs, _| {
-                    agent.act(obs, false)
-                })
+                evaluate_building_traced(
+                    &mut problem,
+                    name,
+                    episodes,
+                    judges,
+                    |_, obs, _| agent.act(obs, false),
+                    &mut on_slot,
+                )
             }
         };
         Ok(metrics)
@@ -233,6 +291,7 @@ impl EvaluateArgs {
         comfort: Arc<dyn ComfortModel>,
         mut agent: Option<Box<dyn Agent>>,
         judges: &[Arc<dyn ComfortModel>],
+        mut on_slot: impl FnMut(&SlotOutcome),
     ) -> anyhow::Result<BuildingMetrics> {
         let EnergyPlusSetup {
             mut problem, scratch, ..
@@ -243,9 +302,14 @@ impl EvaluateArgs {
             ControllerKind::Fixed => {
                 let (t, rh) = self.fixed_setpoint()?;
                 let mut rule = FixedRule::new(vec![t, rh]);
-                evaluate_energyplus(&mut problem, "fixed", episodes, judges, |p, obs, _| {
-                    p.command(&rule.act(obs, false))
-                })
+                evaluate_energyplus_traced(
+                    &mut problem,
+                    "fixed",
+                    episodes,
+                    judges,
+                    |p, obs, _| p.command(&rule.act(obs, false)),
+                    &mut on_slot,
+                )
             }
             ControllerKind::BestFixed => {
                 let found = best_fixed::search(problem.definition(), &BestFixedConfig::default())
@@ -257,19 +321,31 @@ impl EvaluateArgs {
                     "best constant set-points on the RC model's training days"
                 );
                 let mut rule = FixedRule::new(vec![c.t_set_c as f32, c.rh_set_pct as f32]);
-                evaluate_energyplus(&mut problem, "best-fixed", episodes, judges, |p, obs, _| {
-                    p.command(&rule.act(obs, false))
-                })
+                evaluate_energyplus_traced(
+                    &mut problem,
+                    "best-fixed",
+                    episodes,
+                    judges,
+                    |p, obs, _| p.command(&rule.act(obs, false)),
+                    &mut on_slot,
+                )
             }
             ControllerKind::Setback => {
                 let found = setback::search(problem.definition(), &SetbackConfig::default())
                     .context("while tuning the set-back rule on the RC model's training days")?;
                 let rule = found.chosen.rule;
                 tracing::info!(?rule, "set-back rule tuned on the RC model's training days");
-                evaluate_energyplus(&mut problem, "setback", episodes, judges, |p, _, _| {
-                    let slot_idx = p.current().map_or(0, |o| o.slot_idx);
-                    rule.command(p.definition().simulator(), slot_idx)
-                })
+                evaluate_energyplus_traced(
+                    &mut problem,
+                    "setback",
+                    episodes,
+                    judges,
+                    |p, _, _| {
+                        let slot_idx = p.current().map_or(0, |o| o.slot_idx);
+                        rule.command(p.definition().simulator(), slot_idx)
+                    },
+                    &mut on_slot,
+                )
             }
             ControllerKind::Oracle => bail!(
                 "--agent oracle plans on clones of the RC model, and an EnergyPlus run cannot be cloned: \
@@ -278,9 +354,14 @@ impl EvaluateArgs {
             _ => {
                 let agent = agent.as_mut().expect("loaded for a learned controller");
                 let name = agent.name();
-                evaluate_energyplus(&mut problem, name, episodes, judges, |p, obs, _| {
-                    p.command(&agent.act(obs, false))
-                })
+                evaluate_energyplus_traced(
+                    &mut problem,
+                    name,
+                    episodes,
+                    judges,
+                    |p, obs, _| p.command(&agent.act(obs, false)),
+                    &mut on_slot,
+                )
             }
         }
         .with_context(|| {

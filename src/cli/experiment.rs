@@ -56,6 +56,10 @@ pub struct ExperimentArgs {
     /// hours).
     #[arg(long, value_parser = positive_hours)]
     pub tune_hours: Option<f64>,
+    /// Training hours of every learner on the realistic problem of the baselines and transfer
+    /// experiments (default: the scale's, 30,000 at full scale; the paper's table keeps its own).
+    #[arg(long, value_parser = positive_hours)]
+    pub realistic_train_hours: Option<f64>,
     /// Weight λ_C of the comfort violation in the realistic problem of the baselines and transfer
     /// experiments (the paper's problem keeps the paper's 1).
     #[arg(long, default_value_t = PAPER_COMFORT_WEIGHT, value_parser = non_negative_weight)]
@@ -116,9 +120,13 @@ impl ExperimentArgs {
         .map(|p| p.canonicalize().unwrap_or(p));
         Ok(Settings {
             out: self.out.clone(),
-            scale: Scale {
-                tune_hours: self.tune_hours,
-                ..if self.quick { Scale::quick() } else { Scale::full() }
+            scale: {
+                let mut scale = if self.quick { Scale::quick() } else { Scale::full() };
+                scale.tune_hours = self.tune_hours;
+                if let Some(hours) = self.realistic_train_hours {
+                    scale.realistic_train_hours = hours;
+                }
+                scale
             },
             weather,
             comfort_data,
@@ -261,6 +269,35 @@ mod tests {
         assert!(command.ends_with(" --tune-hours 30000"), "{command}");
         let plain = Cli::try_parse_from(["x", "transfer", "--synthetic-weather"]).unwrap();
         assert_eq!(plain.args.settings().unwrap().scale.tune_hours, None);
+    }
+
+    #[test]
+    fn the_realistic_training_hours_reach_the_scale_and_the_command_only_when_not_the_default() {
+        let cli = Cli::try_parse_from([
+            "x",
+            "baselines",
+            "--synthetic-weather",
+            "--realistic-train-hours",
+            "90000",
+        ])
+        .unwrap();
+        let settings = cli.args.settings().unwrap();
+        assert_eq!(settings.scale.realistic_train_hours, 90_000.0);
+        assert_eq!(settings.scale.train_hours, Scale::full().train_hours);
+        let command = crate::experiment::command_line(&settings, Some(ExperimentName::Baselines));
+        assert!(command.ends_with(" --realistic-train-hours 90000"), "{command}");
+        let default = Cli::try_parse_from([
+            "x",
+            "baselines",
+            "--synthetic-weather",
+            "--realistic-train-hours",
+            "30000",
+        ])
+        .unwrap();
+        let settings = default.args.settings().unwrap();
+        let command = crate::experiment::command_line(&settings, Some(ExperimentName::Baselines));
+        assert!(!command.contains("--realistic-train-hours"), "{command}");
+        assert_refused("--realistic-train-hours", &["0", "-5", "many"], "hours");
     }
 
     /// Asserts that each bad value of `flag` is refused with a message naming the flag and `what`.

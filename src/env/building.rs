@@ -66,6 +66,18 @@ pub struct SlotOutcome {
     pub reward: f64,
 }
 
+impl SlotOutcome {
+    /// The slot's own index (its report's observation is the start of the next slot).
+    pub fn slot_idx(&self) -> u64 {
+        self.report.next.slot_idx.saturating_sub(1)
+    }
+
+    /// The hour of day, 0..24, the slot started at.
+    pub fn hour_of_day(&self) -> f64 {
+        (self.slot_idx() % SLOTS_PER_DAY) as f64 / 2.0
+    }
+}
+
 /// The building decision problem as an [`Environment`].
 #[derive(Clone)]
 pub struct BuildingProblem {

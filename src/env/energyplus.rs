@@ -273,7 +273,19 @@ pub fn evaluate_energyplus(
     agent_name: &str,
     episodes: usize,
     judges: &[Arc<dyn ComfortModel>],
+    controller: impl FnMut(&EnergyPlusProblem, &[f32], bool) -> Option<SetPoint>,
+) -> Result<BuildingMetrics, EnergyPlusError> {
+    evaluate_energyplus_traced(problem, agent_name, episodes, judges, controller, |_| {})
+}
+
+/// [`evaluate_energyplus`], also handing every slot's outcome to `on_slot` in order.
+pub fn evaluate_energyplus_traced(
+    problem: &mut EnergyPlusProblem,
+    agent_name: &str,
+    episodes: usize,
+    judges: &[Arc<dyn ComfortModel>],
     mut controller: impl FnMut(&EnergyPlusProblem, &[f32], bool) -> Option<SetPoint>,
+    mut on_slot: impl FnMut(&SlotOutcome),
 ) -> Result<BuildingMetrics, EnergyPlusError> {
     let mut acc = MetricsAccumulator::judged_by(judges);
     problem.set_split(Split::Test);
@@ -290,6 +302,7 @@ pub fn evaluate_energyplus(
             let step = problem.step_command(command);
             if let Some(outcome) = problem.last_outcome() {
                 acc.add(&problem.definition, outcome);
+                on_slot(outcome);
             }
             let done = step.done();
             observation = step.observation;

@@ -266,25 +266,7 @@ pub fn evaluate_building(
     episodes: usize,
     controller: impl FnMut(&BuildingProblem, &[f32], bool) -> Vec<f32>,
 ) -> BuildingMetrics {
-    evaluate_building_traced(problem, agent_name, episodes, controller, |_| {})
-}
-
-/// [`evaluate_building`], also handing every slot's outcome to `on_slot` in order.
-pub fn evaluate_building_traced(
-    problem: &mut BuildingProblem,
-    agent_name: &str,
-    episodes: usize,
-    controller: impl FnMut(&BuildingProblem, &[f32], bool) -> Vec<f32>,
-    on_slot: impl FnMut(&SlotOutcome),
-) -> BuildingMetrics {
-    run_test_days(
-        problem,
-        agent_name,
-        episodes,
-        MetricsAccumulator::default(),
-        actions(controller),
-        on_slot,
-    )
+    evaluate_building_traced(problem, agent_name, episodes, &[], controller, |_| {})
 }
 
 /// [`evaluate_building`], with the comfort figures under each of `judges` as well
@@ -296,8 +278,20 @@ pub fn evaluate_building_judged(
     judges: &[Arc<dyn ComfortModel>],
     controller: impl FnMut(&BuildingProblem, &[f32], bool) -> Vec<f32>,
 ) -> BuildingMetrics {
+    evaluate_building_traced(problem, agent_name, episodes, judges, controller, |_| {})
+}
+
+/// [`evaluate_building_judged`], also handing every slot's outcome to `on_slot` in order.
+pub fn evaluate_building_traced(
+    problem: &mut BuildingProblem,
+    agent_name: &str,
+    episodes: usize,
+    judges: &[Arc<dyn ComfortModel>],
+    controller: impl FnMut(&BuildingProblem, &[f32], bool) -> Vec<f32>,
+    on_slot: impl FnMut(&SlotOutcome),
+) -> BuildingMetrics {
     let acc = MetricsAccumulator::judged_by(judges);
-    run_test_days(problem, agent_name, episodes, acc, actions(controller), |_| {})
+    run_test_days(problem, agent_name, episodes, acc, actions(controller), on_slot)
 }
 
 /// [`evaluate_building_judged`] for a controller that commands the HVAC directly: a set-point,
@@ -309,8 +303,7 @@ pub fn evaluate_commands_judged(
     judges: &[Arc<dyn ComfortModel>],
     controller: impl FnMut(&BuildingProblem, bool) -> Option<SetPoint>,
 ) -> BuildingMetrics {
-    let acc = MetricsAccumulator::judged_by(judges);
-    run_test_days(problem, agent_name, episodes, acc, commands(controller), |_| {})
+    evaluate_commands_traced(problem, agent_name, episodes, judges, controller, |_| {})
 }
 
 /// [`evaluate_building_traced`] for a controller that commands the HVAC directly.
@@ -318,10 +311,11 @@ pub fn evaluate_commands_traced(
     problem: &mut BuildingProblem,
     agent_name: &str,
     episodes: usize,
+    judges: &[Arc<dyn ComfortModel>],
     controller: impl FnMut(&BuildingProblem, bool) -> Option<SetPoint>,
     on_slot: impl FnMut(&SlotOutcome),
 ) -> BuildingMetrics {
-    let acc = MetricsAccumulator::default();
+    let acc = MetricsAccumulator::judged_by(judges);
     run_test_days(problem, agent_name, episodes, acc, commands(controller), on_slot)
 }
 

@@ -11,6 +11,7 @@ pub mod metrics;
 pub mod observation;
 pub mod pendulum;
 pub mod problem;
+pub mod trace;
 
 /// Lower and upper bounds of every component of a vector space (observations or actions), in the
 /// environment's physical units.

@@ -33,7 +33,9 @@ use crate::env::building::{BuildingProblem, SlotOutcome};
 use crate::env::metrics::{BuildingMetrics, MetricsAccumulator};
 use crate::train::LearnerKind;
 
+mod profile;
 mod table;
+use profile::DayProfile;
 use table::{goals, markdown, write_csv};
 
 /// Builds a rule from the evaluation problem (tuning it on its training days where it is tuned):
@@ -141,6 +143,8 @@ struct Run {
     day_rewards: Vec<f64>,
     /// The commands applied on each test day.
     day_actions: Vec<Vec<Command>>,
+    /// The mean test day, hour by hour.
+    profile: DayProfile,
 }
 
 /// What one test day did under a controller.
@@ -198,6 +202,7 @@ fn summarize(
         name,
         seed,
         metrics: acc.finish(name, problem.simulator().floor_area_m2()),
+        profile: DayProfile::of(&days),
         day_rewards: days.iter().map(|d| d.reward).collect(),
         day_actions: days.into_iter().map(|d| d.actions).collect(),
     }
@@ -419,6 +424,8 @@ pub fn baselines(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Str
     runs.push(oracle);
 
     write_csv(dir, &runs)?;
+    let threshold = problem.config().threshold;
+    profile::write(dir, &runs, threshold)?;
     let rules: Vec<&str> = CONTROLLERS
         .iter()
         .filter(|(_, k)| matches!(k, Kind::Rule(_)))
@@ -445,7 +452,8 @@ pub fn baselines(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Str
         goals: Vec::new(),
     };
     findings.goals = goals(&findings);
-    let md = markdown(settings, &config, &findings);
+    let day = profile::gap_by_hour(&runs, threshold);
+    let md = markdown(settings, &config, &findings, day.as_deref());
     Ok((
         "Baselines a building engineer would use, on the realistic problem".into(),
         md,

@@ -317,6 +317,17 @@ pub fn command_line(settings: &Settings, name: Option<ExperimentName>) -> String
     if let Some(hours) = settings.scale.tune_hours {
         cmd.push_str(&format!(" --tune-hours {hours}"));
     }
+    let default_scale = if settings.scale.name == "quick" {
+        Scale::quick()
+    } else {
+        Scale::full()
+    };
+    if settings.scale.realistic_train_hours != default_scale.realistic_train_hours {
+        cmd.push_str(&format!(
+            " --realistic-train-hours {}",
+            settings.scale.realistic_train_hours
+        ));
+    }
     if settings.comfort_weight != crate::env::building::PAPER_COMFORT_WEIGHT {
         cmd.push_str(&format!(" --comfort-weight {}", settings.comfort_weight));
     }

@@ -308,19 +308,18 @@ pub fn report_markdown(settings: &Settings, sections: &[Section], findings: &[Fi
     let total: f64 = sections.iter().map(|s| s.seconds).sum();
     let _ = writeln!(
         md,
-        "Scale `{}` ({} training hours per agent on the paper's problem, {} on the realistic one, {} \
-         test hours), weather {}, comfort model Φ `{}`, seed {}; {} experiments in {:.0} s. \
-         Regenerate with `{}`.\n",
+        "Scale `{}` ({} training hours per agent on the paper's problem, {} test hours; the sections \
+         on the realistic problem state their own training hours), weather {}, comfort model Φ `{}`, \
+         seed {}; {} experiments in {:.0} s. Each section ends with the command that regenerates it; \
+         `setpoint experiment all` runs them all.\n",
         settings.scale.name,
         settings.scale.train_hours,
-        settings.scale.realistic_train_hours,
         settings.scale.test_hours,
         settings.weather_label(),
         settings.comfort.name(),
         settings.seed,
         sections.len(),
         total,
-        super::command_line(settings, None)
     );
     md.push_str(
         "## The paper's claims, side by side\n\n| claim | paper | ours | holds |\n|---|---|---|---|\n",

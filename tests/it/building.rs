@@ -52,6 +52,41 @@ fn test_pmv_matches_iso7730_reference_values() {
 }
 
 #[test]
+fn the_trace_of_an_evaluation_holds_its_slots_and_adds_up_to_its_figures() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("setback.csv");
+    let metrics = evaluate(&[
+        "--agent",
+        "setback",
+        "--comfort-slots",
+        "occupied",
+        "--hours",
+        "48",
+        "--trace",
+        path.to_str().unwrap(),
+    ]);
+    let mut reader = csv::Reader::from_path(&path).unwrap();
+    let header = reader.headers().unwrap().clone();
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let rows: Vec<csv::StringRecord> = reader.records().map(Result::unwrap).collect();
+    assert_eq!(rows.len(), metrics.slots);
+    let kwh: f64 = rows
+        .iter()
+        .map(|r| r[col("hvac_kwh")].parse::<f64>().unwrap())
+        .sum();
+    assert!(
+        (kwh - metrics.hvac_kwh).abs() < 1e-3,
+        "{kwh} against {}",
+        metrics.hvac_kwh
+    );
+    // The set-back rule is off in the small hours, on while the lab is occupied.
+    let at = |hour: &str| rows.iter().find(|r| &r[col("hour")] == hour).unwrap();
+    assert_eq!(&at("3.0")[col("hvac_on")], "0");
+    assert_eq!(&at("12.0")[col("hvac_on")], "1");
+    assert!(!dir.path().join("setback.csv.partial").exists());
+}
+
+#[test]
 fn fixed_rule_evaluates_with_sane_figures() {
     let metrics = evaluate(&["--agent", "fixed", "--hours", "48", "--json"]);
     assert_eq!(metrics.episodes, 2);

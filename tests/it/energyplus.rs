@@ -93,10 +93,37 @@ fn evaluating_in_energyplus_sweeps_the_test_days_in_one_run_scored_as_in_the_rc_
     let weather = weather.to_str().unwrap();
     // Test days 1 and 3 (the first two): day 2, a training day, is stepped at 24 °C / 60 %.
     let common = ["--hours", "48", "--weather", weather, "--fixed-setpoint", "22,55"];
-    let eplus =
-        evaluate(&[&["--agent", "fixed", "--engine", "energyplus"][..], &common[..]].concat()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let trace = dir.path().join("eplus.csv");
+    let traced = [
+        "--agent",
+        "fixed",
+        "--engine",
+        "energyplus",
+        "--trace",
+        trace.to_str().unwrap(),
+    ];
+    let eplus = evaluate(&[&traced[..], &common[..]].concat()).unwrap();
     let rc = evaluate(&[&["--agent", "fixed"][..], &common[..]].concat()).unwrap();
     assert_eq!((eplus.episodes, eplus.slots), (2, 96));
+    // The trace holds EnergyPlus's slots, with the commands as applied.
+    let mut reader = csv::Reader::from_path(&trace).unwrap();
+    let header = reader.headers().unwrap().clone();
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let rows: Vec<csv::StringRecord> = reader.records().map(Result::unwrap).collect();
+    assert_eq!(rows.len(), 96);
+    assert!(rows
+        .iter()
+        .all(|r| &r[col("t_set_c")] == "22.00" && &r[col("rh_set_pct")] == "55.00"));
+    let kwh: f64 = rows
+        .iter()
+        .map(|r| r[col("hvac_kwh")].parse::<f64>().unwrap())
+        .sum();
+    assert!(
+        (kwh - eplus.hvac_kwh).abs() < 1e-3,
+        "{kwh} against {}",
+        eplus.hvac_kwh
+    );
     // The same metrics, with the same meaning, in both engines.
     assert_eq!(
         serde_json::to_value(&eplus)

@@ -230,6 +230,37 @@ fn quick_baselines_table_has_every_controller_under_every_judge() {
     assert!(markdown.contains("### Beside them: the realistic problem"));
     assert!(markdown.contains("closes at least 90 % of the gap"));
     assert!(dir.path().join("baselines/baselines.csv").is_file());
+    // The mean test day adds up, hour by hour, to each controller's figures.
+    let profile = std::fs::read_to_string(dir.path().join("baselines/day_profile.csv")).unwrap();
+    let mut lines = profile.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let hours: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(hours.len(), 24);
+    let column_sum = |key: String| -> f64 {
+        let k = header
+            .iter()
+            .position(|h| *h == key)
+            .unwrap_or_else(|| panic!("{key}"));
+        hours.iter().map(|row| row[k].parse::<f64>().unwrap()).sum()
+    };
+    for row in &b.rows {
+        let kwh = column_sum(format!("{}_kwh", row.agent)) * b.slack.days as f64;
+        assert!(
+            (kwh - row.hvac_kwh.0).abs() < 0.01 * row.hvac_kwh.0,
+            "{}: {kwh}",
+            row.agent
+        );
+        let reward = column_sum(format!("{}_reward", row.agent));
+        assert!(
+            (reward - row.mean_reward.0).abs() < 1e-3,
+            "{}: {reward}",
+            row.agent
+        );
+    }
+    for plot in ["day_energy.png", "day_sensation.png"] {
+        assert!(dir.path().join("baselines").join(plot).is_file(), "{plot}");
+    }
+    assert!(markdown.contains("The mean test day"), "{markdown}");
 }
 
 /// Plays a test day with a controller; its reward and commands (`None`: the HVAC off).

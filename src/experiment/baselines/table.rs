@@ -136,7 +136,12 @@ pub(super) fn write_csv(dir: &Path, runs: &[Run]) -> anyhow::Result<()> {
 }
 
 /// The report's section: the table under every judge, the oracle's slack and the goals.
-pub(super) fn markdown(settings: &Settings, oracle: &OracleConfig, f: &BaselinesFindings) -> String {
+pub(super) fn markdown(
+    settings: &Settings,
+    oracle: &OracleConfig,
+    f: &BaselinesFindings,
+    day: Option<&str>,
+) -> String {
     let mut md = format!(
         "The realistic problem: comfort counted only in occupied slots (pre-cooling allowed), the hour of day\
          , the occupancy and the working day beside the four state variables for every learner, and an HVAC \
@@ -245,6 +250,10 @@ pub(super) fn markdown(settings: &Settings, oracle: &OracleConfig, f: &Baselines
             g.measured,
             if g.holds { "yes" } else { "no" }
         );
+    }
+    if let Some(day) = day {
+        md.push('\n');
+        md.push_str(day);
     }
     md.push_str(
         "\nData: [`baselines/baselines.csv`](baselines/baselines.csv), \

@@ -278,6 +278,7 @@ fn evaluate(
                 &mut problem,
                 name,
                 episodes,
+                &[],
                 |_, obs, _| agent.act(obs, false),
                 |o| trace.push(o.into()),
             )
@@ -288,6 +289,7 @@ fn evaluate(
                 &mut problem,
                 "fixed",
                 episodes,
+                &[],
                 |_, obs, _| rule.act(obs, false),
                 |o| trace.push(o.into()),
             )
@@ -305,6 +307,7 @@ fn evaluate(
                 &mut problem,
                 "oracle",
                 episodes,
+                &[],
                 |p, first| {
                     if first {
                         oracle.reset();

@@ -1,0 +1,195 @@
+//! The mean test day of each controller: HVAC electricity, reward and the sensation of the
+//! comfort-counted slots by hour of day (`day_profile.csv`, `day_energy.png`,
+//! `day_sensation.png`), and where in the day the oracle's margin over DDPG lies.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use super::{Day, Run};
+use crate::plot::{line_chart, palette, Series};
+
+/// Hours in a day.
+const HOURS: usize = 24;
+
+/// The controllers the plots show: the two tuned rules, DDPG and the oracle.
+const PLOTTED: [&str; 4] = ["best-fixed", "setback", "ddpg", "oracle"];
+
+/// A controller's mean test day, hour by hour.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct DayProfile {
+    /// HVAC electricity per hour of day, kWh, averaged over the test days.
+    pub kwh: [f64; HOURS],
+    /// Reward per hour of day, averaged over the test days.
+    pub reward: [f64; HOURS],
+    /// Mean sensation M of the comfort-counted slots starting in each hour (NaN where none counts).
+    pub sensation: [f64; HOURS],
+}
+
+impl DayProfile {
+    /// The mean day of `days`.
+    pub(super) fn of(days: &[Day]) -> Self {
+        let mut kwh = [0.0; HOURS];
+        let mut reward = [0.0; HOURS];
+        let mut sum_m = [0.0; HOURS];
+        let mut counted = [0usize; HOURS];
+        for outcome in days.iter().flat_map(|d| &d.outcomes) {
+            let h = (outcome.hour_of_day() as usize).min(HOURS - 1);
+            kwh[h] += outcome.report.hvac_kwh;
+            reward[h] += outcome.reward;
+            if outcome.comfort_counted {
+                sum_m[h] += outcome.sensation;
+                counted[h] += 1;
+            }
+        }
+        let n = days.len().max(1) as f64;
+        Self {
+            kwh: kwh.map(|v| v / n),
+            reward: reward.map(|v| v / n),
+            sensation: std::array::from_fn(|h| {
+                if counted[h] > 0 {
+                    sum_m[h] / counted[h] as f64
+                } else {
+                    f64::NAN
+                }
+            }),
+        }
+    }
+
+    /// The hour-by-hour mean of several profiles (a learner's seeds).
+    fn mean(profiles: &[&DayProfile]) -> Self {
+        let n = profiles.len().max(1) as f64;
+        let avg = |f: fn(&DayProfile) -> &[f64; HOURS]| -> [f64; HOURS] {
+            std::array::from_fn(|h| profiles.iter().map(|p| f(p)[h]).sum::<f64>() / n)
+        };
+        Self {
+            kwh: avg(|p| &p.kwh),
+            reward: avg(|p| &p.reward),
+            sensation: avg(|p| &p.sensation),
+        }
+    }
+}
+
+/// Each controller's mean day, in the order of `runs`, a learner's seeds averaged.
+fn by_controller(runs: &[Run]) -> Vec<(&'static str, DayProfile)> {
+    let mut names: Vec<&'static str> = Vec::new();
+    for r in runs {
+        if !names.contains(&r.name) {
+            names.push(r.name);
+        }
+    }
+    names
+        .into_iter()
+        .map(|name| {
+            let of: Vec<&DayProfile> = runs
+                .iter()
+                .filter(|r| r.name == name)
+                .map(|r| &r.profile)
+                .collect();
+            (name, DayProfile::mean(&of))
+        })
+        .collect()
+}
+
+/// Writes `day_profile.csv` and the two plots into `dir`.
+pub(super) fn write(dir: &Path, runs: &[Run], threshold: f64) -> anyhow::Result<()> {
+    let profiles = by_controller(runs);
+    let mut csv = String::from("hour");
+    for (name, _) in &profiles {
+        let _ = write!(csv, ",{name}_kwh,{name}_reward,{name}_sensation");
+    }
+    csv.push('\n');
+    for h in 0..HOURS {
+        let _ = write!(csv, "{h}");
+        for (_, p) in &profiles {
+            let m = if p.sensation[h].is_finite() {
+                format!("{:.4}", p.sensation[h])
+            } else {
+                String::new()
+            };
+            let _ = write!(csv, ",{:.4},{:.5},{m}", p.kwh[h], p.reward[h]);
+        }
+        csv.push('\n');
+    }
+    std::fs::write(dir.join("day_profile.csv"), csv)?;
+
+    let plotted: Vec<(usize, &(&'static str, DayProfile))> = profiles
+        .iter()
+        .filter(|(name, _)| PLOTTED.contains(name))
+        .enumerate()
+        .collect();
+    let series = |value: fn(&DayProfile, usize) -> f64| -> Vec<Series<'_>> {
+        plotted
+            .iter()
+            .map(|(i, (name, p))| Series {
+                label: name,
+                points: (0..HOURS)
+                    .map(|h| (h as f64, value(p, h)))
+                    .filter(|(_, y)| y.is_finite())
+                    .collect(),
+                color: palette(*i),
+            })
+            .collect()
+    };
+    line_chart(
+        &dir.join("day_energy.png"),
+        "HVAC electricity of the mean test day",
+        "hour of day (start of the hour)",
+        "kWh in the hour",
+        &series(|p, h| p.kwh[h]),
+    )?;
+    let mut comfort = series(|p, h| p.sensation[h]);
+    comfort.push(Series {
+        label: "D",
+        points: vec![(0.0, threshold), ((HOURS - 1) as f64, threshold)],
+        color: palette(plotted.len()),
+    });
+    line_chart(
+        &dir.join("day_sensation.png"),
+        "Sensation M of the occupied slots, mean test day",
+        "hour of day (start of the hour)",
+        "mean M under Φ",
+        &comfort,
+    )?;
+    Ok(())
+}
+
+/// Where in the day the oracle's margin over DDPG (seeds averaged) lies: the paragraph of the
+/// report's section, or `None` when either is missing.
+pub(super) fn gap_by_hour(runs: &[Run], threshold: f64) -> Option<String> {
+    let profiles = by_controller(runs);
+    let get = |name: &str| profiles.iter().find(|(n, _)| *n == name).map(|(_, p)| p);
+    let (ddpg, oracle) = (get("ddpg")?, get("oracle")?);
+    let margin: Vec<(usize, f64)> = (0..HOURS)
+        .map(|h| (h, oracle.reward[h] - ddpg.reward[h]))
+        .collect();
+    let total: f64 = margin.iter().map(|(_, m)| m).sum();
+    let mut largest = margin.clone();
+    largest.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let top: Vec<String> = largest
+        .iter()
+        .filter(|(_, m)| *m > 0.0)
+        .take(3)
+        .map(|(h, m)| format!("{h}–{} h ({m:+.3})", h + 1))
+        .collect();
+    let ahead: f64 = margin.iter().map(|(_, m)| m).filter(|m| **m > 0.0).sum();
+    let mean_m = |p: &DayProfile| {
+        let v: Vec<f64> = p.sensation.iter().copied().filter(|m| m.is_finite()).collect();
+        v.iter().sum::<f64>() / v.len().max(1) as f64
+    };
+    let kwh = |p: &DayProfile| p.kwh.iter().sum::<f64>();
+    Some(format!(
+        "The mean test day ([`baselines/day_energy.png`](baselines/day_energy.png), \
+         [`baselines/day_sensation.png`](baselines/day_sensation.png), data \
+         [`baselines/day_profile.csv`](baselines/day_profile.csv)) shows where the oracle's margin over \
+         DDPG ({total:.3} per day, seeds averaged) comes from: the oracle scores {ahead:.3} better in the \
+         hours where it is ahead, most in {}, and {:.3} worse in the others. DDPG uses {:.1} kWh a day \
+         against the oracle's {:.1}, and holds the occupied room at a mean M of {:.2} by hour against \
+         the oracle's {:.2} (D = {threshold}).\n",
+        top.join(", "),
+        ahead - total,
+        kwh(ddpg),
+        kwh(oracle),
+        mean_m(ddpg),
+        mean_m(oracle),
+    ))
+}
