@@ -425,7 +425,8 @@ pub fn baselines(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Str
 
     write_csv(dir, &runs)?;
     let threshold = problem.config().threshold;
-    profile::write(dir, &runs, threshold)?;
+    let profiles = profile::by_controller(&runs);
+    profile::write(dir, &profiles, threshold)?;
     let rules: Vec<&str> = CONTROLLERS
         .iter()
         .filter(|(_, k)| matches!(k, Kind::Rule(_)))
@@ -452,7 +453,7 @@ pub fn baselines(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Str
         goals: Vec::new(),
     };
     findings.goals = goals(&findings);
-    let day = profile::gap_by_hour(&runs, threshold);
+    let day = profile::gap_by_hour(&profiles, threshold);
     let md = markdown(settings, &config, &findings, day.as_deref());
     Ok((
         "Baselines a building engineer would use, on the realistic problem".into(),

@@ -65,24 +65,18 @@ fn the_trace_of_an_evaluation_holds_its_slots_and_adds_up_to_its_figures() {
         "--trace",
         path.to_str().unwrap(),
     ]);
-    let mut reader = csv::Reader::from_path(&path).unwrap();
-    let header = reader.headers().unwrap().clone();
-    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
-    let rows: Vec<csv::StringRecord> = reader.records().map(Result::unwrap).collect();
-    assert_eq!(rows.len(), metrics.slots);
-    let kwh: f64 = rows
-        .iter()
-        .map(|r| r[col("hvac_kwh")].parse::<f64>().unwrap())
-        .sum();
+    let trace = support::Trace::read(&path);
+    assert_eq!(trace.rows.len(), metrics.slots);
+    let kwh = trace.sum("hvac_kwh");
     assert!(
         (kwh - metrics.hvac_kwh).abs() < 1e-3,
         "{kwh} against {}",
         metrics.hvac_kwh
     );
     // The set-back rule is off in the small hours, on while the lab is occupied.
-    let at = |hour: &str| rows.iter().find(|r| &r[col("hour")] == hour).unwrap();
-    assert_eq!(&at("3.0")[col("hvac_on")], "0");
-    assert_eq!(&at("12.0")[col("hvac_on")], "1");
+    let at = |hour: &str| trace.rows.iter().find(|r| trace.get(r, "hour") == hour).unwrap();
+    assert_eq!(trace.get(at("3.0"), "hvac_on"), "0");
+    assert_eq!(trace.get(at("12.0"), "hvac_on"), "1");
     assert!(!dir.path().join("setback.csv.partial").exists());
 }
 

@@ -107,18 +107,13 @@ fn evaluating_in_energyplus_sweeps_the_test_days_in_one_run_scored_as_in_the_rc_
     let rc = evaluate(&[&["--agent", "fixed"][..], &common[..]].concat()).unwrap();
     assert_eq!((eplus.episodes, eplus.slots), (2, 96));
     // The trace holds EnergyPlus's slots, with the commands as applied.
-    let mut reader = csv::Reader::from_path(&trace).unwrap();
-    let header = reader.headers().unwrap().clone();
-    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
-    let rows: Vec<csv::StringRecord> = reader.records().map(Result::unwrap).collect();
-    assert_eq!(rows.len(), 96);
-    assert!(rows
+    let trace = support::Trace::read(&trace);
+    assert_eq!(trace.rows.len(), 96);
+    assert!(trace
+        .rows
         .iter()
-        .all(|r| &r[col("t_set_c")] == "22.00" && &r[col("rh_set_pct")] == "55.00"));
-    let kwh: f64 = rows
-        .iter()
-        .map(|r| r[col("hvac_kwh")].parse::<f64>().unwrap())
-        .sum();
+        .all(|r| trace.get(r, "t_set_c") == "22.00" && trace.get(r, "rh_set_pct") == "55.00"));
+    let kwh = trace.sum("hvac_kwh");
     assert!(
         (kwh - eplus.hvac_kwh).abs() < 1e-3,
         "{kwh} against {}",

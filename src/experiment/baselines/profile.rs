@@ -70,7 +70,7 @@ impl DayProfile {
 }
 
 /// Each controller's mean day, in the order of `runs`, a learner's seeds averaged.
-fn by_controller(runs: &[Run]) -> Vec<(&'static str, DayProfile)> {
+pub(super) fn by_controller(runs: &[Run]) -> Vec<(&'static str, DayProfile)> {
     let mut names: Vec<&'static str> = Vec::new();
     for r in runs {
         if !names.contains(&r.name) {
@@ -90,17 +90,21 @@ fn by_controller(runs: &[Run]) -> Vec<(&'static str, DayProfile)> {
         .collect()
 }
 
-/// Writes `day_profile.csv` and the two plots into `dir`.
-pub(super) fn write(dir: &Path, runs: &[Run], threshold: f64) -> anyhow::Result<()> {
-    let profiles = by_controller(runs);
+/// Writes `day_profile.csv` and the two plots of each controller's mean day ([`by_controller`])
+/// into `dir`.
+pub(super) fn write(
+    dir: &Path,
+    profiles: &[(&'static str, DayProfile)],
+    threshold: f64,
+) -> anyhow::Result<()> {
     let mut csv = String::from("hour");
-    for (name, _) in &profiles {
+    for (name, _) in profiles {
         let _ = write!(csv, ",{name}_kwh,{name}_reward,{name}_sensation");
     }
     csv.push('\n');
     for h in 0..HOURS {
         let _ = write!(csv, "{h}");
-        for (_, p) in &profiles {
+        for (_, p) in profiles {
             let m = if p.sensation[h].is_finite() {
                 format!("{:.4}", p.sensation[h])
             } else {
@@ -155,8 +159,7 @@ pub(super) fn write(dir: &Path, runs: &[Run], threshold: f64) -> anyhow::Result<
 
 /// Where in the day the oracle's margin over DDPG (seeds averaged) lies: the paragraph of the
 /// report's section, or `None` when either is missing.
-pub(super) fn gap_by_hour(runs: &[Run], threshold: f64) -> Option<String> {
-    let profiles = by_controller(runs);
+pub(super) fn gap_by_hour(profiles: &[(&'static str, DayProfile)], threshold: f64) -> Option<String> {
     let get = |name: &str| profiles.iter().find(|(n, _)| *n == name).map(|(_, p)| p);
     let (ddpg, oracle) = (get("ddpg")?, get("oracle")?);
     let margin: Vec<(usize, f64)> = (0..HOURS)
