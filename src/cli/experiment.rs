@@ -5,11 +5,11 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context};
 
-use crate::env::building::PAPER_COMFORT_WEIGHT;
+use crate::env::building::{PAPER_COMFORT_WEIGHT, REALISTIC_HUMIDITY_WEIGHT};
 use crate::experiment::{self, report, ExperimentName, Scale, Settings};
 
 /// What the experiments in an output directory ran with, for `setpoint experiment report`.
-#[derive(serde::Serialize, serde::Deserialize)]
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
 struct RunRecord {
     scale: Scale,
     weather: Option<PathBuf>,
@@ -17,12 +17,53 @@ struct RunRecord {
     comfort: String,
     #[serde(default = "paper_comfort_weight")]
     comfort_weight: f64,
+    /// Absent from the records of runs before the weight was a setting, which ran at 1.
+    #[serde(default = "humidity_weight_before_it_was_recorded")]
+    humidity_weight: f64,
 }
 
 fn paper_comfort_weight() -> f64 {
     PAPER_COMFORT_WEIGHT
 }
 
+fn humidity_weight_before_it_was_recorded() -> f64 {
+    1.0
+}
+
+impl RunRecord {
+    /// The record at `path`, `None` when there is none.
+    fn read(path: &std::path::Path) -> anyhow::Result<Option<Self>> {
+        match std::fs::read_to_string(path) {
+            Ok(text) => serde_json::from_str(&text)
+                .map(Some)
+                .with_context(|| format!("while reading {}", path.display())),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+            Err(e) => Err(e).with_context(|| format!("while reading {}", path.display())),
+        }
+    }
+
+    fn write(&self, path: &std::path::Path) -> anyhow::Result<()> {
+        std::fs::write(path, serde_json::to_string_pretty(self)?)
+            .with_context(|| format!("while writing {}", path.display()))
+    }
+
+    /// `settings` as this run had them.
+    fn apply(self, settings: &mut Settings) -> anyhow::Result<()> {
+        settings.scale = self.scale;
+        settings.weather = self.weather.map(|w| {
+            let path = crate::sim::data_path::resolve(&w);
+            path.canonicalize().unwrap_or(path)
+        });
+        settings.seed = self.seed;
+        settings.comfort = crate::comfort::by_name(&self.comfort)?;
+        settings.comfort_weight = self.comfort_weight;
+        settings.humidity_weight = self.humidity_weight;
+        Ok(())
+    }
+}
+
+/// The run record of an output directory (the last run, which the report's header describes)
+/// and of each experiment directory (the run that wrote that section).
 const RUN_FILE: &str = "run.json";
 
 /// Options of `setpoint experiment`.
@@ -64,6 +105,10 @@ pub struct ExperimentArgs {
     /// experiments (the paper's problem keeps the paper's 1).
     #[arg(long, default_value_t = PAPER_COMFORT_WEIGHT, value_parser = non_negative_weight)]
     pub comfort_weight: f64,
+    /// Weight λ_H of the humidity-limit violation in the realistic problem of the baselines and
+    /// transfer experiments (the paper's problem has no humidity term).
+    #[arg(long, default_value_t = REALISTIC_HUMIDITY_WEIGHT, value_parser = non_negative_weight)]
+    pub humidity_weight: f64,
     /// Exit with status 1 when a trend check fails.
     #[arg(long)]
     pub check: bool,
@@ -133,6 +178,7 @@ impl ExperimentArgs {
             comfort: crate::comfort::by_name(&self.comfort)?,
             seed: self.seed,
             comfort_weight: self.comfort_weight,
+            humidity_weight: self.humidity_weight,
         })
     }
 
@@ -142,27 +188,22 @@ impl ExperimentArgs {
         let mut sections = Vec::new();
         let mut findings = Vec::new();
         if self.name == "report" {
-            // The report describes the scale, weather and seed the experiments ran with.
+            // The report describes the scale, weather and seed the experiments ran with: each
+            // section its own run's (`<name>/run.json`), the header the last run's.
             let mut settings = settings;
-            let recorded = settings.out.join(RUN_FILE);
-            if let Ok(text) = std::fs::read_to_string(&recorded) {
-                let run: RunRecord = serde_json::from_str(&text)
-                    .with_context(|| format!("while reading {}", recorded.display()))?;
-                settings.scale = run.scale;
-                settings.weather = run.weather.map(|w| {
-                    let path = crate::sim::data_path::resolve(&w);
-                    path.canonicalize().unwrap_or(path)
-                });
-                settings.seed = run.seed;
-                settings.comfort = crate::comfort::by_name(&run.comfort)?;
-                settings.comfort_weight = run.comfort_weight;
+            if let Some(run) = RunRecord::read(&settings.out.join(RUN_FILE))? {
+                run.apply(&mut settings)?;
             }
             for name in ExperimentName::ALL {
                 if let Some((mut section, found)) = experiment::load(&settings.out, name)? {
-                    section.command = experiment::command_line(&settings, Some(name));
-                    section.seed = settings.seed;
-                    section.weather = settings.weather_label();
                     let dir = settings.out.join(name.as_str());
+                    let mut own = settings.clone();
+                    if let Some(run) = RunRecord::read(&dir.join(RUN_FILE))? {
+                        run.apply(&mut own)?;
+                    }
+                    section.command = experiment::command_line(&own, Some(name));
+                    section.seed = own.seed;
+                    section.weather = own.weather_label();
                     std::fs::write(dir.join("section.md"), report::section_markdown(&section))?;
                     std::fs::write(dir.join("section.json"), serde_json::to_string_pretty(&section)?)?;
                     sections.push(section);
@@ -186,11 +227,9 @@ impl ExperimentArgs {
             seed: settings.seed,
             comfort: self.comfort.clone(),
             comfort_weight: self.comfort_weight,
+            humidity_weight: self.humidity_weight,
         };
-        std::fs::write(
-            settings.out.join(RUN_FILE),
-            serde_json::to_string_pretty(&record)?,
-        )?;
+        record.write(&settings.out.join(RUN_FILE))?;
         for name in &names {
             eprintln!(
                 "experiment {}: running at the {} scale…",
@@ -199,6 +238,7 @@ impl ExperimentArgs {
             );
             let (section, found) = experiment::run(&settings, *name)
                 .with_context(|| format!("experiment {} failed", name.as_str()))?;
+            record.write(&settings.out.join(name.as_str()).join(RUN_FILE))?;
             eprintln!(
                 "experiment {}: done in {:.0} s → {}",
                 name.as_str(),
@@ -336,5 +376,152 @@ mod tests {
     #[test]
     fn comfort_weights_that_are_negative_or_not_numbers_are_named() {
         assert_refused("--comfort-weight", &["-1", "NaN", "inf", "heavy"], "non-negative");
+    }
+
+    #[test]
+    fn the_humidity_weight_reaches_the_realistic_problem_the_text_and_the_command_only_when_not_the_default()
+    {
+        let cli =
+            Cli::try_parse_from(["x", "baselines", "--synthetic-weather", "--humidity-weight", "3"]).unwrap();
+        let settings = cli.args.settings().unwrap();
+        assert_eq!(settings.humidity_weight, 3.0);
+        let spec = crate::experiment::control::realistic_spec(&settings, 0);
+        assert_eq!(spec.problem.humidity_weight, 3.0);
+        assert_eq!(spec.problem.comfort_weight, PAPER_COMFORT_WEIGHT);
+        let command = crate::experiment::command_line(&settings, Some(ExperimentName::Baselines));
+        assert!(command.ends_with(" --humidity-weight 3"), "{command}");
+        let clause = crate::experiment::weights_clause(&settings);
+        assert!(clause.contains("λ_H = 3"), "{clause}");
+        let plain = Cli::try_parse_from(["x", "baselines", "--synthetic-weather"]).unwrap();
+        let settings = plain.args.settings().unwrap();
+        assert_eq!(settings.humidity_weight, REALISTIC_HUMIDITY_WEIGHT);
+        assert_eq!(
+            crate::experiment::control::realistic_spec(&settings, 0)
+                .problem
+                .humidity_weight,
+            REALISTIC_HUMIDITY_WEIGHT
+        );
+        let command = crate::experiment::command_line(&settings, None);
+        assert!(!command.contains("--humidity-weight"), "{command}");
+        assert_eq!(crate::experiment::weights_clause(&settings), "");
+        assert_refused(
+            "--humidity-weight",
+            &["-1", "NaN", "inf", "heavy"],
+            "non-negative",
+        );
+    }
+
+    /// Writes a section of `name` with findings `findings` (JSON) into `out`, run with `record`.
+    fn fake_section(
+        out: &std::path::Path,
+        name: ExperimentName,
+        findings: serde_json::Value,
+        record: &RunRecord,
+    ) {
+        let dir = out.join(name.as_str());
+        std::fs::create_dir_all(&dir).unwrap();
+        let section = crate::experiment::Section {
+            name,
+            title: name.as_str().into(),
+            command: "stale".into(),
+            seconds: 1.0,
+            seed: 99,
+            weather: "stale".into(),
+            markdown: "body".into(),
+        };
+        std::fs::write(dir.join("section.json"), serde_json::to_string(&section).unwrap()).unwrap();
+        std::fs::write(dir.join("findings.json"), findings.to_string()).unwrap();
+        record.write(&dir.join(RUN_FILE)).unwrap();
+    }
+
+    #[test]
+    fn the_report_names_each_section_with_the_command_of_its_own_run() {
+        let out = tempfile::tempdir().unwrap();
+        let record = |hours: f64, humidity_weight: f64, seed: u64| RunRecord {
+            scale: Scale {
+                realistic_train_hours: hours,
+                ..Scale::full()
+            },
+            weather: None,
+            seed,
+            comfort: "pmv".into(),
+            comfort_weight: PAPER_COMFORT_WEIGHT,
+            humidity_weight,
+        };
+        let convergence = serde_json::json!({"experiment": "convergence", "episodes": 10,
+            "early_return": -5.0, "final_moving_average": -4.0, "settling_episode": 5, "train_seconds": 1.0});
+        let transfer = serde_json::json!({"experiment": "transfer", "skipped": "no EnergyPlus",
+            "rows": [], "kept_share": null, "calibration": null});
+        // The transfer ran first, at a humidity weight of 1; the convergence run after it, with
+        // other settings, which the output directory's record now holds.
+        fake_section(
+            out.path(),
+            ExperimentName::Transfer,
+            transfer,
+            &record(30_000.0, 1.0, 0),
+        );
+        fake_section(
+            out.path(),
+            ExperimentName::Convergence,
+            convergence,
+            &record(90_000.0, 10.0, 3),
+        );
+        record(90_000.0, 10.0, 3)
+            .write(&out.path().join(RUN_FILE))
+            .unwrap();
+        let cli = Cli::try_parse_from(["x", "report", "--out", out.path().to_str().unwrap()]).unwrap();
+        cli.args.run().unwrap();
+        let section = |name: ExperimentName| -> crate::experiment::Section {
+            let text = std::fs::read_to_string(out.path().join(name.as_str()).join("section.json")).unwrap();
+            serde_json::from_str(&text).unwrap()
+        };
+        let transfer = section(ExperimentName::Transfer);
+        assert!(
+            transfer.command.ends_with(" --humidity-weight 1"),
+            "{}",
+            transfer.command
+        );
+        assert!(
+            !transfer.command.contains("--realistic-train-hours"),
+            "{}",
+            transfer.command
+        );
+        assert!(!transfer.command.contains("--seed"), "{}", transfer.command);
+        assert_eq!(transfer.seed, 0);
+        // The paper's experiments do not run the realistic problem: its options stay out.
+        let convergence = section(ExperimentName::Convergence);
+        assert!(
+            convergence.command.ends_with(" --seed 3"),
+            "{}",
+            convergence.command
+        );
+        assert_eq!(convergence.seed, 3);
+        let report = std::fs::read_to_string(out.path().join("REPORT.md")).unwrap();
+        assert!(report.contains(&convergence.command) && report.contains(&transfer.command));
+    }
+
+    #[test]
+    fn a_run_recorded_before_the_humidity_weight_was_a_setting_ran_at_one() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join(RUN_FILE);
+        let mut record = serde_json::to_value(RunRecord {
+            scale: Scale::full(),
+            weather: None,
+            seed: 0,
+            comfort: "pmv".into(),
+            comfort_weight: PAPER_COMFORT_WEIGHT,
+            humidity_weight: REALISTIC_HUMIDITY_WEIGHT,
+        })
+        .unwrap();
+        record.as_object_mut().unwrap().remove("humidity_weight");
+        std::fs::write(&path, record.to_string()).unwrap();
+        let run = RunRecord::read(&path).unwrap().unwrap();
+        assert_eq!(run.humidity_weight, 1.0);
+        assert!(RunRecord::read(&dir.path().join("absent.json"))
+            .unwrap()
+            .is_none());
+        std::fs::write(&path, "{").unwrap();
+        let error = RunRecord::read(&path).unwrap_err();
+        assert!(format!("{error:#}").contains(RUN_FILE), "{error:#}");
     }
 }

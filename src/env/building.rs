@@ -656,7 +656,7 @@ mod tests {
             let energy = 0.05 * oa.report.hvac_kwh;
             assert!((oa.reward - (-energy - comfort(&oa, true))).abs() < 1e-12);
             let room = &ob.report.next;
-            let excess = limit.violation(ob.humidity_ratio, room.rh_in_pct);
+            let excess = REALISTIC_HUMIDITY_WEIGHT * limit.violation(ob.humidity_ratio, room.rh_in_pct);
             let expected = -energy - comfort(&ob, ob.occupied) - if ob.occupied { excess } else { 0.0 };
             assert!((ob.reward - expected).abs() < 1e-12, "{ob:?}");
             assert!((rb.reward - expected as f32).abs() < 1e-5 && ra.reward.is_finite());

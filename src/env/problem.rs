@@ -146,10 +146,12 @@ pub struct BuildingProblemConfig {
 }
 
 /// The humidity weight λ_H of the realistic problem (comfort in occupied slots). A room at
-/// 25 °C / 80 % (about 0.016 kg/kg) is 0.56 beyond the limit and costs 0.56 per slot, several
-/// times the electricity term of a slot (β·P ≈ 0.15), while the latent electricity saved by
-/// one more point of RH is two orders of magnitude below the 0.015 it costs beyond 65 %.
-pub const REALISTIC_HUMIDITY_WEIGHT: f64 = 1.0;
+/// 25 °C / 80 % (about 0.016 kg/kg) is 0.56 beyond the limit and costs 5.6 per slot. At weight 1
+/// the limit was a price, not a constraint: DDPG trained for 90,000 h let the first occupied slot
+/// after the night end at 0.0124 kg/kg (a penalty of 0.037, against 0.32 for an hour's early
+/// start) and was beyond the limit in 1.1 % of occupied slots; at 10 it is within it in 99.98 %
+/// over three seeds, as the rules are (docs/agents.md, "DDPG on the realistic problem").
+pub const REALISTIC_HUMIDITY_WEIGHT: f64 = 10.0;
 
 /// The comfort weight λ_C of the paper's formulation, kept by the realistic problem: the
 /// sensation's excess beyond ±D costs as much as it is. A heavier weight is a knob

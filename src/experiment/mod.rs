@@ -58,6 +58,12 @@ impl ExperimentName {
         ExperimentName::Transfer,
     ];
 
+    /// Whether it runs the realistic problem (and so depends on `--realistic-train-hours`,
+    /// `--comfort-weight` and `--humidity-weight`).
+    pub fn runs_the_realistic_problem(self) -> bool {
+        matches!(self, ExperimentName::Baselines | ExperimentName::Transfer)
+    }
+
     /// The name on the command line and of the output directory.
     pub fn as_str(self) -> &'static str {
         match self {
@@ -179,6 +185,9 @@ pub struct Settings {
     /// Weight λ_C of the comfort violation in the realistic problem (the baselines and transfer
     /// experiments); the paper's problem keeps the paper's weight.
     pub comfort_weight: f64,
+    /// Weight λ_H of the humidity-limit violation in the realistic problem (the baselines and
+    /// transfer experiments); the paper's problem has no humidity term.
+    pub humidity_weight: f64,
 }
 
 impl Settings {
@@ -314,8 +323,16 @@ pub fn command_line(settings: &Settings, name: Option<ExperimentName>) -> String
     if settings.seed != 0 {
         cmd.push_str(&format!(" --seed {}", settings.seed));
     }
-    if let Some(hours) = settings.scale.tune_hours {
-        cmd.push_str(&format!(" --tune-hours {hours}"));
+    // The options of the realistic problem, where the experiment runs it: they do not change
+    // the paper's experiments, so their commands leave them out.
+    if !name.is_none_or(ExperimentName::runs_the_realistic_problem) {
+        return cmd;
+    }
+    match settings.scale.tune_hours {
+        Some(hours) if name.is_none_or(|n| n == ExperimentName::Transfer) => {
+            cmd.push_str(&format!(" --tune-hours {hours}"));
+        }
+        _ => {}
     }
     let default_scale = if settings.scale.name == "quick" {
         Scale::quick()
@@ -331,6 +348,9 @@ pub fn command_line(settings: &Settings, name: Option<ExperimentName>) -> String
     if settings.comfort_weight != crate::env::building::PAPER_COMFORT_WEIGHT {
         cmd.push_str(&format!(" --comfort-weight {}", settings.comfort_weight));
     }
+    if settings.humidity_weight != crate::env::building::REALISTIC_HUMIDITY_WEIGHT {
+        cmd.push_str(&format!(" --humidity-weight {}", settings.humidity_weight));
+    }
     cmd
 }
 
@@ -345,6 +365,20 @@ pub(crate) fn comfort_weight_clause(settings: &Settings) -> String {
             crate::env::building::PAPER_COMFORT_WEIGHT
         )
     }
+}
+
+/// How a section names realistic-problem weights other than the defaults: the comfort weight's
+/// clause, then a humidity weight other than [`REALISTIC_HUMIDITY_WEIGHT`](crate::env::building::REALISTIC_HUMIDITY_WEIGHT).
+pub(crate) fn weights_clause(settings: &Settings) -> String {
+    let mut clause = comfort_weight_clause(settings);
+    if settings.humidity_weight != crate::env::building::REALISTIC_HUMIDITY_WEIGHT {
+        clause.push_str(&format!(
+            ", humidity weight λ_H = {} (the default: {})",
+            settings.humidity_weight,
+            crate::env::building::REALISTIC_HUMIDITY_WEIGHT
+        ));
+    }
+    clause
 }
 
 fn write(path: &Path, text: &str) -> anyhow::Result<()> {

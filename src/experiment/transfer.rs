@@ -530,7 +530,7 @@ fn markdown(
         pct(operation(&calibration.operation_validation)),
         pct(operation(&calibration.operation_base_validation)),
         settings.scale.realistic_train_hours,
-        super::comfort_weight_clause(settings),
+        super::weights_clause(settings),
         settings.scale.test_hours,
         tune_slots as f64 / SLOTS_PER_HOUR as f64,
         settings.comfort.name()

@@ -501,7 +501,10 @@ fn the_humidity_term_is_on_where_comfort_counts_when_occupied_and_off_in_the_pap
     let realistic = evaluate_args(&["--agent", "fixed", "--comfort-slots", "occupied"])
         .problem
         .problem_config(None);
-    assert_eq!(realistic.humidity_weight, 1.0);
+    assert_eq!(
+        realistic.humidity_weight,
+        setpoint::env::building::REALISTIC_HUMIDITY_WEIGHT
+    );
     let explicit = evaluate_args(&[
         "--agent",
         "fixed",

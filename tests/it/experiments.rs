@@ -28,6 +28,7 @@ fn quick_experiments_write_the_report_and_the_trends_hold() {
         comfort: Arc::new(setpoint::comfort::embedded_model().unwrap()),
         seed: 0,
         comfort_weight: setpoint::env::building::PAPER_COMFORT_WEIGHT,
+        humidity_weight: setpoint::env::building::REALISTIC_HUMIDITY_WEIGHT,
     };
     let mut sections = Vec::new();
     let mut findings = Vec::new();
@@ -106,6 +107,7 @@ fn quick_settings(out: &std::path::Path) -> Settings {
         comfort: Arc::new(setpoint::comfort::embedded_model().unwrap()),
         seed: 0,
         comfort_weight: setpoint::env::building::PAPER_COMFORT_WEIGHT,
+        humidity_weight: setpoint::env::building::REALISTIC_HUMIDITY_WEIGHT,
     }
 }
 

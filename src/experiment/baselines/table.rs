@@ -147,7 +147,7 @@ pub(super) fn markdown(
          , the occupancy and the working day beside the four state variables for every learner, and an HVAC \
          switch in every learner's action (off below 0, as `setback` turns it off), β = {PAPER_BETA}, D = \
          {PAPER_THRESHOLD}{}, Φ `{}`, the humidity limit of the problem (humidity ratio ≤ 0.012 kg/kg and RH ≤ \
-         65 % in occupied slots) in the reward (weight 1) and clamping every humidity set-point, as the \
+         65 % in occupied slots) in the reward (weight {}) and clamping every humidity set-point, as the \
          service's safety layer does. `setback` is the occupancy schedule with set-back or off and optimal \
          start, tuned like `best-fixed`. Each learner trained on {} hours with seeds {:?} (DDPG with the tuned \
          settings of the realistic problem: final exploration noise σ 0.05, three updates per slot, γ \
@@ -160,6 +160,7 @@ pub(super) fn markdown(
          Mean ± standard deviation over seeds.\n\n",
         crate::experiment::comfort_weight_clause(settings),
         settings.comfort.name(),
+        settings.humidity_weight,
         settings.scale.realistic_train_hours,
         settings.scale.seeds,
         f.slack.days,

@@ -83,7 +83,7 @@ impl Job {
     }
 }
 
-/// The realistic problem of a seed: the paper's β and D, the settings' comfort weight, comfort in occupied slots, the hour and
+/// The realistic problem of a seed: the paper's β and D, the settings' comfort and humidity weights, comfort in occupied slots, the hour and
 /// occupancy features, the humidity limit in the reward and clamping the humidity set-point, and
 /// the working day and an HVAC switch for the learners, so that they can do what the set-back
 /// rule does (which knows its schedule).
@@ -92,6 +92,7 @@ pub(crate) fn realistic_spec(settings: &Settings, seed: u64) -> ProblemSpec {
     spec.weather = settings.weather.clone();
     spec.problem = crate::env::building::BuildingProblemConfig {
         comfort_weight: settings.comfort_weight,
+        humidity_weight: settings.humidity_weight,
         ..crate::env::building::BuildingProblemConfig::realistic()
     };
     spec
