@@ -40,6 +40,7 @@ components:
         hour_of_day: {type: [number, "null"], minimum: 0, maximum: 24, description: "For policies that use it"}
         occupants: {type: [number, "null"], minimum: 0, maximum: 100000, description: "For policies that use it"}
         workday: {type: [boolean, "null"], description: "Whether the day is a working day of the occupancy schedule (Monday to Friday), for policies that use it"}
+        t_mrt: {type: [number, "null"], minimum: -10, maximum: 60, description: "Mean radiant temperature, °C, for policies that use it"}
         zone:
           type: [string, "null"]
           minLength: 1

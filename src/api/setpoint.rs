@@ -30,6 +30,8 @@ pub struct SetpointRequest {
     /// Whether the day is a working day of the occupancy schedule, Monday to Friday (for policies
     /// that use it).
     pub workday: Option<bool>,
+    /// Mean radiant temperature, °C (for policies that use it).
+    pub t_mrt: Option<f64>,
     /// The zone, to apply the per-slot change limit against its previous answer (null: none).
     /// Naming one needs the bearer token: the zone's memory is shared state.
     pub zone: Option<String>,
@@ -168,6 +170,10 @@ fn parse(r: &SetpointRequest, prefix: &str) -> Result<PolicyInput, ApiError> {
             .map(|n| check_range(&f("occupants"), n, 0.0, 100_000.0, "people"))
             .transpose()?,
         workday: r.workday,
+        t_mrt_c: r
+            .t_mrt
+            .map(|t| check_range(&f("t_mrt"), t, -10.0, 60.0, "°C"))
+            .transpose()?,
     })
 }
 

@@ -20,6 +20,9 @@ struct RunRecord {
     /// Absent from the records of runs before the weight was a setting, which ran at 1.
     #[serde(default = "humidity_weight_before_it_was_recorded")]
     humidity_weight: f64,
+    /// Absent from the records of runs before the feature existed, which ran without it.
+    #[serde(default)]
+    radiant_feature: bool,
 }
 
 fn paper_comfort_weight() -> f64 {
@@ -58,6 +61,7 @@ impl RunRecord {
         settings.comfort = crate::comfort::by_name(&self.comfort)?;
         settings.comfort_weight = self.comfort_weight;
         settings.humidity_weight = self.humidity_weight;
+        settings.radiant_feature = self.radiant_feature;
         Ok(())
     }
 }
@@ -109,6 +113,10 @@ pub struct ExperimentArgs {
     /// transfer experiments (the paper's problem has no humidity term).
     #[arg(long, default_value_t = REALISTIC_HUMIDITY_WEIGHT, value_parser = non_negative_weight)]
     pub humidity_weight: f64,
+    /// Let the learners of the realistic problem (baselines, transfer) observe the mean radiant
+    /// temperature as well.
+    #[arg(long)]
+    pub radiant_feature: bool,
     /// Exit with status 1 when a trend check fails.
     #[arg(long)]
     pub check: bool,
@@ -179,6 +187,7 @@ impl ExperimentArgs {
             seed: self.seed,
             comfort_weight: self.comfort_weight,
             humidity_weight: self.humidity_weight,
+            radiant_feature: self.radiant_feature,
         })
     }
 
@@ -228,6 +237,7 @@ impl ExperimentArgs {
             comfort: self.comfort.clone(),
             comfort_weight: self.comfort_weight,
             humidity_weight: self.humidity_weight,
+            radiant_feature: self.radiant_feature,
         };
         record.write(&settings.out.join(RUN_FILE))?;
         for name in &names {
@@ -411,6 +421,29 @@ mod tests {
         );
     }
 
+    #[test]
+    fn the_radiant_feature_reaches_the_learners_the_text_and_the_command_only_when_asked_for() {
+        let cli =
+            Cli::try_parse_from(["x", "baselines", "--synthetic-weather", "--radiant-feature"]).unwrap();
+        let settings = cli.args.settings().unwrap();
+        let spec = crate::experiment::control::realistic_spec(&settings, 0);
+        assert!(spec.problem.features.radiant_temperature);
+        assert!(spec.problem.features.hour_of_day && spec.problem.features.workday);
+        let command = crate::experiment::command_line(&settings, Some(ExperimentName::Baselines));
+        assert!(command.ends_with(" --radiant-feature"), "{command}");
+        let clause = crate::experiment::weights_clause(&settings);
+        assert!(clause.contains("mean radiant temperature"), "{clause}");
+        // The paper's experiments do not observe it, and say nothing of it.
+        let command = crate::experiment::command_line(&settings, Some(ExperimentName::Convergence));
+        assert!(!command.contains("--radiant-feature"), "{command}");
+        let plain = Cli::try_parse_from(["x", "baselines", "--synthetic-weather"]).unwrap();
+        let settings = plain.args.settings().unwrap();
+        let spec = crate::experiment::control::realistic_spec(&settings, 0);
+        assert!(!spec.problem.features.radiant_temperature);
+        let command = crate::experiment::command_line(&settings, None);
+        assert!(!command.contains("--radiant-feature"), "{command}");
+    }
+
     /// Writes a section of `name` with findings `findings` (JSON) into `out`, run with `record`.
     fn fake_section(
         out: &std::path::Path,
@@ -447,6 +480,7 @@ mod tests {
             comfort: "pmv".into(),
             comfort_weight: PAPER_COMFORT_WEIGHT,
             humidity_weight,
+            radiant_feature: false,
         };
         let convergence = serde_json::json!({"experiment": "convergence", "episodes": 10,
             "early_return": -5.0, "final_moving_average": -4.0, "settling_episode": 5, "train_seconds": 1.0});
@@ -501,7 +535,7 @@ mod tests {
     }
 
     #[test]
-    fn a_run_recorded_before_the_humidity_weight_was_a_setting_ran_at_one() {
+    fn a_run_recorded_before_the_humidity_weight_and_the_radiant_feature_ran_at_one_without_it() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join(RUN_FILE);
         let mut record = serde_json::to_value(RunRecord {
@@ -511,12 +545,15 @@ mod tests {
             comfort: "pmv".into(),
             comfort_weight: PAPER_COMFORT_WEIGHT,
             humidity_weight: REALISTIC_HUMIDITY_WEIGHT,
+            radiant_feature: true,
         })
         .unwrap();
         record.as_object_mut().unwrap().remove("humidity_weight");
+        record.as_object_mut().unwrap().remove("radiant_feature");
         std::fs::write(&path, record.to_string()).unwrap();
         let run = RunRecord::read(&path).unwrap().unwrap();
         assert_eq!(run.humidity_weight, 1.0);
+        assert!(!run.radiant_feature);
         assert!(RunRecord::read(&dir.path().join("absent.json"))
             .unwrap()
             .is_none());

@@ -44,7 +44,7 @@ pub struct ProblemArgs {
     #[arg(long)]
     pub comfort_weight: Option<f64>,
     /// Weight of the humidity-limit violation in the reward of occupied slots; by default 0 in
-    /// the paper's formulation and 1 with --comfort-slots occupied.
+    /// the paper's formulation and 10 with --comfort-slots occupied.
     #[arg(long)]
     pub humidity_weight: Option<f64>,
     /// Give the learners an HVAC switch (a third action component that turns the HVAC off, as a
@@ -62,6 +62,10 @@ pub struct ProblemArgs {
     /// default with --comfort-slots occupied, which the optimal start of the set-back rule needs).
     #[arg(long)]
     pub workday_feature: bool,
+    /// Add the mean radiant temperature to the observation (`t_mrt_c` of the bridge's zone
+    /// state, a globe thermometer in a building).
+    #[arg(long)]
+    pub radiant_feature: bool,
     /// Add a perfect forecast of the next N slots' outdoor temperature and humidity.
     #[arg(long, default_value_t = 0)]
     pub forecast_slots: usize,
@@ -112,6 +116,7 @@ impl ProblemArgs {
             hour_feature: false,
             occupancy_feature: false,
             workday_feature: false,
+            radiant_feature: false,
             forecast_slots: 0,
             t_set_bounds: None,
             rh_set_bounds: None,
@@ -153,6 +158,7 @@ impl ProblemArgs {
                 hour_of_day: self.hour_feature,
                 occupancy: self.occupancy_feature,
                 workday: self.workday_feature || self.comfort_slots == Some(ComfortSlots::Occupied),
+                radiant_temperature: self.radiant_feature,
                 forecast_slots: self.forecast_slots,
             };
         }

@@ -3,7 +3,8 @@
 //! comfort.
 //!
 //! * State: (T_in, H_in, T_out, H_out) by default; optionally the hour of day, the occupants
-//!   present and a perfect forecast of the next slots' outdoor temperature and humidity.
+//!   present, the working day, the mean radiant temperature and a perfect forecast of the next
+//!   slots' outdoor temperature and humidity ([`Features`]).
 //! * Action: (T_set, H_set), continuous within bounds (default 18..30 °C, 40..80 %).
 //! * Reward: R = −β·P − λ_C·[max(0, M − D) + max(0, −D − M)] − λ_H·V_H, with P the slot's HVAC
 //!   electricity (kWh) and M = Φ(T_in, H_in) the thermal sensation a [`ComfortModel`] predicts
@@ -24,7 +25,8 @@
 pub use super::humidity::HumidityLimit;
 pub use super::observation::Features;
 use super::observation::{
-    action_command, action_setpoint, is_workday, observation_vector, PolicyInput, HVAC_SWITCH_RANGE,
+    action_command, action_setpoint, is_workday, observation_bounds, observation_vector, PolicyInput,
+    HVAC_SWITCH_RANGE,
 };
 pub use super::problem::{
     BuildingProblemConfig, ComfortSlots, DayLayout, EpisodeStart, ProblemConfigError, BETWEEN_EPISODES,
@@ -103,12 +105,6 @@ impl std::fmt::Debug for BuildingProblem {
             .finish_non_exhaustive()
     }
 }
-
-/// Observation scaling constants: the range each component is mapped to [−1, 1] from (values
-/// outside stay affine). Fixed, so a policy can be evaluated under another weather file.
-const T_IN_RANGE_C: (f32, f32) = (15.0, 35.0);
-const RH_RANGE_PCT: (f32, f32) = (30.0, 100.0);
-const T_OUT_RANGE_C: (f32, f32) = (20.0, 36.0);
 
 impl BuildingProblem {
     /// The problem on a simulator; episodes start on training days chosen with `seed`.
@@ -247,6 +243,7 @@ impl BuildingProblem {
             hour_of_day: Some(obs.hour_of_day),
             occupants: Some(f64::from(obs.occupants)),
             workday: Some(is_workday(obs.weekday)),
+            t_mrt_c: Some(obs.t_mrt_c),
         }
     }
 
@@ -318,25 +315,8 @@ impl BuildingProblem {
 
 impl Environment for BuildingProblem {
     fn observation_bounds(&self) -> Bounds {
-        let mut low = vec![T_IN_RANGE_C.0, RH_RANGE_PCT.0, T_OUT_RANGE_C.0, RH_RANGE_PCT.0];
-        let mut high = vec![T_IN_RANGE_C.1, RH_RANGE_PCT.1, T_OUT_RANGE_C.1, RH_RANGE_PCT.1];
-        let f = &self.config.features;
-        if f.hour_of_day {
-            low.push(0.0);
-            high.push(24.0);
-        }
-        if f.occupancy {
-            low.push(0.0);
-            high.push(self.sim.building().occupancy.occupants.max(1) as f32);
-        }
-        if f.workday {
-            low.push(0.0);
-            high.push(1.0);
-        }
-        for _ in 0..f.forecast_slots {
-            low.extend([T_OUT_RANGE_C.0, RH_RANGE_PCT.0]);
-            high.extend([T_OUT_RANGE_C.1, RH_RANGE_PCT.1]);
-        }
+        let occupants = self.sim.building().occupancy.occupants.max(1) as f32;
+        let (low, high) = observation_bounds(&self.config.features, occupants);
         Bounds::new(low, high)
     }
 

@@ -20,6 +20,11 @@ pub struct Features {
     /// or not (0), from the building's calendar: what an optimal start needs to know.
     #[serde(default)]
     pub workday: bool,
+    /// Append the mean radiant temperature, °C: what the occupants' sensation depends on beside
+    /// the air, which the zone's walls and mass set and the air temperature does not show
+    /// (a globe thermometer in a building; `t_mrt_c` of the bridge's zone state).
+    #[serde(default)]
+    pub radiant_temperature: bool,
     /// Append the outdoor temperature and humidity of this many following slots.
     pub forecast_slots: usize,
 }
@@ -41,6 +46,8 @@ pub struct PolicyInput {
     pub occupants: Option<f64>,
     /// Whether the day is a working day ([`is_workday`]), for policies that use it.
     pub workday: Option<bool>,
+    /// Mean radiant temperature, °C, for policies that use it.
+    pub t_mrt_c: Option<f64>,
 }
 
 impl PolicyInput {
@@ -70,21 +77,24 @@ pub fn feature_names(features: &Features) -> Vec<String> {
     if features.workday {
         names.push("workday".to_owned());
     }
+    if features.radiant_temperature {
+        names.push("t_mrt".to_owned());
+    }
     if features.forecast_slots > 0 {
         names.push(format!("forecast_{}_slots", features.forecast_slots));
     }
     names
 }
 
-/// The observation vector: (T_in, H_in, T_out, H_out), then the hour of day, the occupants and
-/// the working day (1 or 0) when the problem observes them, then the outdoor (temperature,
-/// humidity) of each forecast slot.
+/// The observation vector: (T_in, H_in, T_out, H_out), then the hour of day, the occupants, the
+/// working day (1 or 0) and the mean radiant temperature when the problem observes them, then the
+/// outdoor (temperature, humidity) of each forecast slot.
 pub fn observation_vector(
     features: &Features,
     input: &PolicyInput,
     forecast: &[(f64, f64)],
 ) -> Result<Vec<f32>, MissingFeature> {
-    let mut v = Vec::with_capacity(4 + 3 + 2 * features.forecast_slots);
+    let mut v = Vec::with_capacity(4 + 4 + 2 * features.forecast_slots);
     v.extend([
         input.t_in_c as f32,
         input.rh_in_pct as f32,
@@ -102,6 +112,9 @@ pub fn observation_vector(
             input.workday.ok_or(MissingFeature("workday"))?,
         )));
     }
+    if features.radiant_temperature {
+        v.push(input.t_mrt_c.ok_or(MissingFeature("t_mrt"))? as f32);
+    }
     if forecast.len() < features.forecast_slots {
         return Err(MissingFeature("the outdoor forecast"));
     }
@@ -110,6 +123,40 @@ pub fn observation_vector(
         v.push(rh as f32);
     }
     Ok(v)
+}
+
+/// Observation scaling constants: the range each component is mapped to [−1, 1] from (values
+/// outside stay affine). Fixed, so a policy can be evaluated under another weather file.
+const T_IN_RANGE_C: (f32, f32) = (15.0, 35.0);
+const RH_RANGE_PCT: (f32, f32) = (30.0, 100.0);
+const T_OUT_RANGE_C: (f32, f32) = (20.0, 36.0);
+
+/// The scaling range (low, high) of each component of [`observation_vector`], for a building of
+/// `occupants` people at full occupancy.
+pub fn observation_bounds(features: &Features, occupants: f32) -> (Vec<f32>, Vec<f32>) {
+    let mut low = vec![T_IN_RANGE_C.0, RH_RANGE_PCT.0, T_OUT_RANGE_C.0, RH_RANGE_PCT.0];
+    let mut high = vec![T_IN_RANGE_C.1, RH_RANGE_PCT.1, T_OUT_RANGE_C.1, RH_RANGE_PCT.1];
+    let mut push = |range: (f32, f32)| {
+        low.push(range.0);
+        high.push(range.1);
+    };
+    if features.hour_of_day {
+        push((0.0, 24.0));
+    }
+    if features.occupancy {
+        push((0.0, occupants));
+    }
+    if features.workday {
+        push((0.0, 1.0));
+    }
+    if features.radiant_temperature {
+        push(T_IN_RANGE_C);
+    }
+    for _ in 0..features.forecast_slots {
+        push(T_OUT_RANGE_C);
+        push(RH_RANGE_PCT);
+    }
+    (low, high)
 }
 
 /// The set-points an action vector (T_set, H_set) stands for, clamped to the bounds. A
@@ -183,6 +230,7 @@ mod tests {
             hour_of_day: Some(13.5),
             occupants: Some(12.0),
             workday: Some(true),
+            t_mrt_c: Some(27.25),
         }
     }
 
@@ -192,10 +240,14 @@ mod tests {
             hour_of_day: true,
             occupancy: true,
             workday: true,
+            radiant_temperature: true,
             forecast_slots: 1,
         };
         let v = observation_vector(&all, &input(), &[(32.0, 70.0)]).unwrap();
-        assert_eq!(v, [25.5, 61.0, 31.0, 79.0, 13.5, 12.0, 1.0, 32.0, 70.0]);
+        assert_eq!(v, [25.5, 61.0, 31.0, 79.0, 13.5, 12.0, 1.0, 27.25, 32.0, 70.0]);
+        let (low, high) = observation_bounds(&all, 30.0);
+        assert_eq!((low.len(), high.len()), (v.len(), v.len()));
+        assert_eq!((low[5], high[5], low[7], high[7]), (0.0, 30.0, 15.0, 35.0));
         let weekend = PolicyInput {
             workday: Some(false),
             ..input()
@@ -223,10 +275,18 @@ mod tests {
             observation_vector(&all, &no_hour, &[(32.0, 70.0)]),
             Err(MissingFeature("hour_of_day"))
         );
+        let no_radiant = PolicyInput {
+            t_mrt_c: None,
+            ..input()
+        };
+        assert_eq!(
+            observation_vector(&all, &no_radiant, &[(32.0, 70.0)]),
+            Err(MissingFeature("t_mrt"))
+        );
         assert!(observation_vector(&all, &input(), &[]).is_err());
         assert_eq!(
             feature_names(&all),
-            ["hour_of_day", "occupants", "workday", "forecast_1_slots"]
+            ["hour_of_day", "occupants", "workday", "t_mrt", "forecast_1_slots"]
         );
     }
 

@@ -200,6 +200,7 @@ impl BuildingProblemConfig {
                 hour_of_day: true,
                 occupancy: true,
                 workday: true,
+                radiant_temperature: false,
                 forecast_slots: 0,
             },
             humidity_weight: REALISTIC_HUMIDITY_WEIGHT,

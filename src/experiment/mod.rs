@@ -188,6 +188,9 @@ pub struct Settings {
     /// Weight λ_H of the humidity-limit violation in the realistic problem (the baselines and
     /// transfer experiments); the paper's problem has no humidity term.
     pub humidity_weight: f64,
+    /// Whether the learners of the realistic problem observe the mean radiant temperature
+    /// ([`Features::radiant_temperature`](crate::env::building::Features::radiant_temperature)).
+    pub radiant_feature: bool,
 }
 
 impl Settings {
@@ -351,6 +354,9 @@ pub fn command_line(settings: &Settings, name: Option<ExperimentName>) -> String
     if settings.humidity_weight != crate::env::building::REALISTIC_HUMIDITY_WEIGHT {
         cmd.push_str(&format!(" --humidity-weight {}", settings.humidity_weight));
     }
+    if settings.radiant_feature {
+        cmd.push_str(" --radiant-feature");
+    }
     cmd
 }
 
@@ -367,8 +373,9 @@ pub(crate) fn comfort_weight_clause(settings: &Settings) -> String {
     }
 }
 
-/// How a section names realistic-problem weights other than the defaults: the comfort weight's
-/// clause, then a humidity weight other than [`REALISTIC_HUMIDITY_WEIGHT`](crate::env::building::REALISTIC_HUMIDITY_WEIGHT).
+/// How a section names realistic-problem settings other than the defaults: the comfort weight's
+/// clause, then a humidity weight other than [`REALISTIC_HUMIDITY_WEIGHT`](crate::env::building::REALISTIC_HUMIDITY_WEIGHT),
+/// then the radiant-temperature feature when the learners observe it.
 pub(crate) fn weights_clause(settings: &Settings) -> String {
     let mut clause = comfort_weight_clause(settings);
     if settings.humidity_weight != crate::env::building::REALISTIC_HUMIDITY_WEIGHT {
@@ -377,6 +384,9 @@ pub(crate) fn weights_clause(settings: &Settings) -> String {
             settings.humidity_weight,
             crate::env::building::REALISTIC_HUMIDITY_WEIGHT
         ));
+    }
+    if settings.radiant_feature {
+        clause.push_str(", the mean radiant temperature observed by the learners");
     }
     clause
 }

@@ -225,6 +225,7 @@ fn decide(
             hour_of_day: Some(local_hour(s.slot_start_unix_s, utc_offset_h)),
             occupants: Some(s.occupants as f64),
             workday: Some(is_workday(local_weekday(s.slot_start_unix_s, utc_offset_h))),
+            t_mrt_c: Some(s.t_mrt_c),
         })
         .collect();
     let decided = if inputs.is_empty() {

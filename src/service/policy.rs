@@ -360,6 +360,7 @@ mod tests {
                 hour_of_day: true,
                 occupancy: true,
                 workday: true,
+                radiant_temperature: true,
                 forecast_slots: 0,
             },
             hvac_off_action: true,
@@ -382,6 +383,7 @@ mod tests {
             hour_of_day: Some(obs.hour_of_day),
             occupants: Some(obs.occupants as f64),
             workday: Some(obs.weekday < 5),
+            t_mrt_c: Some(obs.t_mrt_c),
         };
         for action in [
             vec![f32::NAN, 55.0],
@@ -485,6 +487,7 @@ mod tests {
             hour_of_day: None,
             occupants: None,
             workday: None,
+            t_mrt_c: None,
         };
         assert_eq!(held.decide(&[input]).unwrap()[0].setpoint.t_set_c, 24.0);
         assert_eq!(active.get().decide(&[input]).unwrap()[0].setpoint.t_set_c, 26.0);

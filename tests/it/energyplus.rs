@@ -280,6 +280,7 @@ fn the_transfer_experiment_trains_on_rc_and_evaluates_and_fine_tunes_in_energypl
         seed: 0,
         comfort_weight: setpoint::env::building::PAPER_COMFORT_WEIGHT,
         humidity_weight: setpoint::env::building::REALISTIC_HUMIDITY_WEIGHT,
+        radiant_feature: false,
     };
     let (section, findings) = experiment::run(&settings, ExperimentName::Transfer).unwrap();
     let Findings::Transfer(TransferFindings {

@@ -29,6 +29,7 @@ fn quick_experiments_write_the_report_and_the_trends_hold() {
         seed: 0,
         comfort_weight: setpoint::env::building::PAPER_COMFORT_WEIGHT,
         humidity_weight: setpoint::env::building::REALISTIC_HUMIDITY_WEIGHT,
+        radiant_feature: false,
     };
     let mut sections = Vec::new();
     let mut findings = Vec::new();
@@ -108,6 +109,7 @@ fn quick_settings(out: &std::path::Path) -> Settings {
         seed: 0,
         comfort_weight: setpoint::env::building::PAPER_COMFORT_WEIGHT,
         humidity_weight: setpoint::env::building::REALISTIC_HUMIDITY_WEIGHT,
+        radiant_feature: false,
     }
 }
 

@@ -708,6 +708,7 @@ async fn every_answer_the_tests_can_provoke_matches_its_schema() {
     let mut in_zone = conditions.clone();
     in_zone["zone"] = json!("a");
     in_zone["hour_of_day"] = json!(14.0);
+    in_zone["t_mrt"] = json!(27.0);
     x.exchange(&s, single, Some(in_zone.clone()), Some(TOKEN), ok)
         .await;
     x.exchange(&s, single, Some(in_zone.clone()), None, unauthorized)
@@ -715,6 +716,10 @@ async fn every_answer_the_tests_can_provoke_matches_its_schema() {
     let mut hot = conditions.clone();
     hot["t_in"] = json!(99.0);
     x.exchange(&s, single, Some(hot), None, invalid).await;
+    let mut hot_walls = conditions.clone();
+    hot_walls["t_mrt"] = json!(99.0);
+    let body = x.exchange(&s, single, Some(hot_walls), None, invalid).await;
+    assert_eq!(body["field"], "t_mrt", "{body}");
     let batch = ("POST", "/setpoint/batch", "/setpoint/batch");
     let two = json!({"requests": [conditions, in_zone]});
     let answers = x.exchange(&s, batch, Some(two), Some(TOKEN), ok).await;

@@ -158,23 +158,31 @@ pub(super) fn write(
 }
 
 /// Where in the day the oracle's margin over DDPG (seeds averaged) lies: the paragraph of the
-/// report's section, or `None` when either is missing.
+/// report's section, or `None` when either is missing. The day splits at the end of the first
+/// hour in which comfort counts: before it, the start (the HVAC switched on ahead of the first
+/// arrivals, and their first hour), whose hours trade against each other (energy spent earlier
+/// buys a better first hour), so they are summed before they are ranked; after it, the hours of
+/// holding the room.
 pub(super) fn gap_by_hour(profiles: &[(&'static str, DayProfile)], threshold: f64) -> Option<String> {
     let get = |name: &str| profiles.iter().find(|(n, _)| *n == name).map(|(_, p)| p);
     let (ddpg, oracle) = (get("ddpg")?, get("oracle")?);
-    let margin: Vec<(usize, f64)> = (0..HOURS)
-        .map(|h| (h, oracle.reward[h] - ddpg.reward[h]))
-        .collect();
-    let total: f64 = margin.iter().map(|(_, m)| m).sum();
-    let mut largest = margin.clone();
-    largest.sort_by(|a, b| b.1.total_cmp(&a.1));
-    let top: Vec<String> = largest
+    let margin: Vec<f64> = (0..HOURS).map(|h| oracle.reward[h] - ddpg.reward[h]).collect();
+    let total: f64 = margin.iter().sum();
+    let first = (0..HOURS).find(|&h| oracle.sensation[h].is_finite() || ddpg.sensation[h].is_finite())?;
+    let start: f64 = margin[..=first].iter().sum();
+    let mut rest: Vec<(usize, f64)> = (first + 1..HOURS).map(|h| (h, margin[h])).collect();
+    rest.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let top: Vec<String> = rest
         .iter()
         .filter(|(_, m)| *m > 0.0)
         .take(3)
         .map(|(h, m)| format!("{h}–{} h ({m:+.3})", h + 1))
         .collect();
-    let ahead: f64 = margin.iter().map(|(_, m)| m).filter(|m| **m > 0.0).sum();
+    let most = if top.is_empty() {
+        String::new()
+    } else {
+        format!(", most in {}", top.join(", "))
+    };
     let mean_m = |p: &DayProfile| {
         let v: Vec<f64> = p.sensation.iter().copied().filter(|m| m.is_finite()).collect();
         v.iter().sum::<f64>() / v.len().max(1) as f64
@@ -184,15 +192,58 @@ pub(super) fn gap_by_hour(profiles: &[(&'static str, DayProfile)], threshold: f6
         "The mean test day ([`baselines/day_energy.png`](baselines/day_energy.png), \
          [`baselines/day_sensation.png`](baselines/day_sensation.png), data \
          [`baselines/day_profile.csv`](baselines/day_profile.csv)) shows where the oracle's margin over \
-         DDPG ({total:.3} per day, seeds averaged) comes from: the oracle scores {ahead:.3} better in the \
-         hours where it is ahead, most in {}, and {:.3} worse in the others. DDPG uses {:.1} kWh a day \
-         against the oracle's {:.1}, and holds the occupied room at a mean M of {:.2} by hour against \
-         the oracle's {:.2} (D = {threshold}).\n",
-        top.join(", "),
-        ahead - total,
+         DDPG ({total:.3} per day, seeds averaged) comes from: {start:+.3} in the start of the day, \
+         0–{} h (the HVAC switched on before the first arrivals, and their first hour, summed: energy \
+         spent earlier buys a better first hour), and {:+.3} in holding the room after it{most}. DDPG \
+         uses {:.1} kWh a day against the oracle's {:.1}, and holds the occupied room at a mean M of \
+         {:.2} by hour against the oracle's {:.2} (D = {threshold}).\n",
+        first + 1,
+        total - start,
         kwh(ddpg),
         kwh(oracle),
         mean_m(ddpg),
         mean_m(oracle),
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn profile(reward: impl Fn(usize) -> f64, sensation: f64) -> DayProfile {
+        DayProfile {
+            kwh: [1.0; HOURS],
+            reward: std::array::from_fn(reward),
+            sensation: std::array::from_fn(|h| if (7..22).contains(&h) { sensation } else { f64::NAN }),
+        }
+    }
+
+    /// An earlier start that the first hour pays back counts as the start's net margin, not as
+    /// the first hour's; the margin after it is ranked by hour.
+    #[test]
+    fn the_start_of_the_day_is_netted_and_the_rest_ranked() {
+        let ddpg = profile(|_| -0.2, 0.46);
+        let oracle = profile(
+            |h| match h {
+                6 => -0.28,
+                7 => -0.12,
+                12 => -0.15,
+                _ => -0.19,
+            },
+            0.49,
+        );
+        let text = gap_by_hour(&[("ddpg", ddpg), ("oracle", oracle)], 0.5).unwrap();
+        // 0.01 in each of 21 hours, −0.08 at 6 h, +0.08 at 7 h, +0.05 at 12 h.
+        assert!(text.contains("(0.260 per day"), "{text}");
+        assert!(text.contains("+0.060 in the start of the day, 0–8 h"), "{text}");
+        assert!(
+            text.contains("+0.200 in holding the room after it, most in 12–13 h (+0.050)"),
+            "{text}"
+        );
+        assert!(
+            text.contains("mean M of 0.46 by hour against the oracle's 0.49"),
+            "{text}"
+        );
+        assert_eq!(gap_by_hour(&[("oracle", profile(|_| 0.0, 0.4))], 0.5), None);
+    }
 }

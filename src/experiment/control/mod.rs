@@ -95,6 +95,7 @@ pub(crate) fn realistic_spec(settings: &Settings, seed: u64) -> ProblemSpec {
         humidity_weight: settings.humidity_weight,
         ..crate::env::building::BuildingProblemConfig::realistic()
     };
+    spec.problem.features.radiant_temperature = settings.radiant_feature;
     spec
 }
 
