@@ -61,6 +61,31 @@ impl TabularConfig {
         }
     }
 
+    /// The cells of the Q-table over `bounds` and `actions` actions, after checking every value:
+    /// an error names the field to fix, or says that the table would exceed
+    /// [`MAX_TABLE_CELLS`](super::MAX_TABLE_CELLS). Allocates nothing, so a run can check its
+    /// learners before it trains any.
+    pub fn check(&self, bounds: &Bounds, actions: usize) -> Result<usize, AgentError> {
+        self.table_cells(&StateBins::uniform(bounds.clone(), self.bins_per_dim), actions)
+    }
+
+    fn table_cells(&self, bins: &StateBins, actions: usize) -> Result<usize, AgentError> {
+        self.validate()?;
+        bins.bins
+            .iter()
+            .try_fold(actions, |n, &b| n.checked_mul(b))
+            .filter(|&n| n <= super::MAX_TABLE_CELLS)
+            .ok_or_else(|| {
+                AgentError::InvalidConfig(format!(
+                    "tabular: {} bins on each of {} observation dimensions times {actions} actions \
+                     exceed {} Q-table cells",
+                    self.bins_per_dim,
+                    bins.bins.len(),
+                    super::MAX_TABLE_CELLS
+                ))
+            })
+    }
+
     /// Checks every value, naming the field to fix.
     pub fn validate(&self) -> Result<(), AgentError> {
         let bad = |m: &str| Err(AgentError::InvalidConfig(m.into()));
@@ -133,23 +158,8 @@ impl Tabular {
         observation_bounds: Bounds,
         grid: ActionGrid,
     ) -> Result<Self, AgentError> {
-        config.validate()?;
         let bins = StateBins::uniform(observation_bounds, config.bins_per_dim);
-        let cells = bins
-            .bins
-            .iter()
-            .try_fold(grid.len(), |n, &b| n.checked_mul(b))
-            .filter(|&n| n <= super::MAX_TABLE_CELLS);
-        if cells.is_none() {
-            return Err(AgentError::InvalidConfig(format!(
-                "tabular: {} bins on each of {} dimensions times {} actions exceed {} Q-table cells",
-                config.bins_per_dim,
-                bins.bins.len(),
-                grid.len(),
-                super::MAX_TABLE_CELLS
-            )));
-        }
-        let q = vec![0.0; bins.len() * grid.len()];
+        let q = vec![0.0; config.table_cells(&bins, grid.len())?];
         Ok(Self {
             rng: ChaCha8Rng::seed_from_u64(config.seed),
             config,
@@ -397,6 +407,25 @@ impl Agent for Tabular {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The size check allocates nothing and names what is too large; binary dimensions take two
+    /// bins.
+    #[test]
+    fn the_table_size_is_checked_before_anything_is_allocated() {
+        let config = TabularConfig::building(TabularRule::QLearning);
+        let bounds = |dims: usize| {
+            let mut high = vec![10.0; dims];
+            high[dims - 1] = 1.0;
+            Bounds::new(vec![0.0; dims], high)
+        };
+        assert_eq!(config.check(&bounds(7), 234).unwrap(), 6usize.pow(6) * 2 * 234);
+        let error = config.check(&bounds(8), 234).unwrap_err().to_string();
+        assert!(
+            error.contains("8 observation dimensions times 234 actions"),
+            "{error}"
+        );
+        assert!(Tabular::new(config, bounds(8), ActionGrid::paper_for(true)).is_err());
+    }
 
     /// A two-state chain: action 1 in state 0 pays 1 and ends; action 0 pays 0 and ends.
     fn learn(rule: TabularRule) -> Tabular {

@@ -113,8 +113,9 @@ pub struct ExperimentArgs {
     /// transfer experiments (the paper's problem has no humidity term).
     #[arg(long, default_value_t = REALISTIC_HUMIDITY_WEIGHT, value_parser = non_negative_weight)]
     pub humidity_weight: f64,
-    /// Let the learners of the realistic problem (baselines, transfer) observe the mean radiant
-    /// temperature as well.
+    /// Let the learners of the realistic problem observe the mean radiant temperature as well:
+    /// DDPG in the transfer experiment. The baselines experiment refuses it before training, as
+    /// the tabular learners' tables cannot hold another dimension.
     #[arg(long)]
     pub radiant_feature: bool,
     /// Exit with status 1 when a trend check fails.

@@ -111,6 +111,22 @@ impl AgentConfig {
         self
     }
 
+    /// Checks that [`build`](Self::build) can make this learner for `problem`, without building
+    /// it: its values, and for the tabular learners the size of the table the problem's
+    /// observation needs.
+    pub fn check(&self, problem: &BuildingProblem) -> Result<(), AgentError> {
+        match self {
+            Self::Tabular(c) => c
+                .check(
+                    &problem.observation_bounds(),
+                    ActionGrid::paper_for(problem.config().hvac_off_action).len(),
+                )
+                .map(drop),
+            Self::Ddpg(c) => c.validate(),
+            Self::Dqn(c) => c.validate(),
+        }
+    }
+
     /// Builds a fresh learner for a problem: DDPG acts on the problem's continuous action
     /// bounds, the others on the paper's set-point grid (with the HVAC switch's two positions
     /// when the problem has an off action).

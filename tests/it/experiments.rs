@@ -113,6 +113,28 @@ fn quick_settings(out: &std::path::Path) -> Settings {
     }
 }
 
+/// A learner that cannot be built for the experiment's problem stops it before any run trains:
+/// the tabular learners' tables cannot hold the radiant temperature as a further dimension.
+#[test]
+fn a_learner_that_cannot_be_built_stops_the_experiment_before_anything_trains() {
+    let dir = tempfile::tempdir().unwrap();
+    let settings = Settings {
+        radiant_feature: true,
+        ..quick_settings(dir.path())
+    };
+    let error = experiment::run(&settings, ExperimentName::Baselines).unwrap_err();
+    let text = format!("{error:#}");
+    assert!(
+        text.contains("qlearning (seed 0)") && text.contains("Q-table cells"),
+        "{text}"
+    );
+    let trained: Vec<_> = std::fs::read_dir(dir.path().join("baselines"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert!(trained.is_empty(), "{trained:?}");
+}
+
 /// The baselines experiment at the quick scale writes the table of every controller under every
 /// judge, the oracle is not beaten on any test day, and the report carries the goals beside the
 /// paper's claims.

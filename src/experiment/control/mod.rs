@@ -218,6 +218,16 @@ pub(super) fn train_all(settings: &Settings, jobs: Vec<Job>, what: &str) -> anyh
             .expect("static template"),
     );
     bar.set_message(format!("{what}: {} training runs", jobs.len()));
+    // Every run is checked before any trains, so a learner that cannot be built for its problem
+    // stops the experiment at once, not when its turn comes after hours of the others' training.
+    for job in &jobs {
+        let problem = job
+            .spec(settings)
+            .build(std::sync::Arc::clone(&settings.comfort))?;
+        agent_config(settings, job)
+            .check(&problem)
+            .map_err(|e| anyhow::anyhow!("{} (seed {}): {e}", job.agent.name(), job.seed))?;
+    }
     let trained = jobs
         .into_par_iter()
         .map(|job| {
