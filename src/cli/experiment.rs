@@ -113,9 +113,9 @@ pub struct ExperimentArgs {
     /// transfer experiments (the paper's problem has no humidity term).
     #[arg(long, default_value_t = REALISTIC_HUMIDITY_WEIGHT, value_parser = non_negative_weight)]
     pub humidity_weight: f64,
-    /// Let the learners of the realistic problem observe the mean radiant temperature as well:
-    /// DDPG in the transfer experiment. The baselines experiment refuses it before training, as
-    /// the tabular learners' tables cannot hold another dimension.
+    /// Let the network learners of the realistic problem observe the mean radiant temperature as
+    /// well: DDPG and DQN in the baselines experiment, DDPG in the transfer experiment. The
+    /// tabular learners keep the other features, as their tables cannot take another dimension.
     #[arg(long)]
     pub radiant_feature: bool,
     /// Exit with status 1 when a trend check fails.
@@ -430,6 +430,14 @@ mod tests {
         let spec = crate::experiment::control::realistic_spec(&settings, 0);
         assert!(spec.problem.features.radiant_temperature);
         assert!(spec.problem.features.hour_of_day && spec.problem.features.workday);
+        // The networks take it; a tabular learner's table could not.
+        use crate::experiment::baselines::observes_radiant;
+        use crate::train::LearnerKind;
+        let observing: Vec<bool> = LearnerKind::ALL
+            .iter()
+            .map(|&k| observes_radiant(&settings, k))
+            .collect();
+        assert_eq!(observing, [true, true, false, false]);
         let command = crate::experiment::command_line(&settings, Some(ExperimentName::Baselines));
         assert!(command.ends_with(" --radiant-feature"), "{command}");
         let clause = crate::experiment::weights_clause(&settings);
@@ -441,6 +449,7 @@ mod tests {
         let settings = plain.args.settings().unwrap();
         let spec = crate::experiment::control::realistic_spec(&settings, 0);
         assert!(!spec.problem.features.radiant_temperature);
+        assert!(!LearnerKind::ALL.iter().any(|&k| observes_radiant(&settings, k)));
         let command = crate::experiment::command_line(&settings, None);
         assert!(!command.contains("--radiant-feature"), "{command}");
     }

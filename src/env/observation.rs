@@ -290,6 +290,25 @@ mod tests {
         );
     }
 
+    /// What a controller observes changes nothing it acts on: the same commands give the same
+    /// slots whatever the features, so controllers observing differently are scored alike.
+    #[test]
+    fn the_features_change_the_observation_only() {
+        use crate::env::building::{test_problem, BuildingProblemConfig};
+        let plain = BuildingProblemConfig::realistic();
+        let mut seeing = plain.clone();
+        seeing.features.radiant_temperature = true;
+        let (mut a, mut b) = (test_problem(plain), test_problem(seeing));
+        let (oa, ob) = (a.reset_to_day(40), b.reset_to_day(40));
+        assert_eq!(ob.len(), oa.len() + 1);
+        for slot in 0..48 {
+            let command = (slot % 5 != 0).then(|| a.setpoint(&[22.0 + (slot % 7) as f32, 55.0]));
+            let (sa, sb) = (a.step_command(command), b.step_command(command));
+            assert_eq!(a.last_outcome(), b.last_outcome(), "slot {slot}");
+            assert_eq!(sa.observation[..4], sb.observation[..4], "slot {slot}");
+        }
+    }
+
     #[test]
     fn actions_are_clamped_and_non_finite_ones_take_a_bound() {
         let sp = action_setpoint((18.0, 30.0), (40.0, 80.0), &[35.0, 10.0]);

@@ -359,7 +359,19 @@ impl BaselinesFindings {
 
 /// Experiment 6: every controller under every judge on the realistic problem.
 pub fn baselines(settings: &Settings, dir: &Path) -> anyhow::Result<(String, String, Findings)> {
-    let problem = realistic_spec(settings, settings.seed).build(Arc::clone(&settings.comfort))?;
+    // The evaluation problem as each controller observes it; the rules and the oracle act on the
+    // simulation, which the observation does not change.
+    let observing = |radiant: bool| {
+        let mut spec = realistic_spec(settings, settings.seed);
+        spec.problem.features.radiant_temperature = radiant;
+        spec.build(Arc::clone(&settings.comfort))
+    };
+    let problem = observing(false)?;
+    let radiant_problem = if settings.radiant_feature {
+        observing(true)?
+    } else {
+        problem.clone()
+    };
     let episodes = ((settings.scale.test_hours / 24.0).floor() as usize).min(problem.test_episodes());
     let days: Vec<u64> = problem.config().layout.test_days()[..episodes].to_vec();
     let judges = judges()?;
@@ -390,6 +402,7 @@ pub fn baselines(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Str
                         timetable: true,
                         realistic: true,
                         tuned: agent == LearnerKind::Ddpg,
+                        radiant: observes_radiant(settings, agent),
                         dir: dir.join(format!("policy-{name}-seed{seed}")),
                     },
                 ));
@@ -399,17 +412,15 @@ pub fn baselines(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Str
     let names: Vec<&'static str> = jobs.iter().map(|(n, _)| *n).collect();
     let trained = train_all(settings, jobs.into_iter().map(|(_, j)| j).collect(), "baselines")?;
     tracing::info!("baselines: evaluating the rules and the trained agents");
-    let mut tasks: Vec<(&'static str, Option<u64>, Actor)> =
-        rules.into_iter().map(|(n, a)| (n, None, a)).collect();
-    tasks.extend(
-        names
-            .into_iter()
-            .zip(trained)
-            .map(|(n, t)| (n, Some(t.job.seed), Actor::Agent(t.agent))),
-    );
+    let mut tasks: Vec<(&'static str, Option<u64>, Actor, &BuildingProblem)> =
+        rules.into_iter().map(|(n, a)| (n, None, a, &problem)).collect();
+    tasks.extend(names.into_iter().zip(trained).map(|(n, t)| {
+        let observed = if t.job.radiant { &radiant_problem } else { &problem };
+        (n, Some(t.job.seed), Actor::Agent(t.agent), observed)
+    }));
     let mut runs: Vec<Run> = tasks
         .into_par_iter()
-        .map(|(name, seed, mut actor)| run_actor(&problem, &days, name, seed, &judges, &mut actor))
+        .map(|(name, seed, mut actor, observed)| run_actor(observed, &days, name, seed, &judges, &mut actor))
         .collect();
     let (horizon, population, iterations) = settings.scale.oracle;
     let config = OracleConfig {
@@ -460,6 +471,12 @@ pub fn baselines(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Str
         md,
         Findings::Baselines(findings),
     ))
+}
+
+/// Whether `agent` observes the mean radiant temperature when the settings ask for it: the
+/// networks do; a tabular learner's table, binned on every dimension, would grow beyond its cap.
+pub(crate) fn observes_radiant(settings: &Settings, agent: LearnerKind) -> bool {
+    settings.radiant_feature && !agent.is_tabular()
 }
 
 /// A day's reward below another's by more than this counts as beaten (the sums of equal rewards

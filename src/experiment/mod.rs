@@ -188,8 +188,9 @@ pub struct Settings {
     /// Weight λ_H of the humidity-limit violation in the realistic problem (the baselines and
     /// transfer experiments); the paper's problem has no humidity term.
     pub humidity_weight: f64,
-    /// Whether the learners of the realistic problem observe the mean radiant temperature
-    /// ([`Features::radiant_temperature`](crate::env::building::Features::radiant_temperature)).
+    /// Whether the network learners of the realistic problem (DDPG, DQN) observe the mean radiant
+    /// temperature ([`Features::radiant_temperature`](crate::env::building::Features::radiant_temperature));
+    /// the tabular learners' tables cannot take another dimension.
     pub radiant_feature: bool,
 }
 
@@ -386,7 +387,7 @@ pub(crate) fn weights_clause(settings: &Settings) -> String {
         ));
     }
     if settings.radiant_feature {
-        clause.push_str(", the mean radiant temperature observed by the learners");
+        clause.push_str(", the mean radiant temperature observed by the network learners");
     }
     clause
 }

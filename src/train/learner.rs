@@ -44,6 +44,12 @@ impl LearnerKind {
     pub fn from_name(name: &str) -> Option<Self> {
         Self::ALL.into_iter().find(|k| k.name() == name)
     }
+
+    /// Whether the learner keeps a table over a binned observation, whose size grows with the
+    /// power of its dimensions (Q-learning, SARSA), rather than a network.
+    pub fn is_tabular(self) -> bool {
+        matches!(self, Self::Qlearning | Self::Sarsa)
+    }
 }
 
 /// The hyper-parameters of a fresh learner, typed by kind.
@@ -117,10 +123,7 @@ impl AgentConfig {
     pub fn check(&self, problem: &BuildingProblem) -> Result<(), AgentError> {
         match self {
             Self::Tabular(c) => c
-                .check(
-                    &problem.observation_bounds(),
-                    ActionGrid::paper_for(problem.config().hvac_off_action).len(),
-                )
+                .check(&problem.observation_bounds(), action_grid(problem).len())
                 .map(drop),
             Self::Ddpg(c) => c.validate(),
             Self::Dqn(c) => c.validate(),
@@ -132,13 +135,18 @@ impl AgentConfig {
     /// when the problem has an off action).
     pub fn build(&self, problem: &BuildingProblem) -> Result<Box<dyn Agent>, AgentError> {
         let obs = problem.observation_bounds();
-        let grid = || ActionGrid::paper_for(problem.config().hvac_off_action);
         Ok(match self {
             Self::Ddpg(c) => Box::new(Ddpg::new(c.clone(), obs, problem.action_bounds())?),
-            Self::Dqn(c) => Box::new(Dqn::new(c.clone(), obs, grid())?),
-            Self::Tabular(c) => Box::new(Tabular::new(c.clone(), obs, grid())?),
+            Self::Dqn(c) => Box::new(Dqn::new(c.clone(), obs, action_grid(problem))?),
+            Self::Tabular(c) => Box::new(Tabular::new(c.clone(), obs, action_grid(problem))?),
         })
     }
+}
+
+/// The set-point grid of the discrete learners on `problem`: the paper's, with the HVAC switch's
+/// two positions when the problem has an off action.
+fn action_grid(problem: &BuildingProblem) -> ActionGrid {
+    ActionGrid::paper_for(problem.config().hvac_off_action)
 }
 
 fn tabular_rule(kind: LearnerKind) -> TabularRule {
@@ -157,6 +165,8 @@ mod tests {
     fn names_round_trip() {
         for kind in LearnerKind::ALL {
             assert_eq!(LearnerKind::from_name(kind.name()), Some(kind));
+            let table = matches!(AgentConfig::defaults(kind), AgentConfig::Tabular(_));
+            assert_eq!(kind.is_tabular(), table, "{}", kind.name());
         }
         assert_eq!(LearnerKind::from_name("fixed"), None);
     }

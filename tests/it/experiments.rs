@@ -113,41 +113,45 @@ fn quick_settings(out: &std::path::Path) -> Settings {
     }
 }
 
-/// A learner that cannot be built for the experiment's problem stops it before any run trains:
-/// the tabular learners' tables cannot hold the radiant temperature as a further dimension.
+/// The baselines experiment at the quick scale writes the table of every controller under every
+/// judge, the oracle is not beaten on any test day, and the report carries the goals beside the
+/// paper's claims. Asked for the mean radiant temperature, the network learners observe it and
+/// the tabular ones keep the other features.
 #[test]
-fn a_learner_that_cannot_be_built_stops_the_experiment_before_anything_trains() {
+fn quick_baselines_table_has_every_controller_under_every_judge() {
     let dir = tempfile::tempdir().unwrap();
     let settings = Settings {
         radiant_feature: true,
         ..quick_settings(dir.path())
     };
-    let error = experiment::run(&settings, ExperimentName::Baselines).unwrap_err();
-    let text = format!("{error:#}");
-    assert!(
-        text.contains("qlearning (seed 0)") && text.contains("Q-table cells"),
-        "{text}"
-    );
-    let trained: Vec<_> = std::fs::read_dir(dir.path().join("baselines"))
-        .unwrap()
-        .map(|e| e.unwrap().file_name())
-        .collect();
-    assert!(trained.is_empty(), "{trained:?}");
-}
-
-/// The baselines experiment at the quick scale writes the table of every controller under every
-/// judge, the oracle is not beaten on any test day, and the report carries the goals beside the
-/// paper's claims.
-#[test]
-fn quick_baselines_table_has_every_controller_under_every_judge() {
-    let dir = tempfile::tempdir().unwrap();
-    let settings = quick_settings(dir.path());
     let (section, found) = experiment::run(&settings, ExperimentName::Baselines).unwrap();
     // The quick table, for whoever reads the test's output.
     eprintln!("{}", section.markdown);
     let Findings::Baselines(b) = &found else {
         panic!("baselines wrote {found:?}")
     };
+    for (learner, observes) in [
+        ("ddpg", true),
+        ("dqn", true),
+        ("qlearning", false),
+        ("sarsa", false),
+    ] {
+        let policy =
+            setpoint::train::PolicyDir::new(dir.path().join(format!("baselines/policy-{learner}-seed0")));
+        let features = policy.read_problem().unwrap().problem.features;
+        assert_eq!(features.radiant_temperature, observes, "{learner}");
+        assert!(
+            features.hour_of_day && features.occupancy && features.workday,
+            "{learner}"
+        );
+    }
+    assert!(
+        section
+            .markdown
+            .contains("mean radiant temperature for DDPG and DQN"),
+        "{}",
+        section.markdown
+    );
     let network = setpoint::comfort::embedded_model().unwrap();
     let judges = vec![
         "pmv".to_owned(),

@@ -144,7 +144,7 @@ pub(super) fn markdown(
 ) -> String {
     let mut md = format!(
         "The realistic problem: comfort counted only in occupied slots (pre-cooling allowed), the hour of day\
-         , the occupancy{} and the working day beside the four state variables for every learner, and an HVAC \
+         , the occupancy and the working day beside the four state variables for every learner{}, and an HVAC \
          switch in every learner's action (off below 0, as `setback` turns it off), β = {PAPER_BETA}, D = \
          {PAPER_THRESHOLD}{}, Φ `{}`, the humidity limit of the problem (humidity ratio ≤ 0.012 kg/kg and RH ≤ \
          65 % in occupied slots) in the reward (weight {}) and clamping every humidity set-point, as the \
@@ -159,7 +159,8 @@ pub(super) fn markdown(
          Under `pmv` a slot is also uncomfortable when its humidity ratio is beyond the ASHRAE 55 bound. \
          Mean ± standard deviation over seeds.\n\n",
         if settings.radiant_feature {
-            ", the mean radiant temperature"
+            " (and the mean radiant temperature for DDPG and DQN; a tabular learner's table, binned on \
+             every dimension, cannot take another)"
         } else {
             ""
         },

@@ -51,6 +51,7 @@ pub fn convergence(settings: &Settings, dir: &Path) -> anyhow::Result<(String, S
         timetable: false,
         realistic: false,
         tuned: false,
+        radiant: false,
         dir: dir.join("policy-ddpg"),
     };
     let trained = train_all(settings, vec![job], "convergence")?

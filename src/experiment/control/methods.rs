@@ -171,6 +171,7 @@ fn train_and_score(settings: &Settings, dir: &Path) -> anyhow::Result<Vec<Scored
                 timetable,
                 realistic: false,
                 tuned,
+                radiant: false,
                 dir: dir.join(format!("policy-{name}-seed{seed}")),
             });
         }

@@ -57,6 +57,9 @@ pub(super) struct Job {
     pub(super) realistic: bool,
     /// DDPG's tuned settings ([`tune`]) instead of the paper's.
     pub(super) tuned: bool,
+    /// The mean radiant temperature in the realistic problem's observation
+    /// ([`Features::radiant_temperature`](crate::env::building::Features::radiant_temperature)).
+    pub(super) radiant: bool,
     pub(super) dir: PathBuf,
 }
 
@@ -77,6 +80,7 @@ impl Job {
             let mut spec = realistic_spec(settings, self.seed);
             spec.problem.beta = self.beta;
             spec.problem.threshold = self.threshold;
+            spec.problem.features.radiant_temperature = self.radiant;
             return spec;
         }
         problem_spec(settings, self.seed, self.beta, self.threshold, self.timetable)
@@ -220,20 +224,21 @@ pub(super) fn train_all(settings: &Settings, jobs: Vec<Job>, what: &str) -> anyh
     bar.set_message(format!("{what}: {} training runs", jobs.len()));
     // Every run is checked before any trains, so a learner that cannot be built for its problem
     // stops the experiment at once, not when its turn comes after hours of the others' training.
-    for job in &jobs {
-        let problem = job
-            .spec(settings)
-            .build(std::sync::Arc::clone(&settings.comfort))?;
-        agent_config(settings, job)
-            .check(&problem)
-            .map_err(|e| anyhow::anyhow!("{} (seed {}): {e}", job.agent.name(), job.seed))?;
-    }
-    let trained = jobs
-        .into_par_iter()
+    let checked = jobs
+        .into_iter()
         .map(|job| {
-            let started = Instant::now();
             let spec = job.spec(settings);
             let problem = spec.build(std::sync::Arc::clone(&settings.comfort))?;
+            agent_config(settings, &job)
+                .check(&problem)
+                .map_err(|e| anyhow::anyhow!("{} (seed {}): {e}", job.agent.name(), job.seed))?;
+            Ok((job, spec, problem))
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let trained = checked
+        .into_par_iter()
+        .map(|(job, spec, problem)| {
+            let started = Instant::now();
             let agent = agent_config(settings, &job).build(&problem)?;
             // Written as `setpoint train` writes it, so `setpoint evaluate --policy` and
             // `setpoint serve --policy` take it as it is.
@@ -377,6 +382,58 @@ fn enumerate(values: &[f64]) -> Vec<(f64, f64)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A learner that cannot be built for its problem stops the runs before any trains: a tabular
+    /// learner's table cannot take the radiant temperature beside the realistic features.
+    #[test]
+    fn a_learner_that_cannot_be_built_stops_every_run_before_any_trains() {
+        let dir = tempfile::tempdir().unwrap();
+        let settings = Settings {
+            out: dir.path().to_path_buf(),
+            scale: super::super::Scale::quick(),
+            weather: None,
+            comfort_data: None,
+            comfort: std::sync::Arc::new(crate::comfort::Pmv),
+            seed: 0,
+            comfort_weight: crate::env::building::PAPER_COMFORT_WEIGHT,
+            humidity_weight: crate::env::building::REALISTIC_HUMIDITY_WEIGHT,
+            radiant_feature: true,
+        };
+        let job = |agent: LearnerKind| Job {
+            agent,
+            seed: 0,
+            beta: PAPER_BETA,
+            threshold: PAPER_THRESHOLD,
+            timetable: true,
+            realistic: true,
+            tuned: false,
+            radiant: true,
+            dir: dir.path().join(agent.name()),
+        };
+        let Err(error) = train_all(
+            &settings,
+            vec![job(LearnerKind::Ddpg), job(LearnerKind::Qlearning)],
+            "test",
+        ) else {
+            panic!("a Q-table over eight dimensions was built");
+        };
+        let text = format!("{error:#}");
+        assert!(
+            text.contains("qlearning (seed 0)") && text.contains("Q-table cells"),
+            "{text}"
+        );
+        assert!(!dir.path().join("ddpg").exists() && !dir.path().join("qlearning").exists());
+        // Without the radiant temperature the table fits.
+        let plain = Job {
+            radiant: false,
+            ..job(LearnerKind::Qlearning)
+        };
+        let problem = plain
+            .spec(&settings)
+            .build(std::sync::Arc::clone(&settings.comfort))
+            .unwrap();
+        agent_config(&settings, &plain).check(&problem).unwrap();
+    }
 
     #[test]
     fn moving_averages_use_the_available_prefix() {

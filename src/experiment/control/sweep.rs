@@ -74,6 +74,7 @@ fn sweep(
                 timetable: false,
                 realistic: false,
                 tuned: false,
+                radiant: false,
                 dir: dir.join(format!("policy-{parameter}-{v}-seed{seed}")),
             });
         }
