@@ -367,11 +367,7 @@ pub fn baselines(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Str
         spec.build(Arc::clone(&settings.comfort))
     };
     let problem = observing(false)?;
-    let radiant_problem = if settings.radiant_feature {
-        observing(true)?
-    } else {
-        problem.clone()
-    };
+    let radiant_problem = settings.radiant_feature.then(|| observing(true)).transpose()?;
     let episodes = ((settings.scale.test_hours / 24.0).floor() as usize).min(problem.test_episodes());
     let days: Vec<u64> = problem.config().layout.test_days()[..episodes].to_vec();
     let judges = judges()?;
@@ -415,7 +411,10 @@ pub fn baselines(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Str
     let mut tasks: Vec<(&'static str, Option<u64>, Actor, &BuildingProblem)> =
         rules.into_iter().map(|(n, a)| (n, None, a, &problem)).collect();
     tasks.extend(names.into_iter().zip(trained).map(|(n, t)| {
-        let observed = if t.job.radiant { &radiant_problem } else { &problem };
+        let observed = radiant_problem
+            .as_ref()
+            .filter(|_| t.job.radiant)
+            .unwrap_or(&problem);
         (n, Some(t.job.seed), Actor::Agent(t.agent), observed)
     }));
     let mut runs: Vec<Run> = tasks

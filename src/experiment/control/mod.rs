@@ -229,17 +229,18 @@ pub(super) fn train_all(settings: &Settings, jobs: Vec<Job>, what: &str) -> anyh
         .map(|job| {
             let spec = job.spec(settings);
             let problem = spec.build(std::sync::Arc::clone(&settings.comfort))?;
-            agent_config(settings, &job)
+            let config = agent_config(settings, &job);
+            config
                 .check(&problem)
                 .map_err(|e| anyhow::anyhow!("{} (seed {}): {e}", job.agent.name(), job.seed))?;
-            Ok((job, spec, problem))
+            Ok((job, spec, problem, config))
         })
         .collect::<anyhow::Result<Vec<_>>>()?;
     let trained = checked
         .into_par_iter()
-        .map(|(job, spec, problem)| {
+        .map(|(job, spec, problem, config)| {
             let started = Instant::now();
-            let agent = agent_config(settings, &job).build(&problem)?;
+            let agent = config.build(&problem)?;
             // Written as `setpoint train` writes it, so `setpoint evaluate --policy` and
             // `setpoint serve --policy` take it as it is.
             let mut trainer = Trainer::new(
