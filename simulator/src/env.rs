@@ -242,6 +242,18 @@ impl Environment {
         env
     }
 
+    /// A copy of this zone whose occupants to come are drawn from the random stream `stream`
+    /// instead of this one's: the same state, the same occupants present now, another equally
+    /// likely future. A planner that knows the occupancy schedule but not who will come scores
+    /// its plans on such futures.
+    pub fn with_occupancy_stream(&self, stream: u64) -> Self {
+        let mut env = self.clone();
+        env.rng = ChaCha8Rng::seed_from_u64(stream);
+        env.state.rng_stream = stream;
+        env.state.rng_word_pos = 0;
+        env
+    }
+
     /// The building being simulated.
     pub fn building(&self) -> &BuildingConfig {
         &self.model.building

@@ -245,3 +245,57 @@ fn the_long_wave_loss_to_the_sky_lowers_the_sensible_load_by_what_iso_13790_give
     let error = tropical.validate().unwrap_err().to_string();
     assert!(error.contains("envelope.sky_temperature_difference_k"), "{error}");
 }
+
+/// Another occupancy stream keeps the zone and the occupants present now, and changes only who
+/// comes later: the same stream replays the same future, another draws another one, and a slot
+/// the schedule leaves empty stays empty in every future.
+#[test]
+fn another_occupancy_stream_changes_only_the_occupants_to_come() {
+    let lab = BuildingConfig::paper_lab();
+    assert!(lab.occupancy.stochastic, "the lab's occupants are drawn");
+    let mut env = Environment::new(&lab, Weather::synthetic(3), 7).unwrap();
+    // A working day, just before the first arrivals.
+    let day = (0..7)
+        .map(|d| 10 + d)
+        .find(|&d| env.scheduled_occupancy(d * SLOTS_PER_DAY + 20) > 0.0)
+        .expect("a working day within a week");
+    env.reset(day * SLOTS_PER_DAY + 14);
+    let sp = SetPoint {
+        t_set_c: 25.0,
+        rh_set_pct: 60.0,
+    };
+    let day_of = |mut e: Environment| -> Vec<(u32, u64)> {
+        (0..30)
+            .map(|_| {
+                let o = e.observe();
+                e.step(sp);
+                (o.occupants, o.slot_idx)
+            })
+            .collect()
+    };
+    let now = env.observe();
+    let a = env.with_occupancy_stream(1);
+    assert_eq!(
+        a.observe(),
+        now,
+        "the zone and the occupants present now are kept"
+    );
+    let first = day_of(a.clone());
+    assert_eq!(
+        day_of(env.with_occupancy_stream(1)),
+        first,
+        "a stream replays its future"
+    );
+    let futures: Vec<Vec<(u32, u64)>> = (2..6).map(|s| day_of(env.with_occupancy_stream(s))).collect();
+    assert!(
+        futures.iter().any(|f| *f != first),
+        "another stream draws other occupants"
+    );
+    for future in futures.iter().chain([&first]) {
+        for &(occupants, slot) in future {
+            if env.scheduled_occupancy(slot) <= 0.0 {
+                assert_eq!(occupants, 0, "slot {slot} is scheduled empty");
+            }
+        }
+    }
+}

@@ -28,9 +28,18 @@
 //! to it), which is what makes the oracle's slack over the other controllers non-negative by
 //! construction. Candidates are drawn from one seeded generator and scored in parallel: the result
 //! does not depend on the number of threads.
+//!
+//! With [`Foresight::Schedule`] the same planner becomes a model-predictive controller that could
+//! run in a building with a perfect model and weather forecast: it knows the occupants present
+//! now, as a controller's occupancy sensor does, but of those to come only the schedule. It
+//! scores every plan as its mean reward over a few futures whose occupants are drawn from the
+//! schedule ([`crate::sim::Environment::with_occupancy_stream`]), the same futures for every
+//! candidate of a slot, and new ones at the next slot. It is then not a bound: what it gives up
+//! against the oracle is what knowing the occupants to come is worth.
 
 use crate::env::building::BuildingProblem;
 use crate::env::{Bounds, Environment};
+use crate::sim::Environment as Simulator;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -52,8 +61,25 @@ pub struct OracleConfig {
     pub initial_std: f64,
     /// Levels per action dimension of the constant plans scored before sampling (0: none).
     pub grid_levels: usize,
-    /// Seed of the sampling.
+    /// Seed of the sampling (and of the drawn futures under [`Foresight::Schedule`]).
     pub seed: u64,
+    /// What the planner knows of the occupants to come.
+    #[serde(default)]
+    pub foresight: Foresight,
+}
+
+/// What a planner knows of the occupants to come.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Foresight {
+    /// Every occupant of the day as drawn: the oracle, an upper bound.
+    #[default]
+    Occupants,
+    /// The occupancy schedule only: each plan is scored over `futures` drawn futures.
+    Schedule {
+        /// Futures a plan is scored over (at least 1).
+        futures: usize,
+    },
 }
 
 impl Default for OracleConfig {
@@ -66,6 +92,7 @@ impl Default for OracleConfig {
             initial_std: 0.5,
             grid_levels: 7,
             seed: 0,
+            foresight: Foresight::Occupants,
         }
     }
 }
@@ -116,18 +143,44 @@ impl Oracle {
         self.incumbent.as_ref().map(|i| i.reward)
     }
 
-    /// Summed reward of `plan` from the problem's current state: a rollout on a clone of its
-    /// simulator, through the same set-point mapping and scoring as
-    /// [`BuildingProblem::step_command`].
-    fn rollout(problem: &BuildingProblem, plan: impl Iterator<Item = Command>) -> f64 {
-        let mut sim = problem.simulator().clone();
-        let mut total = 0.0;
-        for command in plan {
-            let occupants = sim.observe().occupants;
-            let report = sim.step_command(command.map(|a| problem.setpoint(&a)));
-            total += problem.score(occupants, &report).reward;
+    /// The futures the planner scores its plans on from the problem's current state: the
+    /// simulator itself with the oracle's foresight, or copies of it drawing other occupants to
+    /// come (streams derived from the seed and the slot, so a replay plans alike).
+    fn futures(&self, problem: &BuildingProblem) -> Vec<Simulator> {
+        let sim = problem.simulator();
+        match self.config.foresight {
+            Foresight::Occupants => vec![sim.clone()],
+            Foresight::Schedule { futures } => {
+                let slot = problem.current().slot_idx;
+                (0..futures.max(1) as u64)
+                    .map(|k| {
+                        let stream = self.config.seed.rotate_left(32)
+                            ^ slot.wrapping_mul(0xD6E8_FEB8_6659_FD93)
+                            ^ (k + 1).wrapping_mul(0xA076_1D64_78BD_642F);
+                        sim.with_occupancy_stream(stream)
+                    })
+                    .collect()
+            }
         }
-        total
+    }
+
+    /// Mean summed reward of `plan` over `futures`: rollouts on clones, through the same
+    /// set-point mapping and scoring as [`BuildingProblem::step_command`].
+    fn rollout(
+        problem: &BuildingProblem,
+        futures: &[Simulator],
+        plan: impl Iterator<Item = Command> + Clone,
+    ) -> f64 {
+        let mut total = 0.0;
+        for future in futures {
+            let mut sim = future.clone();
+            for command in plan.clone() {
+                let occupants = sim.observe().occupants;
+                let report = sim.step_command(command.map(|a| problem.setpoint(&a)));
+                total += problem.score(occupants, &report).reward;
+            }
+        }
+        total / futures.len().max(1) as f64
     }
 
     /// `plan` stretched or cut to `slots` (a short plan repeats its last set-point).
@@ -161,6 +214,7 @@ impl Oracle {
     /// constant plans of the grid and of the HVAC off all day, each scored over the rest of the
     /// day.
     pub fn start_day(&mut self, problem: &BuildingProblem, warm_starts: &[Vec<Command>]) {
+        let futures = self.futures(problem);
         let slots = problem.slots_left().max(1);
         let bounds = problem.action_bounds();
         let centre = bounds.denormalize(&[0.0, 0.0]);
@@ -171,7 +225,7 @@ impl Oracle {
         plans.push(vec![None; slots]);
         let scored: Vec<f64> = plans
             .par_iter()
-            .map(|p| Self::rollout(problem, p.iter().copied()))
+            .map(|p| Self::rollout(problem, &futures, p.iter().copied()))
             .collect();
         let (best, reward) =
             scored.iter().enumerate().fold(
@@ -189,13 +243,14 @@ impl Oracle {
     /// deterministic and an earlier candidate, the incumbent first, wins a tie).
     fn score_into(
         problem: &BuildingProblem,
+        futures: &[Simulator],
         tail: &[Command],
         heads: Vec<Vec<Command>>,
         scored: &mut Vec<Scored>,
         keep: usize,
     ) {
         scored.par_extend(heads.into_par_iter().map(|head| {
-            let reward = Self::rollout(problem, head.iter().chain(tail).copied());
+            let reward = Self::rollout(problem, futures, head.iter().chain(tail).copied());
             (reward, head)
         }));
         scored.sort_by(|a, b| b.0.total_cmp(&a.0));
@@ -215,7 +270,12 @@ impl Oracle {
             }
             None => self.start_day(problem, &[]),
         }
-        let incumbent = self.incumbent.take().expect("set above");
+        let mut incumbent = self.incumbent.take().expect("set above");
+        let futures = self.futures(problem);
+        if self.config.foresight != Foresight::Occupants {
+            // The futures are new at every slot: the incumbent's reward is re-scored on them.
+            incumbent.reward = Self::rollout(problem, &futures, incumbent.actions.iter().copied());
+        }
         let bounds = problem.action_bounds();
         let h = self.config.horizon.min(slots);
         let tail = &incumbent.actions[h..];
@@ -226,7 +286,7 @@ impl Oracle {
         let mut constant_heads: Vec<Vec<Command>> =
             self.grid(&bounds).into_iter().map(|a| vec![Some(a); h]).collect();
         constant_heads.push(vec![None; h]);
-        Self::score_into(problem, tail, constant_heads, &mut elites, keep);
+        Self::score_into(problem, &futures, tail, constant_heads, &mut elites, keep);
         let normalized = |head: &[Command]| -> Vec<f64> {
             let mut out = Vec::with_capacity(2 * head.len());
             let mut u = [0.0f32; 2];
@@ -261,7 +321,7 @@ impl Oracle {
                         .collect()
                 })
                 .collect();
-            Self::score_into(problem, tail, heads, &mut elites, keep);
+            Self::score_into(problem, &futures, tail, heads, &mut elites, keep);
             let points: Vec<Vec<f64>> = elites.iter().map(|e| normalized(&e.1)).collect();
             for k in 0..n {
                 let m = points.iter().map(|p| p[k]).sum::<f64>() / points.len() as f64;
@@ -274,7 +334,7 @@ impl Oracle {
         let mut actions = head;
         actions.extend_from_slice(tail);
         let now = actions[0];
-        let first = Self::rollout(problem, std::iter::once(now));
+        let first = Self::rollout(problem, &futures, std::iter::once(now));
         // Shift by one slot: what remains is the plan, and the reward, of the rest of the day.
         actions.remove(0);
         self.incumbent = (!actions.is_empty()).then_some(Incumbent {
@@ -406,6 +466,59 @@ mod tests {
             plan.contains(&None),
             "the oracle keeps the HVAC off where that pays"
         );
+    }
+
+    /// The problem of `test_problem` with the occupants drawn from seed `seed` (or at the
+    /// schedule's rounded means when not `stochastic`).
+    fn problem_with_occupants(seed: u64, stochastic: bool) -> BuildingProblem {
+        let mut building = crate::sim::building::BuildingConfig::paper_lab();
+        building.occupancy.stochastic = stochastic;
+        let sim = Simulator::new(&building, crate::sim::weather::Weather::synthetic(0), seed).unwrap();
+        let config = BuildingProblemConfig {
+            comfort_slots: ComfortSlots::Occupied,
+            ..BuildingProblemConfig::default()
+        };
+        BuildingProblem::new(sim, std::sync::Arc::new(crate::comfort::Pmv), config, 0).unwrap()
+    }
+
+    fn schedule_only(futures: usize) -> OracleConfig {
+        OracleConfig {
+            foresight: Foresight::Schedule { futures },
+            ..small()
+        }
+    }
+
+    /// Two days alike in everything but the occupants to come: the oracle plans them apart,
+    /// the planner that knows only the schedule cannot.
+    #[test]
+    fn a_planner_without_foresight_does_not_see_the_occupants_to_come() {
+        let day = 200;
+        let plan = |seed: u64, config: OracleConfig| {
+            let mut problem = problem_with_occupants(seed, true);
+            problem.reset_to_day(day);
+            assert_eq!(problem.current().occupants, 0, "nobody at midnight");
+            let mut planner = Oracle::new(config);
+            (planner.act(&problem), planner.incumbent)
+        };
+        let (a, b) = (plan(1, OracleConfig::default()), plan(2, OracleConfig::default()));
+        assert_ne!(
+            a.1.unwrap().reward,
+            b.1.unwrap().reward,
+            "the oracle knows the day's occupants"
+        );
+        assert_eq!(plan(1, schedule_only(3)), plan(2, schedule_only(3)));
+    }
+
+    /// Where the occupants follow the schedule exactly, every drawn future is the day itself and
+    /// the planner that knows only the schedule plans as the oracle does.
+    #[test]
+    fn without_chance_in_the_occupants_the_schedule_is_foresight() {
+        let problem = problem_with_occupants(0, false);
+        let day = |config: OracleConfig| {
+            let mut planner = Oracle::new(config);
+            run_day(&problem, 150, |p, _| planner.act(p))
+        };
+        assert_eq!(day(schedule_only(2)), day(small()));
     }
 
     #[test]

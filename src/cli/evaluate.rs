@@ -1,13 +1,13 @@
 //! `setpoint evaluate`: runs a controller (the fixed rule, the best constant rule or the
-//! occupancy-scheduled set-back rule tuned on the training days, the CEM-MPC oracle or a trained
-//! policy) on the test days and prints its
+//! occupancy-scheduled set-back rule tuned on the training days, the CEM-MPC oracle, the same
+//! planner without foresight of the occupants to come, or a trained policy) on the test days and prints its
 //! electricity and comfort figures, in the RC model or (`--engine energyplus`) in EnergyPlus.
 
 use super::engine::{EnergyPlusSetup, EngineArgs};
 use super::train::ProblemArgs;
 use crate::agent::best_fixed::{self, BestFixedConfig};
 use crate::agent::fixed::FixedRule;
-use crate::agent::oracle::{Oracle, OracleConfig};
+use crate::agent::oracle::{Foresight, Oracle, OracleConfig};
 use crate::agent::setback::{self, SetbackConfig};
 use crate::agent::Agent;
 use crate::comfort::ComfortModel;
@@ -32,6 +32,9 @@ pub enum ControllerKind {
     Setback,
     /// CEM model-predictive control on simulator clones with perfect knowledge.
     Oracle,
+    /// The same planner knowing the occupants present now but only the schedule of those to
+    /// come: model-predictive control with a perfect model and weather forecast.
+    Mpc,
     /// A trained DDPG policy.
     Ddpg,
     /// A trained DQN policy.
@@ -60,15 +63,18 @@ pub struct EvaluateArgs {
     /// Set-point of the fixed rule, "T,RH".
     #[arg(long, default_value = "24,60")]
     pub fixed_setpoint: String,
-    /// Oracle horizon, slots (at least 6).
+    /// Horizon of the oracle and the mpc, slots (at least 6).
     #[arg(long, default_value_t = 6)]
     pub oracle_horizon: usize,
-    /// Oracle population per CEM iteration.
+    /// Population per CEM iteration of the oracle and the mpc.
     #[arg(long, default_value_t = 64)]
     pub oracle_population: usize,
-    /// Oracle CEM iterations per slot.
+    /// CEM iterations per slot of the oracle and the mpc.
     #[arg(long, default_value_t = 16)]
     pub oracle_iterations: usize,
+    /// Futures of drawn occupants each plan of `--agent mpc` is scored over.
+    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u64).range(1..=1024))]
+    pub mpc_futures: u64,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -116,6 +122,7 @@ impl EvaluateArgs {
                 | ControllerKind::BestFixed
                 | ControllerKind::Setback
                 | ControllerKind::Oracle
+                | ControllerKind::Mpc
         );
         let mut agent: Option<Box<dyn Agent>> = None;
         if learned {
@@ -233,17 +240,27 @@ impl EvaluateArgs {
                     &mut on_slot,
                 )
             }
-            ControllerKind::Oracle => {
+            ControllerKind::Oracle | ControllerKind::Mpc => {
+                let (name, foresight) = match self.agent {
+                    ControllerKind::Mpc => (
+                        "mpc",
+                        Foresight::Schedule {
+                            futures: self.mpc_futures as usize,
+                        },
+                    ),
+                    _ => ("oracle", Foresight::Occupants),
+                };
                 let mut oracle = Oracle::new(OracleConfig {
                     horizon: self.oracle_horizon,
                     population: self.oracle_population,
                     iterations: self.oracle_iterations,
                     seed: self.problem.seed,
+                    foresight,
                     ..OracleConfig::default()
                 });
                 evaluate_commands_traced(
                     &mut problem,
-                    "oracle",
+                    name,
                     episodes,
                     judges,
                     |p, first| {
@@ -347,9 +364,14 @@ impl EvaluateArgs {
                     &mut on_slot,
                 )
             }
-            ControllerKind::Oracle => bail!(
-                "--agent oracle plans on clones of the RC model, and an EnergyPlus run cannot be cloned: \
-                 evaluate it with --engine rc"
+            ControllerKind::Oracle | ControllerKind::Mpc => bail!(
+                "--agent {} plans on clones of the RC model, and an EnergyPlus run cannot be cloned: \
+                 evaluate it with --engine rc",
+                if self.agent == ControllerKind::Mpc {
+                    "mpc"
+                } else {
+                    "oracle"
+                }
             ),
             _ => {
                 let agent = agent.as_mut().expect("loaded for a learned controller");

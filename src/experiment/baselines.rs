@@ -7,9 +7,10 @@
 //! the four state variables for every learner, and an HVAC switch in the learners' actions
 //! ([`super::control::realistic_spec`]). Each controller is one entry of [`CONTROLLERS`]: rules are built, and
 //! tuned on training days where they are tuned, from the evaluation problem; learners train on
-//! every seed; the oracle comes last, warm-started on each test day from the set-points every
-//! other controller (every seed) applied that day, so its slack over each of them is measured,
-//! not assumed. Every run is scored on the same test days under the problem's Φ and under every
+//! every seed; the mpc (the oracle's planner knowing the occupants present now but only the
+//! schedule of those to come) is warm-started from the rules, which need no more; the oracle
+//! comes last, warm-started on each test day from the set-points every other controller (every
+//! seed) applied that day, so its slack over each of them is measured, not assumed. Every run is scored on the same test days under the problem's Φ and under every
 //! independent judge of `setpoint evaluate` (ISO 7730 PMV with the ASHRAE 55 humidity bound, and
 //! the committed network).
 
@@ -25,7 +26,7 @@ use super::{Findings, Settings};
 use crate::agent::best_fixed::{self, BestFixedConfig};
 use crate::agent::fixed::FixedRule;
 use crate::agent::mean_std;
-use crate::agent::oracle::{Command, Oracle, OracleConfig};
+use crate::agent::oracle::{Command, Foresight, Oracle, OracleConfig};
 use crate::agent::setback::{self, SetbackConfig, SetbackRule};
 use crate::agent::Agent;
 use crate::comfort::ComfortModel;
@@ -72,6 +73,8 @@ enum Kind {
     Rule(RuleBuilder),
     /// A learner, trained on every seed of the scale.
     Learner(LearnerKind),
+    /// The planner without foresight of the occupants to come, warm-started from the rules.
+    Mpc,
     /// The oracle, warm-started from every other controller.
     Oracle,
 }
@@ -79,7 +82,7 @@ enum Kind {
 /// Every controller of the table, in row order; a controller is one entry.
 ///
 /// The goal figures compare DDPG with the best of the rules by test reward ([`best_rule`]).
-const CONTROLLERS: [(&str, Kind); 8] = [
+const CONTROLLERS: [(&str, Kind); 9] = [
     ("fixed", Kind::Rule(fixed_rule)),
     ("best-fixed", Kind::Rule(best_fixed_rule)),
     ("setback", Kind::Rule(setback_rule)),
@@ -87,6 +90,7 @@ const CONTROLLERS: [(&str, Kind); 8] = [
     ("dqn", Kind::Learner(LearnerKind::Dqn)),
     ("qlearning", Kind::Learner(LearnerKind::Qlearning)),
     ("sarsa", Kind::Learner(LearnerKind::Sarsa)),
+    ("mpc", Kind::Mpc),
     ("oracle", Kind::Oracle),
 ];
 
@@ -224,21 +228,22 @@ fn run_actor(
     summarize(problem, name, seed, judges, played)
 }
 
-/// The oracle on the test days, each day warm-started from the set-points of `others` on it.
-/// Days are independent episodes, so they run in parallel, each with its own seeded planner.
-fn run_oracle(
+/// A planner (the oracle or the mpc, `name`) on the test days, each day warm-started from the
+/// set-points of `others` on it. Days are independent episodes, so they run in parallel, each
+/// with its own seeded planner.
+fn run_planner(
     problem: &BuildingProblem,
     days: &[u64],
-    config: &OracleConfig,
+    (name, config): (&'static str, &OracleConfig),
     judges: &[Arc<dyn ComfortModel>],
-    others: &[Run],
+    others: &[&Run],
 ) -> Run {
     let bar = indicatif::ProgressBar::new(days.len() as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{msg} {bar:30} {pos}/{len} days, {elapsed} (eta {eta})")
             .expect("static template"),
     );
-    bar.set_message("baselines: oracle");
+    bar.set_message(format!("baselines: {name}"));
     let played: Vec<Day> = days
         .par_iter()
         .enumerate()
@@ -259,7 +264,7 @@ fn run_oracle(
         })
         .collect();
     bar.finish_and_clear();
-    summarize(problem, "oracle", None, judges, played)
+    summarize(problem, name, None, judges, played)
 }
 
 /// Mean and standard deviation over seeds.
@@ -344,6 +349,14 @@ pub struct BaselinesFindings {
     pub best_rule: String,
     /// (DDPG − best rule) / (oracle − best rule), on the mean reward per day.
     pub ddpg_gap_closed: f64,
+    /// (DDPG − best rule) / (mpc − best rule): the same against the planner that knows only
+    /// the occupancy schedule.
+    #[serde(default)]
+    pub ddpg_gap_closed_to_mpc: Option<f64>,
+    /// (mpc − best rule) / (oracle − best rule): the part of the oracle's margin a planner with
+    /// a perfect model and forecast reaches without knowing the occupants to come.
+    #[serde(default)]
+    pub mpc_gap_closed: Option<f64>,
     /// The oracle's slack.
     pub slack: Slack,
     /// The goals.
@@ -429,7 +442,19 @@ pub fn baselines(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Str
         seed: settings.seed,
         ..OracleConfig::default()
     };
-    let oracle = run_oracle(&problem, &days, &config, &judges, &runs);
+    // The rules' commands follow the schedule, not the occupants drawn: warm starts the mpc
+    // could have made itself.
+    let rule_runs: Vec<&Run> = runs.iter().filter(|r| r.seed.is_none()).collect();
+    let mpc_config = OracleConfig {
+        foresight: Foresight::Schedule {
+            futures: settings.scale.mpc_futures,
+        },
+        ..config.clone()
+    };
+    let mpc = run_planner(&problem, &days, ("mpc", &mpc_config), &judges, &rule_runs);
+    runs.push(mpc);
+    let others: Vec<&Run> = runs.iter().collect();
+    let oracle = run_planner(&problem, &days, ("oracle", &config), &judges, &others);
     let slack = slack(&oracle, &runs);
     runs.push(oracle);
 
@@ -452,13 +477,21 @@ pub fn baselines(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Str
             .find(|r| r.agent == n)
             .map_or(f64::NAN, |r| r.mean_reward.0)
     };
-    let ddpg_gap_closed = (reward("ddpg") - reward(&best_rule)) / (reward("oracle") - reward(&best_rule));
+    let gap_closed = |to: &str| {
+        let (from, best) = (reward(&best_rule), reward(to));
+        (reward("ddpg") - from) / (best - from)
+    };
+    let ddpg_gap_closed = gap_closed("oracle");
+    let ddpg_gap_closed_to_mpc = Some(gap_closed("mpc"));
+    let mpc_gap_closed = Some((reward("mpc") - reward(&best_rule)) / (reward("oracle") - reward(&best_rule)));
     let judge_names: Vec<String> = judges.iter().map(|j| j.name().to_owned()).collect();
     let mut findings = BaselinesFindings {
         rows,
         judges: judge_names,
         best_rule,
         ddpg_gap_closed,
+        ddpg_gap_closed_to_mpc,
+        mpc_gap_closed,
         slack,
         goals: Vec::new(),
     };

@@ -108,8 +108,12 @@ pub struct Scale {
     pub comfort_committee: usize,
     /// Training rows of the SVR and GP baselines, trees of the forest.
     pub comfort_baseline_rows: (usize, usize, usize),
-    /// Oracle receding horizon (slots), CEM population and iterations.
+    /// Oracle receding horizon (slots), CEM population and iterations (the mpc's too).
     pub oracle: (usize, usize, usize),
+    /// Futures of drawn occupants each plan of the mpc (the planner that knows only the
+    /// occupancy schedule) is scored over.
+    #[serde(default = "default_mpc_futures")]
+    pub mpc_futures: usize,
     /// Policy selection on validation (training) days, for every learner.
     #[serde(default)]
     pub selection: SelectionConfig,
@@ -121,6 +125,10 @@ const PAPER_TRAIN_HOURS: f64 = 10_000.0;
 
 fn paper_train_hours() -> f64 {
     PAPER_TRAIN_HOURS
+}
+
+fn default_mpc_futures() -> usize {
+    Scale::full().mpc_futures
 }
 
 impl Scale {
@@ -139,6 +147,7 @@ impl Scale {
             comfort_committee: crate::comfort::bayes_net::DEFAULT_COMMITTEE_SIZE,
             comfort_baseline_rows: (3000, 600, 100),
             oracle: (6, 64, 16),
+            mpc_futures: 8,
             selection: SelectionConfig::on(),
         }
     }
@@ -158,6 +167,7 @@ impl Scale {
             comfort_committee: 1,
             comfort_baseline_rows: (600, 300, 20),
             oracle: (6, 32, 6),
+            mpc_futures: 2,
             selection: SelectionConfig {
                 every_episodes: 5,
                 from_episode: 20,

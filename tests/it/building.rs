@@ -208,25 +208,34 @@ fn bad_configuration_fails_before_training_and_says_what_to_fix() {
     assert!(format!("{error:#}").contains("never"), "{error:#}");
 }
 
+/// The oracle, and the same planner without foresight of the occupants to come, beat the rule.
 #[test]
-fn oracle_beats_the_fixed_rule_on_a_test_day() {
+fn the_planners_beat_the_fixed_rule_on_a_test_day() {
     let fixed = evaluate(&["--agent", "fixed", "--hours", "24"]);
-    let oracle = evaluate(&[
-        "--agent",
-        "oracle",
+    let search = [
         "--hours",
         "24",
         "--oracle-population",
         "32",
         "--oracle-iterations",
         "3",
-    ]);
-    assert!(
-        oracle.mean_reward > fixed.mean_reward,
-        "oracle {} vs fixed {}",
-        oracle.mean_reward,
-        fixed.mean_reward
-    );
+    ];
+    for (agent, extra) in [("oracle", &[][..]), ("mpc", &["--mpc-futures", "2"][..])] {
+        let args: Vec<&str> = ["--agent", agent]
+            .iter()
+            .chain(&search)
+            .chain(extra)
+            .copied()
+            .collect();
+        let planner = evaluate(&args);
+        assert_eq!(planner.agent, agent);
+        assert!(
+            planner.mean_reward > fixed.mean_reward,
+            "{agent} {} vs fixed {}",
+            planner.mean_reward,
+            fixed.mean_reward
+        );
+    }
 }
 
 /// Mean and sample standard deviation.

@@ -166,6 +166,7 @@ fn quick_baselines_table_has_every_controller_under_every_judge() {
         "dqn",
         "qlearning",
         "sarsa",
+        "mpc",
         "oracle",
     ];
     assert_eq!(
@@ -255,6 +256,17 @@ fn quick_baselines_table_has_every_controller_under_every_judge() {
             "{judge}"
         );
     }
+    // The oracle starts from the mpc's days too: the mpc reaches at most all of its gap.
+    let mpc = b.mpc_gap_closed.unwrap();
+    assert!(
+        mpc <= 1.0 + 1e-9 && b.ddpg_gap_closed_to_mpc.unwrap().is_finite(),
+        "{mpc}"
+    );
+    assert!(
+        section.markdown.contains("The mpc closes"),
+        "{}",
+        section.markdown
+    );
     assert!(b.goals.len() >= 5, "{:?}", b.goals);
     let markdown = report::report_markdown(&settings, &[section], std::slice::from_ref(&found));
     assert!(markdown.contains("### Beside them: the realistic problem"));

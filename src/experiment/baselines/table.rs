@@ -156,7 +156,11 @@ pub(super) fn markdown(
          humidity limit. The oracle plans on simulator clones with perfect knowledge: each test day it starts \
          from the best of every other run's commands that day (the HVAC off included) and of a constant grid, and improves it by \
          receding-horizon CEM (horizon {}, population {}, {} iterations) scored to the end of the day. \
-         Under `pmv` a slot is also uncomfortable when its humidity ratio is beyond the ASHRAE 55 bound. \
+         The mpc is the same planner as a building could run it, with a perfect model and weather forecast \
+         but without foresight of the occupants: it knows those present now, as an occupancy sensor does, \
+         and of those to come only the schedule, so it scores each plan as its mean over {} futures of \
+         occupants drawn from the schedule, and starts each day from the rules' commands (they follow the \
+         schedule) and the grid. Under `pmv` a slot is also uncomfortable when its humidity ratio is beyond the ASHRAE 55 bound. \
          Mean ± standard deviation over seeds.\n\n",
         if settings.radiant_feature {
             " (and the mean radiant temperature for DDPG and DQN; a tabular learner's table, binned on \
@@ -173,6 +177,7 @@ pub(super) fn markdown(
         oracle.horizon,
         oracle.population,
         oracle.iterations,
+        settings.scale.mpc_futures,
     );
     let pm = |(m, s): Stat, digits: usize| format!("{m:.digits$} ± {s:.digits$}");
     let pct = |(m, s): Stat| format!("{:.1} ± {:.1} %", 100.0 * m, 100.0 * s);
@@ -233,10 +238,20 @@ pub(super) fn markdown(
         );
     }
     let s = &f.slack;
+    let mpc = match (f.mpc_gap_closed, f.ddpg_gap_closed_to_mpc) {
+        (Some(m), Some(d)) => format!(
+            " The mpc closes {:.0} % of that gap: the other {:.0} % is what the oracle's foresight of the \
+             occupants to come is worth. DDPG closes {:.0} % of the gap from the best rule to the mpc.",
+            100.0 * m,
+            100.0 * (1.0 - m),
+            100.0 * d
+        ),
+        _ => String::new(),
+    };
     let _ = write!(
         md,
         "\nThe best rule on the test days is `{}`; DDPG closes {:.0} % of the reward gap from it to the \
-         oracle. Oracle slack per test day (its reward minus the best other run's, every seed): min {:.3}, \
+         oracle.{mpc} Oracle slack per test day (its reward minus the best other run's, every seed): min {:.3}, \
          mean {:.3}, max {:.3}; {} of {} days beaten by a learned policy, {} by any controller; its search \
          improved on the best warm start on {} days.\n\n| goal | measured | holds |\n|---|---|---|\n",
         f.best_rule,
