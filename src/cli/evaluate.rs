@@ -104,6 +104,19 @@ impl EvaluateArgs {
         Ok(())
     }
 
+    /// The name and the foresight of the planner `--agent` names (the oracle unless `mpc`).
+    fn planner(&self) -> (&'static str, Foresight) {
+        match self.agent {
+            ControllerKind::Mpc => (
+                "mpc",
+                Foresight::Schedule {
+                    futures: self.mpc_futures as usize,
+                },
+            ),
+            _ => ("oracle", Foresight::Occupants),
+        }
+    }
+
     fn record(&self) -> anyhow::Result<Option<ProblemSpec>> {
         match &self.policy {
             Some(dir) => PolicyDir::new(dir).read_problem_if_present(),
@@ -241,15 +254,7 @@ impl EvaluateArgs {
                 )
             }
             ControllerKind::Oracle | ControllerKind::Mpc => {
-                let (name, foresight) = match self.agent {
-                    ControllerKind::Mpc => (
-                        "mpc",
-                        Foresight::Schedule {
-                            futures: self.mpc_futures as usize,
-                        },
-                    ),
-                    _ => ("oracle", Foresight::Occupants),
-                };
+                let (name, foresight) = self.planner();
                 let mut oracle = Oracle::new(OracleConfig {
                     horizon: self.oracle_horizon,
                     population: self.oracle_population,
@@ -367,11 +372,7 @@ impl EvaluateArgs {
             ControllerKind::Oracle | ControllerKind::Mpc => bail!(
                 "--agent {} plans on clones of the RC model, and an EnergyPlus run cannot be cloned: \
                  evaluate it with --engine rc",
-                if self.agent == ControllerKind::Mpc {
-                    "mpc"
-                } else {
-                    "oracle"
-                }
+                self.planner().0
             ),
             _ => {
                 let agent = agent.as_mut().expect("loaded for a learned controller");

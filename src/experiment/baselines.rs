@@ -477,13 +477,14 @@ pub fn baselines(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Str
             .find(|r| r.agent == n)
             .map_or(f64::NAN, |r| r.mean_reward.0)
     };
-    let gap_closed = |to: &str| {
-        let (from, best) = (reward(&best_rule), reward(to));
-        (reward("ddpg") - from) / (best - from)
+    // The share of the gap from the best rule to `to` that `of` closes.
+    let gap_closed = |of: &str, to: &str| {
+        let from = reward(&best_rule);
+        (reward(of) - from) / (reward(to) - from)
     };
-    let ddpg_gap_closed = gap_closed("oracle");
-    let ddpg_gap_closed_to_mpc = Some(gap_closed("mpc"));
-    let mpc_gap_closed = Some((reward("mpc") - reward(&best_rule)) / (reward("oracle") - reward(&best_rule)));
+    let ddpg_gap_closed = gap_closed("ddpg", "oracle");
+    let ddpg_gap_closed_to_mpc = Some(gap_closed("ddpg", "mpc"));
+    let mpc_gap_closed = Some(gap_closed("mpc", "oracle"));
     let judge_names: Vec<String> = judges.iter().map(|j| j.name().to_owned()).collect();
     let mut findings = BaselinesFindings {
         rows,
