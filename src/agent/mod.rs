@@ -134,7 +134,17 @@ pub trait Agent: Send {
     /// Records a transition (replay, or an immediate tabular update).
     fn observe(&mut self, transition: Transition<'_>);
 
-    /// Drops the stored transitions (the replay buffer), keeping the policy, the value estimates
+    /// Records a demonstrated transition (another controller's, e.g. a planner's) to learn from
+    /// beside the agent's own experience; `Err` names the agent when it does not learn from
+    /// demonstrations.
+    fn observe_demonstration(&mut self, _transition: Transition<'_>) -> Result<(), AgentError> {
+        Err(AgentError::InvalidConfig(format!(
+            "{} does not learn from demonstrations (ddpg does)",
+            self.name()
+        )))
+    }
+
+    /// Drops the stored transitions (the replay buffer and any demonstrations), keeping the policy, the value estimates
     /// and the optimizer state: fine-tuning in another engine then learns from that engine's
     /// dynamics alone, and updates wait until it has filled a first mini-batch.
     fn forget_transitions(&mut self) {}

@@ -24,6 +24,18 @@ pub struct Batch {
     pub terminals: Vec<f32>,
 }
 
+impl Batch {
+    /// Empties the batch, keeping its allocations.
+    pub fn clear(&mut self) {
+        self.len = 0;
+        self.observations.clear();
+        self.actions.clear();
+        self.rewards.clear();
+        self.next_observations.clear();
+        self.terminals.clear();
+    }
+}
+
 /// A fixed-capacity ring buffer of (s, a, r, s′, terminal) transitions.
 #[derive(Debug, Clone)]
 pub struct ReplayBuffer {
@@ -96,15 +108,21 @@ impl ReplayBuffer {
     /// Samples `batch_size` transitions uniformly with replacement into `batch`, reusing its
     /// allocations. Panics on an empty buffer.
     pub fn sample_into<R: Rng + ?Sized>(&self, rng: &mut R, batch_size: usize, batch: &mut Batch) {
+        batch.clear();
+        self.sample_append(rng, batch_size, batch);
+    }
+
+    /// Samples `rows` transitions uniformly with replacement and appends them to `batch` (rows
+    /// from another buffer, e.g. demonstrations beside experience). Panics on an empty buffer
+    /// when `rows` is positive.
+    pub fn sample_append<R: Rng + ?Sized>(&self, rng: &mut R, rows: usize, batch: &mut Batch) {
+        if rows == 0 {
+            return;
+        }
         assert!(!self.is_empty(), "sampling from an empty replay buffer");
         let (o, a) = (self.obs_dim, self.action_dim);
-        batch.len = batch_size;
-        batch.observations.clear();
-        batch.actions.clear();
-        batch.rewards.clear();
-        batch.next_observations.clear();
-        batch.terminals.clear();
-        for _ in 0..batch_size {
+        batch.len += rows;
+        for _ in 0..rows {
             let i = rng.random_range(0..self.len);
             batch
                 .observations
@@ -228,6 +246,26 @@ mod tests {
             assert_eq!(batch.next_observations[2 * r + 1], x + 1.0);
             assert_eq!(batch.terminals[r], if x == 4.0 { 1.0 } else { 0.0 });
         }
+    }
+
+    #[test]
+    fn rows_from_a_second_buffer_are_appended_after_the_first() {
+        let (mut first, mut second) = (ReplayBuffer::new(4, 1, 1), ReplayBuffer::new(4, 1, 1));
+        first.push(&[1.0], &[1.0], 1.0, &[1.0], false);
+        second.push(&[2.0], &[2.0], 2.0, &[2.0], true);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+        let mut batch = Batch::default();
+        first.sample_into(&mut rng, 5, &mut batch);
+        second.sample_append(&mut rng, 3, &mut batch);
+        assert_eq!(batch.len, 8);
+        assert_eq!(batch.rewards, [1.0, 1.0, 1.0, 1.0, 1.0, 2.0, 2.0, 2.0]);
+        assert_eq!(batch.observations.len(), 8);
+        assert_eq!(batch.terminals[7], 1.0);
+        // Nothing to append from an empty buffer is no rows, not a panic.
+        ReplayBuffer::new(2, 1, 1).sample_append(&mut rng, 0, &mut batch);
+        assert_eq!(batch.len, 8);
+        first.sample_into(&mut rng, 2, &mut batch);
+        assert_eq!((batch.len, batch.rewards.len()), (2, 2));
     }
 
     #[test]

@@ -232,9 +232,87 @@ pub struct TrainArgs {
     /// train it for --hours more: fine-tuning, e.g. in EnergyPlus a policy trained on the RC model.
     #[arg(long, conflicts_with = "resume")]
     pub init_from: Option<PathBuf>,
+    /// Learning from demonstrations.
+    #[command(flatten)]
+    pub demonstrations: DemonstrationArgs,
     /// The building engine.
     #[command(flatten)]
     pub engine: EngineArgs,
+}
+
+/// Options of learning from demonstrations ([`crate::train::demonstrations`]).
+#[derive(Debug, Clone, Copy, clap::Args)]
+pub struct DemonstrationArgs {
+    /// Start DDPG from the mpc's days on the training days (DDPG from demonstrations,
+    /// docs/agents.md): the planner with a perfect model and weather forecast that knows the
+    /// occupants present now and only the schedule of those to come, warm-started from the
+    /// set-back rule. Needs a problem with the HVAC switch.
+    #[arg(long, value_enum, conflicts_with_all = ["resume", "init_from"])]
+    pub demonstrations: Option<Demonstrator>,
+    /// Futures of drawn occupants each plan of the demonstrating mpc is scored over.
+    #[arg(long, default_value_t = crate::train::demonstrations::FUTURES as u64,
+          value_parser = clap::value_parser!(u64).range(1..=1024))]
+    pub demonstration_futures: u64,
+    /// Updates on the demonstrations alone before the first training slot.
+    #[arg(long, default_value_t = crate::train::demonstrations::PRETRAIN_UPDATES)]
+    pub pretrain_updates: usize,
+}
+
+/// Who demonstrates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Demonstrator {
+    /// The model-predictive controller of `setpoint evaluate --agent mpc`.
+    Mpc,
+}
+
+impl Default for DemonstrationArgs {
+    /// No demonstrations.
+    fn default() -> Self {
+        Self {
+            demonstrations: None,
+            demonstration_futures: crate::train::demonstrations::FUTURES as u64,
+            pretrain_updates: crate::train::demonstrations::PRETRAIN_UPDATES,
+        }
+    }
+}
+
+impl DemonstrationArgs {
+    /// Records the demonstrations on `problem`'s training days and teaches them to `agent`, when
+    /// asked for.
+    pub fn teach(
+        &self,
+        problem: &crate::env::building::BuildingProblem,
+        agent: &mut dyn crate::agent::Agent,
+        seed: u64,
+    ) -> anyhow::Result<()> {
+        use crate::train::demonstrations;
+        if self.demonstrations.is_none() {
+            return Ok(());
+        }
+        let planner = crate::agent::oracle::OracleConfig {
+            seed,
+            ..crate::agent::oracle::OracleConfig::default()
+        };
+        let config = demonstrations::demonstrator(&planner, self.demonstration_futures as usize);
+        let days = problem.config().layout.train_days();
+        let bar = indicatif::ProgressBar::new(days.len() as u64);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "demonstrations (mpc) {bar:30} {pos}/{len} training days, {elapsed} (eta {eta})",
+            )
+            .expect("static template"),
+        );
+        let recorded = demonstrations::record(problem, &config, &days, || bar.inc(1));
+        bar.finish_and_clear();
+        let recorded = recorded?;
+        demonstrations::teach(agent, &recorded, self.pretrain_updates)?;
+        tracing::info!(
+            transitions = recorded.len(),
+            pretrain_updates = self.pretrain_updates,
+            "demonstrations taught"
+        );
+        Ok(())
+    }
 }
 
 /// Options of policy selection ([`SelectionConfig`]).
@@ -306,6 +384,7 @@ impl TrainArgs {
             resume: false,
             out,
             init_from: None,
+            demonstrations: DemonstrationArgs::default(),
             engine: EngineArgs::default(),
         }
     }
@@ -340,6 +419,9 @@ impl TrainArgs {
             bail!("{e}");
         }
         if self.engine.is_energyplus() || self.init_from.is_some() {
+            if self.demonstrations.demonstrations.is_some() {
+                bail!("--demonstrations trains a fresh policy on the RC model; it does not combine with --init-from or --engine energyplus");
+            }
             return self.fine_tune(comfort, slots, selection);
         }
         let spec = self.problem.spec(self.problem.problem_config(None), None)?;
@@ -352,9 +434,12 @@ impl TrainArgs {
             tracing::info!(episodes = agent.episodes_done(), "resuming");
             agent
         } else {
-            AgentConfig::load(self.agent, self.agent_config.as_deref())?
+            let mut agent = AgentConfig::load(self.agent, self.agent_config.as_deref())?
                 .for_run(self.problem.seed, self.device.into(), self.threads)
-                .build(&problem)?
+                .build(&problem)?;
+            self.demonstrations
+                .teach(&problem, agent.as_mut(), self.problem.seed)?;
+            agent
         };
         let mut trainer = Trainer::new(problem, agent, slots, selection).writing_to(out, &spec)?;
         let start_slots = trainer.start_slots();

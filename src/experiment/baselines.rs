@@ -7,7 +7,8 @@
 //! the four state variables for every learner, and an HVAC switch in the learners' actions
 //! ([`super::control::realistic_spec`]). Each controller is one entry of [`CONTROLLERS`]: rules are built, and
 //! tuned on training days where they are tuned, from the evaluation problem; learners train on
-//! every seed; the mpc (the oracle's planner knowing the occupants present now but only the
+//! every seed (DDPG twice: on its own, and from the mpc's demonstrations on its training days,
+//! `ddpgfd`); the mpc (the oracle's planner knowing the occupants present now but only the
 //! schedule of those to come) is warm-started from the rules, which need no more; the oracle
 //! comes last, warm-started on each test day from the set-points every other controller (every
 //! seed) applied that day, so its slack over each of them is measured, not assumed. Every run is scored on the same test days under the problem's Φ and under every
@@ -73,6 +74,9 @@ enum Kind {
     Rule(RuleBuilder),
     /// A learner, trained on every seed of the scale.
     Learner(LearnerKind),
+    /// A learner that starts from the mpc's demonstrations on its training days
+    /// ([`crate::train::demonstrations`]), trained on every seed of the scale.
+    Taught(LearnerKind),
     /// The planner without foresight of the occupants to come, warm-started from the rules.
     Mpc,
     /// The oracle, warm-started from every other controller.
@@ -82,11 +86,12 @@ enum Kind {
 /// Every controller of the table, in row order; a controller is one entry.
 ///
 /// The goal figures compare DDPG with the best of the rules by test reward ([`best_rule`]).
-const CONTROLLERS: [(&str, Kind); 9] = [
+const CONTROLLERS: [(&str, Kind); 10] = [
     ("fixed", Kind::Rule(fixed_rule)),
     ("best-fixed", Kind::Rule(best_fixed_rule)),
     ("setback", Kind::Rule(setback_rule)),
     ("ddpg", Kind::Learner(LearnerKind::Ddpg)),
+    ("ddpgfd", Kind::Taught(LearnerKind::Ddpg)),
     ("dqn", Kind::Learner(LearnerKind::Dqn)),
     ("qlearning", Kind::Learner(LearnerKind::Qlearning)),
     ("sarsa", Kind::Learner(LearnerKind::Sarsa)),
@@ -357,6 +362,9 @@ pub struct BaselinesFindings {
     /// a perfect model and forecast reaches without knowing the occupants to come.
     #[serde(default)]
     pub mpc_gap_closed: Option<f64>,
+    /// (DDPG from the mpc's demonstrations − best rule) / (oracle − best rule).
+    #[serde(default)]
+    pub ddpgfd_gap_closed: Option<f64>,
     /// The oracle's slack.
     pub slack: Slack,
     /// The goals.
@@ -399,23 +407,27 @@ pub fn baselines(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Str
     }
     let mut jobs = Vec::new();
     for (name, kind) in CONTROLLERS {
-        if let Kind::Learner(agent) = kind {
-            for &seed in &settings.scale.seeds {
-                jobs.push((
-                    name,
-                    Job {
-                        agent,
-                        seed,
-                        beta: PAPER_BETA,
-                        threshold: PAPER_THRESHOLD,
-                        timetable: true,
-                        realistic: true,
-                        tuned: agent == LearnerKind::Ddpg,
-                        radiant: observes_radiant(settings, agent),
-                        dir: dir.join(format!("policy-{name}-seed{seed}")),
-                    },
-                ));
-            }
+        let (agent, taught) = match kind {
+            Kind::Learner(agent) => (agent, false),
+            Kind::Taught(agent) => (agent, true),
+            _ => continue,
+        };
+        for &seed in &settings.scale.seeds {
+            jobs.push((
+                name,
+                Job {
+                    agent,
+                    seed,
+                    beta: PAPER_BETA,
+                    threshold: PAPER_THRESHOLD,
+                    timetable: true,
+                    realistic: true,
+                    tuned: agent == LearnerKind::Ddpg,
+                    radiant: observes_radiant(settings, agent),
+                    taught,
+                    dir: dir.join(format!("policy-{name}-seed{seed}")),
+                },
+            ));
         }
     }
     let names: Vec<&'static str> = jobs.iter().map(|(n, _)| *n).collect();
@@ -485,6 +497,7 @@ pub fn baselines(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Str
     let ddpg_gap_closed = gap_closed("ddpg", "oracle");
     let ddpg_gap_closed_to_mpc = Some(gap_closed("ddpg", "mpc"));
     let mpc_gap_closed = Some(gap_closed("mpc", "oracle"));
+    let ddpgfd_gap_closed = Some(gap_closed("ddpgfd", "oracle"));
     let judge_names: Vec<String> = judges.iter().map(|j| j.name().to_owned()).collect();
     let mut findings = BaselinesFindings {
         rows,
@@ -493,6 +506,7 @@ pub fn baselines(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Str
         ddpg_gap_closed,
         ddpg_gap_closed_to_mpc,
         mpc_gap_closed,
+        ddpgfd_gap_closed,
         slack,
         goals: Vec::new(),
     };

@@ -7,11 +7,13 @@
 //! * [`learner`]: [`LearnerKind`] and the typed [`AgentConfig`] a fresh learner is built from.
 //! * [`trainer`]: the resumable [`Trainer`] loop, with one moving average and one timing path;
 //!   [`curve`]: the training curve it writes.
+//! * [`demonstrations`]: the mpc's transitions on the training days, for DDPG to start from.
 //! * [`evaluation`]: the trained policy against the fixed rule on test days (`evaluation.json`).
 //! * [`policy_dir`]: [`PolicyDir`], the only code that reads or writes a policy directory, and
 //!   [`policy_dir::Provenance`], what it records about how its policy was trained.
 
 pub mod curve;
+pub mod demonstrations;
 pub mod evaluation;
 pub mod learner;
 pub mod policy_dir;

@@ -163,6 +163,7 @@ fn quick_baselines_table_has_every_controller_under_every_judge() {
         "best-fixed",
         "setback",
         "ddpg",
+        "ddpgfd",
         "dqn",
         "qlearning",
         "sarsa",
@@ -267,6 +268,23 @@ fn quick_baselines_table_has_every_controller_under_every_judge() {
         "{}",
         section.markdown
     );
+    // DDPG from the mpc's demonstrations has its row, its gap and its goals.
+    assert!(b.ddpgfd_gap_closed.unwrap().is_finite());
+    assert!(
+        section
+            .markdown
+            .contains("DDPG from the mpc's demonstrations (`ddpgfd`) closes"),
+        "{}",
+        section.markdown
+    );
+    assert!(
+        b.goals
+            .iter()
+            .any(|g| g.goal.starts_with("DDPG from the mpc's demonstrations closes")),
+        "{:?}",
+        b.goals
+    );
+    assert!(dir.path().join("baselines/policy-ddpgfd-seed0").is_dir());
     assert!(b.goals.len() >= 5, "{:?}", b.goals);
     let markdown = report::report_markdown(&settings, &[section], std::slice::from_ref(&found));
     assert!(markdown.contains("### Beside them: the realistic problem"));

@@ -4,10 +4,27 @@
 
 use super::Ddpg;
 use crate::agent::frozen::GreedyPolicy;
+use crate::agent::replay::ReplayBuffer;
 use crate::agent::{self, Agent, AgentError, PolicySnapshot, Transition, UpdateTimings};
 use rand::Rng;
 use std::path::Path;
 use tch::{Device, Tensor};
+
+impl Ddpg {
+    /// Writes a transition's observations and action, normalized (the action clamped to
+    /// [−1, 1]), into the scratch rows.
+    fn normalize_transition(&mut self, t: &Transition<'_>) {
+        self.observation_bounds
+            .normalize_into(t.observation, &mut self.scratch_obs);
+        self.observation_bounds
+            .normalize_into(t.next_observation, &mut self.scratch_next);
+        self.action_bounds
+            .normalize_into(t.action, &mut self.scratch_action);
+        for u in &mut self.scratch_action {
+            *u = u.clamp(-1.0, 1.0);
+        }
+    }
+}
 
 impl Agent for Ddpg {
     fn name(&self) -> &'static str {
@@ -60,15 +77,7 @@ impl Agent for Ddpg {
     }
 
     fn observe(&mut self, t: Transition<'_>) {
-        self.observation_bounds
-            .normalize_into(t.observation, &mut self.scratch_obs);
-        self.observation_bounds
-            .normalize_into(t.next_observation, &mut self.scratch_next);
-        self.action_bounds
-            .normalize_into(t.action, &mut self.scratch_action);
-        for u in &mut self.scratch_action {
-            *u = u.clamp(-1.0, 1.0);
-        }
+        self.normalize_transition(&t);
         self.replay.push(
             &self.scratch_obs,
             &self.scratch_action,
@@ -79,12 +88,37 @@ impl Agent for Ddpg {
         self.progress.steps += 1;
     }
 
+    fn observe_demonstration(&mut self, t: Transition<'_>) -> Result<(), AgentError> {
+        let (o, a) = (self.observation_bounds.dim(), self.action_bounds.dim());
+        if t.observation.len() != o || t.next_observation.len() != o || t.action.len() != a {
+            return Err(AgentError::InvalidConfig(format!(
+                "a demonstration of {} observations and {} actions, the agent has {o} and {a}",
+                t.observation.len(),
+                t.action.len()
+            )));
+        }
+        self.normalize_transition(&t);
+        let capacity = self.config.demonstrations.capacity;
+        self.demonstrations
+            .get_or_insert_with(|| ReplayBuffer::new(capacity, o, a))
+            .push(
+                &self.scratch_obs,
+                &self.scratch_action,
+                t.reward,
+                &self.scratch_next,
+                t.terminal,
+            );
+        Ok(())
+    }
+
     fn forget_transitions(&mut self) {
         self.replay.clear();
+        self.demonstrations = None;
     }
 
     fn train(&mut self) {
-        if self.replay.len() < self.config.learning_starts.max(self.config.batch_size) {
+        let demonstrated = self.demonstrations.as_ref().map_or(0, ReplayBuffer::len);
+        if self.replay.len() + demonstrated < self.config.learning_starts.max(self.config.batch_size) {
             return;
         }
         for _ in 0..self.config.updates_per_step {

@@ -19,7 +19,14 @@ struct Header {
     progress: DdpgProgress,
     rng: RngState,
     has_replay: bool,
+    /// Whether `demonstrations.bin` holds the demonstrations (always written when the agent
+    /// has some, since a resumed run needs them to learn as it did).
+    #[serde(default)]
+    has_demonstrations: bool,
 }
+
+/// The file of the demonstrations.
+const DEMONSTRATIONS_FILE: &str = "demonstrations.bin";
 
 /// The weights of the actor, the critic and their targets.
 const FILES: [&str; 4] = [
@@ -52,6 +59,7 @@ impl Ddpg {
             progress: self.progress.clone(),
             rng: RngState::capture(&self.rng),
             has_replay: self.save_replay,
+            has_demonstrations: self.demonstrations.is_some(),
         };
         agent::write_checkpoint_json(dir, &header)?;
         let stores = [
@@ -68,6 +76,9 @@ impl Ddpg {
         }
         if self.save_replay {
             self.replay.save(&dir.join("replay.bin"))?;
+        }
+        if let Some(demonstrations) = &self.demonstrations {
+            demonstrations.save(&dir.join(DEMONSTRATIONS_FILE))?;
         }
         Ok(())
     }
@@ -136,6 +147,16 @@ impl Ddpg {
                 self.action_bounds.dim(),
             )?;
         }
+        self.demonstrations = header
+            .has_demonstrations
+            .then(|| {
+                ReplayBuffer::load(
+                    &dir.join(DEMONSTRATIONS_FILE),
+                    self.observation_bounds.dim(),
+                    self.action_bounds.dim(),
+                )
+            })
+            .transpose()?;
         self.progress = header.progress;
         self.noise.reset();
         self.noise

@@ -42,12 +42,45 @@ pub struct DdpgConfig {
     pub reward_scale: f64,
     /// Exploration noise and its schedule (normalized action units).
     pub noise: NoiseConfig,
+    /// Learning from demonstrations; in force only once the agent holds some.
+    pub demonstrations: DemonstrationConfig,
     /// Seed of the network initialization, replay sampling and noise.
     pub seed: u64,
     /// Where the networks run.
     pub device: DeviceConfig,
     /// libtorch intra-op threads (1 is fastest for these small networks on CPU).
     pub num_threads: i32,
+}
+
+/// How DDPG learns from demonstrations, as DDPGfD does (Vecerik et al. 2017, "Leveraging
+/// Demonstrations for Deep Reinforcement Learning on Robotics Problems with Sparse Rewards",
+/// arXiv:1707.08817; the behaviour-cloning term with its Q-filter from Nair et al. 2018,
+/// "Overcoming Exploration in Reinforcement Learning with Demonstrations", arXiv:1709.10089):
+/// the demonstrated transitions are kept in a buffer of their own that experience never
+/// overwrites, every mini-batch draws a share of its rows from it, and on those rows the actor
+/// is also pulled towards the demonstrated action wherever the critic values that action above
+/// the actor's own.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DemonstrationConfig {
+    /// Share of each mini-batch drawn from the demonstrations, once the experience fills a
+    /// mini-batch (before that, every row is a demonstration).
+    pub share: f64,
+    /// Weight of the behaviour-cloning term (squared distance in normalized action units) beside
+    /// the actor's −Q.
+    pub bc_weight: f64,
+    /// Demonstrated transitions kept; the oldest is overwritten beyond it.
+    pub capacity: usize,
+}
+
+impl Default for DemonstrationConfig {
+    fn default() -> Self {
+        Self {
+            share: 0.25,
+            bc_weight: 1.0,
+            capacity: 20_000,
+        }
+    }
 }
 
 impl Default for DdpgConfig {
@@ -71,6 +104,7 @@ impl Default for DdpgConfig {
             deploy_target_actor: false,
             reward_scale: 1.0,
             noise: NoiseConfig::default(),
+            demonstrations: DemonstrationConfig::default(),
             seed: 0,
             device: DeviceConfig::Cpu,
             num_threads: 1,
@@ -129,6 +163,13 @@ impl DdpgConfig {
         }
         if self.noise.sigma_start < 0.0 || self.noise.sigma_end < 0.0 || self.noise.theta < 0.0 {
             return bad("ddpg.noise.theta, sigma_start and sigma_end must be non-negative");
+        }
+        let demos = &self.demonstrations;
+        if !(0.0..=1.0).contains(&demos.share) || !(0.0..f64::INFINITY).contains(&demos.bc_weight) {
+            return bad("ddpg.demonstrations.share must lie in [0, 1] and bc_weight be non-negative");
+        }
+        if demos.capacity == 0 || demos.capacity > crate::agent::MAX_REPLAY_CAPACITY {
+            return bad("ddpg.demonstrations.capacity must be between 1 and 10000000");
         }
         if self.num_threads < 1 {
             return bad("ddpg.num_threads must be at least 1");

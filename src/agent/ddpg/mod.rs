@@ -28,7 +28,7 @@ mod test_support;
 mod update;
 
 pub use crate::agent::network::Activation;
-pub use config::DdpgConfig;
+pub use config::{DdpgConfig, DemonstrationConfig};
 
 use crate::agent::frozen::{FrozenActor, FrozenMlp};
 use crate::agent::noise::OrnsteinUhlenbeck;
@@ -61,6 +61,8 @@ pub struct Ddpg {
     actor: Networks,
     critic: Networks,
     replay: ReplayBuffer,
+    /// Demonstrated transitions ([`DemonstrationConfig`]), once the agent was given some.
+    demonstrations: Option<ReplayBuffer>,
     noise: OrnsteinUhlenbeck,
     rng: ChaCha8Rng,
     progress: DdpgProgress,
@@ -110,6 +112,7 @@ impl Ddpg {
         noise.reset();
         Ok(Self {
             replay: ReplayBuffer::new(config.replay_capacity, o, a),
+            demonstrations: None,
             rng: ChaCha8Rng::seed_from_u64(config.seed),
             config,
             observation_bounds,

@@ -9,9 +9,25 @@ use crate::agent::oracle::OracleConfig;
 use crate::experiment::control::{PAPER_BETA, PAPER_THRESHOLD, REALISTIC_DDPG_GAMMA};
 use crate::experiment::Settings;
 
-/// The goals of the realistic problem, each with our figure.
+/// The goals of the realistic problem, each with our figure: DDPG's, then those of DDPG from the
+/// mpc's demonstrations.
 pub(super) fn goals(f: &BaselinesFindings) -> Vec<Goal> {
-    let (Some(ddpg), Some(rule)) = (f.row("ddpg"), f.row(&f.best_rule)) else {
+    let mut goals = goals_of(f, "ddpg", "DDPG", f.ddpg_gap_closed);
+    if let Some(closed) = f.ddpgfd_gap_closed {
+        goals.extend(goals_of(
+            f,
+            "ddpgfd",
+            "DDPG from the mpc's demonstrations",
+            closed,
+        ));
+    }
+    goals
+}
+
+/// The goals of the learner of row `name` (`who` in the goal's words), which closes `gap_closed`
+/// of the gap from the best rule to the oracle.
+fn goals_of(f: &BaselinesFindings, name: &str, who: &str, gap_closed: f64) -> Vec<Goal> {
+    let (Some(ddpg), Some(rule)) = (f.row(name), f.row(&f.best_rule)) else {
         return Vec::new();
     };
     let mut goals = Vec::new();
@@ -22,7 +38,7 @@ pub(super) fn goals(f: &BaselinesFindings) -> Vec<Goal> {
         .unwrap_or(f64::NAN);
     goals.push(Goal {
         goal: format!(
-            "DDPG uses at least 10 % less HVAC electricity than the best rule ({})",
+            "{who} uses at least 10 % less HVAC electricity than the best rule ({})",
             f.best_rule
         ),
         measured: format!(
@@ -38,7 +54,7 @@ pub(super) fn goals(f: &BaselinesFindings) -> Vec<Goal> {
         let (d, r) = (d.occupied_violation_share.0, r.occupied_violation_share.0);
         goals.push(Goal {
             goal: format!(
-                "DDPG's occupied violation share under {judge} at most 1 point above the best rule's"
+                "{who}: occupied violation share under {judge} at most 1 point above the best rule's"
             ),
             measured: format!("{:.1} % against {:.1} %", 100.0 * d, 100.0 * r),
             holds: d <= r + 0.01,
@@ -46,26 +62,26 @@ pub(super) fn goals(f: &BaselinesFindings) -> Vec<Goal> {
     }
     let humid = ddpg.occupied_humidity_violation_share.0;
     goals.push(Goal {
-        goal: "DDPG holds the humidity limit in at least 99 % of occupied slots".into(),
+        goal: format!("{who} holds the humidity limit in at least 99 % of occupied slots"),
         measured: format!("{:.2} % of occupied slots within it", 100.0 * (1.0 - humid)),
         holds: humid <= 0.01,
     });
     goals.push(Goal {
-        goal: "DDPG closes at least 90 % of the gap from the best rule to the tight oracle".into(),
+        goal: format!("{who} closes at least 90 % of the gap from the best rule to the tight oracle"),
         measured: format!(
             "{:.0} % (oracle slack: {} of {} test days beaten by a learned policy)",
-            100.0 * f.ddpg_gap_closed,
+            100.0 * gap_closed,
             f.slack.days_beaten_by_a_learner,
             f.slack.days
         ),
-        holds: f.ddpg_gap_closed >= 0.9,
+        holds: gap_closed >= 0.9,
     });
     let others: Vec<&BaselineRow> = ["qlearning", "sarsa", "dqn"]
         .iter()
         .filter_map(|n| f.row(n))
         .collect();
     goals.push(Goal {
-        goal: "DDPG's reward above Q-learning's, SARSA's and DQN's".into(),
+        goal: format!("{who}: reward above Q-learning's, SARSA's and DQN's"),
         measured: std::iter::once(ddpg)
             .chain(others.iter().copied())
             .map(|r| format!("{} {:.2}", r.agent, r.mean_reward.0))
@@ -160,7 +176,12 @@ pub(super) fn markdown(
          but without foresight of the occupants: it knows those present now, as an occupancy sensor does, \
          and of those to come only the schedule, so it scores each plan as its mean over {} futures of \
          occupants drawn from the schedule, and starts each day from the rules' commands (they follow the \
-         schedule) and the grid. Under `pmv` a slot is also uncomfortable when its humidity ratio is beyond the ASHRAE 55 bound. \
+         schedule) and the grid. `ddpgfd` is DDPG with the same settings started from that planner's days \
+         on its own training days ({} futures a plan, warm-started from `setback`; DDPG from demonstrations, \
+         after Vecerik et al. 2017): they fill a buffer of their own that experience never overwrites, a \
+         quarter of every mini-batch is drawn from it, the actor is pulled towards a demonstrated action \
+         wherever the critic values it above its own, and {} updates on them come before the first slot. \
+         Under `pmv` a slot is also uncomfortable when its humidity ratio is beyond the ASHRAE 55 bound. \
          Mean ± standard deviation over seeds.\n\n",
         if settings.radiant_feature {
             " (and the mean radiant temperature for DDPG and DQN; a tabular learner's table, binned on \
@@ -178,6 +199,8 @@ pub(super) fn markdown(
         oracle.population,
         oracle.iterations,
         settings.scale.mpc_futures,
+        crate::train::demonstrations::FUTURES,
+        crate::train::demonstrations::PRETRAIN_UPDATES,
     );
     let pm = |(m, s): Stat, digits: usize| format!("{m:.digits$} ± {s:.digits$}");
     let pct = |(m, s): Stat| format!("{:.1} ± {:.1} %", 100.0 * m, 100.0 * s);
@@ -247,6 +270,13 @@ pub(super) fn markdown(
             100.0 * d
         ),
         _ => String::new(),
+    };
+    let mpc = match f.ddpgfd_gap_closed {
+        Some(t) => format!(
+            "{mpc} DDPG from the mpc's demonstrations (`ddpgfd`) closes {:.0} % of the gap to the oracle.",
+            100.0 * t
+        ),
+        None => mpc,
     };
     let _ = write!(
         md,

@@ -52,6 +52,7 @@ pub fn convergence(settings: &Settings, dir: &Path) -> anyhow::Result<(String, S
         realistic: false,
         tuned: false,
         radiant: false,
+        taught: false,
         dir: dir.join("policy-ddpg"),
     };
     let trained = train_all(settings, vec![job], "convergence")?

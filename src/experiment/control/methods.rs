@@ -172,6 +172,7 @@ fn train_and_score(settings: &Settings, dir: &Path) -> anyhow::Result<Vec<Scored
                 realistic: false,
                 tuned,
                 radiant: false,
+                taught: false,
                 dir: dir.join(format!("policy-{name}-seed{seed}")),
             });
         }

@@ -19,7 +19,9 @@ use crate::agent::{Agent, DeviceConfig};
 use crate::env::building::{BuildingProblem, SlotOutcome};
 use crate::env::metrics::{evaluate_building_traced, evaluate_commands_traced, BuildingMetrics};
 use crate::sim::env::slots_in_hours;
-use crate::train::{AgentConfig, EpisodeRecord, LearnerKind, PolicyDir, ProblemSpec, Trainer};
+use crate::train::{
+    demonstrations, AgentConfig, EpisodeRecord, LearnerKind, PolicyDir, ProblemSpec, Trainer,
+};
 
 pub use convergence::{convergence, ConvergenceFindings};
 pub use methods::{methods, MethodRow, MethodsFindings};
@@ -60,6 +62,9 @@ pub(super) struct Job {
     /// The mean radiant temperature in the realistic problem's observation
     /// ([`Features::radiant_temperature`](crate::env::building::Features::radiant_temperature)).
     pub(super) radiant: bool,
+    /// Starts from the mpc's demonstrations on its training days
+    /// ([`crate::train::demonstrations`]; DDPG only).
+    pub(super) taught: bool,
     pub(super) dir: PathBuf,
 }
 
@@ -240,7 +245,10 @@ pub(super) fn train_all(settings: &Settings, jobs: Vec<Job>, what: &str) -> anyh
         .into_par_iter()
         .map(|(job, spec, problem, config)| {
             let started = Instant::now();
-            let agent = config.build(&problem)?;
+            let mut agent = config.build(&problem)?;
+            if job.taught {
+                teach_from_mpc(settings, &job, &problem, agent.as_mut())?;
+            }
             // Written as `setpoint train` writes it, so `setpoint evaluate --policy` and
             // `setpoint serve --policy` take it as it is.
             let mut trainer = Trainer::new(
@@ -268,6 +276,35 @@ pub(super) fn train_all(settings: &Settings, jobs: Vec<Job>, what: &str) -> anyh
         .collect::<anyhow::Result<Vec<_>>>();
     bar.finish_and_clear();
     trained
+}
+
+/// Records the mpc (the scale's planner, [`demonstrations::FUTURES`] futures, the job's seed) on
+/// the training days of the job's problem and teaches its days to `agent`.
+fn teach_from_mpc(
+    settings: &Settings,
+    job: &Job,
+    problem: &BuildingProblem,
+    agent: &mut dyn Agent,
+) -> anyhow::Result<()> {
+    let (horizon, population, iterations) = settings.scale.oracle;
+    let planner = crate::agent::oracle::OracleConfig {
+        horizon,
+        population,
+        iterations,
+        seed: job.seed,
+        ..crate::agent::oracle::OracleConfig::default()
+    };
+    let config = demonstrations::demonstrator(&planner, demonstrations::FUTURES);
+    let days = problem.config().layout.train_days();
+    let recorded = demonstrations::record(problem, &config, &days, || {})
+        .map_err(|e| anyhow::anyhow!("{} (seed {}): {e}", job.agent.name(), job.seed))?;
+    demonstrations::teach(agent, &recorded, demonstrations::PRETRAIN_UPDATES)?;
+    tracing::info!(
+        seed = job.seed,
+        transitions = recorded.len(),
+        "demonstrations taught"
+    );
+    Ok(())
 }
 
 /// A controller to evaluate.
@@ -409,6 +446,7 @@ mod tests {
             realistic: true,
             tuned: false,
             radiant: true,
+            taught: false,
             dir: dir.path().join(agent.name()),
         };
         let Err(error) = train_all(
@@ -427,6 +465,7 @@ mod tests {
         // Without the radiant temperature the table fits.
         let plain = Job {
             radiant: false,
+            taught: false,
             ..job(LearnerKind::Qlearning)
         };
         let problem = plain

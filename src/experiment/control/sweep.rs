@@ -75,6 +75,7 @@ fn sweep(
                 realistic: false,
                 tuned: false,
                 radiant: false,
+                taught: false,
                 dir: dir.join(format!("policy-{parameter}-{v}-seed{seed}")),
             });
         }
