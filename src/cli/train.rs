@@ -253,9 +253,10 @@ pub struct DemonstrationArgs {
     #[arg(long, default_value_t = crate::train::demonstrations::FUTURES as u64,
           value_parser = clap::value_parser!(u64).range(1..=1024))]
     pub demonstration_futures: u64,
-    /// Updates on the demonstrations alone before the first training slot.
-    #[arg(long, default_value_t = crate::train::demonstrations::PRETRAIN_UPDATES)]
-    pub pretrain_updates: usize,
+    /// Slots' worth of updates on the demonstrations alone before the first training slot (with
+    /// DDPG's `updates_per_step` updates each).
+    #[arg(long, default_value_t = crate::train::demonstrations::PRETRAIN_SLOTS)]
+    pub pretrain_slots: usize,
 }
 
 /// Who demonstrates.
@@ -271,7 +272,7 @@ impl Default for DemonstrationArgs {
         Self {
             demonstrations: None,
             demonstration_futures: crate::train::demonstrations::FUTURES as u64,
-            pretrain_updates: crate::train::demonstrations::PRETRAIN_UPDATES,
+            pretrain_slots: crate::train::demonstrations::PRETRAIN_SLOTS,
         }
     }
 }
@@ -305,10 +306,10 @@ impl DemonstrationArgs {
         let recorded = demonstrations::record(problem, &config, &days, || bar.inc(1));
         bar.finish_and_clear();
         let recorded = recorded?;
-        demonstrations::teach(agent, &recorded, self.pretrain_updates)?;
+        demonstrations::teach(agent, &recorded, self.pretrain_slots)?;
         tracing::info!(
             transitions = recorded.len(),
-            pretrain_updates = self.pretrain_updates,
+            pretrain_slots = self.pretrain_slots,
             "demonstrations taught"
         );
         Ok(())
@@ -417,6 +418,12 @@ impl TrainArgs {
         let selection = SelectionConfig::from(self.selection);
         if let Err(e) = selection.validate() {
             bail!("{e}");
+        }
+        if self.demonstrations.demonstrations.is_some() && self.agent != LearnerKind::Ddpg {
+            bail!(
+                "--demonstrations teaches ddpg, which learns from them; --agent {} does not",
+                self.agent.name()
+            );
         }
         if self.engine.is_energyplus() || self.init_from.is_some() {
             if self.demonstrations.demonstrations.is_some() {

@@ -20,8 +20,9 @@ use crate::env::Environment;
 /// the baselines experiment's mpc row (8), since it plans every training day of every seed.
 pub const FUTURES: usize = 2;
 
-/// Updates on the demonstrations alone before the first training slot, unless told otherwise.
-pub const PRETRAIN_UPDATES: usize = 5_000;
+/// Slots' worth of updates on the demonstrations alone before the first training slot (a learner
+/// with three updates a slot makes three times as many), unless told otherwise.
+pub const PRETRAIN_SLOTS: usize = 5_000;
 
 /// One recorded transition, in the problem's physical units.
 #[derive(Debug, Clone, PartialEq)]
@@ -106,12 +107,13 @@ pub fn record(
     Ok(out)
 }
 
-/// Hands `demonstrations` to `agent` and makes `pretrain_updates` of its updates on them before it
-/// acts; `Err` when the agent does not learn from demonstrations or their shape is not its own.
+/// Hands `demonstrations` to `agent` and makes the updates of `pretrain_slots` slots on them
+/// before it acts; `Err` when the agent does not learn from demonstrations or their shape is not
+/// its own.
 pub fn teach(
     agent: &mut dyn Agent,
     demonstrations: &[Demonstration],
-    pretrain_updates: usize,
+    pretrain_slots: usize,
 ) -> Result<(), AgentError> {
     for d in demonstrations {
         agent.observe_demonstration(Transition {
@@ -123,9 +125,8 @@ pub fn teach(
             episode_end: d.episode_end,
         })?;
     }
-    // `train` makes the learner's updates of one step; its first steps' worth is the
-    // pretraining (a learner with one update per step makes exactly `pretrain_updates`).
-    for _ in 0..pretrain_updates {
+    // `train` makes the learner's updates of one slot.
+    for _ in 0..pretrain_slots {
         agent.train();
     }
     Ok(())

@@ -195,6 +195,29 @@ fn bad_configuration_fails_before_training_and_says_what_to_fix() {
     assert!(format!("{error:#}").contains("--select-days"), "{error:#}");
     assert!(!std::path::Path::new(out).exists(), "nothing written");
 
+    // Demonstrations: only DDPG learns from them, the paper's problem has no HVAC switch for the
+    // planner's night off, and a resumed run has its own.
+    let error = train_args(&["--agent", "dqn", "--demonstrations", "mpc", "--out", out])
+        .run_with(support::comfort())
+        .unwrap_err();
+    assert!(format!("{error:#}").contains("--agent dqn"), "{error:#}");
+    let error = train_args(&["--agent", "ddpg", "--demonstrations", "mpc", "--out", out])
+        .run_with(support::comfort())
+        .unwrap_err();
+    assert!(format!("{error:#}").contains("--hvac-off-action"), "{error:#}");
+    assert!(!std::path::Path::new(out).exists(), "nothing written");
+    let both = [
+        "setpoint",
+        "train",
+        "--agent",
+        "ddpg",
+        "--demonstrations",
+        "mpc",
+        "--resume",
+    ];
+    let conflict = Cli::try_parse_from(both.iter().chain(&["--out", out])).unwrap_err();
+    assert!(conflict.to_string().contains("--resume"), "{conflict}");
+
     let unknown = Cli::try_parse_from(["setpoint", "train", "--agent", "ppo", "--out", out]).unwrap_err();
     assert!(unknown.to_string().contains("ppo"), "{unknown}");
 

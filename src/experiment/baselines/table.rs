@@ -180,7 +180,7 @@ pub(super) fn markdown(
          on its own training days ({} futures a plan, warm-started from `setback`; DDPG from demonstrations, \
          after Vecerik et al. 2017): they fill a buffer of their own that experience never overwrites, a \
          quarter of every mini-batch is drawn from it, the actor is pulled towards a demonstrated action \
-         wherever the critic values it above its own, and {} updates on them come before the first slot. \
+         wherever the critic values it above its own, and the updates of {} slots on them alone come before the first. \
          Under `pmv` a slot is also uncomfortable when its humidity ratio is beyond the ASHRAE 55 bound. \
          Mean ± standard deviation over seeds.\n\n",
         if settings.radiant_feature {
@@ -200,7 +200,7 @@ pub(super) fn markdown(
         oracle.iterations,
         settings.scale.mpc_futures,
         crate::train::demonstrations::FUTURES,
-        crate::train::demonstrations::PRETRAIN_UPDATES,
+        crate::train::demonstrations::PRETRAIN_SLOTS,
     );
     let pm = |(m, s): Stat, digits: usize| format!("{m:.digits$} ± {s:.digits$}");
     let pct = |(m, s): Stat| format!("{:.1} ± {:.1} %", 100.0 * m, 100.0 * s);

@@ -298,7 +298,7 @@ fn teach_from_mpc(
     let days = problem.config().layout.train_days();
     let recorded = demonstrations::record(problem, &config, &days, || {})
         .map_err(|e| anyhow::anyhow!("{} (seed {}): {e}", job.agent.name(), job.seed))?;
-    demonstrations::teach(agent, &recorded, demonstrations::PRETRAIN_UPDATES)?;
+    demonstrations::teach(agent, &recorded, demonstrations::PRETRAIN_SLOTS)?;
     tracing::info!(
         seed = job.seed,
         transitions = recorded.len(),
