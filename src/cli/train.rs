@@ -294,21 +294,26 @@ impl DemonstrationArgs {
             seed,
             ..crate::agent::oracle::OracleConfig::default()
         };
-        let config = demonstrations::demonstrator(&planner, self.demonstration_futures as usize);
-        let days = problem.config().layout.train_days();
-        let bar = indicatif::ProgressBar::new(days.len() as u64);
+        let days = problem.config().layout.train_days().len();
+        let bar = indicatif::ProgressBar::new(days as u64);
         bar.set_style(
             indicatif::ProgressStyle::with_template(
                 "demonstrations (mpc) {bar:30} {pos}/{len} training days, {elapsed} (eta {eta})",
             )
             .expect("static template"),
         );
-        let recorded = demonstrations::record(problem, &config, &days, || bar.inc(1));
+        let taught = demonstrations::teach_from_mpc(
+            problem,
+            &planner,
+            self.demonstration_futures as usize,
+            self.pretrain_slots,
+            agent,
+            || bar.inc(1),
+        );
         bar.finish_and_clear();
-        let recorded = recorded?;
-        demonstrations::teach(agent, &recorded, self.pretrain_slots)?;
+        let transitions = taught?;
         tracing::info!(
-            transitions = recorded.len(),
+            transitions,
             pretrain_slots = self.pretrain_slots,
             "demonstrations taught"
         );

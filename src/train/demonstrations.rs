@@ -51,6 +51,9 @@ pub enum DemonstrationError {
     /// The set-back rule the planner starts from could not be tuned.
     #[error("while tuning the set-back rule the demonstrations start from: {0}")]
     Setback(String),
+    /// The learner refused them.
+    #[error(transparent)]
+    Agent(#[from] AgentError),
 }
 
 /// The demonstrator's settings: the planner of [`Foresight::Schedule`] with `futures` futures.
@@ -130,6 +133,24 @@ pub fn teach(
         agent.train();
     }
     Ok(())
+}
+
+/// Records the demonstrator of `planner` with `futures` futures on `problem`'s training days
+/// (`on_day` is told after each) and teaches them to `agent` with `pretrain_slots` slots of
+/// updates; the number of transitions taught.
+pub fn teach_from_mpc(
+    problem: &BuildingProblem,
+    planner: &OracleConfig,
+    futures: usize,
+    pretrain_slots: usize,
+    agent: &mut dyn Agent,
+    on_day: impl FnMut(),
+) -> Result<usize, DemonstrationError> {
+    let config = demonstrator(planner, futures);
+    let days = problem.config().layout.train_days();
+    let recorded = record(problem, &config, &days, on_day)?;
+    teach(agent, &recorded, pretrain_slots)?;
+    Ok(recorded.len())
 }
 
 /// The commands of the set-back rule on `day`, the planner's warm start.

@@ -294,16 +294,16 @@ fn teach_from_mpc(
         seed: job.seed,
         ..crate::agent::oracle::OracleConfig::default()
     };
-    let config = demonstrations::demonstrator(&planner, demonstrations::FUTURES);
-    let days = problem.config().layout.train_days();
-    let recorded = demonstrations::record(problem, &config, &days, || {})
-        .map_err(|e| anyhow::anyhow!("{} (seed {}): {e}", job.agent.name(), job.seed))?;
-    demonstrations::teach(agent, &recorded, demonstrations::PRETRAIN_SLOTS)?;
-    tracing::info!(
-        seed = job.seed,
-        transitions = recorded.len(),
-        "demonstrations taught"
-    );
+    let transitions = demonstrations::teach_from_mpc(
+        problem,
+        &planner,
+        demonstrations::FUTURES,
+        demonstrations::PRETRAIN_SLOTS,
+        agent,
+        || {},
+    )
+    .map_err(|e| anyhow::anyhow!("{} (seed {}): {e}", job.agent.name(), job.seed))?;
+    tracing::info!(seed = job.seed, transitions, "demonstrations taught");
     Ok(())
 }
 
