@@ -10,6 +10,7 @@ use rand_distr::StandardNormal;
 /// Parameters of the noise process and of its scale schedule, in normalized action units
 /// (actions in [−1, 1]).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct NoiseConfig {
     /// Mean reversion rate θ of dx = θ(μ − x)dt + σ dW (μ = 0, dt = 1).
     pub theta: f64,

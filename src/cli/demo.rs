@@ -238,7 +238,19 @@ impl DemoArgs {
             } else {
                 (-saving, "more")
             };
-            println!("DDPG uses {amount:.1} % {direction} HVAC electricity than the fixed rule");
+            // A saving counts only at the rule's comfort: say what the comfort was.
+            println!(
+                "DDPG uses {amount:.1} % {direction} HVAC electricity than the fixed rule, with {:.1} % of \
+                 occupied slots beyond |M| > 0.5 (the rule: {:.1} %){}",
+                100.0 * ddpg.occupied_violation_share,
+                100.0 * fixed.occupied_violation_share,
+                if ddpg.occupied_violation_share > fixed.occupied_violation_share + 0.01 {
+                    "; not a saving at equal comfort (`setpoint experiment baselines` compares \
+                     controllers at it)"
+                } else {
+                    ""
+                }
+            );
         }
         std::fs::write(
             out.join("kpis.json"),

@@ -210,7 +210,8 @@ pub struct TrainArgs {
     /// The problem.
     #[command(flatten)]
     pub problem: ProblemArgs,
-    /// JSON file with the agent's hyper-parameters (fields left out keep their defaults).
+    /// JSON file with the agent's hyper-parameters, at any depth (`{"noise": {"sigma_end": 0.05}}`);
+    /// fields left out keep their defaults.
     #[arg(long)]
     pub agent_config: Option<PathBuf>,
     /// Device of the networks.

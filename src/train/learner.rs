@@ -74,16 +74,31 @@ impl AgentConfig {
         }
     }
 
-    /// A learner's hyper-parameters from a JSON file; fields left out keep the type's defaults.
+    /// A learner's hyper-parameters from a JSON file: an object whose fields, at any depth
+    /// (`{"noise": {"sigma_end": 0.05}}`), replace the learner's defaults; the fields left out keep
+    /// them, and a field the learner does not have is an error that names it.
     pub fn from_json_file(kind: LearnerKind, path: &Path) -> anyhow::Result<Self> {
         let text =
             std::fs::read_to_string(path).with_context(|| format!("while reading {}", path.display()))?;
         let parse = || format!("while parsing {}", path.display());
+        let file: serde_json::Value = serde_json::from_str(&text).with_context(parse)?;
+        anyhow::ensure!(
+            file.is_object(),
+            "while parsing {}: the hyper-parameters are a JSON object of fields, not {file}",
+            path.display()
+        );
+        let mut merged = match Self::defaults(kind) {
+            Self::Ddpg(c) => serde_json::to_value(c),
+            Self::Dqn(c) => serde_json::to_value(c),
+            Self::Tabular(c) => serde_json::to_value(c),
+        }
+        .expect("a learner's defaults serialize");
+        overlay(&mut merged, file);
         Ok(match kind {
-            LearnerKind::Ddpg => Self::Ddpg(serde_json::from_str(&text).with_context(parse)?),
-            LearnerKind::Dqn => Self::Dqn(serde_json::from_str(&text).with_context(parse)?),
+            LearnerKind::Ddpg => Self::Ddpg(serde_path_to_error::deserialize(merged).with_context(parse)?),
+            LearnerKind::Dqn => Self::Dqn(serde_path_to_error::deserialize(merged).with_context(parse)?),
             LearnerKind::Qlearning | LearnerKind::Sarsa => {
-                let mut c: TabularConfig = serde_json::from_str(&text).with_context(parse)?;
+                let mut c: TabularConfig = serde_path_to_error::deserialize(merged).with_context(parse)?;
                 c.rule = tabular_rule(kind);
                 Self::Tabular(c)
             }
@@ -157,6 +172,23 @@ fn tabular_rule(kind: LearnerKind) -> TabularRule {
     }
 }
 
+/// Writes `over` onto `base`: objects field by field at every depth, any other value whole.
+fn overlay(base: &mut serde_json::Value, over: serde_json::Value) {
+    match (base, over) {
+        (serde_json::Value::Object(base), serde_json::Value::Object(over)) => {
+            for (key, value) in over {
+                match base.get_mut(&key) {
+                    Some(slot) => overlay(slot, value),
+                    None => {
+                        base.insert(key, value);
+                    }
+                }
+            }
+        }
+        (slot, value) => *slot = value,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -184,5 +216,59 @@ mod tests {
         let err =
             AgentConfig::from_json_file(LearnerKind::Ddpg, &dir.path().join("missing.json")).unwrap_err();
         assert!(format!("{err:#}").contains("missing.json"), "{err:#}");
+    }
+
+    #[test]
+    fn a_file_overrides_any_subset_at_any_depth_and_names_a_field_that_does_not_exist() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("agent.json");
+        let load = |kind, text: &str| {
+            std::fs::write(&path, text).unwrap();
+            AgentConfig::from_json_file(kind, &path)
+        };
+        let AgentConfig::Ddpg(c) = load(
+            LearnerKind::Ddpg,
+            r#"{"gamma": 0.9, "noise": {"sigma_end": 0.05}, "demonstrations": {"share": 0.5}}"#,
+        )
+        .unwrap() else {
+            panic!("DDPG gives a DDPG config");
+        };
+        let defaults = DdpgConfig::default();
+        assert_eq!(
+            (c.gamma, c.noise.sigma_end, c.demonstrations.share),
+            (0.9, 0.05, 0.5)
+        );
+        assert_eq!(c.noise.sigma_start, defaults.noise.sigma_start);
+        assert_eq!(c.noise.decay_episodes, defaults.noise.decay_episodes);
+        assert_eq!(c.demonstrations.capacity, defaults.demonstrations.capacity);
+        assert_eq!((c.tau, &c.hidden), (defaults.tau, &defaults.hidden));
+
+        let AgentConfig::Tabular(c) = load(LearnerKind::Qlearning, r#"{"alpha": 0.2}"#).unwrap() else {
+            panic!("tabular kind gives a tabular config");
+        };
+        let defaults = TabularConfig::building(TabularRule::QLearning);
+        assert_eq!((c.alpha, c.bins_per_dim), (0.2, defaults.bins_per_dim));
+        let AgentConfig::Dqn(c) = load(LearnerKind::Dqn, r#"{"lr": 0.0005}"#).unwrap() else {
+            panic!("DQN gives a DQN config");
+        };
+        assert_eq!((c.lr, c.gamma), (0.0005, DqnConfig::default().gamma));
+
+        for (kind, text, named) in [
+            (
+                LearnerKind::Ddpg,
+                r#"{"noise": {"sigma_ned": 0.05}}"#,
+                "sigma_ned",
+            ),
+            (LearnerKind::Ddpg, r#"{"gama": 0.9}"#, "gama"),
+            (LearnerKind::Sarsa, r#"{"epsilon": 0.1}"#, "epsilon"),
+            (LearnerKind::Ddpg, r#"{"noise": 0.1}"#, "noise"),
+            (LearnerKind::Ddpg, "[0.9]", "JSON object"),
+        ] {
+            let error = format!("{:#}", load(kind, text).unwrap_err());
+            assert!(
+                error.contains(named) && error.contains("agent.json"),
+                "{text}: {error}"
+            );
+        }
     }
 }
