@@ -9,8 +9,8 @@
 //! 5. [`control::methods`]: DDPG against Q-learning, SARSA, DQN, the fixed rule and the oracle.
 //! 6. [`baselines`]: every controller against the rule baselines a building engineer would use and
 //!    the tight oracle, on the realistic problem (comfort in occupied slots), under every judge.
-//! 7. [`transfer`]: DDPG trained on the RC model, in EnergyPlus as trained and fine-tuned there,
-//!    in its own climate and two others.
+//! 7. [`transfer`]: DDPG trained on the RC model (on its own and from the mpc's demonstrations),
+//!    in EnergyPlus as trained and fine-tuned there, in its own climate and two others.
 
 pub mod baselines;
 pub mod comfort;

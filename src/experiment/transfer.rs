@@ -1,7 +1,8 @@
 //! Experiment 7: does a policy trained on the fast RC model hold in EnergyPlus? The RC model of the
 //! paper's lab is first calibrated to EnergyPlus (`simulator/buildings/paper_lab.idf`) in the home
 //! climate (`setpoint-sim calibrate`'s fit, [`crate::sim::calibrate`]). DDPG is trained on the
-//! calibrated RC model on the realistic problem, evaluated on the test days in it and in
+//! calibrated RC model on the realistic problem, on its own and from the mpc's demonstrations on
+//! its training days (`ddpgfd`, side by side), evaluated on the test days in it and in
 //! EnergyPlus beside the rule baselines, in its own climate and in two it never saw (the wheel's
 //! Tampa and Chicago TMY3 years), and then fine-tuned in EnergyPlus in its own climate and
 //! evaluated again ([`crate::env::energyplus`]). The tuned rules are tuned on the calibrated RC
@@ -10,9 +11,12 @@
 use std::path::Path;
 use std::sync::Arc;
 
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::control::{realistic_ddpg_config, realistic_spec, REALISTIC_DDPG_GAMMA};
+use super::control::{
+    realistic_ddpg_config, realistic_spec, teach_from_mpc, training_bar, REALISTIC_DDPG_GAMMA,
+};
 use super::{Findings, Settings};
 use crate::agent::best_fixed::{self, BestFixedConfig};
 use crate::agent::fixed::FixedRule;
@@ -75,6 +79,10 @@ pub struct TransferFindings {
     /// Share of DDPG's saving in the RC model kept in EnergyPlus as transferred, and after
     /// fine-tuning, in its own climate.
     pub kept_share: Option<(f64, f64)>,
+    /// The same shares for DDPG from the mpc's demonstrations (`ddpgfd`); absent from the
+    /// findings of runs before it was a row.
+    #[serde(default)]
+    pub ddpgfd_kept_share: Option<(f64, f64)>,
     /// The same share for the set-back rule (tuned on each model's training days).
     #[serde(default)]
     pub setback_kept_share: Option<f64>,
@@ -87,7 +95,8 @@ enum Controller<'a> {
     Fixed,
     BestFixed([f32; 2]),
     Setback(SetbackRule),
-    Learned(&'a mut dyn Agent),
+    /// A trained policy, and its rows' name.
+    Learned(&'a str, &'a mut dyn Agent),
 }
 
 /// The rules tuned on an RC problem's training days.
@@ -106,6 +115,36 @@ impl Tuned {
             setback: setback::search(problem, &SetbackConfig::default())?.chosen.rule,
         })
     }
+}
+
+/// A learner of the table, trained on the calibrated RC model.
+#[derive(Clone, Copy)]
+struct Learner {
+    /// Its rows' controller name, and its policy directories' (`policy-NAME-rc`, …).
+    name: &'static str,
+    /// Whether it starts from the mpc's demonstrations on the RC model's training days.
+    taught: bool,
+}
+
+/// DDPG on its own, and DDPG from the mpc's demonstrations (the baselines experiment's `ddpgfd`),
+/// trained side by side.
+const LEARNERS: [Learner; 2] = [
+    Learner {
+        name: "ddpg",
+        taught: false,
+    },
+    Learner {
+        name: "ddpgfd",
+        taught: true,
+    },
+];
+
+/// A learner's evaluations in its own climate: in the RC model, in EnergyPlus as transferred and
+/// after fine-tuning there.
+struct HomeRuns {
+    rc: BuildingMetrics,
+    transferred: Option<BuildingMetrics>,
+    tuned: Option<BuildingMetrics>,
 }
 
 /// Runs the experiment into `dir`.
@@ -141,7 +180,7 @@ pub fn transfer(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Stri
     spec.weather = Some(home.clone());
     spec.building = Some(calibration.building.clone());
     let slots = slots_in_hours(settings.scale.realistic_train_hours);
-    let mut agent = train_on_rc(settings, &spec, slots, &dir.join("policy-ddpg-rc"))?;
+    let mut agents = train_on_rc(settings, &spec, slots, dir)?;
     let mut rows = Vec::new();
     let home_label = home.file_name().map_or_else(
         || home.display().to_string(),
@@ -157,8 +196,20 @@ pub fn transfer(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Stri
     rows.push(row(&home_label, "rc", &rc_best_fixed, &rc_fixed));
     let rc_setback = in_rc(&mut rc, episodes, Controller::Setback(home_tuned.setback))?;
     rows.push(row(&home_label, "rc", &rc_setback, &rc_fixed));
-    let rc_ddpg = in_rc(&mut rc, episodes, Controller::Learned(agent.as_mut()))?;
-    rows.push(row(&home_label, "rc", &rc_ddpg, &rc_fixed));
+    let mut home_runs = Vec::with_capacity(LEARNERS.len());
+    for (learner, agent) in LEARNERS.iter().zip(agents.iter_mut()) {
+        let metrics = in_rc(
+            &mut rc,
+            episodes,
+            Controller::Learned(learner.name, agent.as_mut()),
+        )?;
+        rows.push(row(&home_label, "rc", &metrics, &rc_fixed));
+        home_runs.push(HomeRuns {
+            rc: metrics,
+            transferred: None,
+            tuned: None,
+        });
+    }
 
     let mut climates = vec![(home_label.clone(), home.clone())];
     for (label, file) in UNSEEN {
@@ -169,7 +220,6 @@ pub fn transfer(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Stri
     let mut home_fixed = None;
     let mut home_setback = None;
     let mut hot_humid = None;
-    let mut transferred = None;
     for (label, weather) in &climates {
         let spec = ProblemSpec {
             weather: Some(weather.clone()),
@@ -185,27 +235,21 @@ pub fn transfer(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Stri
         let best_fixed = Controller::BestFixed(tuned.best_fixed);
         let best_fixed = in_energyplus(settings, &spec, &idf, episodes, best_fixed)?;
         rows.push(row(label, "energyplus", &best_fixed, &fixed));
-        let setback = in_energyplus(
-            settings,
-            &spec,
-            &idf,
-            episodes,
-            Controller::Setback(tuned.setback),
-        )?;
+        let setback = Controller::Setback(tuned.setback);
+        let setback = in_energyplus(settings, &spec, &idf, episodes, setback)?;
         rows.push(row(label, "energyplus", &setback, &fixed));
-        let ddpg = in_energyplus(
-            settings,
-            &spec,
-            &idf,
-            episodes,
-            Controller::Learned(agent.as_mut()),
-        )?;
-        rows.push(row(label, "energyplus", &ddpg, &fixed));
+        for ((learner, agent), runs) in LEARNERS.iter().zip(agents.iter_mut()).zip(&mut home_runs) {
+            let learned = Controller::Learned(learner.name, agent.as_mut());
+            let metrics = in_energyplus(settings, &spec, &idf, episodes, learned)?;
+            rows.push(row(label, "energyplus", &metrics, &fixed));
+            if *weather == home {
+                runs.transferred = Some(metrics);
+            }
+        }
         if label == UNSEEN[0].0 {
             hot_humid = Some((label.clone(), spec.clone(), fixed.clone()));
         }
         if *weather == home {
-            transferred = Some(ddpg);
             home_fixed = Some(fixed);
             home_setback = Some(setback);
         }
@@ -213,38 +257,49 @@ pub fn transfer(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Stri
     let home_fixed = home_fixed.expect("the home climate is evaluated");
     // Fine-tuning on the EnergyPlus training days, for half the RC training budget by default.
     let tune_slots = settings.scale.tune_hours.map_or(slots / 2, slots_in_hours);
-    let fine_tuned_row = |spec: &ProblemSpec, agent, out: &str, against| {
+    let fine_tuned_row = |spec: &ProblemSpec, learner: &Learner, agent, out: String, against| {
         let mut tuned = fine_tune(settings, spec, &idf, agent, tune_slots, &dir.join(out))?;
-        tuned_row(
-            settings,
-            spec,
-            &idf,
-            episodes,
-            tuned.as_mut(),
-            tune_slots,
-            against,
-        )
+        let learned = Controller::Learned(learner.name, tuned.as_mut());
+        let metrics = in_energyplus(settings, spec, &idf, episodes, learned)?;
+        // `against`: the climate's label and its fixed rule's metrics.
+        let (climate, fixed): (&str, &BuildingMetrics) = against;
+        let mut row = row(climate, "energyplus", &metrics, fixed);
+        row.controller = format!("{} fine-tuned {:.0} h", learner.name, tune_slots as f64 / 2.0);
+        anyhow::Ok((metrics, row))
     };
     let against = (home_label.as_str(), &home_fixed);
-    let (tuned_metrics, tuned) = fine_tuned_row(&spec, agent, "policy-ddpg-tuned", against)?;
-    rows.push(tuned);
+    for ((learner, agent), runs) in LEARNERS.iter().zip(agents).zip(&mut home_runs) {
+        let out = format!("policy-{}-tuned", learner.name);
+        let (metrics, tuned) = fine_tuned_row(&spec, learner, agent, out, against)?;
+        rows.push(tuned);
+        runs.tuned = Some(metrics);
+    }
     // The same in the hot-humid climate the policy never saw, from the policy as trained on the
     // RC model and saved (as `setpoint train --init-from` starts: without a replay buffer).
     if let Some((label, spec, fixed)) = hot_humid {
-        let agent = PolicyDir::new(dir.join("policy-ddpg-rc")).load_agent()?;
         let against = (label.as_str(), &fixed);
-        rows.push(fine_tuned_row(&spec, agent, "policy-ddpg-tuned-hot-humid", against)?.1);
+        for learner in &LEARNERS {
+            let agent = PolicyDir::new(dir.join(rc_policy(learner))).load_agent()?;
+            let out = format!("policy-{}-tuned-hot-humid", learner.name);
+            rows.push(fine_tuned_row(&spec, learner, agent, out, against)?.1);
+        }
     }
 
     let saving = |m: &BuildingMetrics, base: &BuildingMetrics| 1.0 - m.hvac_kwh / base.hvac_kwh;
-    let rc_saving = saving(&rc_ddpg, &rc_fixed);
-    let measurable = home_fixed.hvac_kwh > 0.0 && rc_fixed.hvac_kwh > 0.0 && rc_saving != 0.0;
-    let kept_share = transferred.filter(|_| measurable).map(|t| {
-        (
-            saving(&t, &home_fixed) / rc_saving,
-            saving(&tuned_metrics, &home_fixed) / rc_saving,
-        )
-    });
+    let measurable = home_fixed.hvac_kwh > 0.0 && rc_fixed.hvac_kwh > 0.0;
+    let kept: Vec<Option<(f64, f64)>> = home_runs
+        .iter()
+        .map(|runs| {
+            let rc_saving = saving(&runs.rc, &rc_fixed);
+            match (&runs.transferred, &runs.tuned) {
+                (Some(t), Some(tuned)) if measurable && rc_saving != 0.0 => Some((
+                    saving(t, &home_fixed) / rc_saving,
+                    saving(tuned, &home_fixed) / rc_saving,
+                )),
+                _ => None,
+            }
+        })
+        .collect();
     // The same share for the set-back rule, tuned on each model: how much of a saving the
     // engines' physics alone lets through.
     let rc_setback_saving = saving(&rc_setback, &rc_fixed);
@@ -252,25 +307,21 @@ pub fn transfer(settings: &Settings, dir: &Path) -> anyhow::Result<(String, Stri
         .filter(|_| measurable && rc_setback_saving != 0.0)
         .map(|m| saving(&m, &home_fixed) / rc_setback_saving);
     write_csv(&dir.join("transfer.csv"), &rows)?;
-    let markdown = markdown(
-        &rows,
-        kept_share,
+    let findings = TransferFindings {
+        skipped: None,
+        rows,
+        kept_share: kept[0],
+        ddpgfd_kept_share: kept[1],
         setback_kept_share,
-        &calibration.report,
-        settings,
-        tune_slots,
-    );
-    Ok((
-        title,
-        markdown,
-        Findings::Transfer(TransferFindings {
-            skipped: None,
-            rows,
-            kept_share,
-            setback_kept_share,
-            calibration: Some(Box::new(calibration.report)),
-        }),
-    ))
+        calibration: Some(Box::new(calibration.report)),
+    };
+    let markdown = markdown(&findings, settings, tune_slots);
+    Ok((title, markdown, Findings::Transfer(findings)))
+}
+
+/// The directory of `learner`'s policy as trained on the RC model.
+fn rc_policy(learner: &Learner) -> String {
+    format!("policy-{}-rc", learner.name)
 }
 
 /// The paper's lab calibrated to EnergyPlus running `idf` on `weather`, with the defaults of
@@ -331,26 +382,46 @@ fn in_rc(
                 rule.command_for(p)
             })
         }
-        Controller::Learned(agent) => {
-            evaluate_building_judged(problem, "ddpg", episodes, &judges(), |_, o, _| {
-                agent.act(o, false)
-            })
+        Controller::Learned(name, agent) => {
+            evaluate_building_judged(problem, name, episodes, &judges(), |_, o, _| agent.act(o, false))
         }
     })
 }
 
+/// Every learner of [`LEARNERS`] trained side by side on `spec` (the calibrated RC model) for
+/// `slots` slots, written to its `policy-NAME-rc` directory in `dir`; in [`LEARNERS`]' order.
 fn train_on_rc(
     settings: &Settings,
     spec: &ProblemSpec,
     slots: u64,
-    out: &Path,
-) -> anyhow::Result<Box<dyn Agent>> {
-    let problem = spec.build(Arc::clone(&settings.comfort))?;
-    let agent = realistic_ddpg_config(settings, settings.seed).build(&problem)?;
-    let mut trainer = Trainer::new(problem, agent, slots, settings.scale.selection)
-        .writing_to(PolicyDir::new(out), spec)?;
-    trainer.run(|_| {})?;
-    Ok(trainer.finish()?.agent)
+    dir: &Path,
+) -> anyhow::Result<Vec<Box<dyn Agent>>> {
+    let bar = training_bar(
+        slots * LEARNERS.len() as u64,
+        "transfer: training on the RC model",
+    );
+    let trained = LEARNERS
+        .par_iter()
+        .map(|learner| -> anyhow::Result<Box<dyn Agent>> {
+            let problem = spec.build(Arc::clone(&settings.comfort))?;
+            let mut agent = realistic_ddpg_config(settings, settings.seed).build(&problem)?;
+            if learner.taught {
+                teach_from_mpc(settings, settings.seed, &problem, agent.as_mut())
+                    .map_err(|e| anyhow::anyhow!("{}: {e}", learner.name))?;
+            }
+            let out = PolicyDir::new(dir.join(rc_policy(learner)));
+            let mut trainer =
+                Trainer::new(problem, agent, slots, settings.scale.selection).writing_to(out, spec)?;
+            let mut last = 0;
+            trainer.run(|r| {
+                bar.inc(r.slots - last);
+                last = r.slots;
+            })?;
+            Ok(trainer.finish()?.agent)
+        })
+        .collect();
+    bar.finish_and_clear();
+    trained
 }
 
 fn energyplus_problem(
@@ -396,29 +467,12 @@ fn in_energyplus(
                 rule.command(p.definition().simulator(), p.current().map_or(0, |o| o.slot_idx))
             })?
         }
-        Controller::Learned(agent) => {
-            evaluate_energyplus(&mut problem, "ddpg", episodes, &judges(), |p, o, _| {
+        Controller::Learned(name, agent) => {
+            evaluate_energyplus(&mut problem, name, episodes, &judges(), |p, o, _| {
                 p.command(&agent.act(o, false))
             })?
         }
     })
-}
-
-/// A policy fine-tuned for `slots` slots, evaluated in EnergyPlus on `spec`, and its row against
-/// the fixed rule of its climate (`against`: the climate's label and the rule's metrics).
-fn tuned_row(
-    settings: &Settings,
-    spec: &ProblemSpec,
-    idf: &Path,
-    episodes: usize,
-    tuned: &mut dyn Agent,
-    slots: u64,
-    against: (&str, &BuildingMetrics),
-) -> anyhow::Result<(BuildingMetrics, TransferRow)> {
-    let metrics = in_energyplus(settings, spec, idf, episodes, Controller::Learned(tuned))?;
-    let mut row = row(against.0, "energyplus", &metrics, against.1);
-    row.controller = format!("ddpg fine-tuned {:.0} h", slots as f64 / 2.0);
-    Ok((metrics, row))
 }
 
 fn fine_tune(
@@ -482,14 +536,11 @@ fn write_csv(path: &Path, rows: &[TransferRow]) -> anyhow::Result<()> {
     std::fs::write(path, text).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))
 }
 
-fn markdown(
-    rows: &[TransferRow],
-    kept: Option<(f64, f64)>,
-    setback_kept: Option<f64>,
-    calibration: &CalibrationReport,
-    settings: &Settings,
-    tune_slots: u64,
-) -> String {
+fn markdown(findings: &TransferFindings, settings: &Settings, tune_slots: u64) -> String {
+    let calibration = findings
+        .calibration
+        .as_deref()
+        .expect("a run that was not skipped has its calibration");
     let (v, base) = (&calibration.validation, &calibration.base_validation);
     let pct = |x: Option<f64>| x.map_or_else(|| "n/a".to_string(), |x| format!("{x:.1} %"));
     let operation = |s: &Option<PeriodStatistics>| s.as_ref().and_then(|s| s.cooling_nmbe_pct);
@@ -502,7 +553,9 @@ fn markdown(
          rule runs it, its cooling NMBE is {} (the lab as written: {}). The calibrated building: \
          [calibrated_lab.toml](transfer/calibrated_lab.toml).\n\n\
          DDPG trained for {:.0} h on the calibrated RC model (realistic problem{}, with its DDPG settings: \
-         final exploration noise σ 0.05, three updates per slot, γ {REALISTIC_DDPG_GAMMA}), evaluated on \
+         final exploration noise σ 0.05, three updates per slot, γ {REALISTIC_DDPG_GAMMA}), on its own \
+         (`ddpg`) and from the mpc's demonstrations on the RC model's training days (`ddpgfd`, as in \
+         the baselines section), each evaluated on \
          {:.0} test hours in it and in EnergyPlus, then fine-tuned in \
          EnergyPlus for {:.0} h in its own climate and in the hot-humid one, from an empty replay \
          buffer (the critic learns EnergyPlus's transitions only), with policy selection on \
@@ -535,7 +588,7 @@ fn markdown(
         tune_slots as f64 / SLOTS_PER_HOUR as f64,
         settings.comfort.name()
     );
-    for r in rows {
+    for r in &findings.rows {
         md.push_str(&format!(
             "| {} | {} | {} | {:.0} | {} | {:.3} | {:.1} % | {} | {:.1} % |\n",
             r.climate,
@@ -551,15 +604,26 @@ fn markdown(
             100.0 * r.occupied_humidity_violation_share
         ));
     }
-    if let Some((transferred, tuned)) = kept {
-        md.push_str(&format!(
-            "\nOf DDPG's saving in the RC model, EnergyPlus keeps {:.0} % as transferred and {:.0} % \
-             after fine-tuning (goals: 80 % and 95 %, with the comfort and humidity limits held).\n",
-            100.0 * transferred,
-            100.0 * tuned
-        ));
+    md.push('\n');
+    let learners = [
+        ("DDPG's saving", findings.kept_share),
+        (
+            "the saving of DDPG from the mpc's demonstrations (`ddpgfd`)",
+            findings.ddpgfd_kept_share,
+        ),
+    ];
+    for (whose, kept) in learners {
+        if let Some((transferred, tuned)) = kept {
+            md.push_str(&format!(
+                "Of {whose} in the RC model, EnergyPlus keeps {:.0} % as transferred and \
+                 {:.0} % after fine-tuning (goals: 80 % and 95 %, with the comfort and humidity \
+                 limits held).\n",
+                100.0 * transferred,
+                100.0 * tuned
+            ));
+        }
     }
-    if let Some(share) = setback_kept {
+    if let Some(share) = findings.setback_kept_share {
         md.push_str(&format!(
             "For comparison, the set-back rule keeps {:.0} % of its RC saving in EnergyPlus: the part \
              of the loss that comes from the two engines' physics, not from the learned policy.\n",

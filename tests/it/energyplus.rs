@@ -287,6 +287,7 @@ fn the_transfer_experiment_trains_on_rc_and_evaluates_and_fine_tunes_in_energypl
         skipped,
         rows,
         kept_share,
+        ddpgfd_kept_share,
         setback_kept_share,
         calibration,
     }) = findings
@@ -309,9 +310,19 @@ fn the_transfer_experiment_trains_on_rc_and_evaluates_and_fine_tunes_in_energypl
     )
     .unwrap();
     assert_eq!(spec.building.as_ref(), Some(&calibrated));
-    // RC: the three rules and DDPG; EnergyPlus: the same four in each of three climates; the
-    // policy fine-tuned at home and in the hot-humid climate.
-    assert_eq!(rows.len(), 4 + 4 * 3 + 2, "{rows:?}");
+    // RC: the three rules and the two learners (DDPG, and DDPG from the mpc's demonstrations);
+    // EnergyPlus: the same five in each of three climates; each learner fine-tuned at home and in
+    // the hot-humid climate.
+    assert_eq!(rows.len(), 5 + 5 * 3 + 2 * 2, "{rows:?}");
+    assert!(dir
+        .path()
+        .join("transfer/policy-ddpgfd-rc/problem.json")
+        .is_file());
+    assert_eq!(
+        rows.iter().filter(|r| r.controller == "ddpgfd").count(),
+        4,
+        "{rows:?}"
+    );
     assert!(
         rows.iter().all(|r| r.pmv_occupied_violation_share.is_some()),
         "{rows:?}"
@@ -338,8 +349,15 @@ fn the_transfer_experiment_trains_on_rc_and_evaluates_and_fine_tunes_in_energypl
         .map(|r| r.climate.as_str())
         .collect();
     assert_eq!(tuned, [rows[0].climate.as_str(), "Tampa (hot-humid)"], "{rows:?}");
-    let (transferred, tuned) = kept_share.unwrap();
-    assert!(transferred.is_finite() && tuned.is_finite());
+    let taught_tuned = rows
+        .iter()
+        .filter(|r| r.controller.starts_with("ddpgfd fine-tuned 100 h"))
+        .count();
+    assert_eq!(taught_tuned, 2, "{rows:?}");
+    for kept in [kept_share, ddpgfd_kept_share] {
+        let (transferred, tuned) = kept.unwrap();
+        assert!(transferred.is_finite() && tuned.is_finite());
+    }
     assert!(setback_kept_share.is_some_and(f64::is_finite));
     let csv = std::fs::read_to_string(dir.path().join("transfer/transfer.csv")).unwrap();
     assert_eq!(csv.lines().count(), rows.len() + 1);
@@ -348,7 +366,20 @@ fn the_transfer_experiment_trains_on_rc_and_evaluates_and_fine_tunes_in_energypl
         "{}",
         section.markdown
     );
-    for tuned in ["policy-ddpg-tuned", "policy-ddpg-tuned-hot-humid"] {
+    assert!(
+        section.markdown.contains("| energyplus | ddpgfd |")
+            && section
+                .markdown
+                .contains("Of the saving of DDPG from the mpc's demonstrations"),
+        "{}",
+        section.markdown
+    );
+    for tuned in [
+        "policy-ddpg-tuned",
+        "policy-ddpg-tuned-hot-humid",
+        "policy-ddpgfd-tuned",
+        "policy-ddpgfd-tuned-hot-humid",
+    ] {
         assert!(dir
             .path()
             .join("transfer")

@@ -219,14 +219,23 @@ pub fn tune_realistic(config: &mut crate::agent::ddpg::DdpgConfig) {
     config.gamma = REALISTIC_DDPG_GAMMA;
 }
 
-/// Trains every job, in parallel, counting slots on one progress bar.
-pub(super) fn train_all(settings: &Settings, jobs: Vec<Job>, what: &str) -> anyhow::Result<Vec<Trained>> {
-    let bar = indicatif::ProgressBar::new(jobs.iter().map(|job| job.train_slots(settings)).sum());
+/// A progress bar of `slots` training slots, with `message` before it.
+pub(super) fn training_bar(slots: u64, message: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(slots);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{msg} {bar:30} {pos}/{len} slots, {elapsed} (eta {eta})")
             .expect("static template"),
     );
-    bar.set_message(format!("{what}: {} training runs", jobs.len()));
+    bar.set_message(message.to_string());
+    bar
+}
+
+/// Trains every job, in parallel, counting slots on one progress bar.
+pub(super) fn train_all(settings: &Settings, jobs: Vec<Job>, what: &str) -> anyhow::Result<Vec<Trained>> {
+    let bar = training_bar(
+        jobs.iter().map(|job| job.train_slots(settings)).sum(),
+        &format!("{what}: {} training runs", jobs.len()),
+    );
     // Every run is checked before any trains, so a learner that cannot be built for its problem
     // stops the experiment at once, not when its turn comes after hours of the others' training.
     let checked = jobs
@@ -247,7 +256,8 @@ pub(super) fn train_all(settings: &Settings, jobs: Vec<Job>, what: &str) -> anyh
             let started = Instant::now();
             let mut agent = config.build(&problem)?;
             if job.taught {
-                teach_from_mpc(settings, &job, &problem, agent.as_mut())?;
+                teach_from_mpc(settings, job.seed, &problem, agent.as_mut())
+                    .map_err(|e| anyhow::anyhow!("{} (seed {}): {e}", job.agent.name(), job.seed))?;
             }
             // Written as `setpoint train` writes it, so `setpoint evaluate --policy` and
             // `setpoint serve --policy` take it as it is.
@@ -278,21 +288,22 @@ pub(super) fn train_all(settings: &Settings, jobs: Vec<Job>, what: &str) -> anyh
     trained
 }
 
-/// Records the mpc (the scale's planner, [`demonstrations::FUTURES`] futures, the job's seed) on
-/// the training days of the job's problem and teaches its days to `agent`.
-fn teach_from_mpc(
+/// Records the mpc (the scale's planner, [`demonstrations::FUTURES`] futures, seeded with `seed`)
+/// on the training days of `problem` and teaches its days to `agent`: the `ddpgfd` learners of the
+/// baselines and transfer experiments.
+pub(super) fn teach_from_mpc(
     settings: &Settings,
-    job: &Job,
+    seed: u64,
     problem: &BuildingProblem,
     agent: &mut dyn Agent,
-) -> anyhow::Result<()> {
+) -> Result<(), demonstrations::DemonstrationError> {
     let (horizon, population, iterations) = settings.scale.oracle;
-    let planner = crate::agent::oracle::OracleConfig {
+    let planner = OracleConfig {
         horizon,
         population,
         iterations,
-        seed: job.seed,
-        ..crate::agent::oracle::OracleConfig::default()
+        seed,
+        ..OracleConfig::default()
     };
     let transitions = demonstrations::teach_from_mpc(
         problem,
@@ -301,9 +312,8 @@ fn teach_from_mpc(
         demonstrations::PRETRAIN_SLOTS,
         agent,
         || {},
-    )
-    .map_err(|e| anyhow::anyhow!("{} (seed {}): {e}", job.agent.name(), job.seed))?;
-    tracing::info!(seed = job.seed, transitions, "demonstrations taught");
+    )?;
+    tracing::info!(seed, transitions, "demonstrations taught");
     Ok(())
 }
 
