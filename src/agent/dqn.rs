@@ -289,6 +289,10 @@ impl Agent for Dqn {
         self.replay.clear();
     }
 
+    fn reseed(&mut self, seed: u64) {
+        self.rng = ChaCha8Rng::seed_from_u64(seed);
+    }
+
     fn train(&mut self) {
         if self.replay.len() >= self.config.learning_starts.max(self.config.batch_size) {
             self.update();

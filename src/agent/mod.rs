@@ -149,6 +149,11 @@ pub trait Agent: Send {
     /// dynamics alone, and updates wait until it has filled a first mini-batch.
     fn forget_transitions(&mut self) {}
 
+    /// Restarts the learner's random draws (exploration, replay sampling) from `seed`, keeping
+    /// everything it has learned: fine-tuning a saved policy under another seed, which would
+    /// otherwise continue the checkpoint's stream. Agents without random draws ignore it.
+    fn reseed(&mut self, _seed: u64) {}
+
     /// Performs the learner's gradient updates for one environment step, if it has any.
     fn train(&mut self);
 

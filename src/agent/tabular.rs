@@ -368,6 +368,10 @@ impl Agent for Tabular {
         )
     }
 
+    fn reseed(&mut self, seed: u64) {
+        self.rng = ChaCha8Rng::seed_from_u64(seed);
+    }
+
     fn load(&mut self, dir: &Path) -> Result<(), AgentError> {
         let header: Header = super::read_checkpoint_json(dir)?;
         super::expect_kind(dir, &header.agent, self.kind())?;

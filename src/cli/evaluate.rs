@@ -259,7 +259,7 @@ impl EvaluateArgs {
                     horizon: self.oracle_horizon,
                     population: self.oracle_population,
                     iterations: self.oracle_iterations,
-                    seed: self.problem.seed,
+                    seed: self.problem.seed(),
                     foresight,
                     ..OracleConfig::default()
                 });

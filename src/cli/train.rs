@@ -27,9 +27,11 @@ pub struct ProblemArgs {
     /// with --policy or --init-from, else the paper's lab. It is stored whole in problem.json.
     #[arg(long)]
     pub building: Option<PathBuf>,
-    /// Seed of the weather (synthetic), occupancy, agent and episode draws.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
+    /// Seed of the weather (synthetic), occupancy, agent and episode draws; 0 when absent. With
+    /// --init-from, a seed given here also restarts the learner's own draws (exploration, replay
+    /// sampling), which otherwise continue from the checkpoint's.
+    #[arg(long)]
+    pub seed: Option<u64>,
     /// Weight β of electricity in the reward, per kWh.
     #[arg(long)]
     pub beta: Option<f64>,
@@ -93,6 +95,11 @@ fn parse_range(text: &str) -> Result<(f64, f64), String> {
 }
 
 impl ProblemArgs {
+    /// The seed of the run: `--seed`, 0 when absent.
+    pub fn seed(&self) -> u64 {
+        self.seed.unwrap_or(0)
+    }
+
     /// The paper's problem (four state features, default bounds and comfort slots) on `weather`
     /// (the synthetic year when `None`), with `beta` and `threshold` left at their defaults when
     /// `None`.
@@ -106,7 +113,7 @@ impl ProblemArgs {
         Self {
             weather,
             building: None,
-            seed,
+            seed: Some(seed),
             beta,
             threshold,
             comfort_slots: None,
@@ -191,7 +198,7 @@ impl ProblemArgs {
         Ok(ProblemSpec {
             problem: config,
             weather: self.weather.clone(),
-            seed: self.seed,
+            seed: self.seed(),
             comfort: self.comfort.clone(),
             building,
         })
@@ -448,10 +455,10 @@ impl TrainArgs {
             agent
         } else {
             let mut agent = AgentConfig::load(self.agent, self.agent_config.as_deref())?
-                .for_run(self.problem.seed, self.device.into(), self.threads)
+                .for_run(self.problem.seed(), self.device.into(), self.threads)
                 .build(&problem)?;
             self.demonstrations
-                .teach(&problem, agent.as_mut(), self.problem.seed)?;
+                .teach(&problem, agent.as_mut(), self.problem.seed())?;
             agent
         };
         let mut trainer = Trainer::new(problem, agent, slots, selection).writing_to(out, &spec)?;
@@ -494,7 +501,13 @@ impl TrainArgs {
                 .with_context(|| format!("while loading the policy to {what} in {}", dir.display()))
         };
         let agent = match (&self.init_from, self.resume) {
-            (Some(dir), _) => Some(load(dir, "fine-tune")?),
+            (Some(dir), _) => {
+                let mut agent = load(dir, "fine-tune")?;
+                if let Some(seed) = self.problem.seed {
+                    agent.reseed(seed);
+                }
+                Some(agent)
+            }
             (None, true) => Some(load(&self.out, "resume")?),
             (None, false) => None,
         };
@@ -543,7 +556,7 @@ impl TrainArgs {
         problem: &crate::env::building::BuildingProblem,
     ) -> anyhow::Result<Box<dyn crate::agent::Agent>> {
         Ok(AgentConfig::load(self.agent, self.agent_config.as_deref())?
-            .for_run(self.problem.seed, self.device.into(), self.threads)
+            .for_run(self.problem.seed(), self.device.into(), self.threads)
             .build(problem)?)
     }
 

@@ -169,6 +169,48 @@ fn ddpg_training_resumes_from_its_checkpoint() {
 }
 
 #[test]
+fn a_seed_given_with_init_from_restarts_the_learners_draws() {
+    let dir = tempfile::tempdir().unwrap();
+    let start = dir.path().join("start");
+    train_args(&[
+        "--agent",
+        "ddpg",
+        "--hours",
+        "24",
+        "--out",
+        start.to_str().unwrap(),
+    ])
+    .run_with(support::comfort())
+    .unwrap();
+    // The exploring return of a day of fine-tuning from `start` into `name`, with more arguments.
+    let fine_tune = |name: &str, more: &[&str]| {
+        let out = dir.path().join(name);
+        let mut args = vec![
+            "--agent",
+            "ddpg",
+            "--hours",
+            "24",
+            "--init-from",
+            start.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(more);
+        train_args(&args).run_with(support::comfort()).unwrap();
+        let curve = std::fs::read_to_string(out.join("training_curve.csv")).unwrap();
+        let row = curve.lines().nth(1).unwrap().to_string();
+        row.split(',').nth(2).unwrap().to_string()
+    };
+    // Without --seed the learner continues the checkpoint's stream, the same each time; --seed 0
+    // is the problem those runs have, so only the learner's draws differ.
+    let continued = fine_tune("continued", &[]);
+    assert_eq!(continued, fine_tune("again", &[]));
+    let reseeded = fine_tune("reseeded", &["--seed", "0"]);
+    assert_ne!(continued, reseeded);
+    assert_eq!(reseeded, fine_tune("reseeded_again", &["--seed", "0"]));
+}
+
+#[test]
 fn bad_configuration_fails_before_training_and_says_what_to_fix() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("never");

@@ -6,7 +6,8 @@ use super::Ddpg;
 use crate::agent::frozen::GreedyPolicy;
 use crate::agent::replay::ReplayBuffer;
 use crate::agent::{self, Agent, AgentError, PolicySnapshot, Transition, UpdateTimings};
-use rand::Rng;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use std::path::Path;
 use tch::{Device, Tensor};
 
@@ -114,6 +115,11 @@ impl Agent for Ddpg {
     fn forget_transitions(&mut self) {
         self.replay.clear();
         self.demonstrations = None;
+    }
+
+    fn reseed(&mut self, seed: u64) {
+        self.rng = ChaCha8Rng::seed_from_u64(seed);
+        self.noise.reset();
     }
 
     fn train(&mut self) {

@@ -216,6 +216,31 @@ mod tests {
     }
 
     #[test]
+    fn a_loaded_agent_continues_the_checkpoints_draws_until_reseeded() {
+        // Past its random warm-up, before updates can drive the actor to a bound.
+        let mut agent = small_agent(3);
+        feed(&mut agent, 9);
+        let dir = tempfile::tempdir().unwrap();
+        agent.save(dir.path()).unwrap();
+        let explore = |agent: &mut Ddpg| {
+            (0..4)
+                .flat_map(|_| agent.act(&[0.1, -0.2, 0.3], true))
+                .collect::<Vec<f32>>()
+        };
+        let loaded = || Ddpg::from_checkpoint(dir.path()).unwrap();
+        let continued = explore(&mut loaded());
+        assert_eq!(continued, explore(&mut loaded()));
+        let reseeded = |seed| {
+            let mut agent = loaded();
+            agent.reseed(seed);
+            explore(&mut agent)
+        };
+        assert_ne!(reseeded(8), continued);
+        assert_ne!(reseeded(8), reseeded(9));
+        assert_eq!(reseeded(8), reseeded(8));
+    }
+
+    #[test]
     fn a_corrupt_optimizer_state_is_a_clear_error() {
         let agent = small_agent(5);
         let dir = tempfile::tempdir().unwrap();
