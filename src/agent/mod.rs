@@ -144,10 +144,15 @@ pub trait Agent: Send {
         )))
     }
 
-    /// Drops the stored transitions (the replay buffer and any demonstrations), keeping the policy, the value estimates
-    /// and the optimizer state: fine-tuning in another engine then learns from that engine's
-    /// dynamics alone, and updates wait until it has filled a first mini-batch.
+    /// Drops the replay buffer, keeping the policy, the value estimates, the optimizer state and
+    /// any demonstrations: fine-tuning in another engine then learns from that engine's
+    /// transitions (and the demonstrations, if kept), and updates wait until they fill a first
+    /// mini-batch.
     fn forget_transitions(&mut self) {}
+
+    /// Drops the demonstrations the agent was taught from, if any: its mini-batches then hold its
+    /// own transitions alone and its behaviour-cloning term ends.
+    fn forget_demonstrations(&mut self) {}
 
     /// Restarts the learner's random draws (exploration, replay sampling) from `seed`, keeping
     /// everything it has learned: fine-tuning a saved policy under another seed, which would

@@ -101,6 +101,11 @@ pub struct ExperimentArgs {
     /// hours).
     #[arg(long, value_parser = positive_hours)]
     pub tune_hours: Option<f64>,
+    /// What the transfer experiment's fine-tuning does with the demonstrations of the learner
+    /// taught from the mpc's (`ddpgfd`): `drop` them (it learns EnergyPlus's transitions alone)
+    /// or `keep` them in every mini-batch, as `setpoint train --tune-demonstrations` does.
+    #[arg(long, value_enum, default_value = "drop")]
+    pub tune_demonstrations: crate::train::demonstrations::InTuning,
     /// Training hours of every learner on the realistic problem of the baselines and transfer
     /// experiments (default: the scale's, 30,000 at full scale; the paper's table keeps its own).
     #[arg(long, value_parser = positive_hours)]
@@ -177,6 +182,7 @@ impl ExperimentArgs {
             scale: {
                 let mut scale = if self.quick { Scale::quick() } else { Scale::full() };
                 scale.tune_hours = self.tune_hours;
+                scale.tune_demonstrations = self.tune_demonstrations;
                 if let Some(hours) = self.realistic_train_hours {
                     scale.realistic_train_hours = hours;
                 }
@@ -320,6 +326,35 @@ mod tests {
         assert!(command.ends_with(" --tune-hours 30000"), "{command}");
         let plain = Cli::try_parse_from(["x", "transfer", "--synthetic-weather"]).unwrap();
         assert_eq!(plain.args.settings().unwrap().scale.tune_hours, None);
+    }
+
+    #[test]
+    fn keeping_the_demonstrations_in_fine_tuning_reaches_the_scale_and_the_transfer_command() {
+        use crate::train::demonstrations::InTuning;
+        let plain = Cli::try_parse_from(["x", "transfer", "--synthetic-weather"]).unwrap();
+        let settings = plain.args.settings().unwrap();
+        assert_eq!(settings.scale.tune_demonstrations, InTuning::Drop);
+        let command = crate::experiment::command_line(&settings, Some(ExperimentName::Transfer));
+        assert!(!command.contains("--tune-demonstrations"), "{command}");
+        let keep = [
+            "x",
+            "transfer",
+            "--synthetic-weather",
+            "--tune-demonstrations",
+            "keep",
+        ];
+        let settings = Cli::try_parse_from(keep).unwrap().args.settings().unwrap();
+        assert_eq!(settings.scale.tune_demonstrations, InTuning::Keep);
+        let command = crate::experiment::command_line(&settings, Some(ExperimentName::Transfer));
+        assert!(command.ends_with(" --tune-demonstrations keep"), "{command}");
+        // It is the transfer experiment's alone.
+        let command = crate::experiment::command_line(&settings, Some(ExperimentName::Baselines));
+        assert!(!command.contains("--tune-demonstrations"), "{command}");
+        // A run recorded before the setting dropped them.
+        let mut recorded = serde_json::to_value(Scale::full()).unwrap();
+        recorded.as_object_mut().unwrap().remove("tune_demonstrations");
+        let scale: Scale = serde_json::from_value(recorded).unwrap();
+        assert_eq!(scale.tune_demonstrations, InTuning::Drop);
     }
 
     #[test]

@@ -240,6 +240,12 @@ pub struct TrainArgs {
     /// train it for --hours more: fine-tuning, e.g. in EnergyPlus a policy trained on the RC model.
     #[arg(long, conflicts_with = "resume")]
     pub init_from: Option<PathBuf>,
+    /// With --init-from, what the fine-tuning does with the demonstrations the policy was taught
+    /// from (`--demonstrations`): `drop` them, so that it learns from the new engine's
+    /// transitions alone, or `keep` them a share of every mini-batch, with the
+    /// behaviour-cloning term.
+    #[arg(long, value_enum, default_value = "drop", requires = "init_from")]
+    pub tune_demonstrations: crate::train::demonstrations::InTuning,
     /// Learning from demonstrations.
     #[command(flatten)]
     pub demonstrations: DemonstrationArgs,
@@ -398,6 +404,7 @@ impl TrainArgs {
             resume: false,
             out,
             init_from: None,
+            tune_demonstrations: Default::default(),
             demonstrations: DemonstrationArgs::default(),
             engine: EngineArgs::default(),
         }
@@ -503,6 +510,7 @@ impl TrainArgs {
         let agent = match (&self.init_from, self.resume) {
             (Some(dir), _) => {
                 let mut agent = load(dir, "fine-tune")?;
+                crate::train::demonstrations::ready_for_tuning(agent.as_mut(), self.tune_demonstrations);
                 if let Some(seed) = self.problem.seed {
                     agent.reseed(seed);
                 }

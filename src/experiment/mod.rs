@@ -94,6 +94,10 @@ pub struct Scale {
     /// training hours when `None`.
     #[serde(default)]
     pub tune_hours: Option<f64>,
+    /// What that fine-tuning does with the demonstrations of the learner taught from the mpc's
+    /// (`ddpgfd`); runs before the setting dropped them.
+    #[serde(default)]
+    pub tune_demonstrations: crate::train::demonstrations::InTuning,
     /// Simulated test hours per evaluation (whole test days).
     pub test_hours: f64,
     /// Training seeds of the methods comparison.
@@ -139,6 +143,7 @@ impl Scale {
             train_hours: PAPER_TRAIN_HOURS,
             realistic_train_hours: 30_000.0,
             tune_hours: None,
+            tune_demonstrations: Default::default(),
             test_hours: 5_000.0,
             seeds: vec![0, 1, 2],
             sweep_seeds: vec![0],
@@ -159,6 +164,7 @@ impl Scale {
             train_hours: 1_500.0,
             realistic_train_hours: 1_500.0,
             tune_hours: None,
+            tune_demonstrations: Default::default(),
             test_hours: 240.0,
             seeds: vec![0],
             sweep_seeds: vec![0],
@@ -347,6 +353,14 @@ pub fn command_line(settings: &Settings, name: Option<ExperimentName>) -> String
             cmd.push_str(&format!(" --tune-hours {hours}"));
         }
         _ => {}
+    }
+    if settings.scale.tune_demonstrations != Default::default()
+        && name.is_none_or(|n| n == ExperimentName::Transfer)
+    {
+        cmd.push_str(&format!(
+            " --tune-demonstrations {}",
+            settings.scale.tune_demonstrations.as_str()
+        ));
     }
     let default_scale = if settings.scale.name == "quick" {
         Scale::quick()

@@ -32,7 +32,7 @@ use crate::sim::calibrate::{self, Calibration, CalibrationReport, Periods};
 use crate::sim::energyplus::{self as eplus, EnergyPlusConfig, EnergyPlusEngine, Installation};
 use crate::sim::env::{slots_in_hours, SLOTS_PER_HOUR};
 use crate::sim::{BuildingConfig, Weather};
-use crate::train::{PolicyDir, ProblemSpec, Trainer};
+use crate::train::{demonstrations, PolicyDir, ProblemSpec, Trainer};
 
 /// RC simulations the calibration's fit may use (`setpoint-sim calibrate`'s default).
 const CALIBRATION_EVALUATIONS: usize = 800;
@@ -484,9 +484,9 @@ fn fine_tune(
     out: &Path,
 ) -> anyhow::Result<Box<dyn Agent>> {
     let problem = energyplus_problem(settings, spec, idf)?;
-    // The replay holds the RC model's transitions; the critic relearns from EnergyPlus's alone,
-    // as `setpoint train --init-from` (whose policy files carry no replay) does.
-    agent.forget_transitions();
+    // The replay holds the RC model's transitions; the critic relearns from EnergyPlus's (and
+    // the demonstrations, if kept), as `setpoint train --init-from` does.
+    demonstrations::ready_for_tuning(agent.as_mut(), settings.scale.tune_demonstrations);
     let start = (agent.episodes_done() * spec.problem.episode_slots) as u64;
     // Selection plays its validation days in EnergyPlus too; the first check comes after the
     // first `every_episodes` episodes there.
@@ -558,8 +558,7 @@ fn markdown(findings: &TransferFindings, settings: &Settings, tune_slots: u64) -
          the baselines section), each evaluated on \
          {:.0} test hours in it and in EnergyPlus, then fine-tuned in \
          EnergyPlus for {:.0} h in its own climate and in the hot-humid one, from an empty replay \
-         buffer (the critic learns EnergyPlus's transitions only), with policy selection on \
-         validation days played in EnergyPlus. The RC model's episodes start as EnergyPlus's do: \
+         buffer {}, with policy selection on validation days played in EnergyPlus. The RC model's episodes start as EnergyPlus's do: \
          from the zone a day at 24 °C / 60 % leaves, or, for a test day that follows another, from \
          the state the controller left. The rules are tuned on the calibrated \
          model's training days. Savings are against the fixed rule of the \
@@ -586,6 +585,16 @@ fn markdown(findings: &TransferFindings, settings: &Settings, tune_slots: u64) -
         super::weights_clause(settings),
         settings.scale.test_hours,
         tune_slots as f64 / SLOTS_PER_HOUR as f64,
+        match settings.scale.tune_demonstrations {
+            demonstrations::InTuning::Drop => {
+                "and, for `ddpgfd`, without the RC model's demonstrations (the critic learns \
+                 EnergyPlus's transitions only)"
+            }
+            demonstrations::InTuning::Keep => {
+                "and, for `ddpgfd`, with the RC model's demonstrations kept a share of every \
+                 mini-batch, with the behaviour-cloning term (`--tune-demonstrations keep`)"
+            }
+        },
         settings.comfort.name()
     );
     for r in &findings.rows {

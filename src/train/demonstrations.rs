@@ -153,6 +153,43 @@ pub fn teach_from_mpc(
     Ok(recorded.len())
 }
 
+/// What fine-tuning a trained policy does with the demonstrations it was taught from
+/// (`setpoint train --init-from … --tune-demonstrations`, the transfer experiment).
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum InTuning {
+    /// Drops them: the mini-batches hold the new engine's transitions alone and the
+    /// behaviour-cloning term ends, so the policy answers to the new engine only.
+    #[default]
+    Drop,
+    /// Keeps them a share of every mini-batch, with the behaviour-cloning term, as in the
+    /// training they came from: the policy stays nearer the demonstrator's commands on the old
+    /// model (more saving kept in EnergyPlus, more occupied slots beyond D; docs/simulator.md).
+    Keep,
+}
+
+impl InTuning {
+    /// Its name on the command line and in the report.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Drop => "drop",
+            Self::Keep => "keep",
+        }
+    }
+}
+
+/// Readies a trained `agent` for fine-tuning: its replay buffer emptied (the critic learns the
+/// new engine's transitions, and updates wait until a first mini-batch of them), and its
+/// demonstrations dropped or kept as `demonstrations` says.
+pub fn ready_for_tuning(agent: &mut dyn Agent, demonstrations: InTuning) {
+    agent.forget_transitions();
+    if demonstrations == InTuning::Drop {
+        agent.forget_demonstrations();
+    }
+}
+
 /// The commands of the set-back rule on `day`, the planner's warm start.
 fn rule_day(problem: &BuildingProblem, rule: &SetbackRule, day: u64) -> Vec<Command> {
     let mut p = problem.clone();

@@ -168,35 +168,32 @@ fn ddpg_training_resumes_from_its_checkpoint() {
     assert_eq!(header["config"]["tau"], 0.001);
 }
 
+/// A day of DDPG trained into `dir/start`: the policy the fine-tuning tests start from.
+fn a_day_of_ddpg(dir: &std::path::Path) -> std::path::PathBuf {
+    let start = dir.join("start");
+    let out = start.to_str().unwrap();
+    train_args(&["--agent", "ddpg", "--hours", "24", "--out", out])
+        .run_with(support::comfort())
+        .unwrap();
+    start
+}
+
+/// A day of fine-tuning the DDPG policy in `start` into `out`, with more arguments; `out`.
+fn fine_tune_a_day(start: &std::path::Path, out: &std::path::Path, more: &[&str]) -> std::path::PathBuf {
+    let mut args = vec!["--agent", "ddpg", "--hours", "24", "--init-from"];
+    args.extend([start.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    args.extend_from_slice(more);
+    train_args(&args).run_with(support::comfort()).unwrap();
+    out.to_path_buf()
+}
+
 #[test]
 fn a_seed_given_with_init_from_restarts_the_learners_draws() {
     let dir = tempfile::tempdir().unwrap();
-    let start = dir.path().join("start");
-    train_args(&[
-        "--agent",
-        "ddpg",
-        "--hours",
-        "24",
-        "--out",
-        start.to_str().unwrap(),
-    ])
-    .run_with(support::comfort())
-    .unwrap();
+    let start = a_day_of_ddpg(dir.path());
     // The exploring return of a day of fine-tuning from `start` into `name`, with more arguments.
     let fine_tune = |name: &str, more: &[&str]| {
-        let out = dir.path().join(name);
-        let mut args = vec![
-            "--agent",
-            "ddpg",
-            "--hours",
-            "24",
-            "--init-from",
-            start.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ];
-        args.extend_from_slice(more);
-        train_args(&args).run_with(support::comfort()).unwrap();
+        let out = fine_tune_a_day(&start, &dir.path().join(name), more);
         let curve = std::fs::read_to_string(out.join("training_curve.csv")).unwrap();
         let row = curve.lines().nth(1).unwrap().to_string();
         row.split(',').nth(2).unwrap().to_string()
@@ -208,6 +205,68 @@ fn a_seed_given_with_init_from_restarts_the_learners_draws() {
     let reseeded = fine_tune("reseeded", &["--seed", "0"]);
     assert_ne!(continued, reseeded);
     assert_eq!(reseeded, fine_tune("reseeded_again", &["--seed", "0"]));
+}
+
+/// Fine-tuning a policy taught from demonstrations drops them unless told to keep them: by
+/// default the new engine's transitions alone train it, as in the transfer experiment.
+#[test]
+fn fine_tuning_drops_the_policys_demonstrations_unless_told_to_keep_them() {
+    use setpoint::agent::Transition;
+    use setpoint::env::Environment;
+    use setpoint::train::PolicyDir;
+    let dir = tempfile::tempdir().unwrap();
+    let start = a_day_of_ddpg(dir.path());
+    // The trained policy is taught a day of the fixed rule's commands as demonstrations.
+    let policy = PolicyDir::new(&start);
+    let mut agent = policy.load_agent().unwrap();
+    let spec = policy.read_problem_if_present().unwrap().unwrap();
+    let mut problem = spec.build(support::comfort()).unwrap();
+    let mut observation = problem.reset();
+    let action = [24.0f32, 60.0];
+    loop {
+        let step = problem.step(&action);
+        agent
+            .observe_demonstration(Transition {
+                observation: &observation,
+                action: &action,
+                reward: step.reward,
+                next_observation: &step.observation,
+                terminal: false,
+                episode_end: step.done(),
+            })
+            .unwrap();
+        if step.done() {
+            break;
+        }
+        observation = step.observation;
+    }
+    agent.save(&start).unwrap();
+    assert!(start.join("demonstrations.bin").is_file());
+    // Whether a day of fine-tuning from `start` into `name` kept them in its checkpoint.
+    let kept = |name: &str, more: &[&str]| {
+        let out = fine_tune_a_day(&start, &dir.path().join(name), more);
+        let header: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("agent.json")).unwrap()).unwrap();
+        let has = header["has_demonstrations"].as_bool().unwrap();
+        assert_eq!(has, out.join("demonstrations.bin").is_file(), "{name}");
+        has
+    };
+    assert!(!kept("by_default", &[]));
+    assert!(kept("kept", &["--tune-demonstrations", "keep"]));
+    assert!(!kept("dropped", &["--tune-demonstrations", "drop"]));
+    // Without a policy to start from there is nothing to drop or keep.
+    let alone = [
+        "setpoint",
+        "train",
+        "--agent",
+        "ddpg",
+        "--tune-demonstrations",
+        "keep",
+        "--out",
+        "x",
+    ];
+    let error = Cli::try_parse_from(alone).unwrap_err();
+    assert!(error.to_string().contains("--init-from"), "{error}");
 }
 
 #[test]

@@ -114,6 +114,9 @@ impl Agent for Ddpg {
 
     fn forget_transitions(&mut self) {
         self.replay.clear();
+    }
+
+    fn forget_demonstrations(&mut self) {
         self.demonstrations = None;
     }
 

@@ -204,7 +204,7 @@ mod tests {
     }
 
     #[test]
-    fn demonstrations_are_saved_with_the_checkpoint_and_forgotten_with_the_replay() {
+    fn demonstrations_are_saved_with_the_checkpoint_and_outlive_the_replay_until_dropped() {
         let mut agent = small_agent(2);
         demonstrate(&mut agent, 5, 1.0, 1);
         let dir = tempfile::tempdir().unwrap();
@@ -213,8 +213,12 @@ mod tests {
         let mut loaded = small_agent(9);
         loaded.load(dir.path()).unwrap();
         assert_eq!(loaded.demonstrations.as_ref().map(|d| d.len()), Some(5));
+        // Emptying the replay keeps them: with no experience they fill the whole mini-batch.
         loaded.forget_transitions();
+        assert_eq!(loaded.demonstrated_rows(8), 8);
+        loaded.forget_demonstrations();
         assert_eq!(loaded.demonstrated_rows(8), 0);
+        assert!(loaded.demonstrations.is_none());
         // Without demonstrations nothing is written, and a load leaves none.
         let plain = small_agent(3);
         let dir = tempfile::tempdir().unwrap();
