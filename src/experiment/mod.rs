@@ -95,7 +95,8 @@ pub struct Scale {
     #[serde(default)]
     pub tune_hours: Option<f64>,
     /// What that fine-tuning does with the demonstrations of the learner taught from the mpc's
-    /// (`ddpgfd`); runs before the setting dropped them.
+    /// (`ddpgfd`); absent from the records of runs before the setting existed, which dropped
+    /// them.
     #[serde(default)]
     pub tune_demonstrations: crate::train::demonstrations::InTuning,
     /// Simulated test hours per evaluation (whole test days).
