@@ -358,10 +358,9 @@ pub fn command_line(settings: &Settings, name: Option<ExperimentName>) -> String
     if settings.scale.tune_demonstrations != Default::default()
         && name.is_none_or(|n| n == ExperimentName::Transfer)
     {
-        cmd.push_str(&format!(
-            " --tune-demonstrations {}",
-            settings.scale.tune_demonstrations.as_str()
-        ));
+        let value = clap::ValueEnum::to_possible_value(&settings.scale.tune_demonstrations);
+        let choice = value.as_ref().map_or("", |v| v.get_name());
+        cmd.push_str(&format!(" --tune-demonstrations {choice}"));
     }
     let default_scale = if settings.scale.name == "quick" {
         Scale::quick()

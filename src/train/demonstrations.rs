@@ -170,16 +170,6 @@ pub enum InTuning {
     Keep,
 }
 
-impl InTuning {
-    /// Its name on the command line and in the report.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Self::Drop => "drop",
-            Self::Keep => "keep",
-        }
-    }
-}
-
 /// Readies a trained `agent` for fine-tuning: its replay buffer emptied (the critic learns the
 /// new engine's transitions, and updates wait until a first mini-batch of them), and its
 /// demonstrations dropped or kept as `demonstrations` says.

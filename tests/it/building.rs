@@ -178,13 +178,12 @@ fn a_day_of_ddpg(dir: &std::path::Path) -> std::path::PathBuf {
     start
 }
 
-/// A day of fine-tuning the DDPG policy in `start` into `out`, with more arguments; `out`.
-fn fine_tune_a_day(start: &std::path::Path, out: &std::path::Path, more: &[&str]) -> std::path::PathBuf {
+/// A day of fine-tuning the DDPG policy in `start` into `out`, with more arguments.
+fn fine_tune_a_day(start: &std::path::Path, out: &std::path::Path, more: &[&str]) {
     let mut args = vec!["--agent", "ddpg", "--hours", "24", "--init-from"];
     args.extend([start.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     args.extend_from_slice(more);
     train_args(&args).run_with(support::comfort()).unwrap();
-    out.to_path_buf()
 }
 
 #[test]
@@ -193,7 +192,8 @@ fn a_seed_given_with_init_from_restarts_the_learners_draws() {
     let start = a_day_of_ddpg(dir.path());
     // The exploring return of a day of fine-tuning from `start` into `name`, with more arguments.
     let fine_tune = |name: &str, more: &[&str]| {
-        let out = fine_tune_a_day(&start, &dir.path().join(name), more);
+        let out = dir.path().join(name);
+        fine_tune_a_day(&start, &out, more);
         let curve = std::fs::read_to_string(out.join("training_curve.csv")).unwrap();
         let row = curve.lines().nth(1).unwrap().to_string();
         row.split(',').nth(2).unwrap().to_string()
@@ -244,7 +244,8 @@ fn fine_tuning_drops_the_policys_demonstrations_unless_told_to_keep_them() {
     assert!(start.join("demonstrations.bin").is_file());
     // Whether a day of fine-tuning from `start` into `name` kept them in its checkpoint.
     let kept = |name: &str, more: &[&str]| {
-        let out = fine_tune_a_day(&start, &dir.path().join(name), more);
+        let out = dir.path().join(name);
+        fine_tune_a_day(&start, &out, more);
         let header: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(out.join("agent.json")).unwrap()).unwrap();
         let has = header["has_demonstrations"].as_bool().unwrap();
